@@ -1,0 +1,30 @@
+# Two entry points: `make demo` and `make test`. Both create .venv when missing.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test install clean samples
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/gaitfix report samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+# Regenerate the shipped sample patterns (deterministic).
+samples: $(STAMP)
+	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 4 --steps 12 -o samples/patterns/biped130_walk_4kmh.csv
+	$(BIN)/gaitfix convert samples/patterns/biped130_walk_4kmh.csv samples/patterns/biped130_walk_4kmh.mcap
+	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 2 --steps 10 -o samples/patterns/biped130_walk_2kmh.csv
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,38 @@
+"""gaitfix: dynamics error compensation for humanoid gait patterns.
+
+Takenaka, Matsumoto, Yoshiike, "Real Time Motion Generation and Control for
+Biped Robot -- 3rd Report: Dynamics Error Compensation", IROS 2009, applied
+offline to any humanoid URDF.
+
+The public API is imported lazily so that ``import gaitfix`` (and the
+command line's ``--help``) stays fast; Pinocchio is only loaded when a robot
+is::
+
+    import gaitfix
+    pattern = gaitfix.read_pattern("walk.csv")
+    robot = gaitfix.load_robot("robot.toml")
+    result = gaitfix.report(pattern, robot)
+"""
+
+from importlib import import_module
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "GaitPattern": "gaitfix.pattern",
+    "read_pattern": "gaitfix.io",
+    "write_pattern": "gaitfix.io",
+    "load_robot": "gaitfix.robot",
+    "Robot": "gaitfix.robot",
+    "evaluate": "gaitfix.robot.dynamics",
+    "report": "gaitfix.report",
+    "generate_walk": "gaitfix.generate.walk",
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'gaitfix' has no attribute {name!r}")

@@ -1,0 +1,276 @@
+"""The gait pattern: time series of desired ZMP, feet and body.
+
+A :class:`GaitPattern` is an immutable, ordered set of named columns (numpy
+float64 arrays of shape (N,)), exactly the columns of the file contract in
+``gait-pattern.md``. Structured views (``zmp`` as (N, 3), ``body_position``, a
+foot's pose, …) are derived from the columns on demand, so reading a file
+and writing it back never loses or reorders anything.
+
+All quantities are SI (s, m, rad, N) in the world frame: x forward, y left,
+z up, ground at z = 0; orientations are roll, pitch, yaw with
+``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+
+from gaitfix.errors import PatternError
+
+POSE_SUFFIXES = ("x", "y", "z", "roll", "pitch", "yaw")
+FEET = ("left", "right")
+FOOT_PREFIX = {"left": "lfoot", "right": "rfoot"}
+
+REQUIRED_COLUMNS: tuple[str, ...] = (
+    ("t", "zmp_x", "zmp_y")
+    + tuple(f"body_{s}" for s in POSE_SUFFIXES)
+    + tuple(f"lfoot_{s}" for s in POSE_SUFFIXES)
+    + tuple(f"rfoot_{s}" for s in POSE_SUFFIXES)
+    + ("lfoot_contact", "rfoot_contact")
+)
+"""Columns every pattern has."""
+
+OPTIONAL_COLUMNS: tuple[str, ...] = (
+    "zmp_z",
+    "fz",
+    "zmp0_x",
+    "zmp0_y",
+    "mdfd_mx",
+    "mdfd_my",
+    "mdfd_fx",
+    "mdfd_fy",
+    "pend_x",
+    "pend_y",
+    "wheel_pitch",
+    "wheel_roll",
+)
+"""Named optional columns; ``q_<joint>`` and ``x_<anything>`` are accepted too."""
+
+OPTIONAL_PREFIXES = ("q_", "x_")
+CONTACT_COLUMNS = ("lfoot_contact", "rfoot_contact")
+POSITION_COLUMNS: tuple[str, ...] = (
+    "zmp_x",
+    "zmp_y",
+    "zmp_z",
+    "zmp0_x",
+    "zmp0_y",
+    "pend_x",
+    "pend_y",
+    *(f"{p}_{a}" for p in ("body", "lfoot", "rfoot") for a in "xyz"),
+)
+"""Columns in metres, checked for values that look like millimetres."""
+
+MAX_POSITION = 10.0
+"""[m] Any position beyond this is taken for a unit mistake (millimetres)."""
+MAX_SOLE_HEIGHT_IN_CONTACT = 0.002
+"""[m] A foot in contact must have its sole frame within this of the ground."""
+MAX_TIME_JITTER = 1e-6
+"""Relative deviation of a time step from the mean step that is still uniform."""
+
+
+def is_known_column(name: str) -> bool:
+    """Whether ``name`` is a column the contract allows."""
+    return (
+        name in REQUIRED_COLUMNS
+        or name in OPTIONAL_COLUMNS
+        or any(name.startswith(p) and len(name) > len(p) for p in OPTIONAL_PREFIXES)
+    )
+
+
+@dataclass(frozen=True)
+class FootTrajectory:
+    """One sole frame over time.
+
+    Attributes:
+        position: Sole frame origin in the world [m], shape (N, 3).
+        rpy: Sole frame roll, pitch, yaw [rad], shape (N, 3).
+        contact: True where the foot supports, shape (N,).
+    """
+
+    position: np.ndarray
+    rpy: np.ndarray
+    contact: np.ndarray
+
+
+@dataclass(frozen=True)
+class GaitPattern:
+    """A validated gait pattern (see the module docstring).
+
+    Build one with :meth:`from_columns`; it checks the contract and raises
+    :class:`~gaitfix.errors.PatternError` naming row and column.
+
+    Attributes:
+        columns: Column name to float64 array of shape (N,), in file order.
+        source: Where it came from (file name), for messages.
+    """
+
+    columns: Mapping[str, np.ndarray]
+    source: str = "<pattern>"
+
+    @classmethod
+    def from_columns(cls, columns: Mapping[str, np.ndarray], source: str = "<pattern>") -> "GaitPattern":
+        """Validate ``columns`` and wrap them in a pattern.
+
+        Args:
+            columns: Ordered mapping of column name to values; each becomes a
+                read-only float64 array of shape (N,).
+            source: File name used in error messages.
+        """
+        frozen = {}
+        for name, values in columns.items():
+            array = np.array(values, dtype=np.float64).reshape(-1)
+            array.setflags(write=False)
+            frozen[name] = array
+        pattern = cls(MappingProxyType(frozen), source)
+        validate(pattern)
+        return pattern
+
+    # -- structured views -------------------------------------------------
+    def __len__(self) -> int:
+        return len(self.columns["t"])
+
+    @property
+    def t(self) -> np.ndarray:
+        """Time [s], shape (N,)."""
+        return self.columns["t"]
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s] (mean step)."""
+        return float((self.t[-1] - self.t[0]) / (len(self) - 1)) if len(self) > 1 else 0.0
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last sample [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def stack(self, *names: str, default: float | None = None) -> np.ndarray:
+        """Columns side by side, shape (N, len(names)); a missing one is ``default`` if given."""
+        n = len(self)
+        out = np.empty((n, len(names)))
+        for i, name in enumerate(names):
+            if name in self.columns:
+                out[:, i] = self.columns[name]
+            elif default is not None:
+                out[:, i] = default
+            else:
+                raise KeyError(name)
+        return out
+
+    @property
+    def zmp(self) -> np.ndarray:
+        """Desired ZMP [m], shape (N, 3); ``zmp_z`` defaults to 0."""
+        return self.stack("zmp_x", "zmp_y", "zmp_z", default=0.0)
+
+    @property
+    def body_position(self) -> np.ndarray:
+        """Root link origin in the world [m], shape (N, 3)."""
+        return self.stack("body_x", "body_y", "body_z")
+
+    @property
+    def body_rpy(self) -> np.ndarray:
+        """Root link roll, pitch, yaw [rad], shape (N, 3)."""
+        return self.stack("body_roll", "body_pitch", "body_yaw")
+
+    def foot(self, side: str) -> FootTrajectory:
+        """The ``"left"`` or ``"right"`` sole frame trajectory."""
+        prefix = FOOT_PREFIX[side]
+        return FootTrajectory(
+            position=self.stack(f"{prefix}_x", f"{prefix}_y", f"{prefix}_z"),
+            rpy=self.stack(f"{prefix}_roll", f"{prefix}_pitch", f"{prefix}_yaw"),
+            contact=self.columns[f"{prefix}_contact"] > 0.5,
+        )
+
+    @property
+    def in_flight(self) -> np.ndarray:
+        """True where no foot is in contact by the flags, shape (N,)."""
+        return (self.columns["lfoot_contact"] < 0.5) & (self.columns["rfoot_contact"] < 0.5)
+
+    @property
+    def joint_columns(self) -> dict[str, np.ndarray]:
+        """``q_<joint>`` columns as joint name to angle [rad]."""
+        return {name[2:]: v for name, v in self.columns.items() if name.startswith("q_")}
+
+    # -- derived patterns -------------------------------------------------
+    def with_columns(self, **updates: np.ndarray) -> "GaitPattern":
+        """A new, validated pattern with columns replaced or appended (in call order)."""
+        merged = dict(self.columns)
+        merged.update(updates)
+        return GaitPattern.from_columns(merged, self.source)
+
+
+def _fail(pattern: GaitPattern, message: str, row: int | None = None, column: str | None = None):
+    t = float(pattern.columns["t"][row]) if row is not None and "t" in pattern.columns else None
+    raise PatternError(message, pattern.source, None if row is None else row + 1, column, t)
+
+
+def validate(pattern: GaitPattern) -> None:
+    """Check a pattern against the file contract; raise PatternError on the first problem.
+
+    Checks, in order: unknown and missing columns, equal lengths, NaN/Inf,
+    time strictly increasing and uniform, contact flags 0/1, positions that
+    look like millimetres, feet in contact off the ground.
+    """
+    cols = pattern.columns
+    for name in cols:
+        if not is_known_column(name):
+            _fail(
+                pattern,
+                f"unknown column {name!r}; valid columns are {', '.join(REQUIRED_COLUMNS)}, "
+                f"optional {', '.join(OPTIONAL_COLUMNS)}, q_<joint> and x_<anything>",
+            )
+    missing = [c for c in REQUIRED_COLUMNS if c not in cols]
+    if missing:
+        _fail(pattern, f"missing column(s) {', '.join(missing)}")
+    n = len(cols["t"])
+    if n < 2:
+        _fail(pattern, f"a pattern needs at least 2 samples, got {n}")
+    for name, values in cols.items():
+        if len(values) != n:
+            _fail(pattern, f"has {len(values)} values, column t has {n}", column=name)
+    for name, values in cols.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            _fail(pattern, f"value {values[bad[0]]!r} is not a finite number", int(bad[0]), name)
+    t = cols["t"]
+    step = np.diff(t)
+    bad = np.flatnonzero(step <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        _fail(pattern, f"time {t[k]!r} does not increase (previous {t[k - 1]!r})", k, "t")
+    mean = (t[-1] - t[0]) / (n - 1)
+    bad = np.flatnonzero(np.abs(step - mean) > MAX_TIME_JITTER * mean)
+    if bad.size:
+        k = int(bad[0]) + 1
+        _fail(pattern, f"non-uniform time step {step[k - 1]!r} s (mean step {mean!r} s)", k, "t")
+    for name in CONTACT_COLUMNS:
+        values = cols[name]
+        bad = np.flatnonzero((values != 0.0) & (values != 1.0))
+        if bad.size:
+            _fail(pattern, f"contact flag {values[bad[0]]!r} must be 0 or 1", int(bad[0]), name)
+    for name in POSITION_COLUMNS:
+        if name in cols:
+            bad = np.flatnonzero(np.abs(cols[name]) > MAX_POSITION)
+            if bad.size:
+                _fail(
+                    pattern,
+                    f"position {cols[name][bad[0]]!r} m is beyond {MAX_POSITION:g} m; "
+                    "positions are in metres (is this file in millimetres?)",
+                    int(bad[0]),
+                    name,
+                )
+    for prefix in FOOT_PREFIX.values():
+        z, contact = cols[f"{prefix}_z"], cols[f"{prefix}_contact"]
+        bad = np.flatnonzero((contact == 1.0) & (np.abs(z) > MAX_SOLE_HEIGHT_IN_CONTACT))
+        if bad.size:
+            _fail(
+                pattern,
+                f"foot in contact but its sole is {z[bad[0]] * 1e3:.1f} mm off the ground "
+                f"(at most {MAX_SOLE_HEIGHT_IN_CONTACT * 1e3:g} mm)",
+                int(bad[0]),
+                f"{prefix}_z",
+            )
