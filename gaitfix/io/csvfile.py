@@ -1,0 +1,123 @@
+"""Gait patterns as CSV: one header row, one row per sample.
+
+Columns and units are those of ``docs/gait-pattern.md`` (SI: s, m, rad, N;
+world frame). Numbers are written with Python's ``repr`` of float64, so a
+write followed by a read gives the same arrays bit for bit; the contact
+flags are written as ``0``/``1``. Lines end with ``"\\n"``.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Iterable, Iterator
+
+import numpy as np
+
+from gaitfix.errors import InputError, PatternError
+from gaitfix.io.atomic import atomic_write
+from gaitfix.pattern import CONTACT_COLUMNS, GaitPattern
+
+
+def to_pattern(columns: dict[str, np.ndarray], source: str) -> GaitPattern:
+    """Check ``columns`` against the contract, with errors attributed to ``source``.
+
+    Args:
+        columns: Column name to values, in file order.
+        source: File name for error messages.
+
+    Raises:
+        PatternError: The first contract violation, naming ``source``.
+    """
+    try:
+        return GaitPattern.from_columns(columns, source=source)
+    except PatternError as error:
+        raise (error if error.source == source else error.with_source(source)) from None
+
+
+def read_csv(path: str | os.PathLike) -> GaitPattern:
+    """Read a CSV gait pattern.
+
+    Args:
+        path: The ``.csv`` file.
+
+    Raises:
+        PatternError: A cell that is not a number, a row with the wrong
+            number of cells, an empty file, a duplicated column, or any
+            contract violation, naming the file, the 1-based data row and
+            the column.
+        InputError: The file cannot be opened or is not UTF-8 text.
+    """
+    source = str(path)
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as stream:
+            columns = _parse(csv.reader(stream), source)
+    except UnicodeDecodeError as error:
+        raise InputError(f"{source}: not a UTF-8 text file ({error.reason})") from None
+    except OSError as error:
+        raise InputError(f"{source}: cannot read: {error.strerror or error}") from None
+    except csv.Error as error:
+        raise PatternError(f"not a readable CSV file ({error})", source) from None
+    return to_pattern(columns, source)
+
+
+def _parse(rows: Iterator[list[str]], source: str) -> dict[str, np.ndarray]:
+    """Header and cells to float64 columns (no contract checks yet)."""
+    header = _read_header(rows, source)
+    values: list[list[float]] = [[] for _ in header]
+    row = 0
+    for cells in rows:
+        if not cells:  # blank line
+            continue
+        row += 1
+        if len(cells) != len(header):
+            raise PatternError(
+                f"row has {len(cells)} cells, the header has {len(header)}", source, row
+            )
+        for name, cell, column in zip(header, cells, values):
+            column.append(_number(cell, source, row, name))
+    return {name: np.array(column, dtype=np.float64) for name, column in zip(header, values)}
+
+
+def _read_header(rows: Iterator[list[str]], source: str) -> list[str]:
+    for cells in rows:
+        if cells:
+            header = [cell.strip() for cell in cells]
+            break
+    else:
+        raise PatternError("empty file: expected a header row and one row per sample", source)
+    seen: set[str] = set()
+    for name in header:
+        if name in seen:
+            raise PatternError("column appears twice in the header", source, column=name)
+        seen.add(name)
+    return header
+
+
+def _number(cell: str, source: str, row: int, column: str) -> float:
+    try:
+        return float(cell)
+    except ValueError:
+        raise PatternError(f"{cell!r} is not a number", source, row, column) from None
+
+
+def write_csv(pattern: GaitPattern, path: str | os.PathLike) -> None:
+    """Write ``pattern`` as CSV, atomically.
+
+    Args:
+        pattern: The pattern; columns are written in its order.
+        path: The ``.csv`` file to create or replace.
+    """
+    names = list(pattern.columns)
+    cells = [_format_column(name, pattern.columns[name]) for name in names]
+    with atomic_write(path, "w") as stream:
+        writer = csv.writer(stream, lineterminator="\n")
+        writer.writerow(names)
+        writer.writerows(zip(*cells))
+
+
+def _format_column(name: str, values: np.ndarray) -> Iterable[str]:
+    """Cells of one column: ``repr`` of each float64, contact flags as ``0``/``1``."""
+    if name in CONTACT_COLUMNS:
+        return [str(int(v)) for v in values.tolist()]
+    return [repr(v) for v in values.tolist()]

@@ -1,0 +1,129 @@
+"""Detailed-model dynamics of a gait pattern: F, M about the desired ZMP, ZMP error.
+
+With centre of mass ``c``, total mass ``m``, centroidal angular momentum
+``L_c`` and desired ZMP ``p`` (method.md, "Words"):
+
+    F   = m (c̈ + g e_z)                      ground reaction force [N]
+    M_p = L̇_c + (c − p) × F                  ground reaction moment about p [N·m]
+    Δx  = −M_p,y / F_z,   Δy = M_p,x / F_z     equivalent ZMP error [m]
+
+(the detailed model's ZMP minus ``p``). Derivatives exactly as method.md,
+"Derivatives": the pattern is padded at both ends with copies of its first
+and last sample (at rest), joint velocities are central differences of ``q``
+with ``pin.difference``, ``c`` and ``L_c`` come from
+``pin.computeCentroidalMomentum``, and ``c̈``, ``L̇_c`` are central differences:
+
+    v_k   = difference(q_{k−1}, q_{k+1}) / 2Δt
+    c̈_k  = (c_{k+1} − 2 c_k + c_{k−1}) / Δt²
+    L̇_k  = (L_{k+1} − L_{k−1}) / 2Δt
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+GRAVITY = 9.81
+"""[m/s²] Gravitational acceleration, along −z."""
+PAD = 2
+"""Copies of the first and last sample added at each end (at rest)."""
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """What the detailed model needs to follow a pattern, per sample.
+
+    Attributes:
+        q: Configurations, shape (N, nq).
+        v: Velocities by central differences [m/s, rad/s], shape (N, nv).
+        com: Centre of mass [m], shape (N, 3).
+        com_acceleration: c̈ [m/s²], shape (N, 3).
+        angular_momentum: L_c about the CoM, world axes [kg·m²/s], shape (N, 3).
+        angular_momentum_rate: L̇_c [N·m], shape (N, 3).
+        force: F [N], shape (N, 3).
+        moment: M_p about the desired ZMP [N·m], shape (N, 3).
+        zmp_error: (Δx, Δy) [m], shape (N, 2); NaN where F_z ≤ 0.
+        mass: Total mass [kg].
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    com: np.ndarray
+    com_acceleration: np.ndarray
+    angular_momentum: np.ndarray
+    angular_momentum_rate: np.ndarray
+    force: np.ndarray
+    moment: np.ndarray
+    zmp_error: np.ndarray
+    mass: float
+
+    @property
+    def weight(self) -> float:
+        """m g [N]."""
+        return self.mass * GRAVITY
+
+
+def pad_at_rest(values: np.ndarray, pad: int = PAD) -> np.ndarray:
+    """``values`` (N, …) with ``pad`` copies of the first and last row added at each end."""
+    return np.concatenate([np.repeat(values[:1], pad, axis=0), values, np.repeat(values[-1:], pad, axis=0)])
+
+
+def central_velocities(model: pin.Model, q: np.ndarray, dt: float) -> np.ndarray:
+    """``v_k = difference(q_{k−1}, q_{k+1}) / 2Δt`` for k = 1 … N−2, shape (N−2, nv)."""
+    return np.array([pin.difference(model, q[k - 1], q[k + 1]) for k in range(1, len(q) - 1)]) / (2.0 * dt)
+
+
+def centroidal_momentum(model: pin.Model, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CoM [m] and centroidal angular momentum [kg·m²/s], each shape (N, 3)."""
+    data = model.createData()
+    com = np.empty((len(q), 3))
+    angular = np.empty((len(q), 3))
+    for k in range(len(q)):
+        momentum = pin.computeCentroidalMomentum(model, data, q[k], v[k])
+        com[k] = data.com[0]
+        angular[k] = momentum.angular
+    return com, angular
+
+
+def moment_about(com: np.ndarray, force: np.ndarray, rate: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """``M_p = L̇_c + (c − p) × F``, shape (N, 3)."""
+    return rate + np.cross(com - point, force)
+
+
+def equivalent_zmp_error(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
+    """``(−M_y / F_z, M_x / F_z)`` [m], shape (N, 2); NaN where F_z ≤ 0."""
+    fz = force[:, 2]
+    safe = np.where(fz > 0, fz, np.nan)
+    return np.stack([-moment[:, 1] / safe, moment[:, 0] / safe], axis=1)
+
+
+def evaluate(robot, pattern, q: np.ndarray | None = None) -> Dynamics:
+    """Detailed-model dynamics of ``pattern`` (legs by IK unless ``q`` (N, nq) is given)."""
+    if q is None:
+        from gaitfix.robot.trajectory import joint_trajectory
+
+        q = joint_trajectory(robot, pattern)
+    model, dt = robot.model, pattern.dt
+    padded = pad_at_rest(q, PAD)
+    v = central_velocities(model, padded, dt)  # samples −1 … N
+    com, angular = centroidal_momentum(model, padded[1:-1], v)
+    acceleration = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
+    rate = (angular[2:] - angular[:-2]) / (2.0 * dt)
+    com, angular, v = com[1:-1], angular[1:-1], v[1:-1]
+    mass = robot.mass
+    force = mass * (acceleration + np.array([0.0, 0.0, GRAVITY]))
+    moment = moment_about(com, force, rate, pattern.zmp)
+    return Dynamics(
+        q=q,
+        v=v,
+        com=com,
+        com_acceleration=acceleration,
+        angular_momentum=angular,
+        angular_momentum_rate=rate,
+        force=force,
+        moment=moment,
+        zmp_error=equivalent_zmp_error(force, moment),
+        mass=mass,
+    )

@@ -1,0 +1,170 @@
+"""Leg inverse kinematics: the six leg joints that put a sole frame on its target.
+
+For one leg with joint angles ``θ`` (6,) and the sole frame pose relative
+to the root link ``T(θ)``, find ``θ`` with ``T(θ) = T*``. Newton's method on
+the pose error expressed in the sole frame,
+
+    e = log6(T(θ)⁻¹ T*),        J(θ) Δθ = e,        θ ← θ + Δθ,
+
+where ``J`` is the sole frame's 6×6 Jacobian in its own (LOCAL) frame
+restricted to the leg's joints. Near the solution ``log6`` is linear, so
+the iteration converges quadratically; warm-started from the previous
+sample it needs one or two steps. The axes of the joints may be anything.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from gaitfix.errors import UnreachableError
+
+TOLERANCE = 1e-9
+"""[m, rad] Largest component of the pose error at convergence."""
+MAX_ITERATIONS = 60
+KNEE_GUESS = 0.6
+"""[rad] Magnitude of the knee bend used to start from a non-singular posture."""
+
+
+@dataclass(frozen=True)
+class LegSolution:
+    """Result of one leg's IK.
+
+    Attributes:
+        angles: Leg joint angles [rad], shape (6,).
+        residual: Largest component of the final pose error [m, rad].
+        iterations: Newton steps taken.
+    """
+
+    angles: np.ndarray
+    residual: float
+    iterations: int
+
+    @property
+    def converged(self) -> bool:
+        return self.residual <= TOLERANCE
+
+
+class LegIK:
+    """Newton IK for one leg of a robot, with the root link at the origin.
+
+    Args:
+        robot: The :class:`~gaitfix.robot.model.Robot`.
+        side: ``"left"`` or ``"right"``.
+    """
+
+    def __init__(self, robot, side: str):
+        self.robot = robot
+        self.leg = robot.legs[side]
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.q = robot.nominal_q.copy()
+        self.q[:7] = (0, 0, 0, 0, 0, 0, 1)
+
+    def solve(self, target_in_body: pin.SE3, guess: np.ndarray) -> LegSolution:
+        """Leg angles putting the sole frame at ``target_in_body`` (pose in the root frame).
+
+        Args:
+            target_in_body: Desired sole frame pose relative to the root link.
+            guess: Starting leg angles [rad], shape (6,).
+        """
+        leg, model, data, q = self.leg, self.model, self.data, self.q
+        q[leg.idx_q] = guess
+        for iteration in range(MAX_ITERATIONS + 1):
+            pin.forwardKinematics(model, data, q)
+            sole = pin.updateFramePlacement(model, data, leg.sole_frame)
+            error = pin.log6(sole.actInv(target_in_body)).vector
+            residual = float(np.max(np.abs(error)))
+            if residual <= TOLERANCE or iteration == MAX_ITERATIONS:
+                break
+            pin.computeJointJacobians(model, data, q)
+            jacobian = pin.getFrameJacobian(model, data, leg.sole_frame, pin.LOCAL)[:, leg.idx_v]
+            step, *_ = np.linalg.lstsq(jacobian, error, rcond=1e-10)
+            q[leg.idx_q] += _limit_step(step)
+        return LegSolution(q[leg.idx_q].copy(), residual, iteration)
+
+    def reach_excess(self, target_in_body: pin.SE3) -> float:
+        """How far [m] the ankle target lies beyond the straight leg's hip–ankle distance (≤ 0: within reach)."""
+        leg, model, data = self.leg, self.model, self.data
+        q = self.robot.nominal_q.copy()
+        q[:7] = (0, 0, 0, 0, 0, 0, 1)
+        pin.forwardKinematics(model, data, q)
+        sole = pin.updateFramePlacement(model, data, leg.sole_frame)
+        hip = data.oMi[leg.joint_ids[0]].translation
+        ankle = data.oMi[leg.joint_ids[-1]].translation
+        ankle_in_sole = sole.actInv(ankle)
+        target_ankle = target_in_body.act(ankle_in_sole)
+        return float(np.linalg.norm(target_ankle - hip) - np.linalg.norm(ankle - hip))
+
+
+def _limit_step(step: np.ndarray, max_step: float = 0.5) -> np.ndarray:
+    """Scale a Newton step so no joint moves more than ``max_step`` [rad] at once."""
+    largest = float(np.max(np.abs(step)))
+    return step if largest <= max_step else step * (max_step / largest)
+
+
+def knee_bent_guess(robot, side: str) -> np.ndarray:
+    """Leg angles [rad] with only the knee bent, to the side that bends it naturally.
+
+    The side comes from the knee's joint limits when they allow only one
+    sign; otherwise it is the sign that moves the ankle backward (−x) in
+    the root frame, as a knee that points forward does.
+    """
+    leg, model = robot.legs[side], robot.model
+    knee_id = leg.joint_ids[leg.knee_index]
+    lower = model.lowerPositionLimit[model.idx_qs[knee_id]]
+    upper = model.upperPositionLimit[model.idx_qs[knee_id]]
+    if lower >= -1e-6 and upper > lower:
+        sign = 1.0
+    elif upper <= 1e-6 and upper > lower:
+        sign = -1.0
+    else:
+        ankle_x = []
+        for s in (1.0, -1.0):
+            q = robot.nominal_q.copy()
+            q[leg.idx_q[leg.knee_index]] = s * KNEE_GUESS
+            ankle_x.append(robot.sole_in_body(q, side).translation[0])
+        sign = 1.0 if ankle_x[0] < ankle_x[1] else -1.0
+    guess = np.zeros(6)
+    guess[leg.knee_index] = sign * KNEE_GUESS
+    return guess
+
+
+def solve_standard_posture(robot):
+    """The standard posture of method.md: body upright at ``body_height``, soles flat under the hips."""
+    from gaitfix.robot.model import StandardPosture
+
+    config = robot.config
+    hips = {side: robot.hip_position(side) for side in ("left", "right")}
+    spacing = config.foot_spacing if config.foot_spacing is not None else abs(hips["left"][1] - hips["right"][1])
+    height = config.body_height
+    if height is None:
+        height = 0.92 * robot.straight_leg_height
+    centre_y = 0.5 * (hips["left"][1] + hips["right"][1])
+    body = np.array([0.0, 0.0, height])
+    q = robot.nominal_q.copy()
+    q[:3] = body
+    feet, knee_sign = {}, {}
+    for side, offset in (("left", 0.5 * spacing), ("right", -0.5 * spacing)):
+        foot = np.array([hips[side][0], centre_y + offset, 0.0])
+        target = pin.SE3(np.eye(3), foot - body)
+        ik = LegIK(robot, side)
+        solution = ik.solve(target, knee_bent_guess(robot, side))
+        if not solution.converged:
+            from gaitfix.errors import ConfigError
+
+            raise ConfigError(
+                f"the standard posture is out of reach for the {side} leg (body_height {height:.4f} m, "
+                f"foot spacing {spacing:.4f} m, IK residual {solution.residual:.2e}); "
+                "lower [standard] body_height",
+                str(config.source),
+                "standard.body_height",
+            )
+        leg = robot.legs[side]
+        q[leg.idx_q] = solution.angles
+        feet[side] = foot
+        knee_sign[side] = float(np.sign(solution.angles[leg.knee_index]) or 1.0)
+    com = pin.centerOfMass(robot.model, robot.model.createData(), q)
+    return StandardPosture(q=q, body_position=body, feet=feet, com=np.array(com), knee_sign=knee_sign)
