@@ -25,7 +25,8 @@ _LAZY = {
     "load_robot": "gaitfix.robot",
     "Robot": "gaitfix.robot",
     "evaluate": "gaitfix.robot.dynamics",
-    "report": "gaitfix.report",
+    "report": "gaitfix.reporting",
+    "Report": "gaitfix.reporting",
     "generate_walk": "gaitfix.generate.walk",
 }
 

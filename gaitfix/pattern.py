@@ -235,30 +235,31 @@ def validate(pattern: GaitPattern) -> None:
     for name, values in cols.items():
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
-            _fail(pattern, f"value {values[bad[0]]!r} is not a finite number", int(bad[0]), name)
+            _fail(pattern, f"value {float(values[bad[0]])!r} is not a finite number", int(bad[0]), name)
     t = cols["t"]
     step = np.diff(t)
     bad = np.flatnonzero(step <= 0)
     if bad.size:
         k = int(bad[0]) + 1
-        _fail(pattern, f"time {t[k]!r} does not increase (previous {t[k - 1]!r})", k, "t")
-    mean = (t[-1] - t[0]) / (n - 1)
-    bad = np.flatnonzero(np.abs(step - mean) > MAX_TIME_JITTER * mean)
+        _fail(pattern, f"time {float(t[k])!r} does not increase (previous {float(t[k - 1])!r})", k, "t")
+    # The median, not the mean: one dropped or doubled sample must be blamed on its own row.
+    typical = float(np.median(step))
+    bad = np.flatnonzero(np.abs(step - typical) > MAX_TIME_JITTER * typical)
     if bad.size:
         k = int(bad[0]) + 1
-        _fail(pattern, f"non-uniform time step {step[k - 1]!r} s (mean step {mean!r} s)", k, "t")
+        _fail(pattern, f"non-uniform time step {float(step[k - 1])!r} s (typical step {typical!r} s)", k, "t")
     for name in CONTACT_COLUMNS:
         values = cols[name]
         bad = np.flatnonzero((values != 0.0) & (values != 1.0))
         if bad.size:
-            _fail(pattern, f"contact flag {values[bad[0]]!r} must be 0 or 1", int(bad[0]), name)
+            _fail(pattern, f"contact flag {float(values[bad[0]])!r} must be 0 or 1", int(bad[0]), name)
     for name in POSITION_COLUMNS:
         if name in cols:
             bad = np.flatnonzero(np.abs(cols[name]) > MAX_POSITION)
             if bad.size:
                 _fail(
                     pattern,
-                    f"position {cols[name][bad[0]]!r} m is beyond {MAX_POSITION:g} m; "
+                    f"position {float(cols[name][bad[0]])!r} m is beyond {MAX_POSITION:g} m; "
                     "positions are in metres (is this file in millimetres?)",
                     int(bad[0]),
                     name,

@@ -7,20 +7,18 @@ the URDF, by :mod:`gaitfix.robot.model`.
 
 from __future__ import annotations
 
-import json
 import os
 import tomllib
 from dataclasses import dataclass, field
-from functools import cache
 from pathlib import Path
 
 import jsonschema
 
 from gaitfix.errors import ConfigError
+from gaitfix.io.schema import load_schema
 
 SIDES = ("left", "right")
 DEFAULT_FRICTION = 0.7
-SCHEMA_PATH = Path(__file__).resolve().parents[1] / "schemas" / "robot.schema.json"
 
 
 @dataclass(frozen=True)
@@ -73,13 +71,8 @@ class RobotConfig:
     foot_spacing: float | None = None
 
 
-@cache
-def _schema() -> dict:
-    return json.loads(SCHEMA_PATH.read_text())
-
-
 def _check_schema(raw: dict, source: str) -> None:
-    validator = jsonschema.Draft202012Validator(_schema())
+    validator = jsonschema.Draft202012Validator(load_schema("robot"))
     error = min(validator.iter_errors(raw), key=lambda e: list(e.absolute_path), default=None)
     if error is None:
         return

@@ -1,0 +1,151 @@
+"""The ``gaitfix`` command line: a thin layer over the Python API.
+
+Each command parses its options and calls one function of the API. Heavy
+modules (Pinocchio, MuJoCo, matplotlib) are imported inside the commands so
+that ``gaitfix --help`` starts instantly. Known errors (:class:`GaitfixError`)
+become one line on stderr and their exit code; anything else is a bug:
+traceback and exit code 4.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import traceback
+
+import click
+
+from gaitfix import __version__
+from gaitfix.errors import CheckFailed, GaitfixError
+
+INTERNAL_ERROR = 4
+
+
+class GaitfixGroup(click.Group):
+    """A click group mapping gaitfix's exceptions to one line on stderr and an exit code."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
+            raise
+        except GaitfixError as error:
+            click.echo(f"gaitfix: {error}", err=True)
+            ctx.exit(error.exit_code)
+        except Exception:
+            click.echo("gaitfix: internal error (a bug; please report it with this traceback):", err=True)
+            traceback.print_exc()
+            ctx.exit(INTERNAL_ERROR)
+
+
+robot_option = click.option(
+    "--robot",
+    "robot_path",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="Robot config TOML (see robot-config.md).",
+)
+
+
+@click.group(cls=GaitfixGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="gaitfix")
+def cli():
+    """Dynamics error compensation for humanoid gait patterns (Takenaka et al., IROS 2009).
+
+    Patterns are CSV or MCAP files (chosen by extension). Exit codes: 0 done,
+    1 a requested check failed, 2 bad input, 3 compensation diverged,
+    4 internal error.
+    """
+
+
+def _write_json(path: str, obj: dict) -> None:
+    from gaitfix.io.atomic import atomic_write
+
+    with atomic_write(path) as f:
+        json.dump(obj, f, indent=2)
+        f.write("\n")
+
+
+@cli.command()
+@click.argument("pattern_path", metavar="PATTERN", type=click.Path(dir_okay=False))
+@robot_option
+@click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the report as JSON here.")
+@click.option("--fail-above", type=float, metavar="MM", help="Exit 1 when the max ZMP error exceeds MM millimetres.")
+@click.option(
+    "--min-force",
+    type=float,
+    default=0.1,
+    show_default=True,
+    metavar="FRACTION",
+    help="Consider only samples whose detailed-model F_z exceeds this fraction of the weight.",
+)
+def report(pattern_path, robot_path, json_path, fail_above, min_force):
+    """Measure how well the robot's URDF model follows PATTERN.
+
+    Prints the equivalent ZMP error (max, RMS), friction use, support
+    polygon margins, ZMP shift, flight consistency and joint-limit
+    violations; --json writes them per schemas/report.schema.json.
+    """
+    from gaitfix.io import read_pattern
+    from gaitfix.reporting import report as measure
+    from gaitfix.reporting.table import format_report
+    from gaitfix.robot import load_robot
+
+    robot = load_robot(robot_path)
+    pattern = read_pattern(pattern_path)
+    result = measure(pattern, robot, min_force=min_force)
+    if json_path:
+        from gaitfix.io.schema import validate
+
+        validate(result.summary, "report")
+        _write_json(json_path, result.summary)
+    click.echo(format_report(result.summary))
+    if fail_above is not None and result.max_error_mm > fail_above:
+        raise CheckFailed(f"max ZMP error {result.max_error_mm:.2f} mm exceeds --fail-above {fail_above:g} mm")
+
+
+@cli.group(cls=GaitfixGroup)
+def generate():
+    """Generate gait patterns from an approximate (knee-less) model."""
+
+
+@generate.command()
+@robot_option
+@click.option("--speed", type=float, required=True, metavar="KMH", help="Walking speed [km/h].")
+@click.option("--steps", type=int, required=True, metavar="N", help="Number of steps.")
+@click.option("--dt", type=float, default=0.005, show_default=True, help="Sample period [s].")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
+def walk(robot_path, speed, steps, dt, output):
+    """A straight walk from the cart-table model with Kajita's preview control.
+
+    Starts and ends standing in double support at the robot's standard
+    posture; the desired ZMP is the cart-table model's own ZMP.
+    """
+    from gaitfix.generate.walk import generate_walk
+    from gaitfix.io import write_pattern
+    from gaitfix.robot import load_robot
+
+    robot = load_robot(robot_path)
+    pattern = generate_walk(robot, speed_kmh=speed, steps=steps, dt=dt)
+    options = {"generator": "walk", "speed_kmh": speed, "steps": steps, "dt": dt}
+    write_pattern(pattern, output, metadata={"robot": robot.name, "options": options})
+    click.echo(f"wrote {output}: {len(pattern)} samples, {pattern.duration:.3f} s")
+
+
+@cli.command()
+@click.argument("source", type=click.Path(dir_okay=False))
+@click.argument("target", type=click.Path(dir_okay=False))
+def convert(source, target):
+    """Convert a pattern between CSV and MCAP (by extension), losslessly."""
+    from gaitfix.io import read_pattern, write_pattern
+
+    write_pattern(read_pattern(source), target)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    sys.exit(cli.main(prog_name="gaitfix"))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,31 @@
+"""The human-readable report table printed on stdout."""
+
+from __future__ import annotations
+
+
+def format_report(summary: dict) -> str:
+    """A few aligned lines summarising a report's JSON object."""
+    err, fr, sup, shift, fl, jl = (
+        summary[k] for k in ("zmp_error", "friction", "support", "zmp_shift", "flight", "joint_limits")
+    )
+    rows = [
+        ("pattern", f"{summary['pattern']}  ({summary['samples']} samples, {summary['duration_s']:.3f} s)"),
+        ("robot", summary["robot"]),
+        ("considered", f"{summary['considered_samples']} samples (a foot in contact, F_z > "
+                       f"{summary['min_force']:g} m g)"),
+        ("ZMP error max", f"{err['max_mm']:8.2f} mm at t={err['t_max_s']:.3f} s   "
+                          f"(|x| {err['max_x_mm']:.2f}, |y| {err['max_y_mm']:.2f} mm)"),
+        ("ZMP error RMS", f"{err['rms_mm']:8.2f} mm   (x {err['rms_x_mm']:.2f}, y {err['rms_y_mm']:.2f} mm)"),
+        ("friction", f"worst |F_xy|/F_z {fr['worst_ratio']:.3f} (mu {fr['mu']:g}), {fr['violations']} violations"),
+        ("support", f"desired ZMP outside {sup['desired_outside']}, detailed-model ZMP outside "
+                    f"{sup['real_outside']}, min margin {sup['min_margin_mm']:.1f} mm"),
+        ("ZMP shift", f"max {shift['max_mm']:.2f} mm, RMS {shift['rms_mm']:.2f} mm"),
+        ("flight", f"{fl['samples']} samples, max |F| {fl['max_force_n']:.2f} N "
+                   f"({100 * fl['max_force_fraction']:.2f}% of the weight)"),
+        ("joint limits", f"{jl['position_violations']} position, {jl['velocity_violations']} velocity violations"),
+    ]
+    for worst in jl["worst"]:
+        rows.append(("", f"{worst['joint']} {worst['kind']} {worst['value']:.3f} beyond {worst['limit']:.3f} "
+                         f"at t={worst['t_s']:.3f} s"))
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)

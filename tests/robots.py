@@ -1,0 +1,104 @@
+"""Robots and patterns shared by the tests (imported by conftest.py)."""
+
+from __future__ import annotations
+
+import shutil
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIPED130_DIR = ROOT / "samples" / "robots" / "biped130"
+BIPED130 = BIPED130_DIR / "biped130.toml"
+PATTERNS = ROOT / "samples" / "patterns"
+WALK_4KMH = PATTERNS / "biped130_walk_4kmh.csv"
+
+LEG_LINK_PREFIXES = ("l_hip", "r_hip", "l_thigh", "r_thigh", "l_shin", "r_shin", "l_ankle", "r_ankle", "l_foot", "r_foot")
+
+
+def copy_biped130(folder: Path, urdf_edit=None, config_text: str | None = None) -> Path:
+    """A copy of biped130 in ``folder``; ``urdf_edit(tree)`` may change the URDF first.
+
+    Returns the path of the copied config.
+    """
+    tree = ET.parse(BIPED130_DIR / "biped130.urdf")
+    if urdf_edit is not None:
+        urdf_edit(tree)
+    tree.write(folder / "biped130.urdf")
+    config = folder / "biped130.toml"
+    if config_text is None:
+        shutil.copy(BIPED130, config)
+    else:
+        config.write_text(config_text)
+    return config
+
+
+def scale_leg_masses(factor: float):
+    """A URDF edit multiplying every leg link's mass and inertia by ``factor``."""
+
+    def edit(tree: ET.ElementTree) -> None:
+        for link in tree.getroot().iter("link"):
+            if not link.get("name", "").startswith(LEG_LINK_PREFIXES):
+                continue
+            inertial = link.find("inertial")
+            if inertial is None:
+                continue
+            mass = inertial.find("mass")
+            mass.set("value", repr(float(mass.get("value")) * factor))
+            inertia = inertial.find("inertia")
+            for key, value in inertia.attrib.items():
+                inertia.set(key, repr(float(value) * factor))
+
+    return edit
+
+
+# -- fixtures (re-exported by conftest.py) ------------------------------------
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def biped130():
+    """The sample robot."""
+    from gaitfix.robot import load_robot
+
+    return load_robot(BIPED130)
+
+
+@pytest.fixture(scope="session")
+def massless_legs_robot(tmp_path_factory):
+    """biped130 with every leg link's mass and inertia scaled by 1e-6."""
+    from gaitfix.robot import load_robot
+
+    folder = tmp_path_factory.mktemp("massless")
+    return load_robot(copy_biped130(folder, scale_leg_masses(1e-6)))
+
+
+def standing_pattern_of(robot, duration: float = 0.5, dt: float = 0.005):
+    """The robot standing still at its standard posture, ZMP under the CoM."""
+    from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+
+    standard = robot.standard
+    n = int(round(duration / dt)) + 1
+    cols = {"t": np.arange(n) * dt, "zmp_x": np.full(n, standard.com[0]), "zmp_y": np.full(n, standard.com[1])}
+    pose = dict(zip(POSE_SUFFIXES, [*standard.body_position, 0.0, 0.0, 0.0]))
+    cols.update({f"body_{k}": np.full(n, v) for k, v in pose.items()})
+    for side, prefix in FOOT_PREFIX.items():
+        pose = dict(zip(POSE_SUFFIXES, [*standard.feet[side], 0.0, 0.0, 0.0]))
+        cols.update({f"{prefix}_{k}": np.full(n, v) for k, v in pose.items()})
+    cols["lfoot_contact"] = np.ones(n)
+    cols["rfoot_contact"] = np.ones(n)
+    return GaitPattern.from_columns(cols, source="standing")
+
+
+@pytest.fixture
+def standing_pattern(biped130):
+    """biped130 standing still for 0.5 s at 200 Hz."""
+    return standing_pattern_of(biped130)
+
+
+@pytest.fixture(scope="session")
+def walk_pattern():
+    """The shipped 4 km/h sample walk."""
+    from gaitfix.io import read_pattern
+
+    return read_pattern(WALK_4KMH)

@@ -1,0 +1,88 @@
+"""Detailed-model dynamics: closed forms, sign conventions, the derivative prescription."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from gaitfix.robot.dynamics import GRAVITY, equivalent_zmp_error, evaluate, moment_about
+from gaitfix.robot.trajectory import joint_trajectory
+
+
+def test_point_mass_accelerating_forward_moves_zmp_back_by_z_a_over_g():
+    """Cart-table by hand: a point mass m at height z, accelerating a along x."""
+    m, a, z, x = 10.0, 1.5, 0.8, 0.1
+    com = np.array([[x, 0.0, z]])
+    force = m * np.array([[a, 0.0, GRAVITY]])
+    moment = moment_about(com, force, np.zeros((1, 3)), np.zeros((1, 3)))
+    # (c − p) × F = (x, 0, z) × (m a, 0, m g) = (0, z m a − x m g, 0)
+    assert moment[0] == pytest.approx([0.0, z * m * a - x * m * GRAVITY, 0.0])
+    error = equivalent_zmp_error(force, moment)
+    assert error[0] == pytest.approx([x - z * a / GRAVITY, 0.0])
+
+
+def test_point_mass_accelerating_left_moves_zmp_right():
+    m, a, z = 5.0, -2.0, 0.6
+    com = np.array([[0.0, 0.0, z]])
+    force = m * np.array([[0.0, a, GRAVITY]])
+    error = equivalent_zmp_error(force, moment_about(com, force, np.zeros((1, 3)), np.zeros((1, 3))))
+    assert error[0] == pytest.approx([0.0, -z * a / GRAVITY])
+
+
+def test_angular_momentum_rate_shifts_zmp():
+    """A pure pitching moment L̇_y > 0 moves the ZMP back by L̇_y / F_z."""
+    force = np.array([[0.0, 0.0, 100.0]])
+    error = equivalent_zmp_error(force, moment_about(np.zeros((1, 3)), force, np.array([[0.0, 2.0, 0.0]]), np.zeros((1, 3))))
+    assert error[0] == pytest.approx([-0.02, 0.0])
+
+
+def test_standing_still_needs_weight_and_has_no_error(biped130, standing_pattern):
+    d = evaluate(biped130, standing_pattern)
+    assert d.force[:, 2] == pytest.approx(np.full(len(standing_pattern), biped130.mass * GRAVITY), abs=1e-9)
+    assert np.abs(d.force[:, :2]).max() < 1e-9
+    assert np.abs(d.zmp_error).max() < 1e-9
+
+
+def test_constant_acceleration_of_a_massless_leg_robot_matches_closed_form(massless_legs_robot, standing_pattern):
+    """Body at constant acceleration (feet fixed, legs ~massless): ZMP = c_x − c_z a / g exactly."""
+    robot, a = massless_legs_robot, 0.4
+    t = standing_pattern.t
+    shift = 0.5 * a * (t - t[0]) ** 2
+    pattern = standing_pattern.with_columns(body_x=standing_pattern.columns["body_x"] + shift)
+    d = evaluate(robot, pattern)
+    inner = slice(2, -2)  # the ends are padded at rest
+    assert d.com_acceleration[inner, 0] == pytest.approx(a, abs=1e-6)
+    expected = d.com[inner, 0] - d.com[inner, 2] * a / GRAVITY - pattern.zmp[inner, 0]
+    assert d.zmp_error[inner, 0] == pytest.approx(expected, abs=2e-6)
+
+
+def test_massless_legs_on_cart_table_walk_have_tiny_error(massless_legs_robot):
+    """The approximate model is exact when the legs carry no mass: max error < 0.5 mm."""
+    from gaitfix.generate.walk import generate_walk
+
+    pattern = generate_walk(massless_legs_robot, speed_kmh=4.0, steps=6)
+    d = evaluate(massless_legs_robot, pattern)
+    loaded = d.force[:, 2] > 0.1 * d.weight
+    assert np.nanmax(np.linalg.norm(d.zmp_error[loaded], axis=1)) < 0.5e-3
+
+
+def test_follows_the_derivative_prescription_of_method_md(biped130, walk_pattern):
+    """An independent, literal implementation of method.md "Derivatives" agrees to 1e-9."""
+    pattern = walk_pattern
+    q = joint_trajectory(biped130, pattern)
+    model, data, dt = biped130.model, biped130.model.createData(), pattern.dt
+    n = len(q)
+    qp = [q[0]] * 2 + list(q) + [q[-1]] * 2
+    com, ang = [], []
+    for k in range(1, n + 3):
+        v = pin.difference(model, qp[k - 1], qp[k + 1]) / (2 * dt)
+        h = pin.computeCentroidalMomentum(model, data, qp[k], v)
+        com.append(data.com[0].copy())
+        ang.append(h.angular.copy())
+    com, ang = np.array(com), np.array(ang)
+    cdd = (com[2:] - 2 * com[1:-1] + com[:-2]) / dt**2
+    ldot = (ang[2:] - ang[:-2]) / (2 * dt)
+    force = biped130.mass * (cdd + [0, 0, GRAVITY])
+    moment = ldot + np.cross(com[1:-1] - pattern.zmp, force)
+    d = evaluate(biped130, pattern, q)
+    assert np.abs(d.force - force).max() < 1e-7
+    assert np.abs(d.moment - moment).max() < 1e-7

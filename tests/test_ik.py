@@ -1,0 +1,68 @@
+"""Leg IK: round trips, knee side, unreachable poses."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from gaitfix.errors import UnreachableError
+from gaitfix.robot.ik import TOLERANCE, LegIK
+from gaitfix.robot.trajectory import joint_trajectory, poses_to_se3
+
+
+def sole_world_poses(robot, q, side):
+    data = robot.model.createData()
+    poses = []
+    for qk in q:
+        pin.forwardKinematics(robot.model, data, qk)
+        poses.append(pin.updateFramePlacement(robot.model, data, robot.legs[side].sole_frame).copy())
+    return poses
+
+
+def test_round_trip_over_the_sample_walk(biped130, walk_pattern):
+    """FK(IK(pose)) = pose for both soles over every sample of a walk."""
+    q = joint_trajectory(biped130, walk_pattern)
+    for side in ("left", "right"):
+        foot = walk_pattern.foot(side)
+        targets = poses_to_se3(foot.position, foot.rpy)
+        for reached, target in zip(sole_world_poses(biped130, q, side), targets):
+            assert np.abs(pin.log6(reached.actInv(target)).vector).max() < 10 * TOLERANCE
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_random_reachable_poses_are_found_from_the_standard_posture(biped130, side):
+    rng = np.random.default_rng(7)
+    ik = LegIK(biped130, side)
+    leg = biped130.legs[side]
+    standard = biped130.standard.q[leg.idx_q]
+    for _ in range(20):
+        angles = standard + rng.uniform(-0.25, 0.25, 6)
+        q = biped130.nominal_q.copy()
+        q[leg.idx_q] = angles
+        target = biped130.sole_in_body(q, side)
+        solution = ik.solve(target, standard)
+        assert solution.converged
+        q[leg.idx_q] = solution.angles
+        assert np.abs(pin.log6(biped130.sole_in_body(q, side).actInv(target)).vector).max() <= TOLERANCE
+
+
+def test_knee_stays_bent_to_the_standard_side(biped130, walk_pattern):
+    q = joint_trajectory(biped130, walk_pattern)
+    for side, leg in biped130.legs.items():
+        knee = q[:, leg.idx_q[leg.knee_index]]
+        assert np.all(knee * biped130.standard.knee_sign[side] > 0)
+
+
+def test_unreachable_foot_names_time_foot_and_distance(biped130, standing_pattern):
+    n = len(standing_pattern)
+    body_z = standing_pattern.columns["body_z"].copy()
+    body_z[n // 2 :] += 0.1  # 10 cm higher than the standard height: 55 mm beyond the straight leg
+    pattern = standing_pattern.with_columns(body_z=body_z)
+    with pytest.raises(UnreachableError) as info:
+        joint_trajectory(biped130, pattern)
+    error = info.value
+    assert error.t == pytest.approx(pattern.t[n // 2])
+    assert error.foot == "left"
+    reach = biped130.straight_leg_height
+    expected = biped130.standard.body_position[2] + 0.1 - reach
+    assert error.excess == pytest.approx(expected, abs=2e-3)
+    assert "out of the leg's reach" in str(error) and f"row {n // 2 + 1}" in str(error)

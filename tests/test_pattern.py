@@ -1,0 +1,98 @@
+"""GaitPattern: contract checks on in-memory columns and the structured views."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import N_SAMPLES, RATE_HZ, assert_names, standing_columns
+
+from gaitfix.errors import InputError, PatternError
+from gaitfix.pattern import OPTIONAL_COLUMNS, REQUIRED_COLUMNS, GaitPattern
+
+SCHEMA = Path(__file__).parents[1] / "schemas" / "gait_sample.schema.json"
+
+
+def test_bad_columns_name_row_and_column(bad_case):
+    cols, row, column, words = bad_case
+    with pytest.raises(PatternError) as info:
+        GaitPattern.from_columns(cols, source="walk.csv")
+    assert isinstance(info.value, InputError) and info.value.exit_code == 2
+    assert_names(info.value, "walk.csv", row, column, words)
+
+
+def test_error_message_shows_plain_numbers():
+    cols = standing_columns()
+    cols["body_x"][12] = 1500.0
+    with pytest.raises(PatternError, match=r"position 1500\.0 m") as info:
+        GaitPattern.from_columns(cols)
+    assert "np.float64" not in str(info.value)
+    assert info.value.t == pytest.approx(12 / RATE_HZ)
+
+
+def test_dropped_sample_is_blamed_on_its_own_row():
+    cols = standing_columns(n=2001)
+    cols["t"][1000:] += 1 / RATE_HZ
+    with pytest.raises(PatternError) as info:
+        GaitPattern.from_columns(cols, "walk.csv")
+    assert info.value.row == 1001 and info.value.column == "t"
+
+
+def test_too_few_samples():
+    with pytest.raises(PatternError, match="at least 2 samples"):
+        GaitPattern.from_columns(standing_columns(n=1))
+
+
+def test_unequal_lengths_name_the_column():
+    cols = standing_columns()
+    cols["x_extra"] = np.zeros(N_SAMPLES - 1)
+    with pytest.raises(PatternError) as info:
+        GaitPattern.from_columns(cols)
+    assert info.value.column == "x_extra"
+
+
+def test_time_jitter_within_tolerance_is_uniform():
+    cols = standing_columns()
+    cols["t"] = cols["t"] * (1 + 1e-12 * np.cos(np.arange(N_SAMPLES)))
+    GaitPattern.from_columns(cols)
+
+
+def test_views(pattern):
+    assert len(pattern) == N_SAMPLES
+    assert pattern.dt == pytest.approx(1 / RATE_HZ)
+    assert pattern.duration == pytest.approx((N_SAMPLES - 1) / RATE_HZ)
+    assert pattern.zmp.shape == (N_SAMPLES, 3) and not pattern.zmp.any()
+    assert pattern.body_position[0].tolist() == [0.0, 0.0, 0.8]
+    left, right = pattern.foot("left"), pattern.foot("right")
+    assert left.position[0, 1] == 0.08 and right.position[0, 1] == -0.08
+    assert left.contact.all() and right.contact.all() and not pattern.in_flight.any()
+    assert pattern.joint_columns == {}
+
+
+def test_columns_are_read_only_and_ordered(columns):
+    cols = {"x_first": np.ones(N_SAMPLES), **columns, "q_elbow": np.zeros(N_SAMPLES)}
+    pattern = GaitPattern.from_columns(cols)
+    assert list(pattern.columns)[0] == "x_first" and list(pattern.columns)[-1] == "q_elbow"
+    assert list(pattern.joint_columns) == ["elbow"]
+    with pytest.raises(ValueError):
+        pattern.columns["t"][0] = 1.0
+    with pytest.raises(TypeError):
+        pattern.columns["t"] = np.zeros(N_SAMPLES)
+    columns["t"][0] = -5.0  # the pattern holds its own copy
+    assert GaitPattern.from_columns(standing_columns()).t[0] == 0.0
+
+
+def test_with_columns_validates(pattern):
+    updated = pattern.with_columns(zmp_z=np.zeros(N_SAMPLES), x_note=np.ones(N_SAMPLES))
+    assert list(updated.columns)[-2:] == ["zmp_z", "x_note"]
+    with pytest.raises(PatternError, match="lfoot_z"):
+        pattern.with_columns(lfoot_z=np.full(N_SAMPLES, 0.01))
+
+
+def test_schema_lists_the_contract_columns():
+    schema = json.loads(SCHEMA.read_text())
+    assert schema["required"] == list(REQUIRED_COLUMNS)
+    assert set(schema["properties"]) == set(REQUIRED_COLUMNS) | set(OPTIONAL_COLUMNS)
+    assert all("description" in p for p in schema["properties"].values())

@@ -1,0 +1,58 @@
+"""Support polygon geometry: hull, signed distances, polygons of a pattern."""
+
+import numpy as np
+import pytest
+
+from gaitfix.robot.support import convex_hull, margins, signed_distance, support_polygons
+
+SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+
+
+def test_hull_of_square_with_interior_points_is_the_square_ccw():
+    points = np.vstack([SQUARE[::-1], [[0.5, 0.5], [0.2, 0.7]]])
+    hull = convex_hull(points)
+    assert len(hull) == 4
+    assert {tuple(p) for p in hull} == {tuple(p) for p in SQUARE}
+    area = 0.5 * np.sum(hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1])
+    assert area == pytest.approx(1.0)  # positive: counter-clockwise
+
+
+@pytest.mark.parametrize(
+    "point, expected",
+    [
+        ((0.5, 0.5), 0.5),
+        ((0.1, 0.5), 0.1),
+        ((1.0, 0.3), 0.0),
+        ((1.3, 0.5), -0.3),
+        ((2.0, 2.0), -np.sqrt(2.0)),  # outside, nearest is the corner
+        ((-0.4, -0.3), -0.5),
+    ],
+)
+def test_signed_distance_inside_positive_outside_negative(point, expected):
+    assert signed_distance(np.array(point), SQUARE) == pytest.approx(expected)
+
+
+def test_double_support_polygon_spans_both_feet(biped130, standing_pattern):
+    polygons = support_polygons(biped130, standing_pattern)
+    x0, x1, y0, y1 = biped130.legs["left"].sole_rect
+    feet_y = biped130.standard.feet["left"][1]
+    hull = polygons[0]
+    assert hull[:, 0].min() == pytest.approx(x0) and hull[:, 0].max() == pytest.approx(x1)
+    assert hull[:, 1].max() == pytest.approx(feet_y + y1)
+    assert hull[:, 1].min() == pytest.approx(-feet_y - y1)
+    d = margins(np.zeros((len(standing_pattern), 2)), polygons)
+    assert np.allclose(d, min(-x0, x1, feet_y + y1))
+
+
+def test_single_support_and_flight_polygons(biped130, standing_pattern):
+    n = len(standing_pattern)
+    contact = np.zeros(n)
+    contact[: n // 2] = 1.0
+    pattern = standing_pattern.with_columns(
+        rfoot_contact=contact, lfoot_contact=np.zeros(n), lfoot_z=np.full(n, 0.05)
+    )
+    polygons = support_polygons(biped130, pattern)
+    assert polygons[-1] is None
+    assert len(polygons[0]) == 4
+    assert np.all(polygons[0][:, 1] < 0)  # the right foot only
+    assert np.isnan(margins(np.zeros((n, 2)), polygons)[-1])
