@@ -111,7 +111,7 @@ def test_bad_input_is_one_line_exit_2_and_no_output(run, tmp_path, name, where):
 
 def test_bad_robot_config_is_exit_2(run, tmp_path):
     config = tmp_path / "robot.toml"
-    config.write_text(BIPED130.read_text().replace("l_knee\"]", "l_kne\"]").replace('urdf = "biped130.urdf"', f'urdf = "{BIPED130.parent / "biped130.urdf"}"'))
+    config.write_text(BIPED130.read_text().replace("\"l_knee\", \"l_ankle_pitch\"", "\"l_kne\", \"l_ankle_pitch\"").replace('urdf = "biped130.urdf"', f'urdf = "{BIPED130.parent / "biped130.urdf"}"'))
     result = run("report", WALK_4KMH, "--robot", config)
     assert result.exit_code == 2
     assert "l_kne" in result.stderr and "valid joints" in result.stderr

@@ -55,7 +55,7 @@ def test_knee_stays_bent_to_the_standard_side(biped130, walk_pattern):
 def test_unreachable_foot_names_time_foot_and_distance(biped130, standing_pattern):
     n = len(standing_pattern)
     body_z = standing_pattern.columns["body_z"].copy()
-    body_z[n // 2 :] += 0.1  # 10 cm higher than the standard height: 55 mm beyond the straight leg
+    body_z[n // 2 :] += 0.15  # 15 cm higher than the standard height: 50 mm beyond the straight leg
     pattern = standing_pattern.with_columns(body_z=body_z)
     with pytest.raises(UnreachableError) as info:
         joint_trajectory(biped130, pattern)
@@ -63,6 +63,6 @@ def test_unreachable_foot_names_time_foot_and_distance(biped130, standing_patter
     assert error.t == pytest.approx(pattern.t[n // 2])
     assert error.foot == "left"
     reach = biped130.straight_leg_height
-    expected = biped130.standard.body_position[2] + 0.1 - reach
+    expected = biped130.standard.body_position[2] + 0.15 - reach
     assert error.excess == pytest.approx(expected, abs=2e-3)
     assert "out of the leg's reach" in str(error) and f"row {n // 2 + 1}" in str(error)

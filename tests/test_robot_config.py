@@ -60,7 +60,7 @@ def test_standard_posture_has_flat_soles_under_the_hips_and_bent_knees(biped130)
         assert sole.translation + standard.body_position == pytest.approx(standard.feet[side], abs=1e-9)
         assert sole.rotation == pytest.approx(pin.SE3.Identity().rotation, abs=1e-9)
         assert standard.q[leg.idx_q[leg.knee_index]] > 0.3
-    assert standard.body_position[2] == 0.675
+    assert standard.body_position[2] == 0.62
 
 
 @pytest.mark.parametrize(

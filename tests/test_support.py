@@ -56,3 +56,16 @@ def test_single_support_and_flight_polygons(biped130, standing_pattern):
     assert len(polygons[0]) == 4
     assert np.all(polygons[0][:, 1] < 0)  # the right foot only
     assert np.isnan(margins(np.zeros((n, 2)), polygons)[-1])
+
+
+def test_tilted_foot_in_contact_is_rejected_with_row_and_column(biped130, standing_pattern):
+    from gaitfix.errors import PatternError
+    from gaitfix.robot.support import check_soles_on_ground
+
+    n = len(standing_pattern)
+    pitch = np.zeros(n)
+    pitch[7] = 0.05  # toe 7 mm down, heel 4 mm up
+    with pytest.raises(PatternError) as info:
+        check_soles_on_ground(biped130, standing_pattern.with_columns(lfoot_pitch=pitch))
+    assert info.value.row == 8 and info.value.column == "lfoot_pitch"
+    check_soles_on_ground(biped130, standing_pattern)

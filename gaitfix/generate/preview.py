@@ -34,10 +34,15 @@ on the augmented system (state ``[e; Δx]``, ``Δx_k = x_k − x_{k−1}``):
 and the control law over a preview horizon of ``N_L = round(horizon / Δt)``
 samples (1.6 s by default) is
 
-    u_k = −G_i Σ_{i=0}^{k} e_i − G_x x_k − Σ_{j=1}^{N_L} G_d(j) p_ref,k+j.
+    u_k = −G_i Σ_{i=0}^{k} e_i − G_x (x_k − x_0) − Σ_{j=1}^{N_L} G_d(j) (p_ref,k+j − p_ref,0),
 
-The reference is extended past its end by holding its last value for the
-preview horizon, and the cart starts at rest on the first reference point.
+with the cart at rest on the first reference point, ``x_0 = (p_ref,0, 0, 0)``:
+this is the law in increments (Katayama's form) summed from that rest, so a
+constant reference keeps the cart exactly still and shifting the reference
+shifts the motion. (The truncated preview misses ``Σ_{j>N_L} G_d(j)``, 0.3 %
+of ``G_x,1`` at 1.6 s; the integral action removes the resulting slow drift.)
+Past its last sample the reference is extended by holding its last value for
+the preview horizon.
 """
 
 from __future__ import annotations
@@ -155,16 +160,17 @@ def preview_control(
     n = len(ref)
     gains = preview_gains(dt, com_height, g, horizon)
     steps = len(gains.gd)
-    extended = np.concatenate([ref, np.full(steps, ref[-1])])
+    origin = ref[0]
+    extended = np.concatenate([ref, np.full(steps, ref[-1])]) - origin
     A, B, C, gi, gx, gd = gains.A, gains.B, gains.C, gains.gi, gains.gx, gains.gd
     states = np.empty((n, 3))
-    state = np.array([ref[0], 0.0, 0.0])
+    state = np.zeros(3)  # relative to x_0
     error_sum = 0.0
     for k in range(n):
         states[k] = state
-        error_sum += float(C @ state) - ref[k]
+        error_sum += float(C @ state) - extended[k]
         u = -gi * error_sum - float(gx @ state) - float(gd @ extended[k + 1 : k + 1 + steps])
         state = A @ state + B * u
-    x, xd, xdd = states[:, 0].copy(), states[:, 1].copy(), states[:, 2].copy()
+    x, xd, xdd = states[:, 0] + origin, states[:, 1].copy(), states[:, 2].copy()
     zmp = x - (com_height / g) * xdd
     return x, xd, xdd, zmp

@@ -1,41 +1,45 @@
-"""A straight walk designed on the cart-table model (no knees), by ZMP preview control.
+"""A straight walk along +x designed on the cart-table model (no knees), by ZMP preview control.
 
 Timeline (t [s]; step time T, double support T_ds = r T, single support T − T_ds):
 
-- ``[0, t_0)``, ``t_0`` = 1.0 s: standing in double support at the standard posture's feet,
-  ZMP reference at the midpoint of the feet.
-- Step ``i = 0 … n−1`` occupies ``[t_0 + i T, t_0 + (i+1) T)``: double support for T_ds while the
-  ZMP reference moves (minimum-jerk timing, straight line) to the stance foot's sole origin, then
-  single support: the swing foot lifts off, moves, and touches down at the step's end.
-  Footprints advance by the step length ``L`` along x: the first step is ``L/2``, the last one
-  brings the swing foot beside the stance foot. Feet keep their standard lateral positions.
-- After the last step the ZMP reference returns to the feet's midpoint over one step time T,
-  then the robot stands 1.5 s so that everything comes to rest.
+- Standing at the standard posture's feet for ``max(1.0 s, horizon)``, ZMP reference at the
+  feet's midpoint: as long as the preview, so the controller starts from rest with nothing to do.
+- Step ``i`` occupies ``[t_0 + i T, t_0 + (i+1) T)``: double support while the ZMP reference
+  moves (straight line, minimum-jerk timing) to the stance sole's origin, then single support
+  while the swing foot moves; it lands at the step's end. Footprints advance along x by ``a_i L``:
+  ``a_0 = ½``, then 1, then ``¾, ½, ¼`` before the last step (``a = 0``, feet side by side): to
+  stop in one step a footprint would have to lie about ``ẋ √(z_c/g)`` (the capture point) ahead.
+- The ZMP reference returns to the feet's midpoint over one T; standing then at least 1.5 s and
+  until the cart is at rest (speed ≤ 1 µm/s), since method.md pads a pattern's ends at rest.
 
-Cadence rule (step time from speed ``v`` [m/s]): dynamic similarity (Alexander 1976, stride
-over leg length = 2.3 Fr^0.3 for humans) with the pendulum length ``z_c`` (standard CoM height)
-as the leg length and a smaller coefficient for a flat-footed robot without toe-off:
+Cadence rule, speed ``v`` [m/s]: dynamic similarity (Alexander 1976: stride / leg = 2.3 Fr^0.3
+for humans), with the pendulum length ``z_c`` as the leg and a smaller constant for flat feet:
 
-    Fr = v² / (g z_c),     L = 0.8 z_c Fr^0.3,     T = L / v  (rounded to 10 ms),   L = v T.
+    Fr = v² / (g z_c),    T = 0.8 z_c Fr^0.3 / v  (rounded to 10 ms),    L = v T.
 
-For biped130 (z_c = 0.731 m) this gives T = 0.31 s, L = 0.344 m at 4 km/h and T = 0.41 s,
-L = 0.228 m at 2 km/h. ``L`` must stay within ``2 · 0.85 · √(l² − h²)``, with ``l`` the straight
-hip-pitch-to-ankle length and ``h`` their height difference at the standard posture: a longer
-rule step is shortened (T reduced), a given ``step_time`` that exceeds it is an error.
+Reach: each leg's hip-pitch-to-ankle distance stays within 0.99 of thigh + shin (knee bent
+≥ 0.28 rad) over the whole pattern; if the rule's T does not, T is shortened by 10 ms until it
+does (a given ``step_time`` that does not is an error). Flat feet at the standard body height
+reach ±√(l² − h²) around the hip (biped130: ±0.22 m), so fast walks get short, quick steps.
 
 Swing foot over single support, ``s = (t − t_lift) / (t_touch − t_lift)`` ∈ [0, 1]:
 
-    x, y = start + (end − start) μ(s),     μ(s) = 10 s³ − 15 s⁴ + 6 s⁵     (minimum jerk)
-    z    = h_swing · 64 s³ (1 − s)³                                         (peak h_swing at s = ½)
+    x, y = start + (end − start) μ(s),   μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ ;   z = h_swing 64 s³ (1 − s)³
 
-both with zero velocity and acceleration at lift-off and touchdown. The body carries the
-cart: ``body_xy = cart_xy + (body − com)_xy`` of the standard posture, at the standard body
-height, upright; the desired ZMP is the cart-table's own output ZMP.
+(zero velocity and acceleration at lift-off and touchdown). The body carries the cart at the
+standard body height, upright: ``body_xy = cart_xy + (body − com)_xy`` of the standard posture.
+The desired ZMP is the cart-table's own ZMP of the sampled cart motion (not the reference), ẍ
+taken as method.md, "Derivatives", takes it (central differences, ends padded at rest), so a
+robot with massless legs has no dynamics error:
+
+    p_k = x_k − (z_c/g) (x_{k+1} − 2 x_k + x_{k−1}) / Δt².
+
+It differs from the controller's ``x_k − (z_c/g) ẍ_k`` by ``(z_c/g) (Δt/6) (u_k − u_{k−1})``,
+the jerk's change over a sample (≤ 1.5 mm for biped130 at 4 km/h).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,33 +49,22 @@ from gaitfix.errors import InputError
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
 
-STAND_BEFORE = 1.6
-"""[s] Standing before the first step."""
-STAND_AFTER = 1.5
-"""[s] Standing after the ZMP has returned to the feet's midpoint."""
-CADENCE_COEFFICIENT = 0.8
-"""Step length over z_c at Froude number 1 (cadence rule, module docstring)."""
+STAND_BEFORE = 1.0  # [s] shortest standing before the first step (at least the horizon)
+STAND_AFTER = 1.5  # [s] shortest standing after the ZMP reference is back at the midpoint
+MAX_STAND_AFTER = 6.0  # [s] longest; the walk ends at the first sample at rest after STAND_AFTER
+REST_SPEED = 1e-6  # [m/s] at rest: cart speed at most this (the end's rest padding errs < 0.02 mm)
+REST_ACCELERATION = 1e-5  # [m/s²] at rest: cart acceleration at most this
+RAMP_DOWN = (0.75, 0.5, 0.25)  # footprint advances [L] of the steps before the last one
+CADENCE_COEFFICIENT = 0.8  # cadence rule: step length over z_c at Froude number 1
 FROUDE_EXPONENT = 0.3
-"""Exponent of the Froude number in the cadence rule (Alexander)."""
-REACH_FRACTION = 0.85
-"""Fraction of the straight leg's horizontal reach a footprint may use."""
-STEP_TIME_RESOLUTION = 0.01
-"""[s] The cadence rule's step time is rounded to this."""
-MIN_STEP_TIME = 0.2
-"""[s] Shortest step time the cadence rule may choose."""
+STEP_TIME_PER_SECOND = 100  # the step time is a whole number of 10 ms
+MIN_STEP_TIME = 0.15  # [s] shortest step time the reach limit may shorten to
+REACH_LIMIT = 0.99  # largest hip-pitch-to-ankle distance over the leg's thigh + shin
 
 
 @dataclass(frozen=True)
 class Step:
-    """One swing of one foot.
-
-    Attributes:
-        side: Swinging foot, ``"left"`` or ``"right"``.
-        liftoff: Lift-off time [s] (start of single support).
-        touchdown: Touchdown time [s] (end of the step).
-        start: Sole position at lift-off [m], shape (3,).
-        end: Sole position at touchdown [m], shape (3,).
-    """
+    """One swing: ``side`` lifts off at ``liftoff`` [s] from ``start``, lands at ``touchdown`` [s] on ``end`` [m]."""
 
     side: str
     liftoff: float
@@ -80,83 +73,155 @@ class Step:
     end: np.ndarray
 
 
-def max_step_length(robot) -> float:
-    """Longest footprint advance [m] the legs reach at the standard body height (module docstring)."""
-    data = robot.model.createData()
-    pin.forwardKinematics(robot.model, data, robot.standard.q)
-    reach = math.inf
-    for leg in robot.legs.values():
-        hip, knee, ankle = (data.oMi[leg.joint_ids[leg.knee_index + d]].translation for d in (-1, 0, 1))
-        length = np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)
-        height = hip[2] - ankle[2]
-        reach = min(reach, math.sqrt(max(length**2 - height**2, 0.0)))
-    return 2.0 * REACH_FRACTION * reach
-
-
 def cadence_step_time(speed: float, com_height: float, g: float = GRAVITY) -> float:
-    """Step time [s] of the cadence rule for speed [m/s] and CoM height z_c [m], rounded to 10 ms."""
-    froude = speed**2 / (g * com_height)
-    length = CADENCE_COEFFICIENT * com_height * froude**FROUDE_EXPONENT
-    return max(round(length / speed / STEP_TIME_RESOLUTION), 1) * STEP_TIME_RESOLUTION
+    """Step time T [s] of the cadence rule for speed [m/s] and CoM height z_c [m]."""
+    length = CADENCE_COEFFICIENT * com_height * (speed**2 / (g * com_height)) ** FROUDE_EXPONENT
+    return max(round(length / speed * STEP_TIME_PER_SECOND), 1) / STEP_TIME_PER_SECOND
 
 
-def plan_steps(feet: dict[str, np.ndarray], length: float, step_time: float, steps: int, ratio: float, first_swing: str) -> list[Step]:
-    """The swings of the walk (module docstring), starting from sole positions ``feet`` [m]."""
+def advance_fraction(i: int, steps: int) -> float:
+    """Footprint advance of step ``i`` (0-based) of ``steps``, as a fraction of L."""
+    if i == steps - 1:
+        return 0.0
+    from_end = steps - 1 - i
+    ramp = RAMP_DOWN[-from_end] if from_end <= len(RAMP_DOWN) else 1.0
+    return min(0.5, ramp) if i == 0 else ramp
+
+
+def plan_steps(
+    feet: dict, length: float, step_time: float, steps: int, ratio: float, first_swing: str, t0: float
+) -> list[Step]:
+    """The swings of the walk, from sole positions ``feet`` [m] (3,) per side, first step at ``t0`` [s]."""
     current = {side: np.asarray(p, dtype=np.float64).copy() for side, p in feet.items()}
     other = {"left": "right", "right": "left"}
     plan, swing = [], first_swing
     for i in range(steps):
-        stance_x = current[other[swing]][0]
-        advance = 0.0 if i == steps - 1 else (0.5 * length if i in (0, steps - 2) else length)
         end = current[swing].copy()
-        end[0] = stance_x + advance
-        begin = STAND_BEFORE + i * step_time
+        end[0] = current[other[swing]][0] + length * advance_fraction(i, steps)
+        begin = t0 + i * step_time
         plan.append(Step(swing, begin + ratio * step_time, begin + step_time, current[swing], end))
         current[swing], swing = end, other[swing]
     return plan
 
 
 def minimum_jerk(s: np.ndarray) -> np.ndarray:
-    """μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ on s ∈ [0, 1]: 0 → 1 with zero rate and curvature at both ends."""
+    """μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ for s ∈ [0, 1]."""
     return s**3 * (10.0 + s * (-15.0 + 6.0 * s))
 
 
-def _transfer(t: np.ndarray, values: np.ndarray, t0: float, t1: float, a: np.ndarray, b: np.ndarray) -> None:
-    """Overwrite ``values`` (N, d) for t > t0 with a minimum-jerk move from a to b over [t0, t1]."""
+def _move(t: np.ndarray, values: np.ndarray, t0: float, t1: float, a: np.ndarray, b: np.ndarray) -> None:
+    """Overwrite ``values`` (N, d) for t > t0 [s]: minimum-jerk from ``a`` to ``b`` over [t0, t1], then ``b``."""
     s = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
-    later = t > t0
-    moving = later & (s < 1.0)
-    values[later] = b
+    moving = (t > t0) & (s < 1.0)
+    values[t > t0] = b
     values[moving] = a + (b - a) * minimum_jerk(s[moving])[:, None]
 
 
-def zmp_reference(t: np.ndarray, feet: dict[str, np.ndarray], plan: list[Step], step_time: float) -> np.ndarray:
-    """Reference ZMP [m], shape (N, 2): feet midpoint, stance soles, feet midpoint (module docstring)."""
-    point = 0.5 * (feet["left"][:2] + feet["right"][:2])
-    ref = np.tile(point, (len(t), 1))
+def zmp_reference(t: np.ndarray, feet: dict, plan: list[Step], step_time: float) -> np.ndarray:
+    """Reference ZMP [m], shape (N, 2), at times ``t`` [s] (module docstring)."""
     soles = {side: np.asarray(p[:2], dtype=np.float64) for side, p in feet.items()}
+    point = 0.5 * (soles["left"] + soles["right"])
+    ref = np.tile(point, (len(t), 1))
     for step in plan:
-        stance = "left" if step.side == "right" else "right"
-        begin = step.touchdown - step_time
-        _transfer(t, ref, begin, step.liftoff, point, soles[stance])
-        point, soles[step.side] = soles[stance], step.end[:2]
+        stance = soles["left" if step.side == "right" else "right"]
+        _move(t, ref, step.touchdown - step_time, step.liftoff, point, stance)
+        point, soles[step.side] = stance, step.end[:2]
     end = plan[-1].touchdown
-    _transfer(t, ref, end, end + step_time, point, 0.5 * (soles["left"] + soles["right"]))
+    _move(t, ref, end, end + step_time, point, 0.5 * (soles["left"] + soles["right"]))
     return ref
 
 
 def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: str, swing_height: float):
-    """Sole position [m] (N, 3) and contact flag (N,) of one foot (module docstring)."""
+    """Sole position [m] (N, 3) and contact flag (N,) of foot ``side`` at times ``t`` [s]."""
     position = np.tile(np.asarray(start, dtype=np.float64), (len(t), 1))
     contact = np.ones(len(t))
     for step in (s for s in plan if s.side == side):
-        _transfer(t, position, step.liftoff, step.touchdown, step.start, step.end)
+        _move(t, position, step.liftoff, step.touchdown, step.start, step.end)
         airborne = (t > step.liftoff) & (t < step.touchdown)
         s = (t[airborne] - step.liftoff) / (step.touchdown - step.liftoff)
         position[airborne, 2] = step.start[2] + swing_height * 64.0 * (s * (1.0 - s)) ** 3
         contact[airborne] = 0.0
     position[contact == 1.0, 2] = 0.0
     return position, contact
+
+
+def leg_extension(robot, columns: dict) -> float:
+    """Largest hip-pitch-to-ankle distance over thigh + shin, over samples and legs (upright, yaw 0)."""
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, robot.standard.q)
+    body, worst = robot.standard.body_position, 0.0
+    for side, prefix in FOOT_PREFIX.items():
+        leg = robot.legs[side]
+        hip, knee, ankle = (data.oMi[leg.joint_ids[leg.knee_index + d]].translation for d in (-1, 0, 1))
+        length = np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)
+        hip_in_body, ankle_in_sole = hip - body, ankle - robot.standard.feet[side]
+        hips = np.stack([columns[f"body_{a}"] for a in "xyz"], axis=1) + hip_in_body
+        ankles = np.stack([columns[f"{prefix}_{a}"] for a in "xyz"], axis=1) + ankle_in_sole
+        worst = max(worst, float(np.max(np.linalg.norm(hips - ankles, axis=1))) / length)
+    return worst
+
+
+def sampled_cart_zmp(x: np.ndarray, dt: float, com_height: float, g: float = GRAVITY) -> np.ndarray:
+    """Cart-table ZMP [m] of cart samples ``x`` [m] (N,) with ẍ by central differences, ends at rest."""
+    padded = np.concatenate([x[:1], x, x[-1:]])
+    return x - (com_height / g) * ((padded[2:] - 2.0 * x + padded[:-2]) / dt**2)
+
+
+def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, ratio: float,
+                 swing_height: float, first_swing: str, horizon: float) -> dict:
+    """The pattern's columns for speed [m/s] and step time T [s] (module docstring)."""
+    standard = robot.standard
+    com_height = float(standard.com[2])
+    feet = {side: np.asarray(standard.feet[side], dtype=np.float64) for side in FOOT_PREFIX}
+    plan = plan_steps(feet, speed * step_time, step_time, steps, ratio, first_swing, max(STAND_BEFORE, horizon))
+    settled = plan[-1].touchdown + step_time  # the ZMP reference is constant from here on
+    t = np.arange(int(round((settled + MAX_STAND_AFTER) / dt)) + 1) * dt
+    ref = zmp_reference(t, feet, plan, step_time)
+    cart_x, speed_x, acc_x, _ = preview_control(ref[:, 0], dt, com_height, GRAVITY, horizon)
+    cart_y, speed_y, acc_y, _ = preview_control(ref[:, 1], dt, com_height, GRAVITY, horizon)
+    still = (np.maximum(abs(speed_x), abs(speed_y)) <= REST_SPEED) & (t >= settled + STAND_AFTER - 1e-9)
+    still &= np.maximum(abs(acc_x), abs(acc_y)) <= REST_ACCELERATION
+    n = int(np.argmax(still)) + 1 if still.any() else len(t)
+    t, cart_x, cart_y = t[:n], cart_x[:n], cart_y[:n]
+    offset, zeros = standard.body_position - standard.com, np.zeros(len(t))
+    columns = {"t": t, **{f"zmp_{a}": sampled_cart_zmp(c, dt, com_height) for a, c in (("x", cart_x), ("y", cart_y))}}
+    poses = {"body": (cart_x + offset[0], cart_y + offset[1], np.full(len(t), standard.body_position[2]))}
+    contacts = {}
+    for side, prefix in FOOT_PREFIX.items():
+        position, contacts[f"{prefix}_contact"] = foot_trajectory(t, feet[side], plan, side, swing_height)
+        poses[prefix] = tuple(position.T)
+    for prefix, xyz in poses.items():
+        columns.update({f"{prefix}_{s}": v for s, v in zip(POSE_SUFFIXES, (*xyz, zeros, zeros, zeros))})
+    columns.update(contacts)
+    columns["fz"] = np.full(len(t), robot.mass * GRAVITY)
+    return columns
+
+
+def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_swing, horizon) -> tuple[float, dict]:
+    """Step time [s] and columns: ``step_time`` if given, else the cadence rule shortened to reach."""
+    if not (speed_kmh > 0 and steps >= 2 and dt > 0 and 0 < ratio < 1 and swing_height >= 0):
+        raise InputError(
+            "generate walk needs speed > 0, steps ≥ 2, dt > 0, 0 < double_support_ratio < 1, swing_height ≥ 0"
+        )
+    if first_swing not in FOOT_PREFIX:
+        raise InputError(f"first_swing must be 'left' or 'right', not {first_swing!r}")
+    if step_time is not None and not step_time > 0:
+        raise InputError(f"step_time must be positive, got {step_time!r}")
+    options, speed = (ratio, swing_height, first_swing, horizon), speed_kmh / 3.6
+    period = step_time or cadence_step_time(speed, float(robot.standard.com[2]))
+    while True:
+        columns = walk_columns(robot, speed, steps, dt, period, *options)
+        extension = leg_extension(robot, columns)
+        if extension <= REACH_LIMIT:
+            return period, columns
+        shorter = (round(period * STEP_TIME_PER_SECOND) - 1) / STEP_TIME_PER_SECOND
+        if step_time is not None or shorter < MIN_STEP_TIME - 1e-9:
+            raise InputError(
+                f"{speed_kmh:g} km/h with {period:.3g} s steps ({speed * period:.3f} m) stretches {robot.name}'s "
+                f"legs to {extension:.3f} of their length (at most {REACH_LIMIT}); walk slower"
+                + (" or use a shorter step_time" if step_time is not None else "")
+            )
+        period = shorter
 
 
 def generate_walk(
@@ -170,71 +235,31 @@ def generate_walk(
     first_swing: str = "right",
     horizon: float = HORIZON,
 ) -> GaitPattern:
-    """A straight walk along +x on the cart-table model, by preview control.
+    """A straight walk along +x on the cart-table model, by preview control (module docstring).
 
     Args:
         robot: The :class:`~gaitfix.robot.model.Robot`.
-        speed_kmh: Walking speed [km/h]; step length L = v T.
-        steps: Number of steps (swings), at least 2: a half step, ``steps − 2`` full
-            steps, and a last step that brings the feet together.
+        speed_kmh: Walking speed [km/h] of the full steps (L = v T).
+        steps: Number of swings, at least 2; the last brings the feet together.
         dt: Sample period [s].
-        step_time: Step period T [s]; None chooses it by the cadence rule.
+        step_time: Step time T [s]; None: the cadence rule within reach (:func:`choose_step_time`).
         double_support_ratio: Double support share of each step, in (0, 1).
         swing_height: Peak sole height of the swing foot [m].
-        first_swing: The foot that steps first.
+        first_swing: ``"left"`` or ``"right"``, the foot that steps first.
         horizon: Preview horizon [s].
 
     Returns:
-        The pattern (file contract columns plus ``fz`` = m g [N]), source
-        ``"generate walk <speed> km/h"``.
+        The pattern (contract columns plus ``fz`` = m g [N]), source ``"generate walk <v> km/h"``.
 
     Raises:
-        InputError: bad arguments, or a step longer than the legs reach.
+        InputError: bad arguments, or the legs cannot reach (with ``step_time``, or any T ≥ 0.15 s).
     """
-    speed = speed_kmh / 3.6
-    if not (speed > 0 and steps >= 2 and dt > 0 and 0 < double_support_ratio < 1 and swing_height >= 0):
-        raise InputError(
-            "generate walk needs speed > 0, steps ≥ 2, dt > 0, 0 < double_support_ratio < 1, swing_height ≥ 0"
-        )
-    if first_swing not in FOOT_PREFIX:
-        raise InputError(f"first_swing must be 'left' or 'right', not {first_swing!r}")
-    standard = robot.standard
-    com_height = float(standard.com[2])
-    longest = max_step_length(robot)
-    if step_time is None:
-        step_time = cadence_step_time(speed, com_height)
-        if speed * step_time > longest:
-            step_time = math.floor(longest / speed / STEP_TIME_RESOLUTION) * STEP_TIME_RESOLUTION
-        if step_time < MIN_STEP_TIME:
-            raise InputError(f"{speed_kmh:g} km/h is too fast for {robot.name}: steps would be shorter than {MIN_STEP_TIME} s")
-    elif not step_time > 0:
-        raise InputError(f"step_time must be positive, got {step_time!r}")
-    length = speed * step_time
-    if length > longest + 1e-12:
-        raise InputError(
-            f"step length {length:.3f} m ({speed_kmh:g} km/h × {step_time:g} s) exceeds {robot.name}'s reach of "
-            f"{longest:.3f} m; use a shorter step_time"
-        )
-
-    feet = {side: np.asarray(standard.feet[side], dtype=np.float64) for side in FOOT_PREFIX}
-    plan = plan_steps(feet, length, step_time, steps, double_support_ratio, first_swing)
-    duration = plan[-1].touchdown + step_time + STAND_AFTER
-    t = np.arange(int(round(duration / dt)) + 1) * dt
-    ref = zmp_reference(t, feet, plan, step_time)
-    cart_x, _, _, zmp_x = preview_control(ref[:, 0], dt, com_height, GRAVITY, horizon)
-    cart_y, _, _, zmp_y = preview_control(ref[:, 1], dt, com_height, GRAVITY, horizon)
-
-    offset = standard.body_position - standard.com
-    zeros = np.zeros(len(t))
-    columns = {"t": t, "zmp_x": zmp_x, "zmp_y": zmp_y}
-    body = (cart_x + offset[0], cart_y + offset[1], np.full(len(t), standard.body_position[2]), zeros, zeros, zeros)
-    columns.update({f"body_{s}": v for s, v in zip(POSE_SUFFIXES, body)})
-    contacts = {}
-    for side, prefix in FOOT_PREFIX.items():
-        position, contacts[prefix] = foot_trajectory(t, feet[side], plan, side, swing_height)
-        pose = (position[:, 0], position[:, 1], position[:, 2], zeros, zeros, zeros)
-        columns.update({f"{prefix}_{s}": v for s, v in zip(POSE_SUFFIXES, pose)})
-    for prefix in FOOT_PREFIX.values():
-        columns[f"{prefix}_contact"] = contacts[prefix]
-    columns["fz"] = np.full(len(t), robot.mass * GRAVITY)
+    options = (double_support_ratio, swing_height, first_swing, horizon)
+    _, columns = _search(robot, speed_kmh, steps, dt, step_time, *options)
     return GaitPattern.from_columns(columns, f"generate walk {float(speed_kmh)!r} km/h")
+
+
+def choose_step_time(robot, speed_kmh: float, steps: int, dt: float = 0.005, double_support_ratio: float = 0.2,
+                     swing_height: float = 0.04, first_swing: str = "right", horizon: float = HORIZON) -> float:
+    """The step time T [s] :func:`generate_walk` picks when not given one (same arguments)."""
+    return _search(robot, speed_kmh, steps, dt, None, double_support_ratio, swing_height, first_swing, horizon)[0]

@@ -18,7 +18,7 @@ from gaitfix import __version__
 from gaitfix.errors import InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.dynamics import Dynamics, evaluate
-from gaitfix.robot.support import margins, support_polygons
+from gaitfix.robot.support import check_soles_on_ground, margins, support_polygons
 
 DEFAULT_MIN_FORCE = 0.1
 """Fraction of the weight that ``F_z`` must exceed for a sample to be considered."""
@@ -160,6 +160,7 @@ def report(
     """
     if not 0.0 <= min_force < 1.0:
         raise InputError(f"--min-force {min_force!r} must be a fraction of the weight in [0, 1)")
+    check_soles_on_ground(robot, pattern)
     dynamics = dynamics or evaluate(robot, pattern)
     t = pattern.t
     fz = dynamics.force[:, 2]

@@ -12,6 +12,9 @@ import numpy as np
 
 from scipy.spatial.transform import Rotation
 
+from gaitfix.errors import PatternError
+from gaitfix.pattern import FOOT_PREFIX, MAX_SOLE_HEIGHT_IN_CONTACT
+
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Counter-clockwise convex hull of 2D points (Andrew's monotone chain), shape (M, 2)."""
@@ -57,6 +60,27 @@ def sole_corners_world(robot, pattern, side: str) -> np.ndarray:
     foot = pattern.foot(side)
     rotation = Rotation.from_euler("xyz", foot.rpy).as_matrix()  # R = Rz(yaw) Ry(pitch) Rx(roll)
     return foot.position[:, None, :] + np.einsum("nij,cj->nci", rotation, robot.legs[side].sole_corners)
+
+
+def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_HEIGHT_IN_CONTACT) -> None:
+    """Raise PatternError when a sole corner of a foot in contact is off the ground by more than ``tolerance`` [m].
+
+    The pattern itself checks the sole frame origin; this checks the whole
+    rectangle, which catches a foot tilted while it supports.
+    """
+    for side, prefix in FOOT_PREFIX.items():
+        height = np.max(np.abs(sole_corners_world(robot, pattern, side)[:, :, 2]), axis=1)
+        bad = np.flatnonzero(pattern.foot(side).contact & (height > tolerance))
+        if bad.size:
+            k = int(bad[0])
+            raise PatternError(
+                f"foot in contact but a corner of its sole is {height[k] * 1e3:.1f} mm off the ground "
+                f"(at most {tolerance * 1e3:g} mm; is the foot tilted?)",
+                pattern.source,
+                k + 1,
+                f"{prefix}_pitch",
+                float(pattern.t[k]),
+            )
 
 
 def support_polygons(robot, pattern) -> list[np.ndarray | None]:

@@ -1,0 +1,202 @@
+"""The cart-table walk generator (gaitfix.generate.walk) on biped130."""
+
+import numpy as np
+import pytest
+
+from gaitfix.errors import InputError
+from gaitfix.generate import choose_step_time, generate_walk
+from gaitfix.generate.preview import GRAVITY
+from gaitfix.generate.walk import REACH_LIMIT, advance_fraction, cadence_step_time, leg_extension
+from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES
+from gaitfix.robot.trajectory import joint_trajectory
+
+CASES = [(4.0, 12), (2.0, 10)]  # (speed [km/h], steps)
+COLUMNS = (
+    ["t", "zmp_x", "zmp_y"]
+    + [f"{p}_{s}" for p in ("body", "lfoot", "rfoot") for s in POSE_SUFFIXES]
+    + ["lfoot_contact", "rfoot_contact", "fz"]
+)
+
+
+@pytest.fixture(scope="module", params=CASES, ids=lambda c: f"{c[0]:g}kmh-{c[1]}steps")
+def walk(request, biped130):
+    speed, steps = request.param
+    return speed, steps, generate_walk(biped130, speed, steps)
+
+
+def contacts(pattern) -> np.ndarray:
+    """Contact flags, shape (N, 2): left, right."""
+    return pattern.stack("lfoot_contact", "rfoot_contact")
+
+
+def touchdowns(pattern) -> np.ndarray:
+    """Sample indices where a foot comes into contact, in time order."""
+    flags = contacts(pattern)
+    return np.sort(np.concatenate([np.flatnonzero(np.diff(flags[:, i]) > 0) + 1 for i in range(2)]))
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """z of the cross product of 2D vectors (…, 2)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise hull of 2D points (monotone chain)."""
+    pts = sorted(map(tuple, points))
+
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and cross(np.subtract(out[-1], out[-2]), np.subtract(p, out[-2])) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    return np.array(half(pts) + half(pts[::-1]))
+
+
+def inside_convex(point: np.ndarray, polygon: np.ndarray, tolerance: float = 1e-9) -> bool:
+    """Whether ``point`` lies in the counter-clockwise convex ``polygon`` (edges included)."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    rel = point - polygon
+    return bool(np.all(cross(edges, rel) >= -tolerance))
+
+
+def test_columns_time_and_source(walk, biped130):
+    speed, steps, pattern = walk
+    assert list(pattern.columns) == COLUMNS
+    assert pattern.source == f"generate walk {speed!r} km/h"
+    assert np.array_equal(pattern.t, np.arange(len(pattern)) * 0.005)
+    assert np.all(pattern.columns["fz"] == biped130.mass * GRAVITY)
+    for prefix in FOOT_PREFIX.values():
+        for s in ("roll", "pitch", "yaw"):
+            assert np.all(pattern.columns[f"{prefix}_{s}"] == 0.0)
+    for s in ("roll", "pitch", "yaw"):
+        assert np.all(pattern.columns[f"body_{s}"] == 0.0)
+    assert np.all(pattern.columns["body_z"] == biped130.standard.body_position[2])
+
+
+def test_starts_and_ends_at_rest_in_double_support(walk, biped130):
+    _, _, pattern = walk
+    k = int(round(0.5 / pattern.dt))
+    velocity = np.gradient(pattern.body_position[:, :2], pattern.dt, axis=0)
+    assert np.abs(velocity[: k + 1]).max() < 5e-3  # [m/s]
+    assert np.abs(velocity[-k - 1 :]).max() < 5e-3
+    assert np.abs(velocity[-1]).max() < 2e-6  # at rest where method.md pads the end at rest
+    flags = contacts(pattern)
+    assert np.all(flags[: k + 1] == 1.0) and np.all(flags[-k - 1 :] == 1.0)
+    for side in FOOT_PREFIX:
+        assert np.array_equal(pattern.foot(side).position[0], biped130.standard.feet[side])
+    left, right = pattern.foot("left").position[-1], pattern.foot("right").position[-1]
+    assert left[0] == right[0]  # side by side
+    standard = biped130.standard
+    midpoint = 0.5 * (standard.feet["left"] + standard.feet["right"])
+    expected = [*(midpoint + standard.body_position - standard.com)[:2], standard.body_position[2]]
+    assert np.allclose(pattern.body_position[0], expected, atol=1e-12)  # the standard CoM over the feet's midpoint
+
+
+def test_contacts_and_foot_heights(walk):
+    _, _, pattern = walk
+    flags = contacts(pattern)
+    assert set(np.unique(flags)) <= {0.0, 1.0}
+    assert np.all(flags.max(axis=1) == 1.0)  # never in flight
+    for side in FOOT_PREFIX:
+        foot = pattern.foot(side)
+        assert np.all(foot.position[:, 2] >= 0.0)
+        assert np.all(foot.position[foot.contact, 2] == 0.0)
+        assert foot.position[:, 2].max() == pytest.approx(0.04, abs=2e-3)
+        # in contact the foot does not slide
+        held = foot.contact[1:] & foot.contact[:-1]
+        assert np.all(np.diff(foot.position, axis=0)[held] == 0.0)
+
+
+def body_speed(pattern, a: int, b: int) -> float:
+    """Average forward body speed [m/s] from sample a to sample b."""
+    return (pattern.body_position[b, 0] - pattern.body_position[a, 0]) / (pattern.t[b] - pattern.t[a])
+
+
+def test_step_count_and_speed(walk, biped130):
+    speed, steps, pattern = walk
+    down = touchdowns(pattern)
+    assert len(down) == steps
+    # Walking phase: the full-length steps but the first and last of them (the body still
+    # speeds up after the half first step and already slows down for the ramp to the stop).
+    full = [i for i in range(steps) if advance_fraction(i, steps) == 1.0]
+    assert body_speed(pattern, down[full[0]], down[full[-1] - 1]) == pytest.approx(speed / 3.6, rel=0.10)
+    front = np.maximum(pattern.foot("left").position[down, 0], pattern.foot("right").position[down, 0])
+    assert np.all(np.diff(front) >= 0.0)
+    length = speed / 3.6 * choose_step_time(biped130, speed, steps)
+    assert front[-1] == pytest.approx(length * (steps - 3), rel=1e-9)  # ½ + (steps − 5) + ¾ + ½ + ¼
+
+
+def test_long_walk_reaches_the_requested_speed(biped130):
+    pattern = generate_walk(biped130, 4.0, 24)
+    down = touchdowns(pattern)
+    assert body_speed(pattern, down[9], down[13]) == pytest.approx(4.0 / 3.6, rel=0.01)
+
+
+def test_legs_reach_by_ik(walk, biped130):
+    _, _, pattern = walk
+    assert leg_extension(biped130, pattern.columns) <= REACH_LIMIT
+    q = joint_trajectory(biped130, pattern)
+    assert q.shape == (len(pattern), biped130.model.nq) and np.all(np.isfinite(q))
+
+
+def test_desired_zmp_inside_support_polygon(walk, biped130):
+    _, _, pattern = walk
+    corners = {side: biped130.legs[side].sole_corners[:, :2] for side in FOOT_PREFIX}
+    feet = {side: pattern.foot(side) for side in FOOT_PREFIX}
+    zmp = pattern.zmp[:, :2]
+    outside = []
+    for k in range(len(pattern)):
+        points = [feet[s].position[k, :2] + corners[s] for s in FOOT_PREFIX if feet[s].contact[k]]
+        if not inside_convex(zmp[k], convex_hull(np.vstack(points))):
+            outside.append(k)
+    assert outside == []
+
+
+def test_desired_zmp_is_the_cart_table_zmp(walk, biped130):
+    """With ẍ by central differences, ends padded at rest (method.md, "Derivatives")."""
+    _, _, pattern = walk
+    standard = biped130.standard
+    cart = pattern.body_position[:, :2] - (standard.body_position - standard.com)[:2]
+    padded = np.vstack([cart[:1], cart, cart[-1:]])
+    acceleration = (padded[2:] - 2.0 * padded[1:-1] + padded[:-2]) / pattern.dt**2
+    zmp = cart - standard.com[2] / GRAVITY * acceleration
+    assert np.abs(zmp - pattern.zmp[:, :2]).max() < 1e-9
+
+
+def test_deterministic(biped130):
+    first, second = generate_walk(biped130, 3.0, 6), generate_walk(biped130, 3.0, 6)
+    assert list(first.columns) == list(second.columns)
+    for name in first.columns:
+        assert np.array_equal(first.columns[name], second.columns[name]), name
+
+
+def test_cadence_rule_and_reach_limit(biped130, tmp_path):
+    z_c = float(biped130.standard.com[2])  # 0.682 m
+    assert cadence_step_time(4.0 / 3.6, z_c) == 0.30  # L = 0.333 m
+    assert cadence_step_time(2.0 / 3.6, z_c) == 0.39
+    assert choose_step_time(biped130, 4.0, 12) == 0.30
+    assert choose_step_time(biped130, 2.0, 10) == 0.39
+    # Standing taller, biped130 cannot reach 0.333 m steps: the step time shrinks.
+    from robots import copy_biped130
+
+    config = copy_biped130(tmp_path)
+    config.write_text(config.read_text().replace("body_height = 0.62", "body_height = 0.675"))
+    from gaitfix.robot import load_robot
+
+    assert choose_step_time(load_robot(config), 4.0, 12) < cadence_step_time(4.0 / 3.6, 0.731)
+
+
+def test_given_step_time_and_bad_arguments(biped130):
+    pattern = generate_walk(biped130, 2.0, 4, step_time=0.5, double_support_ratio=0.3, first_swing="left")
+    down = touchdowns(pattern)
+    assert pattern.t[down[1]] - pattern.t[down[0]] == pytest.approx(0.5)
+    assert pattern.foot("right").contact[down[0] - 5] and not pattern.foot("left").contact[down[0] - 5]
+    with pytest.raises(InputError, match="reach|stretches"):
+        generate_walk(biped130, 4.0, 12, step_time=0.5)
+    bad = ({"speed_kmh": 0.0, "steps": 4}, {"speed_kmh": 2.0, "steps": 1}, {"speed_kmh": 2.0, "steps": 4, "first_swing": "up"})
+    for kwargs in bad:
+        with pytest.raises(InputError):
+            generate_walk(biped130, **kwargs)
