@@ -43,6 +43,52 @@ class LegConfig:
 
 
 @dataclass(frozen=True)
+class PlaneOverrides:
+    """Compensation-model parameters the config sets for one plane (None: identified from the URDF).
+
+    Attributes:
+        m_p: Inverted pendulum mass [kg].
+        h: Inverted pendulum height [m].
+        I: Flywheel inertia [kg·m²].
+        C: Body shift per unit flywheel inclination [m/rad].
+    """
+
+    m_p: float | None = None
+    h: float | None = None
+    I: float | None = None  # noqa: E741 (the paper's name)
+    C: float | None = None
+
+
+@dataclass(frozen=True)
+class CompensationConfig:
+    """The ``[compensation]`` section: limits, stabiliser gains, divergence bounds.
+
+    Attributes:
+        margin: The support polygon is shrunk by this [m] for the moment limits.
+        friction_margin: The friction limit is ``(1 − friction_margin) μ F_z``.
+        pendulum_frequency: Closed-loop natural frequency of the pendulum stabiliser [rad/s].
+        pendulum_damping: Its damping ratio.
+        flywheel_frequency: Closed-loop natural frequency of the flywheel stabiliser [rad/s].
+        flywheel_damping: Its damping ratio.
+        max_pendulum: Divergence bound on a pendulum's displacement [m].
+        max_flywheel: Divergence bound on a flywheel's inclination [rad].
+        sagittal: Parameter overrides for the sagittal plane.
+        lateral: Parameter overrides for the lateral plane.
+    """
+
+    margin: float = 0.005
+    friction_margin: float = 0.02
+    pendulum_frequency: float = 3.0
+    pendulum_damping: float = 1.0
+    flywheel_frequency: float = 3.0
+    flywheel_damping: float = 1.0
+    max_pendulum: float = 0.15
+    max_flywheel: float = 0.35
+    sagittal: PlaneOverrides = PlaneOverrides()
+    lateral: PlaneOverrides = PlaneOverrides()
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     """A parsed robot config.
 
@@ -57,6 +103,7 @@ class RobotConfig:
         posture: Nominal angles of non-leg joints [rad].
         body_height: Standard posture root height [m], or None for the default.
         foot_spacing: Standard posture sole spacing [m], or None for the default.
+        compensation: The ``[compensation]`` section.
     """
 
     source: Path
@@ -69,6 +116,7 @@ class RobotConfig:
     posture: dict[str, float] = field(default_factory=dict)
     body_height: float | None = None
     foot_spacing: float | None = None
+    compensation: CompensationConfig = CompensationConfig()
 
 
 def _check_schema(raw: dict, source: str) -> None:
@@ -153,6 +201,7 @@ def load_config(path: str | os.PathLike) -> RobotConfig:
         posture={k: float(v) for k, v in raw.get("posture", {}).items()},
         body_height=standard.get("body_height"),
         foot_spacing=standard.get("foot_spacing"),
+        compensation=_compensation(raw.get("compensation", {})),
     )
 
 
@@ -165,3 +214,9 @@ def _leg(raw: dict) -> LegConfig:
         sole_rpy=tuple(float(v) for v in raw.get("sole_rpy", (0.0, 0.0, 0.0))),
         sole_rect=tuple(float(v) for v in raw["sole_rect"]),
     )
+
+
+def _compensation(raw: dict) -> CompensationConfig:
+    planes = {plane: PlaneOverrides(**raw.get(plane, {})) for plane in ("sagittal", "lateral")}
+    scalars = {k: float(v) for k, v in raw.items() if k not in planes}
+    return CompensationConfig(**scalars, **planes)
