@@ -52,6 +52,12 @@ class Report:
         return self.summary["zmp_error"]["max_mm"]
 
 
+def _pattern_name(source: str) -> str:
+    """A file's base name, or an in-memory pattern's source as it is."""
+    path = Path(source)
+    return path.name if path.suffix.lower() in (".csv", ".mcap") else source
+
+
 def _mm(value: float) -> float:
     return round(float(value) * 1e3, 4)
 
@@ -172,7 +178,7 @@ def report(
     tc = t[considered]
     summary = {
         "gaitfix_version": __version__,
-        "pattern": Path(pattern.source).name,
+        "pattern": _pattern_name(pattern.source),
         "robot": robot.name,
         "samples": len(pattern),
         "duration_s": round(pattern.duration, 9),
