@@ -372,3 +372,14 @@ def test_cli_generate_and_report(case, tmp_path):
     assert summary["pattern"] == pattern_path.name
     assert summary["zmp_error"] == case.report.summary["zmp_error"]
     assert summary["support"]["desired_outside"] == 0
+
+
+def test_reach_check_uses_a_hip_centre_fixed_in_the_body(case):
+    """G1's hip is pitch-roll-yaw: the yaw joint sits mid-thigh, yet 0.25 m steps are reachable."""
+    import gaitfix
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    if case.name != "g1":
+        pytest.skip("the pitch-roll-yaw hip is G1's")
+    pattern = gaitfix.generate_walk(case.robot, speed_kmh=3.0, steps=8, step_time=0.3)
+    joint_trajectory(case.robot, pattern)  # every sample reachable by IK

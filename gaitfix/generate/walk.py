@@ -48,6 +48,7 @@ import pinocchio as pin
 from gaitfix.errors import InputError
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+from gaitfix.robot.model import joint_axis
 
 STAND_BEFORE = 1.0  # [s] shortest standing before the first step (at least the horizon)
 STAND_AFTER = 1.5  # [s] shortest standing after the ZMP reference is back at the midpoint
@@ -145,14 +146,35 @@ def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: st
     return position, contact
 
 
+def hip_centre(robot, leg, data) -> np.ndarray:
+    """World position [m] of the leg's hip centre, a point fixed in the body while the hip joints turn.
+
+    It is the origin of the last joint before the knee that lies on the axes
+    of all the joints before it (hip pitch for a yaw-roll-pitch hip, the
+    first joint for a pitch-roll-yaw hip); ``data`` holds the forward kinematics.
+    """
+    ids = leg.joint_ids
+    for j in range(leg.knee_index - 1, 0, -1):
+        origin = data.oMi[ids[j]].translation
+        on_axes = True
+        for i in range(j):
+            axis = data.oMi[ids[i]].rotation @ joint_axis(robot.model, ids[i])
+            offset = origin - data.oMi[ids[i]].translation
+            on_axes &= bool(np.linalg.norm(np.cross(offset, axis)) < 1e-6)
+        if on_axes:
+            return origin.copy()
+    return data.oMi[ids[0]].translation.copy()
+
+
 def leg_extension(robot, columns: dict) -> float:
-    """Largest hip-pitch-to-ankle distance over thigh + shin, over samples and legs (upright, yaw 0)."""
+    """Largest hip-centre-to-ankle distance over thigh + shin, over samples and legs (upright, yaw 0)."""
     data = robot.model.createData()
     pin.forwardKinematics(robot.model, data, robot.standard.q)
     body, worst = robot.standard.body_position, 0.0
     for side, prefix in FOOT_PREFIX.items():
         leg = robot.legs[side]
-        hip, knee, ankle = (data.oMi[leg.joint_ids[leg.knee_index + d]].translation for d in (-1, 0, 1))
+        hip = hip_centre(robot, leg, data)
+        knee, ankle = (data.oMi[leg.joint_ids[leg.knee_index + d]].translation for d in (0, 1))
         length = np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)
         hip_in_body, ankle_in_sole = hip - body, ankle - robot.standard.feet[side]
         hips = np.stack([columns[f"body_{a}"] for a in "xyz"], axis=1) + hip_in_body

@@ -192,7 +192,7 @@ class Robot:
         origins = [data.oMi[j].translation for j in ids]
 
         def lateral(j: int) -> float:
-            axis = data.oMi[j].rotation @ _joint_axis(self.model, j)
+            axis = data.oMi[j].rotation @ joint_axis(self.model, j)
             return abs(axis[1])
 
         candidates = [i for i in range(1, 5) if lateral(ids[i]) > 0.7] or [max(range(1, 5), key=lambda i: lateral(ids[i]))]
@@ -249,7 +249,7 @@ class Robot:
         return data.oMi[self.legs[side].joint_ids[0]].translation.copy()
 
 
-def _joint_axis(model: pin.Model, joint_id: int) -> np.ndarray:
+def joint_axis(model: pin.Model, joint_id: int) -> np.ndarray:
     """Unit motion axis of a 1-DoF revolute or prismatic joint in its own frame, shape (3,)."""
     data = model.createData()
     q = pin.neutral(model)
