@@ -142,6 +142,21 @@ def convert(source, target):
     write_pattern(read_pattern(source), target)
 
 
+@cli.command()
+@robot_option
+def identify(robot_path):
+    """Print the compensation models' parameters (pendulum and flywheel, per plane).
+
+    Identified from the URDF at the standard posture unless the robot
+    config's [compensation.sagittal] / [compensation.lateral] sets them.
+    """
+    from gaitfix.compensation.identify import format_models
+    from gaitfix.compensation.identify import identify as identify_models
+    from gaitfix.robot import load_robot
+
+    click.echo(format_models(identify_models(load_robot(robot_path))))
+
+
 def main() -> None:
     """Console-script entry point."""
     sys.exit(cli.main(prog_name="gaitfix"))

@@ -196,6 +196,14 @@ class GaitPattern:
         return {name[2:]: v for name, v in self.columns.items() if name.startswith("q_")}
 
     # -- derived patterns -------------------------------------------------
+    def padded(self, seconds: float) -> "GaitPattern":
+        """This pattern followed by ``seconds`` [s] of rest: copies of the last sample, time running on."""
+        extra = int(round(seconds / self.dt))
+        steps = np.arange(1, extra + 1)
+        columns = {name: np.concatenate([v, np.full(extra, v[-1])]) for name, v in self.columns.items()}
+        columns["t"] = np.concatenate([self.t, self.t[-1] + steps * self.dt])
+        return GaitPattern.from_columns(columns, self.source)
+
     def with_columns(self, **updates: np.ndarray) -> "GaitPattern":
         """A new, validated pattern with columns replaced or appended (in call order)."""
         merged = dict(self.columns)

@@ -20,7 +20,7 @@ with ``pin.difference``, ``c`` and ``L_c`` come from
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -63,6 +63,11 @@ class Dynamics:
     def weight(self) -> float:
         """m g [N]."""
         return self.mass * GRAVITY
+
+    def about(self, point: np.ndarray) -> "Dynamics":
+        """The same dynamics with the moment and the ZMP error taken about other desired ZMPs ``point`` (N, 3) [m]."""
+        moment = moment_about(self.com, self.force, self.angular_momentum_rate, point)
+        return replace(self, moment=moment, zmp_error=equivalent_zmp_error(self.force, moment))
 
 
 def pad_at_rest(values: np.ndarray, pad: int = PAD) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""Dynamics error compensation (Takenaka 2009): models, limiter, FF, FB."""

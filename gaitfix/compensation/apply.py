@@ -1,0 +1,95 @@
+"""Turn compensation-model motion into a modified gait pattern (Takenaka 2009, Fig. 8).
+
+The modified body is the input's plus, per plane in the heading frame, the
+pendulum displacement and the flywheel's CoM-neutral inclination:
+
+    x_body += x_p + C θ_w,      θ_body += θ_w   (sagittal: pitch; lateral: −roll)
+
+The inclination is about the heading frame's axes:
+``R_body' = Rz(ψ) Ry(θ_s) Rx(−θ_l) Rz(−ψ) R_body``. The desired ZMP becomes
+the modified one, ``p' = p − M_mdfd / F_z`` per plane, with ``F_z`` the
+modified pattern's own detailed-model vertical force; the input's is kept in
+``zmp0_x, zmp0_y``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from gaitfix.compensation.planes import heading_to_world, planes_to_moments, zmp_shift_of
+from gaitfix.pattern import GaitPattern
+from gaitfix.robot.dynamics import Dynamics, evaluate
+
+
+@dataclass(frozen=True)
+class Modification:
+    """Compensation motion over a pattern; plane arrays (N, 2), columns sagittal, lateral.
+
+    Attributes:
+        pendulum: Total pendulum displacement [m].
+        flywheel: Total flywheel inclination [rad].
+        moment: Declared moment M_mdfd about the input's desired ZMP [N·m].
+        force: Declared horizontal force F_mdfd [N].
+    """
+
+    pendulum: np.ndarray
+    flywheel: np.ndarray
+    moment: np.ndarray
+    force: np.ndarray
+
+
+def modified_body(pattern: GaitPattern, modification: Modification, models) -> dict[str, np.ndarray]:
+    """Body columns of the modified pattern (``body_x`` … ``body_yaw``)."""
+    yaw = pattern.body_rpy[:, 2]
+    shift = modification.pendulum + modification.flywheel * np.array([models.sagittal.C, models.lateral.C])
+    position = pattern.body_position.copy()
+    position[:, :2] += heading_to_world(shift, yaw)
+    heading = Rotation.from_euler("z", yaw[:, None])
+    incline = Rotation.from_euler("xyz", np.stack([-modification.flywheel[:, 1], modification.flywheel[:, 0],
+                                                   np.zeros(len(yaw))], axis=1))
+    rotation = heading * incline * heading.inv() * Rotation.from_euler("xyz", pattern.body_rpy)
+    rpy = rotation.as_euler("xyz")
+    rpy[:, 2] = yaw + np.angle(np.exp(1j * (rpy[:, 2] - yaw)))  # keep the input's yaw unwrapped
+    names = [f"body_{a}" for a in ("x", "y", "z", "roll", "pitch", "yaw")]
+    return dict(zip(names, np.concatenate([position, rpy], axis=1).T))
+
+
+def apply_modification(robot, pattern: GaitPattern, modification: Modification, models) -> tuple[GaitPattern, Dynamics]:
+    """The modified pattern and its detailed-model dynamics (about its own, modified, desired ZMP).
+
+    Args:
+        robot: The robot.
+        pattern: The input pattern (its desired ZMP is the one moments are about).
+        modification: Total compensation motion and declared moment and force.
+        models: The compensation models (for C).
+    """
+    yaw = pattern.body_rpy[:, 2]
+    body = pattern.with_columns(**modified_body(pattern, modification, models))
+    dynamics = evaluate(robot, body)
+    fz = dynamics.force[:, 2]
+    zmp0 = pattern.zmp
+    shift = zmp_shift_of(modification.moment, np.where(fz > 0, fz, np.inf))
+    zmp = zmp0.copy()
+    zmp[:, :2] += heading_to_world(shift, yaw)
+    moment = planes_to_moments(modification.moment, yaw)
+    force = heading_to_world(modification.force, yaw)
+    pendulum = heading_to_world(modification.pendulum, yaw)
+    columns = {
+        "zmp_x": zmp[:, 0],
+        "zmp_y": zmp[:, 1],
+        "zmp0_x": zmp0[:, 0],
+        "zmp0_y": zmp0[:, 1],
+        "mdfd_mx": moment[:, 0],
+        "mdfd_my": moment[:, 1],
+        "mdfd_fx": force[:, 0],
+        "mdfd_fy": force[:, 1],
+        "pend_x": pendulum[:, 0],
+        "pend_y": pendulum[:, 1],
+        "wheel_pitch": modification.flywheel[:, 0],
+        "wheel_roll": -modification.flywheel[:, 1],
+    }
+    modified = body.with_columns(**columns)
+    return modified, dynamics.about(modified.zmp)

@@ -1,0 +1,187 @@
+"""The compensation loop: FF-1, FF-2, FF-3 of Takenaka 2009 (Sec. IV A–C), run per sample.
+
+One planar algorithm, run for the sagittal and the lateral plane (their
+limits are coupled per sample, :mod:`gaitfix.compensation.limits`). At
+sample k, with the pendulum at x (rate ẋ) and the flywheel at θ (rate θ̇):
+
+    M_pend_stab  = PD(x, ẋ),  M_wheel_stab = PD(θ, θ̇)             (stabilisers)
+    F_bias       = F_full + (m_p g x − M_err) / h                  (Eq. 6, current sample: exact offline)
+    F_unltd      = M_pend_stab / h + F_bias                          (Eq. 7)
+    M_unltd      = M_base + M_pend_stab + M_wheel_stab               (Fig. 9)
+    FF-1: nothing limited;  FF-2: F clamped (Eq. 8), no flywheel;
+    FF-3: (F, M) moved into the limits' rectangle along slope h (Fig. 10)
+    M_pend_stab_ltd  = h (F_ltd − F_bias)                            (Eq. 8)
+    M_wheel_stab_ltd = M_ltd − M_base − M_pend_stab_ltd              (Eq. 14)
+    M_pend  = −M_err + M_pend_stab_ltd,  M_wheel = M_wheel_stab_ltd   (Eq. 9, 10)
+    M_mdfd  = M_base + M_pend_stab_ltd + M_wheel_stab_ltd             (Eq. 13),  F_mdfd = F_ltd
+
+``M_err`` is the moment the models must cancel and ``M_base`` the moment the
+pattern already declares: FF runs with ``M_err = M_full``, ``M_base = 0``;
+FB (:mod:`gaitfix.compensation.feedback`) with the residual of the
+FF-modified pattern and its ``M_mdfd``. ``F_bias`` uses the current
+sample's ``F_full`` and ``M_full`` (the paper's real-time loop had only the
+previous one's).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitfix.compensation.limiter import limit_force, limit_force_moment
+from gaitfix.compensation.limits import chord, clamp_into, friction_boxes
+from gaitfix.compensation.models import PlaneState, Stabilizer, pendulum_acceleration
+from gaitfix.compensation.planes import PLANES
+from gaitfix.errors import DivergenceError
+
+VARIANTS = ("ff1", "ff2", "ff3")
+
+
+@dataclass(frozen=True)
+class LoopInputs:
+    """Per-sample inputs of the loop; plane arrays are (N, 2), columns sagittal and lateral.
+
+    Attributes:
+        t: Time [s], shape (N,).
+        fz: Detailed-model vertical force [N], shape (N,).
+        force: Detailed-model horizontal force, heading frame [N].
+        moment_error: Moment the models must cancel [N·m].
+        moment_base: Moment the pattern already declares [N·m].
+        zmp: The desired ZMP the moments are about, heading frame [m].
+        polygons: Per sample the shrunk support polygon in the heading frame (M, 2), or None in flight.
+        mass: Total mass [kg].
+        friction: Friction coefficient used for the limits (margin applied).
+    """
+
+    t: np.ndarray
+    fz: np.ndarray
+    force: np.ndarray
+    moment_error: np.ndarray
+    moment_base: np.ndarray
+    zmp: np.ndarray
+    polygons: list
+    mass: float
+    friction: float
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """What the loop produced, per sample; plane arrays (N, 2).
+
+    Attributes:
+        pendulum: Pendulum displacement x_p [m].
+        flywheel: Flywheel inclination θ_w [rad].
+        moment: Declared moment M_mdfd about the desired ZMP [N·m].
+        force: Declared horizontal force F_mdfd [N].
+        final_rates: Pendulum rates [m/s] and flywheel rates [rad/s] at the last sample, shape (2, 2).
+    """
+
+    pendulum: np.ndarray
+    flywheel: np.ndarray
+    moment: np.ndarray
+    force: np.ndarray
+    final_rates: np.ndarray
+
+
+def _moment_interval(fz: float, point: float, span: tuple[float, float]) -> tuple[float, float]:
+    """Moments keeping ``p − M / F_z`` in ``span`` (heading coordinate ``point`` of p)."""
+    low, high = span
+    return (point - high) * fz, (point - low) * fz
+
+
+def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: str = "ff") -> LoopResult:
+    """Run the compensation loop over all samples (module docstring).
+
+    Args:
+        inputs: The per-sample inputs.
+        models: :class:`~gaitfix.compensation.identify.CompensationModels`.
+        config: :class:`~gaitfix.robot.config.CompensationConfig` (gains, bounds).
+        variant: ``"ff1"``, ``"ff2"`` or ``"ff3"``.
+        stage: Stage name for error messages.
+
+    Raises:
+        DivergenceError: a state beyond its bound (``max_pendulum``, ``max_flywheel``).
+    """
+    if variant not in VARIANTS:
+        raise ValueError(f"variant {variant!r}; valid: {', '.join(VARIANTS)}")
+    n = len(inputs.t)
+    dt = float((inputs.t[-1] - inputs.t[0]) / (n - 1))
+    planes = [models.plane(name) for name in PLANES]
+    pendulum_stabilizer = Stabilizer(config.pendulum_frequency, config.pendulum_damping)
+    flywheel_stabilizer = Stabilizer(config.flywheel_frequency, config.flywheel_damping)
+    pendulums, flywheels = [PlaneState(), PlaneState()], [PlaneState(), PlaneState()]
+    out_pendulum, out_flywheel = np.zeros((n, 2)), np.zeros((n, 2))
+    out_moment, out_force = np.zeros((n, 2)), np.zeros((n, 2))
+    use_flywheel = variant == "ff3"
+    error, base, force, zmp = (a.tolist() for a in (inputs.moment_error, inputs.moment_base, inputs.force, inputs.zmp))
+    fzs = inputs.fz.tolist()
+
+    for k in range(n):
+        fz = fzs[k]
+        g = max(fz / inputs.mass, 0.0)
+        polygon = inputs.polygons[k]
+        supported = polygon is not None and fz > 0.0
+        bias, f_unltd, m_unltd, p_stab = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        for j, model in enumerate(planes):
+            x, w = pendulums[j], flywheels[j]
+            out_pendulum[k, j], out_flywheel[k, j] = x.current, w.current
+            p_stab[j] = pendulum_stabilizer.pendulum_moment(x.current, x.rate(dt), model.m_p, model.h, g)
+            w_stab = flywheel_stabilizer.flywheel_moment(w.current, w.rate(dt), model.I) if use_flywheel else 0.0
+            bias[j] = force[k][j] + (model.m_p * g * x.current - error[k][j]) / model.h
+            f_unltd[j] = p_stab[j] / model.h + bias[j]
+            m_unltd[j] = base[k][j] + p_stab[j] + w_stab
+
+        f_ltd, m_ltd = list(f_unltd), list(m_unltd)
+        if variant != "ff1":
+            half = friction_boxes(f_unltd[0], f_unltd[1], inputs.friction * fz) if supported else (0.0, 0.0)
+            if variant == "ff2":
+                f_ltd = [limit_force(f_unltd[j], -half[j], half[j]) for j in range(2)]
+                m_ltd = [base[k][j] + planes[j].h * (f_ltd[j] - bias[j]) for j in range(2)]
+            else:
+                f_ltd, m_ltd = _limit_both(f_unltd, m_unltd, half, planes, fz, zmp[k], polygon, supported)
+
+        for j, model in enumerate(planes):
+            p_stab_ltd = model.h * (f_ltd[j] - bias[j])
+            w_stab_ltd = m_ltd[j] - base[k][j] - p_stab_ltd if use_flywheel else 0.0
+            out_moment[k, j] = base[k][j] + p_stab_ltd + w_stab_ltd
+            out_force[k, j] = f_ltd[j]
+            x, w = pendulums[j], flywheels[j]
+            x.advance(pendulum_acceleration(x.current, -error[k][j] + p_stab_ltd, model.m_p, model.h, g), dt)
+            w.advance(w_stab_ltd / model.I, dt)
+            _guard(x.current, config.max_pendulum, inputs.t[k], stage, f"{PLANES[j]} pendulum displacement", "m",
+                   "max_pendulum")
+            _guard(w.current, config.max_flywheel, inputs.t[k], stage, f"{PLANES[j]} flywheel inclination", "rad",
+                   "max_flywheel")
+
+    rates = np.array([[p.rate(dt) for p in pendulums], [w.rate(dt) for w in flywheels]])
+    return LoopResult(out_pendulum, out_flywheel, out_moment, out_force, rates)
+
+
+def _limit_both(f_unltd, m_unltd, half, planes, fz, zmp, polygon, supported):
+    """FF-3's limiter for both planes: sagittal first, then lateral on the chord through its result."""
+    if not supported:
+        return [0.0, 0.0], [0.0, 0.0]
+    # Sagittal: chord along heading x through the lateral coordinate asked for.
+    asked_lateral = clamp_into(polygon, 1, zmp[1] - m_unltd[1] / fz)
+    span = chord(polygon, 0, asked_lateral) or (zmp[0], zmp[0])
+    m_lo, m_hi = _moment_interval(fz, zmp[0], span)
+    f_s, m_s = limit_force_moment(f_unltd[0], m_unltd[0], planes[0].h, -half[0], half[0], m_lo, m_hi)
+    # Lateral: chord along heading y through the sagittal coordinate just chosen.
+    sagittal = clamp_into(polygon, 0, zmp[0] - m_s / fz)
+    span = chord(polygon, 1, sagittal) or (zmp[1], zmp[1])
+    m_lo, m_hi = _moment_interval(fz, zmp[1], span)
+    f_l, m_l = limit_force_moment(f_unltd[1], m_unltd[1], planes[1].h, -half[1], half[1], m_lo, m_hi)
+    return [f_s, f_l], [m_s, m_l]
+
+
+def _guard(value: float, bound: float, t: float, stage: str, quantity: str, unit: str, key: str) -> None:
+    if not math.isfinite(value) or abs(value) > bound:
+        raise DivergenceError(
+            f"{value:.4g} {unit} is beyond the bound {bound:g} {unit} ([compensation] {key}); the compensation "
+            "models ran away (the limits may be impossible to keep: more friction or support needed)",
+            t,
+            stage,
+            quantity,
+        )

@@ -1,0 +1,122 @@
+"""Ground reaction force and moment limiters (Takenaka 2009, Fig. 10 / Eq. 6–8, 13–14).
+
+Pure scalar functions, called once per sample and plane: plain Python floats
+and :mod:`math`, no numpy. Forces are in N, moments in N·m, the slope ``h``
+(pendulum height) in m.
+
+- :func:`limit_force` is the FF-2 limiter (Eq. 7–8): ``F_ltd = clamp(F_unltd)``.
+- :func:`limit_force_moment` is the FF-3 limiter of Fig. 10. Moving a point
+  ``(F, M)`` along the line of slope ``dM/dF = h`` changes only the inverted
+  pendulum's share, since ``ΔM_pend = h ΔF_pend`` (Eq. 3); any other move
+  changes the flywheel's share ``M_wheel_stab_ltd = M_ltd − h (F_ltd − F_bias)``
+  (Eq. 13–14), which the limiter keeps as small as it can.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def limit_force(force: float, force_min: float, force_max: float) -> float:
+    """FF-2 limiter (Takenaka 2009, Eq. 7–8): ``F_ltd = min(max(F, F_min), F_max)``.
+
+    Args:
+        force: Unlimited force ``F_total_unltd`` [N].
+        force_min: Lower limit ``F_min`` [N] (may be ``-inf``).
+        force_max: Upper limit ``F_max`` [N] (may be ``+inf``), ``F_min ≤ F_max``.
+
+    Returns:
+        The limited force ``F_total_ltd`` [N]; ``force`` itself when inside.
+
+    Raises:
+        ValueError: If ``F_min > F_max`` or an argument is NaN.
+    """
+    if not force_min <= force_max:
+        raise ValueError(f"force range [{force_min}, {force_max}] is empty")
+    if force != force:
+        raise ValueError("force is NaN")
+    return float(force_min if force < force_min else force_max if force > force_max else force)
+
+
+def limit_force_moment(
+    force: float,
+    moment: float,
+    slope: float,
+    force_min: float,
+    force_max: float,
+    moment_min: float,
+    moment_max: float,
+) -> tuple[float, float]:
+    """FF-3 force and moment limiter (Takenaka 2009, Fig. 10 / Eq. 9–14).
+
+    Moves ``(F_u, M_u)`` into the rectangle ``R = [F_min, F_max] × [M_min, M_max]``
+    (inclusive) along the line ``L(s) = (F_u + s, M_u + h s)``:
+
+    1. ``(F_u, M_u) ∈ R``: returned unchanged.
+    2. ``L`` crosses ``R``: the set ``{s : L(s) ∈ R} = [s_lo, s_hi]`` is an interval;
+       the output is ``L(s*)`` with ``s* = clamp(0, s_lo, s_hi)``, the crossing
+       nearest to the input (only the pendulum's share changes).
+    3. ``L`` misses ``R``: the point of ``R`` with the smallest perpendicular
+       distance ``|M − M_u − h (F − F_u)| / √(1 + h²)`` to ``L``, measured in the
+       ``(F, M)`` plane with F in N and M in N·m. The distance is linear in
+       ``(F, M)`` and of one sign on ``R``, so the minimum is the corner
+       ``(F_max, M_min)`` when ``R`` lies above ``L`` and ``(F_min, M_max)`` when
+       below (for ``h > 0`` the corner does not depend on the units chosen).
+
+    Degenerate rectangles (``F_min = F_max`` and/or ``M_min = M_max``) follow the
+    same rule; flight, both ranges ``{0}``, gives ``(0, 0)``. Bounds may be
+    infinite. ``h = 0`` is allowed (never arises upstream, where h is the pendulum
+    height): ``L`` is horizontal, only F moves; if ``M_u ∉ [M_min, M_max]``, ``L``
+    is parallel to the nearest edge, every point of which is equally close, and the
+    one nearest the input is taken: ``(clamp(F_u), clamp(M_u))``.
+
+    Args:
+        force: Unlimited force ``F_total_unltd`` [N], finite.
+        moment: Unlimited moment ``M_total_unltd`` [N·m], finite.
+        slope: ``h = dM/dF`` [m], finite and ``≥ 0``.
+        force_min, force_max: Force limits [N], ``F_min ≤ F_max``.
+        moment_min, moment_max: Moment limits [N·m], ``M_min ≤ M_max``.
+
+    Returns:
+        ``(F_total_ltd, M_total_ltd)`` [N, N·m], inside ``R``.
+
+    Raises:
+        ValueError: On an empty range, a negative, infinite or NaN slope, or a
+            non-finite force or moment.
+    """
+    if not force_min <= force_max:
+        raise ValueError(f"force range [{force_min}, {force_max}] is empty")
+    if not moment_min <= moment_max:
+        raise ValueError(f"moment range [{moment_min}, {moment_max}] is empty")
+    if not 0.0 <= slope < math.inf:
+        raise ValueError(f"slope must be finite and >= 0, got {slope}")
+    if not (math.isfinite(force) and math.isfinite(moment)):
+        raise ValueError(f"force and moment must be finite, got ({force}, {moment})")
+    force, moment = float(force), float(moment)
+    if force_min <= force <= force_max and moment_min <= moment <= moment_max:
+        return force, moment
+    if slope == 0.0:
+        return _clamp(force, force_min, force_max), _clamp(moment, moment_min, moment_max)
+
+    # {s : L(s) ∈ R} = [F_min − F_u, F_max − F_u] ∩ [(M_min − M_u)/h, (M_max − M_u)/h].
+    s_force_max = force_max - force
+    s_moment_min = (moment_min - moment) / slope
+    s_lo = max(force_min - force, s_moment_min)
+    s_hi = min(s_force_max, (moment_max - moment) / slope)
+    if s_lo <= s_hi:
+        s = s_lo if s_lo > 0.0 else s_hi  # 0 ∉ [s_lo, s_hi] here (the input is outside R)
+        # The clamp only removes rounding (≤ 1 ulp) past the edge just reached.
+        return (
+            _clamp(force + s, force_min, force_max),
+            _clamp(moment + slope * s, moment_min, moment_max),
+        )
+    # Misses: either L reaches M_min only right of F_max (R lies above L, nearest
+    # corner (F_max, M_min)) or L reaches M_max only left of F_min (R below L).
+    # Deciding from the same s values as the test above keeps the choice consistent.
+    if s_moment_min > s_force_max:
+        return float(force_max), float(moment_min)
+    return float(force_min), float(moment_max)
+
+
+def _clamp(value: float, low: float, high: float) -> float:
+    return float(low if value < low else high if value > high else value)

@@ -1,0 +1,208 @@
+"""The compensation pipeline: FF, then FB (then, if asked, refine), each a measured stage.
+
+::
+
+    input ──FF (FF-1/2/3)──▶ FF-modified ──FB──▶ FB-modified ──refine…──▶ output
+
+Every stage returns a modified pattern; its report (``gaitfix report`` of
+that pattern) is the stage's row in the before/after table. FB feeds the
+FF-modified pattern, including the pendulum and flywheel motion, to the
+detailed model and runs the same loop (FF-3's limiter) on what is left,
+``M_err = M_full(modified) − M_mdfd``, with a second pendulum and flywheel;
+it declares ``M_mdfd + ΔM_stab``. The moment at sample k needs the
+acceleration at k, hence sample k+1: the loop works on a *linearisation of
+the detailed model around the FF pattern* — ``M_full`` of the FF pattern is
+evaluated in one offline pass (central differences, sample k+1 known), and
+the effect of the FB's own motion is predicted by the pendulum and flywheel
+models, integrated on the same central-difference grid. ``refine`` repeats
+the FB pass on the new residual.
+
+The output starts and ends at rest: when a model state or rate is not back
+near zero at the last sample, the input is padded with rest (copies of its
+last sample) and the pipeline runs again; :attr:`Compensation.padded_s` says
+how much.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from gaitfix.compensation.apply import Modification, apply_modification
+from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, run_loop
+from gaitfix.compensation.identify import identify
+from gaitfix.compensation.limits import shrink_polygon
+from gaitfix.compensation.planes import moments_to_planes, world_to_heading
+from gaitfix.errors import InputError
+from gaitfix.pattern import GaitPattern
+from gaitfix.reporting.metrics import Report, report
+from gaitfix.robot.dynamics import Dynamics, evaluate
+from gaitfix.robot.support import check_soles_on_ground, support_polygons
+
+REST_DISPLACEMENT = 1e-4
+"""[m, rad] Model states this close to 0 at the last sample count as at rest."""
+REST_RATE = 1e-3
+"""[m/s, rad/s] Model rates this close to 0 at the last sample count as at rest."""
+PAD_STEP = 1.0
+"""[s] Rest added per try when the states do not end at rest."""
+MAX_PAD = 6.0
+"""[s] At most this much rest is added."""
+REFINE_TOLERANCE_MM = 0.5
+"""Refine stops when the max ZMP error is below this [mm]."""
+MAX_REFINE_PASSES = 8
+
+
+@dataclass(frozen=True)
+class Compensation:
+    """Result of :func:`compensate`.
+
+    Attributes:
+        pattern: The output pattern.
+        stages: Stage name (``input``, ``ff``, ``fb``, ``refine``) to the report of its output.
+        padded_s: Rest added at the end of the input [s] so that the models end at rest.
+        options: The options that shaped the result.
+        modification: The output's total compensation motion.
+    """
+
+    pattern: GaitPattern
+    stages: dict[str, Report]
+    padded_s: float
+    options: dict
+    modification: Modification = field(repr=False)
+
+    @property
+    def output(self) -> Report:
+        """The last stage's report (the output pattern's)."""
+        return list(self.stages.values())[-1]
+
+    def summary(self) -> dict:
+        """``{"stages": {name: report JSON}, "output": report JSON}`` (gait-pattern.md, "Report JSON")."""
+        stages = {name: r.summary for name, r in self.stages.items()}
+        return {"stages": stages, "output": self.output.summary, "padded_s": self.padded_s, "options": self.options}
+
+
+def _heading_polygons(robot, pattern: GaitPattern, margin: float) -> list:
+    """Per sample the support polygon shrunk by ``margin`` [m], in heading coordinates (or None)."""
+    yaw = pattern.body_rpy[:, 2]
+
+    @lru_cache(maxsize=None)
+    def shrunk(key: bytes, count: int) -> np.ndarray:
+        return shrink_polygon(np.frombuffer(key).reshape(count, 2), margin)
+
+    out = []
+    for k, polygon in enumerate(support_polygons(robot, pattern)):
+        if polygon is None:
+            out.append(None)
+            continue
+        small = shrunk(np.ascontiguousarray(polygon).tobytes(), len(polygon))
+        if len(small) == 0:  # narrower than twice the margin: its centre only
+            small = polygon.mean(axis=0, keepdims=True)
+        out.append(world_to_heading(small, np.full(len(small), yaw[k])))
+    return out
+
+
+def _loop_inputs(robot, pattern, dynamics: Dynamics, declared: np.ndarray, polygons, mu: float) -> LoopInputs:
+    """Loop inputs cancelling ``M_full − declared`` of ``dynamics`` (taken about the input's desired ZMP)."""
+    yaw = pattern.body_rpy[:, 2]
+    full = moments_to_planes(dynamics.moment, yaw)
+    return LoopInputs(
+        t=pattern.t,
+        fz=dynamics.force[:, 2],
+        force=world_to_heading(dynamics.force[:, :2], yaw),
+        moment_error=full - declared,
+        moment_base=declared,
+        zmp=world_to_heading(pattern.zmp[:, :2], yaw),
+        polygons=polygons,
+        mass=dynamics.mass,
+        friction=mu,
+    )
+
+
+def _at_rest(modification: Modification, rates: list[np.ndarray]) -> bool:
+    last = np.concatenate([modification.pendulum[-1], modification.flywheel[-1]])
+    return bool(np.all(np.abs(last) < REST_DISPLACEMENT) and all(np.all(np.abs(r) < REST_RATE) for r in rates))
+
+
+def compensate(
+    pattern: GaitPattern,
+    robot,
+    ff: str = "ff3",
+    fb: bool = True,
+    refine: bool = False,
+    models=None,
+) -> Compensation:
+    """Compensate ``pattern`` for the dynamics error of ``robot``'s detailed model.
+
+    Args:
+        pattern: The input gait pattern (not already compensated).
+        robot: The :class:`~gaitfix.robot.model.Robot`.
+        ff: ``"ff1"``, ``"ff2"``, ``"ff3"`` (default, the paper's) or ``"off"``.
+        fb: Run the FB stage after FF.
+        refine: Repeat the FB pass on the residual until the max error is
+            below 0.5 mm or stops improving (offline only; off by default).
+        models: Compensation models (default: identified from the URDF).
+
+    Raises:
+        InputError: a pattern that is already compensated, an unknown variant.
+        DivergenceError: a compensation model ran away (exit code 3).
+    """
+    if ff not in (*VARIANTS, "off"):
+        raise InputError(f"--ff {ff!r} is not a variant; valid: {', '.join(VARIANTS)}, off")
+    if "zmp0_x" in pattern.columns:
+        raise InputError(
+            f"{pattern.source}: already compensated (it has zmp0_x); compensate the original pattern instead"
+        )
+    check_soles_on_ground(robot, pattern)
+    models = models or identify(robot)
+    options = {"ff": ff, "fb": fb, "refine": refine}
+    padded = 0.0
+    while True:
+        padded_pattern = pattern.padded(padded) if padded else pattern
+        result = _run(robot, padded_pattern, models, ff, fb, refine)
+        if result is not None or padded >= MAX_PAD:
+            break
+        padded += PAD_STEP
+    if result is None:
+        result = _run(robot, padded_pattern, models, ff, fb, refine, require_rest=False)
+    stages, modification = result
+    return Compensation(list(stages.values())[-1][0], {k: v[1] for k, v in stages.items()}, padded, options,
+                        modification)
+
+
+def _run(robot, pattern, models, ff, fb, refine, require_rest=True):
+    """One run of the stages; None when the models do not end at rest."""
+    config = robot.config.compensation
+    mu = (1.0 - config.friction_margin) * robot.config.friction
+    polygons = _heading_polygons(robot, pattern, config.margin)
+    dynamics = evaluate(robot, pattern)
+    n = len(pattern)
+    stages = {"input": (pattern, report(pattern, robot, dynamics=dynamics))}
+    total = Modification(np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)))
+    rates = []
+    about_input = dynamics
+    passes = [("ff", ff)] if ff != "off" else []
+    if fb:
+        passes.append(("fb", "ff3"))
+    if refine:
+        passes += [("refine", "ff3")] * MAX_REFINE_PASSES
+    for name, variant in passes:
+        inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
+        loop = run_loop(inputs, models, config, variant, stage=name)
+        candidate = Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment,
+                                 loop.force)
+        modified, modified_dynamics = apply_modification(robot, pattern, candidate, models)
+        stage_report = report(modified, robot, dynamics=modified_dynamics)
+        if name == "refine":
+            best = list(stages.values())[-1][1].max_error_mm
+            if stage_report.max_error_mm >= best:
+                break
+        total, about_input = candidate, modified_dynamics.about(pattern.zmp)
+        rates.append(loop.final_rates)
+        stages[name] = (modified, stage_report)
+        if name == "refine" and stage_report.max_error_mm < REFINE_TOLERANCE_MM:
+            break
+    if require_rest and not _at_rest(total, rates):
+        return None
+    return stages, total
