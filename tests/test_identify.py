@@ -58,7 +58,8 @@ def test_biped130_parameters_are_physical(biped130, models):
     for name in PLANES:
         plane = models.plane(name)
         assert all(math.isfinite(getattr(plane, key)) for key in PARAMETERS)
-        assert plane.h == pytest.approx(biped130.standard.com[2], abs=1e-12)
+        # h: the moment per force of a body shift, the CoM height plus the legs' angular momentum.
+        assert biped130.standard.com[2] < plane.h < biped130.standard.com[2] + 0.15
         assert 0 < plane.m_p <= biped130.mass
         assert plane.I > 0
         # Inclining forward (+pitch; lateral: −roll, towards +y) moves the upper body's CoM
@@ -73,9 +74,9 @@ def test_biped130_parameters_are_physical(biped130, models):
 def test_pendulum_matches_the_detailed_model(biped130, models, long_standing, plane):
     """A 5 mm sin² body shift: ΔM = m_p (h ẍ_b − g x_b), ΔF = m_p ẍ_b (Takenaka 2009, Eq. 1–2).
 
-    The point-mass pendulum leaves out one thing: shifting the body with the feet fixed also
-    turns the legs, whose angular momentum adds ΔL̇ (about 5 % of ΔM on biped130). So the model
-    alone is checked to 6 %, and the model plus the measured ΔL̇ to 0.5 %.
+    Shifting the body with the feet fixed also turns the legs, whose angular momentum adds ΔL̇
+    (about 5 % of ΔM on biped130): ``h`` includes it, so the model matches to 1 %, where the
+    CoM height alone would leave 5 %.
     """
     pattern, base = long_standing
     column, _, _, axis = PLANES[plane]
@@ -88,8 +89,9 @@ def test_pendulum_matches_the_detailed_model(biped130, models, long_standing, pl
     leg_rate = (shifted.angular_momentum_rate - base.angular_momentum_rate) @ w
     force = shifted.force[:, axis] - base.force[:, axis]
 
-    assert relative_error(delta, predicted) < 0.06
-    assert relative_error(delta, predicted + leg_rate) < 0.005
+    assert relative_error(delta, predicted) < 0.01
+    com_height_only = model.m_p * (biped130.standard.com[2] * amplitude * narrow - GRAVITY * amplitude * s)
+    assert relative_error(delta, com_height_only + leg_rate) < 0.005
     assert relative_error(force, model.m_p * amplitude * narrow) < 0.01
 
 

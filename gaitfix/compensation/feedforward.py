@@ -4,7 +4,7 @@ One planar algorithm, run for the sagittal and the lateral plane (their
 limits are coupled per sample, :mod:`gaitfix.compensation.limits`). At
 sample k, with the pendulum at x (rate ẋ) and the flywheel at θ (rate θ̇):
 
-    M_pend_stab  = PD(x, ẋ),  M_wheel_stab = PD(θ, θ̇)             (stabilisers)
+    M_pend_stab  = PID(x),  M_wheel_stab = PD(θ)                     (stabilisers, models.Stabilizer)
     F_bias       = F_full + (m_p g x − M_err) / h                  (Eq. 6, current sample: exact offline)
     F_unltd      = M_pend_stab / h + F_bias                          (Eq. 7)
     M_unltd      = M_base + M_pend_stab + M_wheel_stab               (Fig. 9)
@@ -109,7 +109,7 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
     n = len(inputs.t)
     dt = float((inputs.t[-1] - inputs.t[0]) / (n - 1))
     planes = [models.plane(name) for name in PLANES]
-    pendulum_stabilizer = Stabilizer(config.pendulum_frequency, config.pendulum_damping)
+    pendulum_stabilizer = Stabilizer(config.pendulum_frequency, config.pendulum_damping, config.pendulum_integral)
     flywheel_stabilizer = Stabilizer(config.flywheel_frequency, config.flywheel_damping)
     pendulums, flywheels = [PlaneState(), PlaneState()], [PlaneState(), PlaneState()]
     out_pendulum, out_flywheel = np.zeros((n, 2)), np.zeros((n, 2))
@@ -127,7 +127,7 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
         for j, model in enumerate(planes):
             x, w = pendulums[j], flywheels[j]
             out_pendulum[k, j], out_flywheel[k, j] = x.current, w.current
-            p_stab[j] = pendulum_stabilizer.pendulum_moment(x.current, x.rate(dt), model.m_p, model.h, g)
+            p_stab[j] = pendulum_stabilizer.pendulum_moment(x.current, x.rate(dt), x.integral, model.m_p, model.h, g)
             w_stab = flywheel_stabilizer.flywheel_moment(w.current, w.rate(dt), model.I) if use_flywheel else 0.0
             bias[j] = force[k][j] + (model.m_p * g * x.current - error[k][j]) / model.h
             f_unltd[j] = p_stab[j] / model.h + bias[j]

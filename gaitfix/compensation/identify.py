@@ -130,13 +130,14 @@ def _identify_plane(robot, name: str, moves: _Perturbation) -> tuple[dict[str, f
     m_p, C = m * dc_dx, -dc_dtheta / dc_dx
     I = float(moves.rates(C * e, w)[1] @ w)  # noqa: E741
     legs = f"feet fixed, legs by IK, central difference ±{STEP:g}"
-    values = {"m_p": float(m_p), "h": float(robot.standard.com[2]), "I": I, "C": float(C)}
+    lever = float(l_shift @ w) / m_p
+    values = {"m_p": float(m_p), "h": float(robot.standard.com[2]) + lever, "I": I, "C": float(C)}
     how = {
         "m_p": f"identified: total mass × ∂c_{x}/∂{x}_body = {m:.3f} kg × {dc_dx:.4f} ({legs} m)",
         # A body shift also turns the legs: their angular momentum adds L/(m_p ẋ) to the
-        # detailed model's moment-per-force ratio, which the point-mass pendulum leaves out.
-        "h": f"identified: CoM height above the ground at the standard posture (leg angular momentum of a "
-             f"body shift would add {float(l_shift @ w) / m_p:.4f} m)",
+        # detailed model's moment-per-force ratio, which a point mass at the CoM leaves out.
+        "h": f"identified: moment per force of a body shift = CoM height {robot.standard.com[2]:.4f} m + leg "
+             f"angular momentum per unit shift rate / m_p {lever:.4f} m ({legs} m)",
         "I": f"identified: L about the CoM per unit rate of inclining ({tilt}) by θ and shifting by C θ ({legs} rad)",
         "C": f"identified: −(∂c_{x}/∂θ) / (∂c_{x}/∂{x}_body) = −{dc_dtheta:.4f} m/rad / {dc_dx:.4f} ({legs} rad)",
     }

@@ -35,10 +35,12 @@ class PlaneState:
     Attributes:
         previous: Value at k−1 [m or rad].
         current: Value at k [m or rad].
+        integral: Sum of ``current · Δt`` up to k−1 [m·s or rad·s].
     """
 
     previous: float = 0.0
     current: float = 0.0
+    integral: float = 0.0
 
     def rate(self, dt: float) -> float:
         """Backward-difference rate at k [m/s or rad/s] (causal)."""
@@ -47,6 +49,7 @@ class PlaneState:
     def advance(self, acceleration: float, dt: float) -> None:
         """Step to k+1 with the central-difference acceleration at k [m/s² or rad/s²]."""
         following = 2.0 * self.current - self.previous + dt * dt * acceleration
+        self.integral += self.current * dt
         self.previous, self.current = self.current, following
 
 
@@ -57,25 +60,34 @@ def pendulum_acceleration(x: float, moment: float, m_p: float, h: float, g: floa
 
 @dataclass(frozen=True)
 class Stabilizer:
-    """PD stabiliser bringing a model back to 0 (Takenaka 2009, Sec. IV A: "a simple PD controller").
+    """Stabiliser bringing a model back to 0 (Takenaka 2009, Sec. IV A: "a simple PD controller").
 
-    For the pendulum, ``M_stab = −K_p x − K_d ẋ`` with
-    ``K_p = m_p (g + h ω²)`` and ``K_d = 2 ζ ω m_p h``, so that the closed
-    loop ``m_p h ẍ = m_p g x + M_stab`` is ``ẍ + 2ζω ẋ + ω² x = 0``. For the
-    flywheel ``M_stab = −I (ω² θ + 2 ζ ω θ̇)``.
+    For the pendulum a PID, ``M_stab = −m_p h (k_p x + k_d ẋ + k_i ∫x dt) − m_p g x``, whose closed
+    loop ``m_p h ẍ = m_p g x + M_stab`` has the characteristic polynomial
+    ``(s + a)(s² + 2ζω s + ω²)``:
+
+        k_p = ω² + 2ζω a,    k_d = 2ζω + a,    k_i = a ω².
+
+    The integral pole ``a`` brings the pendulum back to 0 even under a
+    constant moment error (which then becomes a constant ZMP shift of exactly
+    that error, instead of ``(1 + g / h ω²)`` times it with a PD); ``a = 0`` is
+    the PD. For the flywheel a PD, ``M_stab = −I (ω² θ + 2ζω θ̇)``.
 
     Attributes:
         frequency: Closed-loop natural frequency ω [rad/s].
         damping: Damping ratio ζ.
+        integral: Integral pole a [rad/s] (pendulum only).
     """
 
     frequency: float
     damping: float
+    integral: float = 0.0
 
-    def pendulum_moment(self, x: float, rate: float, m_p: float, h: float, g: float) -> float:
-        """M_pend_stab [N·m] for displacement x [m] and rate ẋ [m/s]."""
-        w = self.frequency
-        return -m_p * (g + h * w * w) * x - 2.0 * self.damping * w * m_p * h * rate
+    def pendulum_moment(self, x: float, rate: float, integral: float, m_p: float, h: float, g: float) -> float:
+        """M_pend_stab [N·m] for displacement x [m], rate ẋ [m/s] and ∫x dt [m·s]."""
+        w, a, zeta = self.frequency, self.integral, self.damping
+        k_p, k_d, k_i = w * w + 2.0 * zeta * w * a, 2.0 * zeta * w + a, a * w * w
+        return -m_p * h * (k_p * x + k_d * rate + k_i * integral) - m_p * g * x
 
     def flywheel_moment(self, theta: float, rate: float, inertia: float) -> float:
         """M_wheel_stab [N·m] for inclination θ [rad] and rate θ̇ [rad/s]."""

@@ -41,9 +41,9 @@ from gaitfix.reporting.metrics import Report, report
 from gaitfix.robot.dynamics import Dynamics, evaluate
 from gaitfix.robot.support import check_soles_on_ground, support_polygons
 
-REST_DISPLACEMENT = 1e-4
+REST_DISPLACEMENT = 1e-5
 """[m, rad] Model states this close to 0 at the last sample count as at rest."""
-REST_RATE = 1e-3
+REST_RATE = 1e-5
 """[m/s, rad/s] Model rates this close to 0 at the last sample count as at rest."""
 PAD_STEP = 1.0
 """[s] Rest added per try when the states do not end at rest."""

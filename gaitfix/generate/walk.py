@@ -27,7 +27,8 @@ Swing foot over single support, ``s = (t − t_lift) / (t_touch − t_lift)`` �
     x, y = start + (end − start) μ(s),   μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ ;   z = h_swing 64 s³ (1 − s)³
 
 (zero velocity and acceleration at lift-off and touchdown). The body carries the cart at the
-standard body height, upright: ``body_xy = cart_xy + (body − com)_xy`` of the standard posture.
+standard body height, upright: ``body_xy = cart_xy + (body − com)_xy`` of the detailed model
+standing on the standard feet with its CoM above their midpoint (:func:`body_to_com_at_rest`).
 The desired ZMP is the cart-table's own ZMP of the sampled cart motion (not the reference), ẍ
 taken as method.md, "Derivatives", takes it (central differences, ends padded at rest), so a
 robot with massless legs has no dynamics error:
@@ -183,6 +184,31 @@ def leg_extension(robot, columns: dict) -> float:
     return worst
 
 
+def body_to_com_at_rest(robot, iterations: int = 8) -> np.ndarray:
+    """Root-minus-CoM offset [m] (3,) with which the detailed model stands still on the cart.
+
+    The cart-table's mass sits on the CoM; standing on the standard feet with
+    the CoM above their midpoint, the detailed model's root is this far from
+    its CoM. (The standard posture itself has its CoM ahead of the feet, so its
+    offset would leave a constant error at rest.) Fixed-point iteration on the
+    body position, legs by IK.
+    """
+    from gaitfix.robot.ik import LegIK
+
+    standard = robot.standard
+    centre = 0.5 * (standard.feet["left"] + standard.feet["right"])
+    body, q = standard.body_position.copy(), standard.q.copy()
+    data = robot.model.createData()
+    for _ in range(iterations):
+        for side, leg in robot.legs.items():
+            target = pin.SE3(np.eye(3), standard.feet[side] - body)
+            q[leg.idx_q] = LegIK(robot, side).solve(target, q[leg.idx_q]).angles
+        q[:3] = body
+        com = pin.centerOfMass(robot.model, data, q)
+        body[:2] -= com[:2] - centre[:2]
+    return body - np.array([centre[0], centre[1], com[2]])
+
+
 def sampled_cart_zmp(x: np.ndarray, dt: float, com_height: float, g: float = GRAVITY) -> np.ndarray:
     """Cart-table ZMP [m] of cart samples ``x`` [m] (N,) with ẍ by central differences, ends at rest."""
     padded = np.concatenate([x[:1], x, x[-1:]])
@@ -205,7 +231,7 @@ def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, r
     still &= np.maximum(abs(acc_x), abs(acc_y)) <= REST_ACCELERATION
     n = int(np.argmax(still)) + 1 if still.any() else len(t)
     t, cart_x, cart_y = t[:n], cart_x[:n], cart_y[:n]
-    offset, zeros = standard.body_position - standard.com, np.zeros(len(t))
+    offset, zeros = body_to_com_at_rest(robot), np.zeros(len(t))
     columns = {"t": t, **{f"zmp_{a}": sampled_cart_zmp(c, dt, com_height) for a, c in (("x", cart_x), ("y", cart_y))}}
     poses = {"body": (cart_x + offset[0], cart_y + offset[1], np.full(len(t), standard.body_position[2]))}
     contacts = {}

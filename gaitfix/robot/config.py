@@ -68,6 +68,7 @@ class CompensationConfig:
         friction_margin: The friction limit is ``(1 − friction_margin) μ F_z``.
         pendulum_frequency: Closed-loop natural frequency of the pendulum stabiliser [rad/s].
         pendulum_damping: Its damping ratio.
+        pendulum_integral: Its integral pole [rad/s] (0: a PD).
         flywheel_frequency: Closed-loop natural frequency of the flywheel stabiliser [rad/s].
         flywheel_damping: Its damping ratio.
         max_pendulum: Divergence bound on a pendulum's displacement [m].
@@ -80,6 +81,7 @@ class CompensationConfig:
     friction_margin: float = 0.02
     pendulum_frequency: float = 3.0
     pendulum_damping: float = 1.0
+    pendulum_integral: float = 1.5
     flywheel_frequency: float = 3.0
     flywheel_damping: float = 1.0
     max_pendulum: float = 0.15
