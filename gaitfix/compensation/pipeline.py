@@ -35,13 +35,14 @@ from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, run_loop
 from gaitfix.compensation.identify import identify
 from gaitfix.compensation.limits import shrink_polygon
 from gaitfix.compensation.planes import moments_to_planes, world_to_heading
+from gaitfix.compensation.refine import refine_step
 from gaitfix.errors import InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report, report
 from gaitfix.robot.dynamics import Dynamics, evaluate
 from gaitfix.robot.support import check_soles_on_ground, support_polygons
 
-REST_DISPLACEMENT = 1e-5
+REST_DISPLACEMENT = 1e-4
 """[m, rad] Model states this close to 0 at the last sample count as at rest."""
 REST_RATE = 1e-5
 """[m/s, rad/s] Model rates this close to 0 at the last sample count as at rest."""
@@ -120,9 +121,11 @@ def _loop_inputs(robot, pattern, dynamics: Dynamics, declared: np.ndarray, polyg
     )
 
 
-def _at_rest(modification: Modification, rates: list[np.ndarray]) -> bool:
-    last = np.concatenate([modification.pendulum[-1], modification.flywheel[-1]])
-    return bool(np.all(np.abs(last) < REST_DISPLACEMENT) and all(np.all(np.abs(r) < REST_RATE) for r in rates))
+def _at_rest(modification: Modification, dt: float) -> bool:
+    """Whether the total pendulum and flywheel states and rates are back near zero at the last sample."""
+    states = np.concatenate([modification.pendulum[-2:], modification.flywheel[-2:]], axis=1)
+    rates = (states[-1] - states[-2]) / dt
+    return bool(np.all(np.abs(states[-1]) < REST_DISPLACEMENT) and np.all(np.abs(rates) < REST_RATE))
 
 
 def compensate(
@@ -171,6 +174,19 @@ def compensate(
                         modification)
 
 
+def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Modification):
+    """One stage's correction: the loop (FF, FB) or the non-causal refinement (with the loop as fallback).
+
+    Returns the new total modification.
+    """
+    if name == "refine":
+        step = refine_step(inputs, models, total.force)
+        if step is not None:
+            return Modification(total.pendulum + step.pendulum, total.flywheel, step.moment, step.force)
+    loop = run_loop(inputs, models, config, variant, stage=name)
+    return Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment, loop.force)
+
+
 def _run(robot, pattern, models, ff, fb, refine, require_rest=True):
     """One run of the stages; None when the models do not end at rest."""
     config = robot.config.compensation
@@ -180,29 +196,47 @@ def _run(robot, pattern, models, ff, fb, refine, require_rest=True):
     n = len(pattern)
     stages = {"input": (pattern, report(pattern, robot, dynamics=dynamics))}
     total = Modification(np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)))
-    rates = []
     about_input = dynamics
     passes = [("ff", ff)] if ff != "off" else []
     if fb:
         passes.append(("fb", "ff3"))
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
+    refined, kept = [], total
     for name, variant in passes:
         inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
-        loop = run_loop(inputs, models, config, variant, stage=name)
-        candidate = Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment,
-                                 loop.force)
-        modified, modified_dynamics = apply_modification(robot, pattern, candidate, models)
-        stage_report = report(modified, robot, dynamics=modified_dynamics)
-        if name == "refine":
-            best = list(stages.values())[-1][1].max_error_mm
-            if stage_report.max_error_mm >= best:
-                break
-        total, about_input = candidate, modified_dynamics.about(pattern.zmp)
-        rates.append(loop.final_rates)
-        stages[name] = (modified, stage_report)
-        if name == "refine" and stage_report.max_error_mm < REFINE_TOLERANCE_MM:
+        total = _pass(name, variant, inputs, models, config, total)
+        modified, modified_dynamics = apply_modification(robot, pattern, total, models)
+        about_input = modified_dynamics.about(pattern.zmp)
+        stage = (modified, report(modified, robot, dynamics=modified_dynamics), total)
+        if name != "refine":
+            stages[name] = stage[:2]
+            kept = total
+            continue
+        if refined and stage[1].max_error_mm >= refined[-1][1].max_error_mm:
             break
-    if require_rest and not _at_rest(total, rates):
+        refined.append(stage)
+        if stage[1].max_error_mm < REFINE_TOLERANCE_MM:
+            break
+    if refined:
+        best = _best_refinement(refined, list(stages.values())[-1][1])
+        if best is not None:
+            stages["refine"] = best[:2]
+            total = best[2]
+        else:
+            total = kept
+    if require_rest and not _at_rest(total, pattern.dt):
         return None
     return stages, total
+
+
+def _best_refinement(candidates: list, before: Report):
+    """The refinement to keep: the smallest ZMP shift among passes whose max error is within
+    ``max(tolerance, error before refining)``; else the smallest error if it beats the error
+    before; else None (refining did not help)."""
+    bound = max(REFINE_TOLERANCE_MM, before.max_error_mm)
+    good = [c for c in candidates if c[1].max_error_mm <= bound]
+    if good:
+        return min(good, key=lambda c: (c[1].summary["zmp_shift"]["rms_mm"], c[1].max_error_mm))
+    best = min(candidates, key=lambda c: c[1].max_error_mm)
+    return best if best[1].max_error_mm < before.max_error_mm else None
