@@ -196,6 +196,10 @@ class GaitPattern:
         return {name[2:]: v for name, v in self.columns.items() if name.startswith("q_")}
 
     # -- derived patterns -------------------------------------------------
+    def head(self, count: int) -> "GaitPattern":
+        """The first ``count`` samples (at least 2)."""
+        return GaitPattern.from_columns({k: v[: max(count, 2)] for k, v in self.columns.items()}, self.source)
+
     def padded(self, seconds: float) -> "GaitPattern":
         """This pattern followed by ``seconds`` [s] of rest: copies of the last sample, time running on."""
         extra = int(round(seconds / self.dt))

@@ -75,14 +75,12 @@ class LoopResult:
         flywheel: Flywheel inclination θ_w [rad].
         moment: Declared moment M_mdfd about the desired ZMP [N·m].
         force: Declared horizontal force F_mdfd [N].
-        final_rates: Pendulum rates [m/s] and flywheel rates [rad/s] at the last sample, shape (2, 2).
     """
 
     pendulum: np.ndarray
     flywheel: np.ndarray
     moment: np.ndarray
     force: np.ndarray
-    final_rates: np.ndarray
 
 
 def _moment_interval(fz: float, point: float, span: tuple[float, float]) -> tuple[float, float]:
@@ -150,13 +148,17 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
             x, w = pendulums[j], flywheels[j]
             x.advance(pendulum_acceleration(x.current, -error[k][j] + p_stab_ltd, model.m_p, model.h, g), dt)
             w.advance(w_stab_ltd / model.I, dt)
-            _guard(x.current, config.max_pendulum, inputs.t[k], stage, f"{PLANES[j]} pendulum displacement", "m",
-                   "max_pendulum")
-            _guard(w.current, config.max_flywheel, inputs.t[k], stage, f"{PLANES[j]} flywheel inclination", "rad",
-                   "max_flywheel")
+            try:
+                _guard(x.current, config.max_pendulum, inputs.t[k], stage, f"{PLANES[j]} pendulum displacement",
+                       "m", "max_pendulum")
+                _guard(w.current, config.max_flywheel, inputs.t[k], stage, f"{PLANES[j]} flywheel inclination",
+                       "rad", "max_flywheel")
+            except DivergenceError as error:
+                error.partial = LoopResult(out_pendulum[: k + 1], out_flywheel[: k + 1], out_moment[: k + 1],
+                                           out_force[: k + 1])
+                raise
 
-    rates = np.array([[p.rate(dt) for p in pendulums], [w.rate(dt) for w in flywheels]])
-    return LoopResult(out_pendulum, out_flywheel, out_moment, out_force, rates)
+    return LoopResult(out_pendulum, out_flywheel, out_moment, out_force)
 
 
 def _limit_both(f_unltd, m_unltd, half, planes, fz, zmp, polygon, supported):

@@ -36,7 +36,7 @@ from gaitfix.compensation.identify import identify
 from gaitfix.compensation.limits import shrink_polygon
 from gaitfix.compensation.planes import moments_to_planes, world_to_heading
 from gaitfix.compensation.refine import refine_step
-from gaitfix.errors import InputError
+from gaitfix.errors import DivergenceError, InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report, report
 from gaitfix.robot.dynamics import Dynamics, evaluate
@@ -46,8 +46,8 @@ REST_DISPLACEMENT = 1e-4
 """[m, rad] Model states this close to 0 at the last sample count as at rest."""
 REST_RATE = 1e-5
 """[m/s, rad/s] Model rates this close to 0 at the last sample count as at rest."""
-PAD_STEP = 1.0
-"""[s] Rest added per try when the states do not end at rest."""
+PAD_RESOLUTION = 0.5
+"""[s] Rest is added in multiples of this."""
 MAX_PAD = 6.0
 """[s] At most this much rest is added."""
 REFINE_TOLERANCE_MM = 0.5
@@ -56,32 +56,62 @@ MAX_REFINE_PASSES = 8
 
 
 @dataclass(frozen=True)
+class Stage:
+    """One stage's output.
+
+    Attributes:
+        pattern: The modified pattern after this stage.
+        report: Its report (``gaitfix report`` of ``pattern``).
+        modification: The total compensation motion up to this stage.
+    """
+
+    pattern: GaitPattern
+    report: Report
+    modification: Modification = field(repr=False)
+
+    def excursion(self) -> tuple[float, float]:
+        """Largest |pendulum| [m] and |flywheel| [rad] over both planes."""
+        return float(np.max(np.abs(self.modification.pendulum))), float(np.max(np.abs(self.modification.flywheel)))
+
+
+@dataclass(frozen=True)
 class Compensation:
     """Result of :func:`compensate`.
 
     Attributes:
-        pattern: The output pattern.
-        stages: Stage name (``input``, ``ff``, ``fb``, ``refine``) to the report of its output.
+        stages: Stage name (``input``, ``ff``, ``fb``, ``refine``) to its :class:`Stage`, in order.
         padded_s: Rest added at the end of the input [s] so that the models end at rest.
         options: The options that shaped the result.
-        modification: The output's total compensation motion.
     """
 
-    pattern: GaitPattern
-    stages: dict[str, Report]
+    stages: dict[str, Stage]
     padded_s: float
     options: dict
-    modification: Modification = field(repr=False)
+
+    @property
+    def final(self) -> Stage:
+        """The last stage (the output)."""
+        return list(self.stages.values())[-1]
+
+    @property
+    def pattern(self) -> GaitPattern:
+        """The output pattern."""
+        return self.final.pattern
 
     @property
     def output(self) -> Report:
-        """The last stage's report (the output pattern's)."""
-        return list(self.stages.values())[-1]
+        """The output pattern's report."""
+        return self.final.report
 
     def summary(self) -> dict:
-        """``{"stages": {name: report JSON}, "output": report JSON}`` (gait-pattern.md, "Report JSON")."""
-        stages = {name: r.summary for name, r in self.stages.items()}
-        return {"stages": stages, "output": self.output.summary, "padded_s": self.padded_s, "options": self.options}
+        """``{"stages": {name: report JSON}, "output": report JSON, …}`` (gait-pattern.md, "Report JSON")."""
+        stages = {}
+        for name, stage in self.stages.items():
+            pendulum, flywheel = stage.excursion()
+            stages[name] = {**stage.report.summary, "pendulum_max_mm": round(pendulum * 1e3, 4),
+                            "flywheel_max_mrad": round(flywheel * 1e3, 4)}
+        return {"stages": stages, "output": stages[list(stages)[-1]], "padded_s": self.padded_s,
+                "options": self.options}
 
 
 def _heading_polygons(robot, pattern: GaitPattern, margin: float) -> list:
@@ -160,18 +190,17 @@ def compensate(
     check_soles_on_ground(robot, pattern)
     models = models or identify(robot)
     options = {"ff": ff, "fb": fb, "refine": refine}
-    padded = 0.0
-    while True:
-        padded_pattern = pattern.padded(padded) if padded else pattern
-        result = _run(robot, padded_pattern, models, ff, fb, refine)
-        if result is not None or padded >= MAX_PAD:
-            break
-        padded += PAD_STEP
-    if result is None:
-        result = _run(robot, padded_pattern, models, ff, fb, refine, require_rest=False)
-    stages, modification = result
-    return Compensation(list(stages.values())[-1][0], {k: v[1] for k, v in stages.items()}, padded, options,
-                        modification)
+    result, padded = _run(robot, pattern, models, ff, fb, refine), 0.0
+    if result is None:  # not at rest at the end: find how much rest the models need, then pad exactly that
+        long = pattern.padded(MAX_PAD)
+        result = _run(robot, long, models, ff, fb, refine, require_rest=False)
+        needed = _rest_needed(list(result.values())[-1].modification, long.dt, len(pattern))
+        if needed is not None and needed < MAX_PAD:
+            padded = needed
+            result = _run(robot, pattern.padded(padded), models, ff, fb, refine, require_rest=False)
+        else:
+            padded = MAX_PAD
+    return Compensation(result, padded, {**options, "padded_s": padded})
 
 
 def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Modification):
@@ -187,47 +216,82 @@ def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Mo
     return Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment, loop.force)
 
 
+def _rest_needed(modification: Modification, dt: float, original: int) -> float | None:
+    """Rest [s] after the ``original`` samples after which the models are at rest, or None if never."""
+    for extra in np.arange(0.0, MAX_PAD + 1e-9, PAD_RESOLUTION):
+        end = original + int(round(extra / dt))
+        cut = Modification(*(a[:end] for a in (modification.pendulum, modification.flywheel,
+                                                 modification.moment, modification.force)))
+        if _at_rest(cut, dt):
+            return float(extra)
+    return None
+
+
 def _run(robot, pattern, models, ff, fb, refine, require_rest=True):
-    """One run of the stages; None when the models do not end at rest."""
+    """One run of the stages: ``(stages, total modification)``, or None when the models do not end at rest.
+
+    Raises:
+        DivergenceError: with ``summary``, the report JSON of the stages done and of the
+            diverging stage's output up to the time it diverged.
+    """
     config = robot.config.compensation
     mu = (1.0 - config.friction_margin) * robot.config.friction
     polygons = _heading_polygons(robot, pattern, config.margin)
     dynamics = evaluate(robot, pattern)
     n = len(pattern)
-    stages = {"input": (pattern, report(pattern, robot, dynamics=dynamics))}
     total = Modification(np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)))
+    stages = {"input": Stage(pattern, report(pattern, robot, dynamics=dynamics), total)}
     about_input = dynamics
     passes = [("ff", ff)] if ff != "off" else []
     if fb:
         passes.append(("fb", "ff3"))
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
-    refined, kept = [], total
+    refined = []
     for name, variant in passes:
         inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
-        total = _pass(name, variant, inputs, models, config, total)
-        modified, modified_dynamics = apply_modification(robot, pattern, total, models)
-        about_input = modified_dynamics.about(pattern.zmp)
-        stage = (modified, report(modified, robot, dynamics=modified_dynamics), total)
-        if name != "refine":
-            stages[name] = stage[:2]
-            kept = total
-            continue
-        if refined and stage[1].max_error_mm >= refined[-1][1].max_error_mm:
-            break
-        refined.append(stage)
-        if stage[1].max_error_mm < REFINE_TOLERANCE_MM:
+        try:
+            candidate = _pass(name, variant, inputs, models, config, total)
+        except DivergenceError as error:
+            error.summary = _diverged_summary(robot, pattern, models, stages, error)
+            raise
+        modified, modified_dynamics = apply_modification(robot, pattern, candidate, models)
+        stage = Stage(modified, report(modified, robot, dynamics=modified_dynamics), candidate)
+        if name == "refine":
+            if refined and stage.report.max_error_mm >= refined[-1].report.max_error_mm:
+                break
+            refined.append(stage)
+        else:
+            stages[name] = stage
+        total, about_input = candidate, modified_dynamics.about(pattern.zmp)
+        if name == "refine" and stage.report.max_error_mm < REFINE_TOLERANCE_MM:
             break
     if refined:
-        best = _best_refinement(refined, list(stages.values())[-1][1])
+        best = _best_refinement(refined, list(stages.values())[-1].report)
         if best is not None:
-            stages["refine"] = best[:2]
-            total = best[2]
-        else:
-            total = kept
-    if require_rest and not _at_rest(total, pattern.dt):
+            stages["refine"] = best
+    if require_rest and not _at_rest(list(stages.values())[-1].modification, pattern.dt):
         return None
-    return stages, total
+    return stages
+
+
+def _diverged_summary(robot, pattern, models, stages: dict, error: DivergenceError) -> dict:
+    """Report JSON when a stage diverged: the stages done, and the diverging stage up to that time."""
+    done = {name: stage.report.summary for name, stage in stages.items()}
+    summary = {"stages": done, "diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
+                                             "message": str(error)}}
+    partial = getattr(error, "partial", None)
+    if partial is not None:
+        k = len(partial.pendulum)
+        head = pattern.head(k)
+        before = list(stages.values())[-1].modification
+        motion = Modification(before.pendulum[:k] + partial.pendulum, before.flywheel[:k] + partial.flywheel,
+                              partial.moment, partial.force)
+        modified, dynamics = apply_modification(robot, head, motion, models)
+        summary["output"] = report(modified, robot, dynamics=dynamics).summary
+    else:
+        summary["output"] = done[list(done)[-1]]
+    return summary
 
 
 def _best_refinement(candidates: list, before: Report):
@@ -235,8 +299,18 @@ def _best_refinement(candidates: list, before: Report):
     ``max(tolerance, error before refining)``; else the smallest error if it beats the error
     before; else None (refining did not help)."""
     bound = max(REFINE_TOLERANCE_MM, before.max_error_mm)
-    good = [c for c in candidates if c[1].max_error_mm <= bound]
+    good = [c for c in candidates if c.report.max_error_mm <= bound]
     if good:
-        return min(good, key=lambda c: (c[1].summary["zmp_shift"]["rms_mm"], c[1].max_error_mm))
-    best = min(candidates, key=lambda c: c[1].max_error_mm)
-    return best if best[1].max_error_mm < before.max_error_mm else None
+        return min(good, key=lambda c: (c.report.summary["zmp_shift"]["rms_mm"], c.report.max_error_mm))
+    best = min(candidates, key=lambda c: c.report.max_error_mm)
+    return best if best.report.max_error_mm < before.max_error_mm else None
+
+
+def output_pattern(result: Compensation, robot, joints: bool = False) -> GaitPattern:
+    """The output pattern, with a ``q_<joint>`` column per actuated joint when ``joints``."""
+    pattern = result.pattern
+    if not joints:
+        return pattern
+    model, q = robot.model, result.output.dynamics.q
+    columns = {f"q_{name}": q[:, model.idx_qs[model.getJointId(name)]] for name in robot.actuated_joints}
+    return pattern.with_columns(**columns)

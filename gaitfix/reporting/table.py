@@ -29,3 +29,29 @@ def format_report(summary: dict) -> str:
                          f"at t={worst['t_s']:.3f} s"))
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
+
+
+def format_stages(summary: dict) -> str:
+    """The before/after table of a compensation: one row per stage (input, knee, ff, fb, refine)."""
+    header = ("stage", "max [mm]", "RMS [mm]", "friction viol.", "ZMP outside (des/real)", "shift max/RMS [mm]",
+              "|pend| max [mm]", "|wheel| max [mrad]")
+    rows = [header]
+    for name, stage in summary["stages"].items():
+        err, sup, shift = stage["zmp_error"], stage["support"], stage["zmp_shift"]
+        rows.append((
+            name,
+            f"{err['max_mm']:.2f}",
+            f"{err['rms_mm']:.2f}",
+            str(stage["friction"]["violations"]),
+            f"{sup['desired_outside']} / {sup['real_outside']}",
+            f"{shift['max_mm']:.2f} / {shift['rms_mm']:.2f}",
+            f"{stage.get('pendulum_max_mm', 0.0):.2f}",
+            f"{stage.get('flywheel_max_mrad', 0.0):.2f}",
+        ))
+    widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
+    lines = ["  ".join(cell.rjust(w) if i else cell.ljust(w) for i, (cell, w) in enumerate(zip(row, widths)))
+             for row in rows]
+    padded = summary.get("padded_s", 0.0)
+    if padded:
+        lines.append(f"(the input was padded with {padded:g} s of rest so that the compensation models end at rest)")
+    return "\n".join(lines)
