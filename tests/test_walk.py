@@ -1,12 +1,13 @@
 """The cart-table walk generator (gaitfix.generate.walk) on biped130."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from gaitfix.errors import InputError
 from gaitfix.generate import choose_step_time, generate_walk
 from gaitfix.generate.preview import GRAVITY
-from gaitfix.generate.walk import REACH_LIMIT, advance_fraction, cadence_step_time, leg_extension
+from gaitfix.generate.walk import REACH_LIMIT, advance_fraction, body_to_com_at_rest, cadence_step_time, leg_extension
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES
 from gaitfix.robot.trajectory import joint_trajectory
 
@@ -89,10 +90,13 @@ def test_starts_and_ends_at_rest_in_double_support(walk, biped130):
         assert np.array_equal(pattern.foot(side).position[0], biped130.standard.feet[side])
     left, right = pattern.foot("left").position[-1], pattern.foot("right").position[-1]
     assert left[0] == right[0]  # side by side
+    # The detailed model stands with its CoM over the feet's midpoint: no dynamics error at rest.
     standard = biped130.standard
     midpoint = 0.5 * (standard.feet["left"] + standard.feet["right"])
-    expected = [*(midpoint + standard.body_position - standard.com)[:2], standard.body_position[2]]
-    assert np.allclose(pattern.body_position[0], expected, atol=1e-12)  # the standard CoM over the feet's midpoint
+    q = joint_trajectory(biped130, pattern.head(2))
+    com = pin.centerOfMass(biped130.model, biped130.model.createData(), q[0])
+    assert com[:2] == pytest.approx(midpoint[:2], abs=1e-9)
+    assert pattern.body_position[0, 2] == standard.body_position[2]
 
 
 def test_contacts_and_foot_heights(walk):
@@ -158,11 +162,11 @@ def test_desired_zmp_inside_support_polygon(walk, biped130):
 def test_desired_zmp_is_the_cart_table_zmp(walk, biped130):
     """With ẍ by central differences, ends padded at rest (method.md, "Derivatives")."""
     _, _, pattern = walk
-    standard = biped130.standard
-    cart = pattern.body_position[:, :2] - (standard.body_position - standard.com)[:2]
+    offset = body_to_com_at_rest(biped130)
+    cart = pattern.body_position[:, :2] - offset[:2]
     padded = np.vstack([cart[:1], cart, cart[-1:]])
     acceleration = (padded[2:] - 2.0 * padded[1:-1] + padded[:-2]) / pattern.dt**2
-    zmp = cart - standard.com[2] / GRAVITY * acceleration
+    zmp = cart - (pattern.body_position[0, 2] - offset[2]) / GRAVITY * acceleration
     assert np.abs(zmp - pattern.zmp[:, :2]).max() < 1e-9
 
 

@@ -219,7 +219,8 @@ def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, r
                  swing_height: float, first_swing: str, horizon: float) -> dict:
     """The pattern's columns for speed [m/s] and step time T [s] (module docstring)."""
     standard = robot.standard
-    com_height = float(standard.com[2])
+    offset = body_to_com_at_rest(robot)
+    com_height = float(standard.body_position[2] - offset[2])
     feet = {side: np.asarray(standard.feet[side], dtype=np.float64) for side in FOOT_PREFIX}
     plan = plan_steps(feet, speed * step_time, step_time, steps, ratio, first_swing, max(STAND_BEFORE, horizon))
     settled = plan[-1].touchdown + step_time  # the ZMP reference is constant from here on
@@ -231,7 +232,7 @@ def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, r
     still &= np.maximum(abs(acc_x), abs(acc_y)) <= REST_ACCELERATION
     n = int(np.argmax(still)) + 1 if still.any() else len(t)
     t, cart_x, cart_y = t[:n], cart_x[:n], cart_y[:n]
-    offset, zeros = body_to_com_at_rest(robot), np.zeros(len(t))
+    zeros = np.zeros(len(t))
     columns = {"t": t, **{f"zmp_{a}": sampled_cart_zmp(c, dt, com_height) for a, c in (("x", cart_x), ("y", cart_y))}}
     poses = {"body": (cart_x + offset[0], cart_y + offset[1], np.full(len(t), standard.body_position[2]))}
     contacts = {}
