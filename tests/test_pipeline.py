@@ -1,0 +1,165 @@
+"""The compensation pipeline on the sample walk: the numbers of issue 3, limits, invariance."""
+
+import numpy as np
+import pytest
+
+from gaitfix.compensation.pipeline import compensate, output_pattern
+from gaitfix.errors import DivergenceError, InputError
+from gaitfix.io import read_pattern, write_pattern
+from gaitfix.reporting import report
+from gaitfix.robot import load_robot
+from robots import copy_biped130
+
+
+@pytest.fixture(scope="module")
+def input_report(biped130, walk_pattern):
+    return report(walk_pattern, biped130).summary
+
+
+@pytest.fixture(scope="module")
+def paper(biped130, walk_pattern):
+    """FF-3 + FB, no refine: the paper's pipeline."""
+    return compensate(walk_pattern, biped130)
+
+
+@pytest.fixture(scope="module")
+def refined(biped130, walk_pattern):
+    return compensate(walk_pattern, biped130, refine=True)
+
+
+def measured(result, robot, tmp_path, name="out.csv"):
+    """What `gaitfix report` says of the written output (read back from disk)."""
+    path = tmp_path / name
+    write_pattern(output_pattern(result, robot), path)
+    return report(read_pattern(path), robot).summary
+
+
+def assert_limits_kept(summary):
+    assert summary["friction"]["violations"] == 0
+    assert summary["support"]["desired_outside"] == 0
+    assert summary["support"]["real_outside"] == 0
+
+
+def test_paper_pipeline_reaches_the_targets(paper, biped130, input_report, tmp_path):
+    out = measured(paper, biped130, tmp_path)
+    assert out["zmp_error"]["max_mm"] <= 10.0
+    assert out["zmp_error"]["rms_mm"] <= 2.0
+    assert out["zmp_shift"]["rms_mm"] < input_report["zmp_error"]["rms_mm"]
+    assert out["considered_samples"] == out["samples"]  # the whole pattern, start and end included
+    assert_limits_kept(out)
+    assert list(paper.stages) == ["input", "ff", "fb"]
+    # FF removes most of the error, FB most of what is left.
+    errors = [paper.stages[s].report.max_error_mm for s in ("input", "ff", "fb")]
+    assert errors[0] > 5 * errors[1] > 0 and errors[1] > errors[2]
+
+
+def test_refine_reaches_the_offline_targets(refined, biped130, input_report, tmp_path):
+    out = measured(refined, biped130, tmp_path)
+    assert out["zmp_error"]["max_mm"] <= 2.0
+    assert out["zmp_error"]["rms_mm"] <= 0.5
+    assert out["zmp_shift"]["rms_mm"] <= 0.25 * input_report["zmp_error"]["rms_mm"]
+    assert_limits_kept(out)
+    assert "refine" in refined.stages
+
+
+def test_output_starts_and_ends_at_rest(paper, walk_pattern):
+    out = paper.pattern
+    assert len(out) >= len(walk_pattern)
+    assert len(out) - len(walk_pattern) == round(paper.padded_s / walk_pattern.dt)
+    for name in ("pend_x", "pend_y", "wheel_pitch", "wheel_roll"):
+        values = out.columns[name]
+        assert values[0] == 0.0
+        assert abs(values[-1]) < 1e-4 and abs(values[-1] - values[-2]) / out.dt < 1e-4
+
+
+def test_output_columns_and_round_trip(paper, biped130, tmp_path):
+    out = output_pattern(paper, biped130, joints=True)
+    for name in ("zmp0_x", "zmp0_y", "mdfd_mx", "mdfd_my", "mdfd_fx", "mdfd_fy", "pend_x", "pend_y",
+                 "wheel_pitch", "wheel_roll"):
+        assert name in out.columns
+    assert {f"q_{j}" for j in biped130.actuated_joints} <= set(out.columns)
+    path = tmp_path / "out.mcap"
+    write_pattern(out, path)
+    back = read_pattern(path)
+    assert list(back.columns) == list(out.columns)
+    # zmp0 is the input's desired ZMP; zmp the modified one, p − M_mdfd / F_z.
+    zmp0 = back.stack("zmp0_x", "zmp0_y")
+    fz = paper.output.dynamics.force[:, 2]
+    expected = zmp0 + np.stack([-back.columns["mdfd_my"], back.columns["mdfd_mx"]], axis=1) / fz[:, None]
+    assert np.abs(back.zmp[:, :2] - expected).max() < 1e-12
+
+
+def test_low_friction_is_kept(tmp_path, walk_pattern, input_report):
+    """μ = 0.9 × the input's worst friction ratio: the input violates friction, the output must not."""
+    mu = 0.9 * input_report["friction"]["worst_ratio"]
+    config = copy_biped130(tmp_path)
+    config.write_text(config.read_text().replace("friction = 0.7", f"friction = {mu!r}"))
+    robot = load_robot(config)
+    assert report(walk_pattern, robot).summary["friction"]["violations"] > 0
+    result = compensate(walk_pattern, robot)
+    out = measured(result, robot, tmp_path)
+    assert_limits_kept(out)
+    assert out["zmp_error"]["max_mm"] <= 10.0 and out["zmp_error"]["rms_mm"] <= 2.0
+    assert out["zmp_shift"]["rms_mm"] < input_report["zmp_error"]["rms_mm"]
+    pendulum, flywheel = result.final.excursion()
+    assert pendulum < 0.05 and flywheel < 0.1
+
+
+def _moved(pattern, angle, shift):
+    """The whole pattern rotated by ``angle`` about z through the origin, then shifted by ``shift`` (2,)."""
+    c, s = np.cos(angle), np.sin(angle)
+    columns = dict(pattern.columns)
+    points = ("zmp", "zmp0", "body", "lfoot", "rfoot")
+    vectors = {"pend": ("pend_x", "pend_y"), "mdfd_f": ("mdfd_fx", "mdfd_fy"), "mdfd_m": ("mdfd_mx", "mdfd_my")}
+    for prefix in (*points, *vectors):
+        nx, ny = vectors.get(prefix, (f"{prefix}_x", f"{prefix}_y"))
+        if nx not in columns:
+            continue
+        offset = shift if prefix in points else (0.0, 0.0)
+        x, y = columns[nx], columns[ny]
+        columns[nx], columns[ny] = c * x - s * y + offset[0], s * x + c * y + offset[1]
+        if f"{prefix}_yaw" in columns:
+            columns[f"{prefix}_yaw"] = columns[f"{prefix}_yaw"] + angle
+    return pattern.from_columns(columns, pattern.source)
+
+
+def test_rotating_and_shifting_the_input_rotates_and_shifts_the_output(biped130, walk_pattern, paper):
+    angle, shift = np.deg2rad(35.0), np.array([1.5, -2.0])
+    moved = compensate(_moved(walk_pattern, angle, shift), biped130)
+    expected = _moved(paper.pattern, angle, shift)
+    out = moved.pattern
+    assert len(out) == len(expected)
+    for x, y in (("zmp_x", "zmp_y"), ("zmp0_x", "zmp0_y"), ("body_x", "body_y"), ("pend_x", "pend_y"),
+                 ("mdfd_mx", "mdfd_my")):
+        a, b = out.stack(x, y), expected.stack(x, y)
+        scale = 1e-6 if x != "mdfd_mx" else 1e-3  # [m], [N·m]
+        assert np.abs(a - b).max() < scale, x
+    for name in ("body_roll", "body_pitch", "body_yaw", "wheel_pitch", "wheel_roll"):
+        assert np.abs(out.columns[name] - expected.columns[name]).max() < 1e-6, name
+
+
+@pytest.mark.parametrize("variant", ["ff1", "ff2", "off"])
+def test_other_variants_run_and_fb_cleans_up(biped130, walk_pattern, variant):
+    result = compensate(walk_pattern, biped130, ff=variant)
+    assert result.output.max_error_mm <= 10.0
+    assert list(result.stages)[-1] == "fb"
+
+
+def test_already_compensated_input_is_refused(biped130, paper):
+    with pytest.raises(InputError, match="already compensated"):
+        compensate(paper.pattern, biped130)
+
+
+def test_divergence_names_time_stage_and_quantity(tmp_path, walk_pattern):
+    config = copy_biped130(tmp_path)
+    config.write_text(config.read_text() + "\n[compensation]\nmax_pendulum = 0.002\n")
+    robot = load_robot(config)
+    with pytest.raises(DivergenceError) as info:
+        compensate(walk_pattern, robot)
+    error = info.value
+    assert error.stage == "ff" and "pendulum" in error.quantity and error.exit_code == 3
+    assert "max_pendulum" in str(error)
+    summary = error.summary
+    assert summary["diverged"]["t_s"] == error.t
+    assert summary["output"]["duration_s"] <= error.t + 1e-9  # reported up to that time
+    assert "input" in summary["stages"]
