@@ -134,3 +134,66 @@ def test_internal_error_exits_4_with_traceback(run, monkeypatch):
     result = run("report", WALK_4KMH, *ROBOT)
     assert result.exit_code == 4
     assert "Traceback" in result.stderr and "ZeroDivisionError" in result.stderr
+
+
+@pytest.fixture(scope="module")
+def short_walk(tmp_path_factory):
+    """A 4-step walk at 3 km/h, in CSV and MCAP."""
+    from gaitfix.generate.walk import generate_walk
+    from gaitfix.io import write_pattern
+    from gaitfix.robot import load_robot
+
+    folder = tmp_path_factory.mktemp("short")
+    pattern = generate_walk(load_robot(BIPED130), speed_kmh=3.0, steps=4)
+    for suffix in (".csv", ".mcap"):
+        write_pattern(pattern, folder / f"walk{suffix}")
+    return folder / "walk.csv", folder / "walk.mcap"
+
+
+def test_compensate_writes_pattern_table_and_report(run, tmp_path, short_walk):
+    from gaitfix.io import read_pattern, read_metadata
+    from gaitfix.io.schema import validate
+
+    out, report_json = tmp_path / "out.mcap", tmp_path / "report.json"
+    result = run("compensate", short_walk[1], *ROBOT, "-o", out, "--report", report_json)
+    assert result.exit_code == 0, result.output
+    for stage in ("input", "ff", "fb"):
+        assert any(line.startswith(stage) for line in result.output.splitlines())
+    summary = json.loads(report_json.read_text())
+    validate(summary, "report")
+    assert summary["output"]["zmp_error"]["max_mm"] < summary["stages"]["input"]["zmp_error"]["max_mm"]
+    assert "zmp0_x" in read_pattern(out).columns
+    assert json.loads(read_metadata(out)["options"])["ff"] == "ff3"
+    again = run("report", out, *ROBOT, "--json", tmp_path / "again.json")
+    assert again.exit_code == 0
+    measured = json.loads((tmp_path / "again.json").read_text())["zmp_error"]
+    assert measured["max_mm"] == pytest.approx(summary["output"]["zmp_error"]["max_mm"], abs=1e-6)
+
+
+def test_compensate_out_dir_keeps_names_and_formats(run, tmp_path, short_walk):
+    result = run("compensate", *short_walk, *ROBOT, "--out-dir", tmp_path / "out", "--ff", "ff2", "--fb", "off")
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "out" / "walk.csv").exists() and (tmp_path / "out" / "walk.mcap").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    ((), "either -o"),
+    (("-o", "a.csv", "--out-dir", "d"), "either -o"),
+])
+def test_compensate_usage_errors_exit_2(run, short_walk, args, message):
+    result = run("compensate", short_walk[0], *ROBOT, *args)
+    assert result.exit_code == 2 and message in result.stderr
+
+
+def test_compensate_divergence_exits_3_with_report_and_no_pattern(run, tmp_path, short_walk):
+    config = tmp_path / "robot.toml"
+    text = BIPED130.read_text().replace('urdf = "biped130.urdf"', f'urdf = "{BIPED130.parent / "biped130.urdf"}"')
+    config.write_text(text + "\n[compensation]\nmax_pendulum = 0.001\n")
+    out, report_json = tmp_path / "out.csv", tmp_path / "report.json"
+    result = run("compensate", short_walk[0], "--robot", config, "-o", out, "--report", report_json)
+    assert result.exit_code == 3
+    assert "pendulum" in result.stderr and "t=" in result.stderr and "stage ff" in result.stderr
+    assert not out.exists()
+    summary = json.loads(report_json.read_text())
+    assert summary["diverged"]["stage"] == "ff"
+    assert summary["output"]["duration_s"] <= summary["diverged"]["t_s"] + 1e-9
