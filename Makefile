@@ -16,6 +16,8 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/gaitfix report samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml
+	$(BIN)/gaitfix compensate samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml -o out/biped130_walk_4kmh.csv --report out/biped130_walk_4kmh.report.json
+	$(BIN)/gaitfix report out/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

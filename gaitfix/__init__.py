@@ -12,6 +12,7 @@ is::
     pattern = gaitfix.read_pattern("walk.csv")
     robot = gaitfix.load_robot("robot.toml")
     result = gaitfix.report(pattern, robot)
+    compensated = gaitfix.compensate(pattern, robot)   # FF-3 + FB
 """
 
 from importlib import import_module
@@ -28,6 +29,8 @@ _LAZY = {
     "report": "gaitfix.reporting",
     "Report": "gaitfix.reporting",
     "generate_walk": "gaitfix.generate.walk",
+    "compensate": "gaitfix.compensation.pipeline",
+    "identify": "gaitfix.compensation.identify",
 }
 
 __all__ = ["__version__", *_LAZY]

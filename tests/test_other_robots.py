@@ -383,3 +383,18 @@ def test_reach_check_uses_a_hip_centre_fixed_in_the_body(case):
         pytest.skip("the pitch-roll-yaw hip is G1's")
     pattern = gaitfix.generate_walk(case.robot, speed_kmh=3.0, steps=8, step_time=0.3)
     joint_trajectory(case.robot, pattern)  # every sample reachable by IK
+
+
+@pytest.mark.parametrize("refine", [False, True], ids=["ff3+fb", "refine"])
+def test_compensation_reaches_the_targets(case, refine):
+    """Issue 3's targets on real published humanoids: FF-3 + FB, and with --refine."""
+    from gaitfix.compensation.pipeline import compensate
+
+    result = compensate(case.pattern, case.robot, refine=refine)
+    out = result.output.summary
+    input_rms = case.report.summary["zmp_error"]["rms_mm"]
+    assert out["zmp_error"]["max_mm"] <= (2.0 if refine else 10.0)
+    assert out["zmp_error"]["rms_mm"] <= (0.5 if refine else 2.0)
+    assert out["zmp_shift"]["rms_mm"] <= (0.25 if refine else 1.0) * input_rms
+    assert out["friction"]["violations"] == 0
+    assert out["support"]["desired_outside"] == 0 and out["support"]["real_outside"] == 0
