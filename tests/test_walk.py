@@ -7,7 +7,8 @@ import pytest
 from gaitfix.errors import InputError
 from gaitfix.generate import choose_step_time, generate_walk
 from gaitfix.generate.preview import GRAVITY
-from gaitfix.generate.walk import REACH_LIMIT, advance_fraction, body_to_com_at_rest, cadence_step_time, leg_extension
+from gaitfix.generate.footsteps import advance_fraction, heading_change
+from gaitfix.generate.walk import REACH_LIMIT, body_to_com_at_rest, cadence_step_time, leg_extension, sole_clearance
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES
 from gaitfix.robot.trajectory import joint_trajectory
 
@@ -204,3 +205,160 @@ def test_given_step_time_and_bad_arguments(biped130):
     for kwargs in bad:
         with pytest.raises(InputError):
             generate_walk(biped130, **kwargs)
+
+
+# Turning walks -----------------------------------------------------------------------------
+
+TURN_SPEED, TURN_STEPS = 2.0, 10  # [km/h], swings
+
+
+def test_straight_walk_is_the_shipped_sample_bit_for_bit(biped130):
+    """turn = 0 (the default) is the straight generator of before: the shipped 4 km/h sample."""
+    from robots import WALK_4KMH
+
+    from gaitfix.io import read_pattern
+
+    shipped = read_pattern(WALK_4KMH)
+    for pattern in (generate_walk(biped130, 4.0, 12), generate_walk(biped130, 4.0, 12, turn=0.0)):
+        assert list(pattern.columns) == list(shipped.columns)
+        for name in shipped.columns:
+            assert pattern.columns[name].tobytes() == shipped.columns[name].tobytes(), name
+
+
+@pytest.fixture(scope="module", params=[0.12, -0.12], ids=["left-turn", "right-turn"])
+def turning(request, biped130):
+    turn = request.param
+    return turn, generate_walk(biped130, TURN_SPEED, TURN_STEPS, turn=turn)
+
+
+def yaws(pattern) -> dict:
+    return {side: pattern.foot(side).rpy[:, 2] for side in FOOT_PREFIX}
+
+
+def test_turning_walk_validates(turning, biped130):
+    from gaitfix.pattern import GaitPattern
+    from gaitfix.robot.support import check_soles_on_ground
+
+    turn, pattern = turning
+    assert list(pattern.columns) == COLUMNS
+    assert pattern.source == f"generate walk {TURN_SPEED!r} km/h, turning {turn!r} rad/step"
+    GaitPattern.from_columns(dict(pattern.columns), pattern.source)  # the contract's checks
+    check_soles_on_ground(biped130, pattern)
+    assert len(touchdowns(pattern)) == TURN_STEPS
+    for prefix in ("body", *FOOT_PREFIX.values()):
+        assert np.all(pattern.columns[f"{prefix}_roll"] == 0.0) and np.all(pattern.columns[f"{prefix}_pitch"] == 0.0)
+    assert np.all(pattern.columns["body_z"] == biped130.standard.body_position[2])
+    assert sole_clearance(biped130, pattern.columns)[0] > 0.02  # [m] soles apart in the ground plane
+
+
+def test_turning_walk_turns_by_the_turning_steps_and_ends_side_by_side(turning, biped130):
+    turn, pattern = turning
+    turning_steps = sum(heading_change(i, TURN_STEPS, 1.0) for i in range(TURN_STEPS))
+    assert turning_steps == TURN_STEPS - 2  # all but the first and last
+    heading = yaws(pattern)
+    total = turning_steps * turn
+    for side in FOOT_PREFIX:
+        assert heading[side][0] == 0.0 and heading[side][-1] == pytest.approx(total, abs=1e-12)
+    assert heading["left"][-1] == heading["right"][-1]  # equal yaw
+    assert pattern.body_rpy[0, 2] == 0.0 and pattern.body_rpy[-1, 2] == pytest.approx(total, abs=1e-12)
+    # Side by side: the left foot the standard spacing to the left of the right, none ahead.
+    left, right = pattern.foot("left").position[-1], pattern.foot("right").position[-1]
+    forward, across = np.array([np.cos(total), np.sin(total)]), np.array([-np.sin(total), np.cos(total)])
+    spacing = biped130.standard.feet["left"][1] - biped130.standard.feet["right"][1]
+    assert (left - right)[:2] @ forward == pytest.approx(0.0, abs=1e-12)
+    assert (left - right)[:2] @ across == pytest.approx(spacing, abs=1e-12)
+    # Each footprint turns by heading_change from the stance foot's yaw; the body turns smoothly along.
+    down = touchdowns(pattern)
+    for i, k in enumerate(down):
+        landed = [side for side in FOOT_PREFIX if not pattern.foot(side).contact[k - 1]]
+        stance = "left" if landed == ["right"] else "right"
+        assert heading[landed[0]][k] - heading[stance][k] == pytest.approx(heading_change(i, TURN_STEPS, turn), abs=1e-12)
+    body = pattern.body_rpy[:, 2]
+    assert np.all(np.sign(turn) * np.diff(body) >= 0.0)
+    for side in FOOT_PREFIX:
+        assert np.abs(body - heading[side]).max() <= abs(turn) + 1e-12  # hip yaw within one turn
+
+
+def test_turning_feet_hold_still_and_flat_in_contact(turning):
+    _, pattern = turning
+    for side in FOOT_PREFIX:
+        foot = pattern.foot(side)
+        held = foot.contact[1:] & foot.contact[:-1]
+        assert np.all(np.diff(foot.position, axis=0)[held] == 0.0)  # no slide
+        assert np.all(np.diff(foot.rpy, axis=0)[held] == 0.0)  # no turn
+        assert np.all(foot.position[foot.contact, 2] == 0.0)
+        assert foot.position[:, 2].max() == pytest.approx(0.04, abs=2e-3)
+
+
+def test_turning_swing_yaw_keeps_pace_with_the_swing_position(turning):
+    """Yaw and x, y go from lift-off to touchdown with the same minimum-jerk profile."""
+    _, pattern = turning
+    for side in FOOT_PREFIX:
+        foot = pattern.foot(side)
+        lifts = np.flatnonzero(np.diff(foot.contact.astype(int)) < 0)  # last sample in contact
+        lands = np.flatnonzero(np.diff(foot.contact.astype(int)) > 0) + 1  # first sample in contact again
+        for a, b in zip(lifts, lands):
+            pose = np.column_stack([foot.position[:, :2], foot.rpy[:, 2]])[a : b + 1]
+            change = pose[-1] - pose[0]
+            moving = np.abs(change) > 1e-3
+            progress = (pose[:, moving] - pose[0, moving]) / change[moving]
+            assert np.abs(progress - progress[:, :1]).max() < 1e-9
+
+
+def test_turning_desired_zmp_inside_rotated_support_polygon(turning, biped130):
+    from gaitfix.robot.support import margins, support_polygons
+
+    _, pattern = turning
+    margin = margins(pattern.zmp[:, :2], support_polygons(biped130, pattern))
+    assert not np.isnan(margin).any()  # never in flight
+    assert margin.min() > 0.05  # [m]: ZMP by the sole's origin in single support (58 mm measured)
+
+
+def test_turning_legs_reach_by_ik(turning, biped130):
+    _, pattern = turning
+    assert leg_extension(biped130, pattern.columns) <= REACH_LIMIT
+    q = joint_trajectory(biped130, pattern)
+    assert q.shape == (len(pattern), biped130.model.nq) and np.all(np.isfinite(q))
+
+
+@pytest.mark.parametrize("turn", [0.12, -0.12])
+def test_massless_legs_follow_the_turning_walk_exactly(massless_legs_robot, turn):
+    """The CoM offset turns with the body: the cart-table is exact for massless legs (0.022 mm measured;
+    an offset that did not turn would err by 7.9 mm)."""
+    from gaitfix.robot.dynamics import evaluate
+
+    pattern = generate_walk(massless_legs_robot, TURN_SPEED, TURN_STEPS, turn=turn)
+    d = evaluate(massless_legs_robot, pattern)
+    loaded = d.force[:, 2] > 0.1 * d.weight
+    assert loaded.sum() > 0.9 * len(pattern)
+    assert np.nanmax(np.linalg.norm(d.zmp_error[loaded], axis=1)) < 0.5e-3
+
+
+def test_turning_reach_accounts_for_yaw(biped130):
+    """The hips turn with the body and the ankles with the soles: an unturned estimate differs."""
+    pattern = generate_walk(biped130, TURN_SPEED, TURN_STEPS, turn=0.12)
+    unturned = dict(pattern.columns, **{f"{p}_yaw": np.zeros(len(pattern)) for p in ("body", "lfoot", "rfoot")})
+    assert leg_extension(biped130, unturned) != pytest.approx(leg_extension(biped130, pattern.columns), abs=1e-4)
+
+
+def test_turning_arguments_and_cli(biped130, tmp_path):
+    from click.testing import CliRunner
+    from robots import BIPED130
+
+    from gaitfix.cli import cli
+    from gaitfix.io import read_pattern
+
+    with pytest.raises(InputError, match="soles overlap"):
+        generate_walk(biped130, TURN_SPEED, TURN_STEPS, turn=0.35)
+    for bad in (float("nan"), 1.0, -1.0):
+        with pytest.raises(InputError, match="turn"):
+            generate_walk(biped130, TURN_SPEED, TURN_STEPS, turn=bad)
+    out = tmp_path / "turn.csv"
+    args = ["generate", "walk", "--robot", str(BIPED130), "--speed", "2", "--steps", "6", "--turn", "-5", "-o", str(out)]
+    result = CliRunner().invoke(cli, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    expected = generate_walk(biped130, 2.0, 6, turn=np.radians(-5.0))
+    written = read_pattern(out)
+    for name in expected.columns:
+        assert np.array_equal(written.columns[name], expected.columns[name]), name
+    assert written.foot("left").rpy[-1, 2] == pytest.approx(np.radians(-5.0) * 4)

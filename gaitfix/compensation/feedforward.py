@@ -136,22 +136,26 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
             half = friction_boxes(f_unltd[0], f_unltd[1], inputs.friction * fz) if supported else (0.0, 0.0)
             if variant == "ff2":
                 f_ltd = [limit_force(f_unltd[j], -half[j], half[j]) for j in range(2)]
-                m_ltd = [base[k][j] + planes[j].h * (f_ltd[j] - bias[j]) for j in range(2)]
             else:
                 f_ltd, m_ltd = _limit_both(f_unltd, m_unltd, half, planes, fz, zmp[k], polygon, supported)
 
+        accelerations = []
         for j, model in enumerate(planes):
             p_stab_ltd = model.h * (f_ltd[j] - bias[j])
             w_stab_ltd = m_ltd[j] - base[k][j] - p_stab_ltd if use_flywheel else 0.0
             out_moment[k, j] = base[k][j] + p_stab_ltd + w_stab_ltd
             out_force[k, j] = f_ltd[j]
+            pendulum = pendulum_acceleration(pendulums[j].current, -error[k][j] + p_stab_ltd, model.m_p, model.h, g)
+            accelerations.append((pendulum, w_stab_ltd / model.I))
+        t_next = inputs.t[min(k + 1, n - 1)]
+        for j, (pendulum, flywheel) in enumerate(accelerations):
             x, w = pendulums[j], flywheels[j]
-            x.advance(pendulum_acceleration(x.current, -error[k][j] + p_stab_ltd, model.m_p, model.h, g), dt)
-            w.advance(w_stab_ltd / model.I, dt)
+            x.advance(pendulum, dt)
+            w.advance(flywheel, dt)
             try:
-                _guard(x.current, config.max_pendulum, inputs.t[k], stage, f"{PLANES[j]} pendulum displacement",
+                _guard(x.current, config.max_pendulum, t_next, stage, f"{PLANES[j]} pendulum displacement",
                        "m", "max_pendulum")
-                _guard(w.current, config.max_flywheel, inputs.t[k], stage, f"{PLANES[j]} flywheel inclination",
+                _guard(w.current, config.max_flywheel, t_next, stage, f"{PLANES[j]} flywheel inclination",
                        "rad", "max_flywheel")
             except DivergenceError as error:
                 error.partial = LoopResult(out_pendulum[: k + 1], out_flywheel[: k + 1], out_moment[: k + 1],

@@ -35,11 +35,14 @@ def friction_boxes(force_s: float, force_l: float, mu_fz: float) -> tuple[float,
 
 
 def shrink_polygon(polygon: np.ndarray, margin: float) -> np.ndarray:
-    """A convex CCW polygon (M, 2) shrunk by ``margin`` [m] (its inner parallel body).
+    """A convex polygon (M, 2), either orientation, shrunk by ``margin`` [m] (its inner parallel body).
 
     Clips the polygon by each edge moved inward (Sutherland–Hodgman); empty
     result (shape (0, 2)) when the polygon is narrower than 2 · margin.
     """
+    area2 = np.sum(polygon[:, 0] * np.roll(polygon[:, 1], -1) - np.roll(polygon[:, 0], -1) * polygon[:, 1])
+    if area2 < 0:  # clockwise: the inward normals below assume counter-clockwise
+        polygon = polygon[::-1]
     result = [tuple(p) for p in polygon]
     count = len(polygon)
     for i in range(count):

@@ -1,4 +1,4 @@
-"""A straight walk along +x designed on the cart-table model (no knees), by ZMP preview control.
+"""A walk, straight along +x or turning, designed on the cart-table model (no knees), by ZMP preview control.
 
 Timeline (t [s]; step time T, double support T_ds = r T, single support T − T_ds):
 
@@ -6,9 +6,10 @@ Timeline (t [s]; step time T, double support T_ds = r T, single support T − T_
   feet's midpoint: as long as the preview, so the controller starts from rest with nothing to do.
 - Step ``i`` occupies ``[t_0 + i T, t_0 + (i+1) T)``: double support while the ZMP reference
   moves (straight line, minimum-jerk timing) to the stance sole's origin, then single support
-  while the swing foot moves; it lands at the step's end. Footprints advance along x by ``a_i L``:
+  while the swing foot moves; it lands at the step's end. Footprints advance by ``a_i L``:
   ``a_0 = ½``, then 1, then ``¾, ½, ¼`` before the last step (``a = 0``, feet side by side): to
   stop in one step a footprint would have to lie about ``ẋ √(z_c/g)`` (the capture point) ahead.
+  Turning ``turn`` [rad] per step, they follow an arc (:mod:`gaitfix.generate.footsteps`).
 - The ZMP reference returns to the feet's midpoint over one T; standing then at least 1.5 s and
   until the cart is at rest (speed ≤ 1 µm/s), since method.md pads a pattern's ends at rest.
 
@@ -21,14 +22,20 @@ Reach: each leg's hip-pitch-to-ankle distance stays within 0.99 of thigh + shin 
 ≥ 0.28 rad) over the whole pattern; if the rule's T does not, T is shortened by 10 ms until it
 does (a given ``step_time`` that does not is an error). Flat feet at the standard body height
 reach ±√(l² − h²) around the hip (biped130: ±0.22 m), so fast walks get short, quick steps.
+Hips turn with the body, ankles with the soles. A turning walk must also keep the soles'
+rectangles apart in the ground plane all along (:func:`sole_clearance`; the swing foot moves
+along the chord of the arc, which the outer foot cuts in towards the stance foot), or it is an error.
 
 Swing foot over single support, ``s = (t − t_lift) / (t_touch − t_lift)`` ∈ [0, 1]:
 
-    x, y = start + (end − start) μ(s),   μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ ;   z = h_swing 64 s³ (1 − s)³
+    x, y, yaw = start + (end − start) μ(s),   μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ ;   z = h_swing 64 s³ (1 − s)³
 
-(zero velocity and acceleration at lift-off and touchdown). The body carries the cart at the
-standard body height, upright: ``body_xy = cart_xy + (body − com)_xy`` of the detailed model
-standing on the standard feet with its CoM above their midpoint (:func:`body_to_com_at_rest`).
+(zero velocity and acceleration at lift-off and touchdown); a foot in contact holds its pose,
+sole flat. The body's yaw ψ moves over each step, minimum-jerk, from the feet's mean yaw before
+it to that after it. The body carries the cart at the standard body height, roll = pitch = 0:
+``body_xy = cart_xy + R(ψ) (body − com)_xy`` of the detailed model standing on the standard
+feet with its CoM above their midpoint (:func:`body_to_com_at_rest`), the offset turning with it.
+The ZMP reference is a path in the plane, so the x and y controllers do not see the turning.
 The desired ZMP is the cart-table's own ZMP of the sampled cart motion (not the reference), ẍ
 taken as method.md, "Derivatives", takes it (central differences, ends padded at rest), so a
 robot with massless legs has no dynamics error:
@@ -41,12 +48,14 @@ the jerk's change over a sample (≤ 1.5 mm for biped130 at 4 km/h).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import numpy as np
 import pinocchio as pin
+from scipy.spatial.transform import Rotation
 
 from gaitfix.errors import InputError
+from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, zmp_reference
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
 from gaitfix.robot.model import joint_axis
@@ -56,95 +65,18 @@ STAND_AFTER = 1.5  # [s] shortest standing after the ZMP reference is back at th
 MAX_STAND_AFTER = 6.0  # [s] longest; the walk ends at the first sample at rest after STAND_AFTER
 REST_SPEED = 1e-6  # [m/s] at rest: cart speed at most this (the end's rest padding errs < 0.02 mm)
 REST_ACCELERATION = 1e-5  # [m/s²] at rest: cart acceleration at most this
-RAMP_DOWN = (0.75, 0.5, 0.25)  # footprint advances [L] of the steps before the last one
 CADENCE_COEFFICIENT = 0.8  # cadence rule: step length over z_c at Froude number 1
 FROUDE_EXPONENT = 0.3
 STEP_TIME_PER_SECOND = 100  # the step time is a whole number of 10 ms
 MIN_STEP_TIME = 0.15  # [s] shortest step time the reach limit may shorten to
 REACH_LIMIT = 0.99  # largest hip-pitch-to-ankle distance over the leg's thigh + shin
-
-
-@dataclass(frozen=True)
-class Step:
-    """One swing: ``side`` lifts off at ``liftoff`` [s] from ``start``, lands at ``touchdown`` [s] on ``end`` [m]."""
-
-    side: str
-    liftoff: float
-    touchdown: float
-    start: np.ndarray
-    end: np.ndarray
+MAX_TURN = math.pi / 4  # [rad] largest heading change per step (the soles' clearance limits it first)
 
 
 def cadence_step_time(speed: float, com_height: float, g: float = GRAVITY) -> float:
     """Step time T [s] of the cadence rule for speed [m/s] and CoM height z_c [m]."""
     length = CADENCE_COEFFICIENT * com_height * (speed**2 / (g * com_height)) ** FROUDE_EXPONENT
     return max(round(length / speed * STEP_TIME_PER_SECOND), 1) / STEP_TIME_PER_SECOND
-
-
-def advance_fraction(i: int, steps: int) -> float:
-    """Footprint advance of step ``i`` (0-based) of ``steps``, as a fraction of L."""
-    if i == steps - 1:
-        return 0.0
-    from_end = steps - 1 - i
-    ramp = RAMP_DOWN[-from_end] if from_end <= len(RAMP_DOWN) else 1.0
-    return min(0.5, ramp) if i == 0 else ramp
-
-
-def plan_steps(
-    feet: dict, length: float, step_time: float, steps: int, ratio: float, first_swing: str, t0: float
-) -> list[Step]:
-    """The swings of the walk, from sole positions ``feet`` [m] (3,) per side, first step at ``t0`` [s]."""
-    current = {side: np.asarray(p, dtype=np.float64).copy() for side, p in feet.items()}
-    other = {"left": "right", "right": "left"}
-    plan, swing = [], first_swing
-    for i in range(steps):
-        end = current[swing].copy()
-        end[0] = current[other[swing]][0] + length * advance_fraction(i, steps)
-        begin = t0 + i * step_time
-        plan.append(Step(swing, begin + ratio * step_time, begin + step_time, current[swing], end))
-        current[swing], swing = end, other[swing]
-    return plan
-
-
-def minimum_jerk(s: np.ndarray) -> np.ndarray:
-    """μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ for s ∈ [0, 1]."""
-    return s**3 * (10.0 + s * (-15.0 + 6.0 * s))
-
-
-def _move(t: np.ndarray, values: np.ndarray, t0: float, t1: float, a: np.ndarray, b: np.ndarray) -> None:
-    """Overwrite ``values`` (N, d) for t > t0 [s]: minimum-jerk from ``a`` to ``b`` over [t0, t1], then ``b``."""
-    s = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
-    moving = (t > t0) & (s < 1.0)
-    values[t > t0] = b
-    values[moving] = a + (b - a) * minimum_jerk(s[moving])[:, None]
-
-
-def zmp_reference(t: np.ndarray, feet: dict, plan: list[Step], step_time: float) -> np.ndarray:
-    """Reference ZMP [m], shape (N, 2), at times ``t`` [s] (module docstring)."""
-    soles = {side: np.asarray(p[:2], dtype=np.float64) for side, p in feet.items()}
-    point = 0.5 * (soles["left"] + soles["right"])
-    ref = np.tile(point, (len(t), 1))
-    for step in plan:
-        stance = soles["left" if step.side == "right" else "right"]
-        _move(t, ref, step.touchdown - step_time, step.liftoff, point, stance)
-        point, soles[step.side] = stance, step.end[:2]
-    end = plan[-1].touchdown
-    _move(t, ref, end, end + step_time, point, 0.5 * (soles["left"] + soles["right"]))
-    return ref
-
-
-def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: str, swing_height: float):
-    """Sole position [m] (N, 3) and contact flag (N,) of foot ``side`` at times ``t`` [s]."""
-    position = np.tile(np.asarray(start, dtype=np.float64), (len(t), 1))
-    contact = np.ones(len(t))
-    for step in (s for s in plan if s.side == side):
-        _move(t, position, step.liftoff, step.touchdown, step.start, step.end)
-        airborne = (t > step.liftoff) & (t < step.touchdown)
-        s = (t[airborne] - step.liftoff) / (step.touchdown - step.liftoff)
-        position[airborne, 2] = step.start[2] + swing_height * 64.0 * (s * (1.0 - s)) ** 3
-        contact[airborne] = 0.0
-    position[contact == 1.0, 2] = 0.0
-    return position, contact
 
 
 def hip_centre(robot, leg, data) -> np.ndarray:
@@ -167,8 +99,19 @@ def hip_centre(robot, leg, data) -> np.ndarray:
     return data.oMi[ids[0]].translation.copy()
 
 
+def _carried(columns: dict, prefix: str, offset: np.ndarray) -> np.ndarray:
+    """World positions [m] (N, 3) of a point ``offset`` [m] from frame ``prefix`` (body or sole), turning with it."""
+    position = np.stack([columns[f"{prefix}_{a}"] for a in "xyz"], axis=1)
+    rpy = np.stack([columns[f"{prefix}_{a}"] for a in ("roll", "pitch", "yaw")], axis=1)
+    return position + Rotation.from_euler("xyz", rpy).apply(offset)
+
+
 def leg_extension(robot, columns: dict) -> float:
-    """Largest hip-centre-to-ankle distance over thigh + shin, over samples and legs (upright, yaw 0)."""
+    """Largest hip-centre-to-ankle distance over thigh + shin, over samples and legs.
+
+    Hip and ankle are where they are at the standard posture (body and soles
+    upright, yaw 0), relative to the body and to the sole, turning with them.
+    """
     data = robot.model.createData()
     pin.forwardKinematics(robot.model, data, robot.standard.q)
     body, worst = robot.standard.body_position, 0.0
@@ -178,10 +121,23 @@ def leg_extension(robot, columns: dict) -> float:
         knee, ankle = (data.oMi[leg.joint_ids[leg.knee_index + d]].translation for d in (0, 1))
         length = np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)
         hip_in_body, ankle_in_sole = hip - body, ankle - robot.standard.feet[side]
-        hips = np.stack([columns[f"body_{a}"] for a in "xyz"], axis=1) + hip_in_body
-        ankles = np.stack([columns[f"{prefix}_{a}"] for a in "xyz"], axis=1) + ankle_in_sole
+        hips, ankles = _carried(columns, "body", hip_in_body), _carried(columns, prefix, ankle_in_sole)
         worst = max(worst, float(np.max(np.linalg.norm(hips - ankles, axis=1))) / length)
     return worst
+
+
+def sole_clearance(robot, columns: dict) -> tuple[float, int]:
+    """Smallest separation [m] of the two soles' rectangles in the ground plane, and its sample.
+
+    Along the best separating axis (edge normals); negative: they overlap.
+    """
+    corners = [np.stack([_carried(columns, prefix, c)[:, :2] for c in robot.legs[side].sole_corners], axis=1)
+               for side, prefix in FOOT_PREFIX.items()]  # (N, 4, 2) per foot
+    edges = np.concatenate([np.roll(c, -1, axis=1) - c for c in corners], axis=1)  # (N, 8, 2)
+    normals = np.stack([-edges[..., 1], edges[..., 0]], axis=-1) / np.linalg.norm(edges, axis=-1, keepdims=True)
+    a, b = (np.einsum("nkd,ncd->nkc", normals, c) for c in corners)
+    gap = np.maximum(b.min(axis=-1) - a.max(axis=-1), a.min(axis=-1) - b.max(axis=-1)).max(axis=-1)
+    return float(gap.min()), int(gap.argmin())
 
 
 def body_to_com_at_rest(robot, iterations: int = 8) -> np.ndarray:
@@ -216,13 +172,14 @@ def sampled_cart_zmp(x: np.ndarray, dt: float, com_height: float, g: float = GRA
 
 
 def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, ratio: float,
-                 swing_height: float, first_swing: str, horizon: float) -> dict:
+                 swing_height: float, first_swing: str, horizon: float, turn: float = 0.0) -> dict:
     """The pattern's columns for speed [m/s] and step time T [s] (module docstring)."""
     standard = robot.standard
     offset = body_to_com_at_rest(robot)
     com_height = float(standard.body_position[2] - offset[2])
     feet = {side: np.asarray(standard.feet[side], dtype=np.float64) for side in FOOT_PREFIX}
-    plan = plan_steps(feet, speed * step_time, step_time, steps, ratio, first_swing, max(STAND_BEFORE, horizon))
+    t0 = max(STAND_BEFORE, horizon)
+    plan = plan_steps(feet, speed * step_time, step_time, steps, ratio, first_swing, t0, turn)
     settled = plan[-1].touchdown + step_time  # the ZMP reference is constant from here on
     t = np.arange(int(round((settled + MAX_STAND_AFTER) / dt)) + 1) * dt
     ref = zmp_reference(t, feet, plan, step_time)
@@ -234,19 +191,24 @@ def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, r
     t, cart_x, cart_y = t[:n], cart_x[:n], cart_y[:n]
     zeros = np.zeros(len(t))
     columns = {"t": t, **{f"zmp_{a}": sampled_cart_zmp(c, dt, com_height) for a, c in (("x", cart_x), ("y", cart_y))}}
-    poses = {"body": (cart_x + offset[0], cart_y + offset[1], np.full(len(t), standard.body_position[2]))}
+    yaw = body_heading(t, plan, step_time)
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    body_x, body_y = cart_x + (cos * offset[0] - sin * offset[1]), cart_y + (sin * offset[0] + cos * offset[1])
+    poses = {"body": (body_x, body_y, np.full(len(t), standard.body_position[2]), yaw)}
     contacts = {}
     for side, prefix in FOOT_PREFIX.items():
-        position, contacts[f"{prefix}_contact"] = foot_trajectory(t, feet[side], plan, side, swing_height)
-        poses[prefix] = tuple(position.T)
-    for prefix, xyz in poses.items():
-        columns.update({f"{prefix}_{s}": v for s, v in zip(POSE_SUFFIXES, (*xyz, zeros, zeros, zeros))})
+        start = np.append(feet[side], 0.0)
+        pose, contacts[f"{prefix}_contact"] = foot_trajectory(t, start, plan, side, swing_height)
+        poses[prefix] = tuple(pose.T)
+    for prefix, (x, y, z, psi) in poses.items():
+        columns.update({f"{prefix}_{s}": v for s, v in zip(POSE_SUFFIXES, (x, y, z, zeros, zeros, psi))})
     columns.update(contacts)
     columns["fz"] = np.full(len(t), robot.mass * GRAVITY)
     return columns
 
 
-def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_swing, horizon) -> tuple[float, dict]:
+def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_swing, horizon,
+            turn) -> tuple[float, dict]:
     """Step time [s] and columns: ``step_time`` if given, else the cadence rule shortened to reach."""
     if not (speed_kmh > 0 and steps >= 2 and dt > 0 and 0 < ratio < 1 and swing_height >= 0):
         raise InputError(
@@ -256,13 +218,15 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
         raise InputError(f"first_swing must be 'left' or 'right', not {first_swing!r}")
     if step_time is not None and not step_time > 0:
         raise InputError(f"step_time must be positive, got {step_time!r}")
-    options, speed = (ratio, swing_height, first_swing, horizon), speed_kmh / 3.6
+    if not (math.isfinite(turn) and abs(turn) <= MAX_TURN):
+        raise InputError(f"turn must be at most {MAX_TURN:g} rad ({math.degrees(MAX_TURN):.0f}°) per step, got {turn!r}")
+    options, speed = (ratio, swing_height, first_swing, horizon, turn), speed_kmh / 3.6
     period = step_time or cadence_step_time(speed, float(robot.standard.com[2]))
     while True:
         columns = walk_columns(robot, speed, steps, dt, period, *options)
         extension = leg_extension(robot, columns)
         if extension <= REACH_LIMIT:
-            return period, columns
+            break
         shorter = (round(period * STEP_TIME_PER_SECOND) - 1) / STEP_TIME_PER_SECOND
         if step_time is not None or shorter < MIN_STEP_TIME - 1e-9:
             raise InputError(
@@ -271,6 +235,13 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
                 + (" or use a shorter step_time" if step_time is not None else "")
             )
         period = shorter
+    clearance, k = sole_clearance(robot, columns) if turn else (1.0, 0)
+    if clearance <= 0.0:
+        raise InputError(
+            f"turning {turn:g} rad per step, {robot.name}'s soles overlap in the ground plane at t = "
+            f"{columns['t'][k]:.3f} s; turn less"
+        )
+    return period, columns
 
 
 def generate_walk(
@@ -283,8 +254,9 @@ def generate_walk(
     swing_height: float = 0.04,
     first_swing: str = "right",
     horizon: float = HORIZON,
+    turn: float = 0.0,
 ) -> GaitPattern:
-    """A straight walk along +x on the cart-table model, by preview control (module docstring).
+    """A walk, straight along +x or turning, on the cart-table model, by preview control (module docstring).
 
     Args:
         robot: The :class:`~gaitfix.robot.model.Robot`.
@@ -296,19 +268,25 @@ def generate_walk(
         swing_height: Peak sole height of the swing foot [m].
         first_swing: ``"left"`` or ``"right"``, the foot that steps first.
         horizon: Preview horizon [s].
+        turn: Heading change per step [rad] (positive: to the left), none on the first and last
+            steps; at most 0.5. 0 walks straight along +x.
 
     Returns:
-        The pattern (contract columns plus ``fz`` = m g [N]), source ``"generate walk <v> km/h"``.
+        The pattern (contract columns plus ``fz`` = m g [N]), source ``"generate walk <v> km/h"``
+        (``", turning <turn> rad/step"`` appended when turning).
 
     Raises:
         InputError: bad arguments, or the legs cannot reach (with ``step_time``, or any T ≥ 0.15 s).
     """
-    options = (double_support_ratio, swing_height, first_swing, horizon)
+    options = (double_support_ratio, swing_height, first_swing, horizon, turn)
     _, columns = _search(robot, speed_kmh, steps, dt, step_time, *options)
-    return GaitPattern.from_columns(columns, f"generate walk {float(speed_kmh)!r} km/h")
+    turning = f", turning {float(turn)!r} rad/step" if turn else ""
+    return GaitPattern.from_columns(columns, f"generate walk {float(speed_kmh)!r} km/h{turning}")
 
 
 def choose_step_time(robot, speed_kmh: float, steps: int, dt: float = 0.005, double_support_ratio: float = 0.2,
-                     swing_height: float = 0.04, first_swing: str = "right", horizon: float = HORIZON) -> float:
+                     swing_height: float = 0.04, first_swing: str = "right", horizon: float = HORIZON,
+                     turn: float = 0.0) -> float:
     """The step time T [s] :func:`generate_walk` picks when not given one (same arguments)."""
-    return _search(robot, speed_kmh, steps, dt, None, double_support_ratio, swing_height, first_swing, horizon)[0]
+    options = (double_support_ratio, swing_height, first_swing, horizon, turn)
+    return _search(robot, speed_kmh, steps, dt, None, *options)[0]

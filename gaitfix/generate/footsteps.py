@@ -1,0 +1,130 @@
+"""Footsteps of the cart-table walk (:mod:`gaitfix.generate.walk`): where and when each swing lands,
+and the ZMP reference, foot and body-heading trajectories they imply.
+
+Footprints are sole poses ``(x, y, z, yaw)``. Step ``i`` of ``n`` (0-based) lands its swing
+foot ``a_i L`` ahead of the stance foot (:func:`advance_fraction`) with the lateral spacing of
+the standard feet beside it. Straight walk (``turn = 0``): along +x, each footprint keeping its y.
+Turning walk: the footprint's yaw is the stance foot's plus ``δ_i`` (:func:`heading_change`:
+``turn``, but 0 for the first and last steps), and the advance and spacing are measured along
+and across the walk's heading as the foot lands, midway between the two yaws:
+
+    end_xy = stance_xy + R(ψ_stance + δ_i / 2) (a_i L, y_swing − y_stance of the standard feet),
+
+so successive footprints lie on two concentric arcs, feet tangent to them; the last step
+(``a = δ = 0``) sets the feet side by side with equal yaw. The walk turns ``(n − 2) turn``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+RAMP_DOWN = (0.75, 0.5, 0.25)  # footprint advances [L] of the steps before the last one
+
+
+@dataclass(frozen=True)
+class Step:
+    """One swing: ``side`` lifts off at ``liftoff`` [s] from pose ``start``, lands at ``touchdown`` [s] on ``end``.
+
+    Poses are ``(x, y, z, yaw)`` [m, rad] of the sole frame.
+    """
+
+    side: str
+    liftoff: float
+    touchdown: float
+    start: np.ndarray
+    end: np.ndarray
+
+
+def advance_fraction(i: int, steps: int) -> float:
+    """Footprint advance of step ``i`` (0-based) of ``steps``, as a fraction of L."""
+    if i == steps - 1:
+        return 0.0
+    from_end = steps - 1 - i
+    ramp = RAMP_DOWN[-from_end] if from_end <= len(RAMP_DOWN) else 1.0
+    return min(0.5, ramp) if i == 0 else ramp
+
+
+def heading_change(i: int, steps: int, turn: float) -> float:
+    """Yaw [rad] footprint ``i`` (0-based) of ``steps`` adds to the stance foot's: ``turn``, none first and last."""
+    return 0.0 if i in (0, steps - 1) else turn
+
+
+def plan_steps(feet: dict, length: float, step_time: float, steps: int, ratio: float, first_swing: str,
+               t0: float, turn: float = 0.0) -> list[Step]:
+    """The swings of the walk from sole positions ``feet`` [m] (3,) per side (yaw 0), first step at ``t0`` [s]."""
+    current = {side: np.append(np.asarray(p, dtype=np.float64), 0.0) for side, p in feet.items()}
+    other = {"left": "right", "right": "left"}
+    spacing = {side: float(feet[side][1] - feet[other[side]][1]) for side in feet}
+    plan, swing = [], first_swing
+    for i in range(steps):
+        stance, end = current[other[swing]], current[swing].copy()
+        forward = length * advance_fraction(i, steps)
+        if turn == 0.0:
+            end[0] = stance[0] + forward  # bit for bit the straight walk of before turning existed
+        else:
+            end[3] = stance[3] + heading_change(i, steps, turn)
+            heading = 0.5 * (stance[3] + end[3])
+            cos, sin = np.cos(heading), np.sin(heading)
+            end[0] = stance[0] + cos * forward - sin * spacing[swing]
+            end[1] = stance[1] + sin * forward + cos * spacing[swing]
+        begin = t0 + i * step_time
+        plan.append(Step(swing, begin + ratio * step_time, begin + step_time, current[swing], end))
+        current[swing], swing = end, other[swing]
+    return plan
+
+
+def minimum_jerk(s: np.ndarray) -> np.ndarray:
+    """μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ for s ∈ [0, 1]."""
+    return s**3 * (10.0 + s * (-15.0 + 6.0 * s))
+
+
+def move(t: np.ndarray, values: np.ndarray, t0: float, t1: float, a, b) -> None:
+    """Overwrite ``values`` (N, d) for t > t0 [s]: minimum-jerk from ``a`` to ``b`` over [t0, t1], then ``b``."""
+    s = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
+    moving = (t > t0) & (s < 1.0)
+    values[t > t0] = b
+    values[moving] = a + (b - a) * minimum_jerk(s[moving])[:, None]
+
+
+def zmp_reference(t: np.ndarray, feet: dict, plan: list[Step], step_time: float) -> np.ndarray:
+    """Reference ZMP [m], shape (N, 2), at times ``t`` [s]: over each double support to the stance sole's origin."""
+    soles = {side: np.asarray(p[:2], dtype=np.float64) for side, p in feet.items()}
+    point = 0.5 * (soles["left"] + soles["right"])
+    ref = np.tile(point, (len(t), 1))
+    for step in plan:
+        stance = soles["left" if step.side == "right" else "right"]
+        move(t, ref, step.touchdown - step_time, step.liftoff, point, stance)
+        point, soles[step.side] = stance, step.end[:2]
+    end = plan[-1].touchdown
+    move(t, ref, end, end + step_time, point, 0.5 * (soles["left"] + soles["right"]))
+    return ref
+
+
+def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: str, swing_height: float):
+    """Sole pose ``(x, y, z, yaw)`` (N, 4) and contact flag (N,) of foot ``side`` at times ``t`` [s].
+
+    ``start`` is its pose (4,) before the first step. In contact the pose holds with z = 0.
+    """
+    pose = np.tile(np.asarray(start, dtype=np.float64), (len(t), 1))
+    contact = np.ones(len(t))
+    for step in (s for s in plan if s.side == side):
+        move(t, pose, step.liftoff, step.touchdown, step.start, step.end)
+        airborne = (t > step.liftoff) & (t < step.touchdown)
+        s = (t[airborne] - step.liftoff) / (step.touchdown - step.liftoff)
+        pose[airborne, 2] = step.start[2] + swing_height * 64.0 * (s * (1.0 - s)) ** 3
+        contact[airborne] = 0.0
+    pose[contact == 1.0, 2] = 0.0
+    return pose, contact
+
+
+def body_heading(t: np.ndarray, plan: list[Step], step_time: float) -> np.ndarray:
+    """Body yaw [rad] (N,): over each step, minimum-jerk from the feet's mean yaw before it to that after it."""
+    yaws = {"left": 0.0, "right": 0.0}
+    heading = np.zeros((len(t), 1))
+    for step in plan:
+        before = 0.5 * (yaws["left"] + yaws["right"])
+        yaws[step.side] = float(step.end[3])
+        move(t, heading, step.touchdown - step_time, step.touchdown, before, 0.5 * (yaws["left"] + yaws["right"]))
+    return heading[:, 0]
