@@ -272,7 +272,8 @@ def test_turning_walk_turns_by_the_turning_steps_and_ends_side_by_side(turning, 
     for i, k in enumerate(down):
         landed = [side for side in FOOT_PREFIX if not pattern.foot(side).contact[k - 1]]
         stance = "left" if landed == ["right"] else "right"
-        assert heading[landed[0]][k] - heading[stance][k] == pytest.approx(heading_change(i, TURN_STEPS, turn), abs=1e-12)
+        expected = heading_change(i, TURN_STEPS, turn)
+        assert heading[landed[0]][k] - heading[stance][k] == pytest.approx(expected, abs=1e-12)
     body = pattern.body_rpy[:, 2]
     assert np.all(np.sign(turn) * np.diff(body) >= 0.0)
     for side in FOOT_PREFIX:
@@ -354,7 +355,8 @@ def test_turning_arguments_and_cli(biped130, tmp_path):
         with pytest.raises(InputError, match="turn"):
             generate_walk(biped130, TURN_SPEED, TURN_STEPS, turn=bad)
     out = tmp_path / "turn.csv"
-    args = ["generate", "walk", "--robot", str(BIPED130), "--speed", "2", "--steps", "6", "--turn", "-5", "-o", str(out)]
+    args = ["generate", "walk", "--robot", str(BIPED130), "--speed", "2", "--steps", "6", "--turn", "-5"]
+    args += ["-o", str(out)]
     result = CliRunner().invoke(cli, args, catch_exceptions=False)
     assert result.exit_code == 0, result.output
     expected = generate_walk(biped130, 2.0, 6, turn=np.radians(-5.0))

@@ -129,7 +129,7 @@ def leg_extension(robot, columns: dict) -> float:
 def sole_clearance(robot, columns: dict) -> tuple[float, int]:
     """Smallest separation [m] of the two soles' rectangles in the ground plane, and its sample.
 
-    Along the best separating axis (edge normals); negative: they overlap.
+    Along the best separating axis (edge normals; a lower bound of the distance); negative: they overlap.
     """
     corners = [np.stack([_carried(columns, prefix, c)[:, :2] for c in robot.legs[side].sole_corners], axis=1)
                for side, prefix in FOOT_PREFIX.items()]  # (N, 4, 2) per foot
@@ -219,7 +219,8 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
     if step_time is not None and not step_time > 0:
         raise InputError(f"step_time must be positive, got {step_time!r}")
     if not (math.isfinite(turn) and abs(turn) <= MAX_TURN):
-        raise InputError(f"turn must be at most {MAX_TURN:g} rad ({math.degrees(MAX_TURN):.0f}°) per step, got {turn!r}")
+        limit = f"{MAX_TURN:.3g} rad ({math.degrees(MAX_TURN):.0f}°)"
+        raise InputError(f"turn must be a number of at most {limit} per step, got {turn!r}")
     options, speed = (ratio, swing_height, first_swing, horizon, turn), speed_kmh / 3.6
     period = step_time or cadence_step_time(speed, float(robot.standard.com[2]))
     while True:
@@ -269,7 +270,7 @@ def generate_walk(
         first_swing: ``"left"`` or ``"right"``, the foot that steps first.
         horizon: Preview horizon [s].
         turn: Heading change per step [rad] (positive: to the left), none on the first and last
-            steps; at most 0.5. 0 walks straight along +x.
+            steps; at most π/4, and the soles must stay apart. 0 walks straight along +x.
 
     Returns:
         The pattern (contract columns plus ``fz`` = m g [N]), source ``"generate walk <v> km/h"``
