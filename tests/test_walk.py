@@ -292,7 +292,7 @@ def test_turning_feet_hold_still_and_flat_in_contact(turning):
 
 
 def test_turning_swing_yaw_keeps_pace_with_the_swing_position(turning):
-    """Yaw and x, y go from lift-off to touchdown with the same minimum-jerk profile."""
+    """Yaw and x, y go from lift-off to touchdown with the same smooth-step profile."""
     _, pattern = turning
     for side in FOOT_PREFIX:
         foot = pattern.foot(side)

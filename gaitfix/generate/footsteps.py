@@ -75,17 +75,19 @@ def plan_steps(feet: dict, length: float, step_time: float, steps: int, ratio: f
     return plan
 
 
-def minimum_jerk(s: np.ndarray) -> np.ndarray:
-    """μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ for s ∈ [0, 1]."""
-    return s**3 * (10.0 + s * (-15.0 + 6.0 * s))
+def smooth_step(s: np.ndarray) -> np.ndarray:
+    """μ(s) = 35 s⁴ − 84 s⁵ + 70 s⁶ − 20 s⁷ for s ∈ [0, 1]: from 0 to 1 with zero velocity,
+    acceleration and jerk at both ends, so the pattern has no jerk jump at lift-off or touchdown
+    (where central differences of different widths would disagree)."""
+    return s**4 * (35.0 + s * (-84.0 + s * (70.0 - 20.0 * s)))
 
 
 def move(t: np.ndarray, values: np.ndarray, t0: float, t1: float, a, b) -> None:
-    """Overwrite ``values`` (N, d) for t > t0 [s]: minimum-jerk from ``a`` to ``b`` over [t0, t1], then ``b``."""
+    """Overwrite ``values`` (N, d) for t > t0 [s]: :func:`smooth_step` from ``a`` to ``b`` over [t0, t1], then ``b``."""
     s = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
     moving = (t > t0) & (s < 1.0)
     values[t > t0] = b
-    values[moving] = a + (b - a) * minimum_jerk(s[moving])[:, None]
+    values[moving] = a + (b - a) * smooth_step(s[moving])[:, None]
 
 
 def zmp_reference(t: np.ndarray, feet: dict, plan: list[Step], step_time: float) -> np.ndarray:
@@ -113,14 +115,14 @@ def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: st
         move(t, pose, step.liftoff, step.touchdown, step.start, step.end)
         airborne = (t > step.liftoff) & (t < step.touchdown)
         s = (t[airborne] - step.liftoff) / (step.touchdown - step.liftoff)
-        pose[airborne, 2] = step.start[2] + swing_height * 64.0 * (s * (1.0 - s)) ** 3
+        pose[airborne, 2] = step.start[2] + swing_height * 256.0 * (s * (1.0 - s)) ** 4
         contact[airborne] = 0.0
     pose[contact == 1.0, 2] = 0.0
     return pose, contact
 
 
 def body_heading(t: np.ndarray, plan: list[Step], step_time: float) -> np.ndarray:
-    """Body yaw [rad] (N,): over each step, minimum-jerk from the feet's mean yaw before it to that after it."""
+    """Body yaw [rad] (N,): over each step, a smooth step from the feet's mean yaw before it to that after it."""
     yaws = {"left": 0.0, "right": 0.0}
     heading = np.zeros((len(t), 1))
     for step in plan:

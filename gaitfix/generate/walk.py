@@ -5,7 +5,7 @@ Timeline (t [s]; step time T, double support T_ds = r T, single support T − T_
 - Standing at the standard posture's feet for ``max(1.0 s, horizon)``, ZMP reference at the
   feet's midpoint: as long as the preview, so the controller starts from rest with nothing to do.
 - Step ``i`` occupies ``[t_0 + i T, t_0 + (i+1) T)``: double support while the ZMP reference
-  moves (straight line, minimum-jerk timing) to the stance sole's origin, then single support
+  moves (straight line, smooth-step timing) to the stance sole's origin, then single support
   while the swing foot moves; it lands at the step's end. Footprints advance by ``a_i L``:
   ``a_0 = ½``, then 1, then ``¾, ½, ¼`` before the last step (``a = 0``, feet side by side): to
   stop in one step a footprint would have to lie about ``ẋ √(z_c/g)`` (the capture point) ahead.
@@ -28,10 +28,10 @@ along the chord of the arc, which the outer foot cuts in towards the stance foot
 
 Swing foot over single support, ``s = (t − t_lift) / (t_touch − t_lift)`` ∈ [0, 1]:
 
-    x, y, yaw = start + (end − start) μ(s),   μ(s) = 10 s³ − 15 s⁴ + 6 s⁵ ;   z = h_swing 64 s³ (1 − s)³
+    x, y, yaw = start + (end − start) μ(s),   μ(s) = 35 s⁴ − 84 s⁵ + 70 s⁶ − 20 s⁷ ;   z = h_swing 256 s⁴ (1 − s)⁴
 
-(zero velocity and acceleration at lift-off and touchdown); a foot in contact holds its pose,
-sole flat. The body's yaw ψ moves over each step, minimum-jerk, from the feet's mean yaw before
+(zero velocity, acceleration and jerk at lift-off and touchdown); a foot in contact holds its pose,
+sole flat. The body's yaw ψ moves over each step, by the same smooth step, from the feet's mean yaw before
 it to that after it. The body carries the cart at the standard body height, roll = pitch = 0:
 ``body_xy = cart_xy + R(ψ) (body − com)_xy`` of the detailed model standing on the standard
 feet with its CoM above their midpoint (:func:`body_to_com_at_rest`), the offset turning with it.
