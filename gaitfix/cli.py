@@ -176,13 +176,15 @@ def identify(robot_path):
 @click.option("--report", "report_path", type=click.Path(dir_okay=False),
               help="Write every stage's report as JSON here (one INPUT).")
 @click.option("--joints", is_flag=True, help="Add a q_<joint> column for every actuated joint.")
+@click.option("--plots", "plots_dir", type=click.Path(file_okay=False),
+              help="Write PNG plots (error per stage, model states, moment and force, ZMP from above) here.")
 @click.option("--ff", type=click.Choice(["ff1", "ff2", "ff3", "off"]), default="ff3", show_default=True,
               help="Feedforward variant (Takenaka 2009, Sec. IV A-C).")
 @click.option("--fb", type=click.Choice(["on", "off"]), default="on", show_default=True,
               help="Feedback stage (Sec. IV E).")
 @click.option("--refine", is_flag=True,
               help="Offline: non-causal passes on the residual that also give back ZMP shift.")
-def compensate(inputs, robot_path, output, out_dir, report_path, joints, ff, fb, refine):
+def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_dir, ff, fb, refine):
     """Compensate gait patterns for the dynamics error of the robot's URDF model.
 
     Runs FF (default FF-3, with friction and support-polygon limits), then FB,
@@ -216,6 +218,8 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, ff, fb,
         except DivergenceError as error:
             if report_path and getattr(error, "summary", None):
                 _write_json(report_path, error.summary)
+            if plots_dir and getattr(error, "result", None):
+                _plot(error.result, robot, plots_dir, source, len(inputs))
             raise
         if out_dir:
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -223,8 +227,20 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, ff, fb,
                       metadata={"robot": robot.name, "options": result.options})
         if report_path:
             _write_json(report_path, result.summary())
+        if plots_dir:
+            _plot(result, robot, plots_dir, source, len(inputs))
         click.echo(f"{source} -> {target}")
         click.echo(format_stages(result.summary()))
+
+
+def _plot(result, robot, plots_dir: str, source: str, count: int) -> None:
+    """Plots of one compensation; in a sub-folder per input when there are several."""
+    from pathlib import Path
+
+    from gaitfix.reporting.plots import plot_compensation
+
+    folder = Path(plots_dir) / Path(source).stem if count > 1 else Path(plots_dir)
+    plot_compensation(result, robot, folder)
 
 
 def main() -> None:

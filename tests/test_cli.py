@@ -155,8 +155,11 @@ def test_compensate_writes_pattern_table_and_report(run, tmp_path, short_walk):
     from gaitfix.io.schema import validate
 
     out, report_json = tmp_path / "out.mcap", tmp_path / "report.json"
-    result = run("compensate", short_walk[1], *ROBOT, "-o", out, "--report", report_json)
+    result = run("compensate", short_walk[1], *ROBOT, "-o", out, "--report", report_json, "--plots", tmp_path / "p")
     assert result.exit_code == 0, result.output
+    for name in ("zmp_error", "models", "moment_force", "zmp_top"):
+        png = (tmp_path / "p" / f"{name}.png").read_bytes()
+        assert png.startswith(b"\x89PNG") and len(png) > 10_000
     for stage in ("input", "ff", "fb"):
         assert any(line.startswith(stage) for line in result.output.splitlines())
     summary = json.loads(report_json.read_text())
@@ -190,8 +193,10 @@ def test_compensate_divergence_exits_3_with_report_and_no_pattern(run, tmp_path,
     text = BIPED130.read_text().replace('urdf = "biped130.urdf"', f'urdf = "{BIPED130.parent / "biped130.urdf"}"')
     config.write_text(text + "\n[compensation]\nmax_pendulum = 0.001\n")
     out, report_json = tmp_path / "out.csv", tmp_path / "report.json"
-    result = run("compensate", short_walk[0], "--robot", config, "-o", out, "--report", report_json)
+    result = run("compensate", short_walk[0], "--robot", config, "-o", out, "--report", report_json,
+                 "--plots", tmp_path / "p")
     assert result.exit_code == 3
+    assert (tmp_path / "p" / "models.png").stat().st_size > 10_000  # plots up to that time
     assert "pendulum" in result.stderr and "t=" in result.stderr and "stage ff" in result.stderr
     assert not out.exists()
     summary = json.loads(report_json.read_text())

@@ -253,7 +253,9 @@ def _run(robot, pattern, models, ff, fb, refine, require_rest=True):
         try:
             candidate = _pass(name, variant, inputs, models, config, total)
         except DivergenceError as error:
-            error.summary = _diverged_summary(robot, pattern, models, stages, error)
+            error.result = _diverged(robot, pattern, models, stages, error)
+            error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,
+                                                                    "quantity": error.quantity, "message": str(error)}}
             raise
         modified, modified_dynamics = apply_modification(robot, pattern, candidate, models)
         stage = Stage(modified, report(modified, robot, dynamics=modified_dynamics), candidate)
@@ -275,11 +277,9 @@ def _run(robot, pattern, models, ff, fb, refine, require_rest=True):
     return stages
 
 
-def _diverged_summary(robot, pattern, models, stages: dict, error: DivergenceError) -> dict:
-    """Report JSON when a stage diverged: the stages done, and the diverging stage up to that time."""
-    done = {name: stage.report.summary for name, stage in stages.items()}
-    summary = {"stages": done, "diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
-                                             "message": str(error)}}
+def _diverged(robot, pattern, models, stages: dict, error: DivergenceError) -> "Compensation":
+    """The stages done, plus the diverging stage's output up to the time it diverged."""
+    stages = dict(stages)
     partial = getattr(error, "partial", None)
     if partial is not None:
         k = len(partial.pendulum)
@@ -288,10 +288,8 @@ def _diverged_summary(robot, pattern, models, stages: dict, error: DivergenceErr
         motion = Modification(before.pendulum[:k] + partial.pendulum, before.flywheel[:k] + partial.flywheel,
                               partial.moment, partial.force)
         modified, dynamics = apply_modification(robot, head, motion, models)
-        summary["output"] = report(modified, robot, dynamics=dynamics).summary
-    else:
-        summary["output"] = done[list(done)[-1]]
-    return summary
+        stages[error.stage] = Stage(modified, report(modified, robot, dynamics=dynamics), motion)
+    return Compensation(stages, 0.0, {"diverged": True})
 
 
 def _best_refinement(candidates: list, before: Report):

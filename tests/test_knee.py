@@ -1,0 +1,142 @@
+"""Knee bending compensation (Takenaka 2009, Sec. V, Eq. 15/16): gaitfix.compensation.knee."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import least_squares
+
+from gaitfix.compensation import knee as knee_module
+from gaitfix.compensation.knee import KneeModel, compensate_knee
+from gaitfix.errors import InputError, PatternError, UnreachableError
+from gaitfix.pattern import GaitPattern
+
+BODY = ("body_x", "body_y", "body_pitch", "body_roll")
+ROTATION = math.radians(30.0)
+
+
+@pytest.fixture(scope="module")
+def knee_walk(biped130, walk_pattern):
+    """The sample walk, knee-compensated."""
+    return compensate_knee(biped130, walk_pattern)
+
+
+def _unknowns(pattern: GaitPattern, k: int) -> np.ndarray:
+    return np.array([pattern.columns[name][k] for name in BODY])
+
+
+def _sample(knee: KneeModel, pattern: GaitPattern, k: int):
+    return next(s for s in knee.samples(pattern) if s.k == k)
+
+
+def _rotated(pattern: GaitPattern, angle: float) -> GaitPattern:
+    """The pattern rotated about the world z axis through the origin by ``angle`` [rad]."""
+    c, s = math.cos(angle), math.sin(angle)
+    cols = dict(pattern.columns)
+    for prefix in ("zmp", "body", "lfoot", "rfoot"):
+        x, y = pattern.columns[f"{prefix}_x"], pattern.columns[f"{prefix}_y"]
+        cols[f"{prefix}_x"], cols[f"{prefix}_y"] = c * x - s * y, s * x + c * y
+        if prefix != "zmp":
+            cols[f"{prefix}_yaw"] = pattern.columns[f"{prefix}_yaw"] + angle
+    return GaitPattern.from_columns(cols, pattern.source)
+
+
+def test_standard_posture_is_its_own_solution(biped130, standing_pattern):
+    result = compensate_knee(biped130, standing_pattern)
+    np.testing.assert_allclose(result.shift, 0.0, atol=1e-12)
+    np.testing.assert_allclose(result.tilt, 0.0, atol=1e-12)
+    assert np.all(result.iterations == 0)
+    for name, values in standing_pattern.columns.items():
+        np.testing.assert_allclose(result.pattern.columns[name], values, rtol=0, atol=1e-12)
+
+
+def test_only_the_body_pose_changes(knee_walk, walk_pattern):
+    out = knee_walk.pattern
+    assert list(out.columns) == list(walk_pattern.columns)
+    for name, values in walk_pattern.columns.items():
+        if name not in BODY:
+            assert np.array_equal(out.columns[name], values), name  # desired ZMP, z, yaw, feet, fz, … untouched
+    assert np.max(np.abs(knee_walk.shift[:, 0])) > 1e-3  # the sagittal correction is millimetres, not noise
+    assert np.max(np.abs(knee_walk.tilt[:, 0])) > 1e-3
+
+
+def test_residuals_below_the_tolerance_over_the_walk(biped130, walk_pattern, knee_walk):
+    tol, (unit15, unit16) = knee_walk.tolerance, knee_walk.scale
+    assert tol == 1e-9 and unit15 == pytest.approx(biped130.mass * biped130.standard.com[2])
+    assert np.max(np.abs(knee_walk.translational)) <= tol * unit15
+    assert np.max(np.abs(knee_walk.rotational)) <= tol * unit16
+    # The output pattern's own pose satisfies Eq. 15/16, evaluated afresh (IK from other starts).
+    knee, out = KneeModel(biped130), knee_walk.pattern
+    for s in knee.samples(walk_pattern):
+        if s.k % 40 == 0:
+            residual = knee.equations(s, _unknowns(out, s.k))
+            assert np.all(np.abs(residual[:2]) <= 2 * tol * unit15), (s.t, residual)
+            assert np.all(np.abs(residual[2:]) <= 2 * tol * unit16), (s.t, residual)
+
+
+def test_matches_a_brute_force_solve(biped130, walk_pattern, knee_walk):
+    """scipy's Levenberg–Marquardt from the uncompensated pose (+ an offset) finds the same body pose."""
+    knee = KneeModel(biped130)
+    norm = np.array([knee.scale[0]] * 2 + [knee.scale[1]] * 2)
+    biggest = int(np.argmax(np.abs(knee_walk.shift[:, 0])))
+    for k in sorted({0, 400, 650, 900, 1150, biggest}):
+        s = _sample(knee, walk_pattern, k)
+        start = _unknowns(walk_pattern, k) + np.array([0.005, -0.005, 0.02, -0.02])
+        brute = least_squares(lambda u: knee.equations(s, u) / norm, start, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        np.testing.assert_allclose(brute.x, _unknowns(knee_walk.pattern, k), rtol=0, atol=1e-7, err_msg=f"sample {k}")
+
+
+def test_corrections_rotate_with_the_walk(biped130, walk_pattern, knee_walk):
+    """Rotating the walk by 30° about z rotates the output; the heading-frame corrections stay.
+
+    To 1e-7 m / rad: the residual tolerance fixes the pose to ~2e-8 (lateral |J⁻¹| ≈ 0.5 m per kg·m).
+    """
+    rotated = compensate_knee(biped130, _rotated(walk_pattern, ROTATION))
+    np.testing.assert_allclose(rotated.shift, knee_walk.shift, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(rotated.tilt, knee_walk.tilt, rtol=0, atol=1e-7)
+    expected = _rotated(knee_walk.pattern, ROTATION)
+    for name in BODY:
+        np.testing.assert_allclose(rotated.pattern.columns[name], expected.columns[name], rtol=0, atol=1e-7)
+
+
+def test_knee_compensation_reduces_the_zmp_error(biped130, walk_pattern, knee_walk):
+    """Takenaka 2009, Sec. VI: 110 → 90 mm on their robot; biped130 at 4 km/h: 158.5 → 107.3 mm."""
+    from gaitfix.reporting import report
+
+    before = report(walk_pattern, biped130).summary["zmp_error"]
+    after = report(knee_walk.pattern, biped130).summary["zmp_error"]
+    print(f"knee compensation, max equivalent ZMP error {before['max_mm']:.1f} → {after['max_mm']:.1f} mm, "
+          f"rms {before['rms_mm']:.1f} → {after['rms_mm']:.1f} mm")
+    assert after["max_mm"] < 0.8 * before["max_mm"]
+    assert after["rms_mm"] < 0.9 * before["rms_mm"]
+    assert after["max_x_mm"] < before["max_x_mm"] and after["max_y_mm"] < before["max_y_mm"]
+
+
+def test_nominal_joint_columns_change_nothing_and_unknown_joints_are_named(biped130, walk_pattern, knee_walk):
+    head = walk_pattern.head(60)
+    elbow = biped130.nominal_q[biped130.model.idx_qs[biped130.model.getJointId("l_elbow")]]
+    with_column = compensate_knee(biped130, head.with_columns(q_l_elbow=np.full(len(head), elbow)))
+    np.testing.assert_allclose(with_column.shift, knee_walk.shift[:60], rtol=0, atol=1e-10)
+    # An arm swung forward moves the upper-body CoM in both models alike: only its turn with the body differs.
+    moved = compensate_knee(biped130, head.with_columns(q_l_shoulder_pitch=np.full(len(head), -0.5)))
+    assert np.max(np.abs(moved.translational)) <= moved.tolerance * moved.scale[0]
+    assert 1e-8 < np.max(np.abs(moved.shift - with_column.shift)) < 1e-5
+    with pytest.raises(PatternError, match="q_no_such_joint"):
+        compensate_knee(biped130, head.with_columns(q_no_such_joint=np.zeros(len(head))))
+
+
+def test_unreachable_foot_names_time_and_foot(biped130, standing_pattern):
+    x = standing_pattern.columns["lfoot_x"].copy()
+    x[7] = 0.6
+    with pytest.raises(UnreachableError) as error:
+        compensate_knee(biped130, standing_pattern.with_columns(lfoot_x=x))
+    assert error.value.foot == "left" and error.value.row == 8
+    assert error.value.t == pytest.approx(standing_pattern.t[7])
+
+
+def test_non_convergence_names_the_time(biped130, walk_pattern, monkeypatch):
+    monkeypatch.setattr(knee_module, "MAX_ITERATIONS", 0)
+    with pytest.raises(InputError, match=r"row 1 \(t=0 s\): knee compensation did not converge"):
+        compensate_knee(biped130, walk_pattern.head(5))
