@@ -13,7 +13,7 @@ from gaitfix.compensation.knee import KneeModel, compensate_knee
 from gaitfix.errors import InputError, PatternError, UnreachableError
 from gaitfix.pattern import GaitPattern
 
-BODY = ("body_x", "body_y", "body_pitch", "body_roll")
+BODY = knee_module.UNKNOWNS
 ROTATION = math.radians(30.0)
 
 
@@ -84,7 +84,9 @@ def test_matches_a_brute_force_solve(biped130, walk_pattern, knee_walk):
     for k in sorted({0, 400, 650, 900, 1150, biggest}):
         s = _sample(knee, walk_pattern, k)
         start = _unknowns(walk_pattern, k) + np.array([0.005, -0.005, 0.02, -0.02])
-        brute = least_squares(lambda u: knee.equations(s, u) / norm, start, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        brute = least_squares(lambda u: knee.equations(s, u) / norm, start, method="lm",
+                              xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        assert brute.nfev > 5 and np.max(np.abs(brute.fun)) < 1e-9
         np.testing.assert_allclose(brute.x, _unknowns(knee_walk.pattern, k), rtol=0, atol=1e-7, err_msg=f"sample {k}")
 
 

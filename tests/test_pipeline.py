@@ -163,3 +163,16 @@ def test_divergence_names_time_stage_and_quantity(tmp_path, walk_pattern):
     assert summary["diverged"]["t_s"] == error.t
     assert summary["output"]["duration_s"] <= error.t + 1e-9  # reported up to that time
     assert "input" in summary["stages"]
+
+
+@pytest.mark.parametrize("turn_deg", [8.0, -8.0])
+def test_turning_walk_reaches_the_targets(biped130, turn_deg):
+    from gaitfix.generate.walk import generate_walk
+
+    pattern = generate_walk(biped130, speed_kmh=3.0, steps=10, turn=np.deg2rad(turn_deg))
+    input_rms = report(pattern, biped130).summary["zmp_error"]["rms_mm"]
+    for refine, (max_mm, rms_mm, shift) in ((False, (10.0, 2.0, 1.0)), (True, (2.0, 0.5, 0.25))):
+        out = compensate(pattern, biped130, refine=refine).output.summary
+        assert out["zmp_error"]["max_mm"] <= max_mm and out["zmp_error"]["rms_mm"] <= rms_mm
+        assert out["zmp_shift"]["rms_mm"] <= shift * input_rms
+        assert_limits_kept(out)

@@ -43,9 +43,12 @@ extrapolated from the last two), with a forward-difference Jacobian (step
 residual less than tenfold. Each evaluation is both legs' IK
 (:class:`~gaitfix.robot.ik.LegIK`, warm-started) and one
 ``pin.centerOfMass`` with subtree CoMs: a group's first moment is a difference
-of subtrees' (thigh = subtree(hip) − subtree(knee), …). Convergence: ``|E15 − K15| ≤ tol · m L`` and ``|E16 − K16| ≤ tol · m L²`` with
-``m`` the total mass and ``L`` the standard CoM height (biped130, tol = 1e-9:
-3.4e-8 kg·m and 2.3e-8 kg·m², a body shift of < 1 nm).
+of subtrees' (thigh = subtree(hip) − subtree(knee), …).
+
+Convergence: ``|E15 − K15| ≤ tol · m L`` and ``|E16 − K16| ≤ tol · m L²`` per
+plane, ``m`` the total mass and ``L`` the standard CoM height (biped130 with
+tol = 1e-9: 3.4e-8 kg·m and 2.3e-8 kg·m², which fixes the body pose to about
+2e-8 m / rad; the legs' IK is itself exact to 1e-9 m / rad).
 """
 
 from __future__ import annotations
@@ -59,7 +62,10 @@ from gaitfix.errors import InputError, PatternError, UnreachableError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.ik import LegIK
 
+UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll")
+"""The pattern columns the compensation changes, in the order of the unknowns ``u``."""
 MAX_ITERATIONS = 30
+"""Newton steps per sample before giving up."""
 FD_STEP = 1e-6
 """[m, rad] Forward-difference step of the Jacobian."""
 CONTRACTION = 0.1
@@ -169,7 +175,7 @@ class KneeModel:
             yield Sample(k, float(pattern.t[k]), q, body[k], soles, np.array(c_t), np.array(theta_t))
 
     def equations(self, s: Sample, u: np.ndarray) -> np.ndarray:
-        """``[E15_sag, E15_lat, E16_sag, E16_lat] − K`` [kg·m, kg·m²] for the body at ``u = (x, y, pitch, roll)``."""
+        """``[E15_sag, E15_lat, E16_sag, E16_lat] − K`` [kg·m, kg·m²], the body at ``u = (x, y, pitch, roll)``."""
         robot, model, data = self.robot, self.robot.model, self.data
         rotation = pin.rpy.rpyToMatrix(u[3], u[2], s.body[5])
         body = pin.SE3(rotation, np.array([u[0], u[1], s.body[2]]))
@@ -207,7 +213,8 @@ class KneeModel:
         if not solution.converged or solution.angles[leg.knee_index] * sign < 0:
             solution = ik.solve(target, robot.standard.q[leg.idx_q])
         if not solution.converged or solution.angles[leg.knee_index] * sign < -1e-9:
-            raise UnreachableError(self.source, s.t, side, max(ik.reach_excess(target), 0.0), solution.residual, s.k + 1)
+            excess = max(ik.reach_excess(target), 0.0)
+            raise UnreachableError(self.source, s.t, side, excess, solution.residual, s.k + 1)
         self.guess[side] = solution.angles
         return solution.angles
 
@@ -221,7 +228,8 @@ class KneeModel:
                 raise InputError(f"{self.source}: row {s.k + 1} (t={s.t:.6g} s): knee compensation did not converge "
                                  f"(relative residual {np.max(np.abs(r)):.3g} after {steps} Newton steps)")
             if jacobian is None:
-                jacobian = np.column_stack([(self.equations(s, u + FD_STEP * e) / norm - r) / FD_STEP for e in np.eye(4)])
+                columns = [(self.equations(s, u + FD_STEP * e) / norm - r) / FD_STEP for e in np.eye(4)]
+                jacobian = np.column_stack(columns)
                 fresh = True
             step = -np.linalg.solve(jacobian, r)
             u = u + step
@@ -266,6 +274,11 @@ def joint_templates(robot, pattern: GaitPattern) -> np.ndarray:
 def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9) -> KneeResult:
     """The knee-compensated pattern (Takenaka 2009, Eq. 15/16; see the module docstring).
 
+    Args:
+        robot: The :class:`~gaitfix.robot.model.Robot`.
+        pattern: The gait pattern (desired ZMP, feet and everything but the four body columns is kept).
+        tolerance: Relative residual tolerance: Eq. 15 in units of ``m L`` [kg·m], Eq. 16 of ``m L²`` [kg·m²].
+
     Raises:
         UnreachableError: a sole is out of its leg's reach for a body pose tried, naming time and foot.
         InputError: Newton's method did not converge at a sample (naming its time).
@@ -277,12 +290,12 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9) -> Kne
     jacobian = None
     for s in knee.samples(pattern):
         k, rz = s.k, _rz(s.body[5])
-        guess = 2 * correction[k - 1] - correction[k - 2] if k >= 2 else correction[k - 1]
+        guess = 2 * correction[k - 1] - correction[k - 2] if k >= 2 else correction[max(k - 1, 0)]
         start = s.body[[0, 1, 4, 3]] + np.array([*(rz[:2, :2] @ guess[:2]), guess[2], -guess[3]])
         solution[k], residual[k], iterations[k], jacobian = knee.solve(s, start, tolerance, jacobian)
         delta = solution[k] - s.body[[0, 1, 4, 3]]
         correction[k] = [*(rz[:2, :2].T @ delta[:2]), delta[2], -delta[3]]
-    out = pattern.with_columns(body_x=solution[:, 0], body_y=solution[:, 1], body_pitch=solution[:, 2], body_roll=solution[:, 3])
+    out = pattern.with_columns(**{name: solution[:, i] for i, name in enumerate(UNKNOWNS)})
     return KneeResult(
         pattern=out,
         translational=residual[:, :2],
