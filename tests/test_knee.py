@@ -86,7 +86,7 @@ def test_matches_a_brute_force_solve(biped130, walk_pattern, knee_walk):
         start = _unknowns(walk_pattern, k) + np.array([0.005, -0.005, 0.02, -0.02])
         brute = least_squares(lambda u: knee.equations(s, u) / norm, start, method="lm",
                               xtol=1e-15, ftol=1e-15, gtol=1e-15)
-        assert brute.nfev > 5 and np.max(np.abs(brute.fun)) < 1e-9
+        assert brute.success and np.max(np.abs(brute.fun)) < 1e-9, brute.message
         np.testing.assert_allclose(brute.x, _unknowns(knee_walk.pattern, k), rtol=0, atol=1e-7, err_msg=f"sample {k}")
 
 
