@@ -178,16 +178,19 @@ def identify(robot_path):
 @click.option("--joints", is_flag=True, help="Add a q_<joint> column for every actuated joint.")
 @click.option("--plots", "plots_dir", type=click.Path(file_okay=False),
               help="Write PNG plots (error per stage, model states, moment and force, ZMP from above) here.")
+@click.option("--knee", type=click.Choice(["on", "off"]), default="on", show_default=True,
+              help="Knee bending compensation before FF (Sec. V).")
 @click.option("--ff", type=click.Choice(["ff1", "ff2", "ff3", "off"]), default="ff3", show_default=True,
               help="Feedforward variant (Takenaka 2009, Sec. IV A-C).")
 @click.option("--fb", type=click.Choice(["on", "off"]), default="on", show_default=True,
               help="Feedback stage (Sec. IV E).")
 @click.option("--refine", is_flag=True,
               help="Offline: non-causal passes on the residual that also give back ZMP shift.")
-def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_dir, ff, fb, refine):
+def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_dir, knee, ff, fb, refine):
     """Compensate gait patterns for the dynamics error of the robot's URDF model.
 
-    Runs FF (default FF-3, with friction and support-polygon limits), then FB,
+    Runs the knee compensation, FF (default FF-3, with friction and
+    support-polygon limits), then FB,
     and writes the modified pattern: zmp_x/zmp_y hold the modified desired
     ZMP, zmp0_* the input's, plus mdfd_*, pend_*, wheel_* columns. Prints the
     before/after table. Exit 3 when a compensation model diverges (no pattern
@@ -214,7 +217,7 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_d
         pattern = read_pattern(source)
         target = Path(output) if output else Path(out_dir) / Path(source).name
         try:
-            result = run_compensation(pattern, robot, ff=ff, fb=fb == "on", refine=refine)
+            result = run_compensation(pattern, robot, ff=ff, fb=fb == "on", refine=refine, knee=knee == "on")
         except DivergenceError as error:
             if report_path and getattr(error, "summary", None):
                 _write_json(report_path, error.summary)

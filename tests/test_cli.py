@@ -160,7 +160,7 @@ def test_compensate_writes_pattern_table_and_report(run, tmp_path, short_walk):
     for name in ("zmp_error", "models", "moment_force", "zmp_top"):
         png = (tmp_path / "p" / f"{name}.png").read_bytes()
         assert png.startswith(b"\x89PNG") and len(png) > 10_000
-    for stage in ("input", "ff", "fb"):
+    for stage in ("input", "knee", "ff", "fb"):
         assert any(line.startswith(stage) for line in result.output.splitlines())
     summary = json.loads(report_json.read_text())
     validate(summary, "report")

@@ -390,7 +390,7 @@ def test_compensation_reaches_the_targets(case, refine):
     """Issue 3's targets on real published humanoids: FF-3 + FB, and with --refine."""
     from gaitfix.compensation.pipeline import compensate
 
-    result = compensate(case.pattern, case.robot, refine=refine)
+    result = compensate(case.pattern, case.robot, refine=refine)  # knee + FF-3 + FB (+ refine)
     out = result.output.summary
     input_rms = case.report.summary["zmp_error"]["rms_mm"]
     assert out["zmp_error"]["max_mm"] <= (2.0 if refine else 10.0)

@@ -18,13 +18,19 @@ def input_report(biped130, walk_pattern):
 
 @pytest.fixture(scope="module")
 def paper(biped130, walk_pattern):
-    """FF-3 + FB, no refine: the paper's pipeline."""
-    return compensate(walk_pattern, biped130)
+    """FF-3 + FB without the knee stage, no refine (issue 3's pipeline)."""
+    return compensate(walk_pattern, biped130, knee=False)
 
 
 @pytest.fixture(scope="module")
 def refined(biped130, walk_pattern):
-    return compensate(walk_pattern, biped130, refine=True)
+    return compensate(walk_pattern, biped130, refine=True, knee=False)
+
+
+@pytest.fixture(scope="module")
+def with_knee(biped130, walk_pattern):
+    """The default pipeline: knee + FF-3 + FB."""
+    return compensate(walk_pattern, biped130)
 
 
 def measured(result, robot, tmp_path, name="out.csv"):
@@ -51,6 +57,26 @@ def test_paper_pipeline_reaches_the_targets(paper, biped130, input_report, tmp_p
     # FF removes most of the error, FB most of what is left.
     errors = [paper.stages[s].report.max_error_mm for s in ("input", "ff", "fb")]
     assert errors[0] > 5 * errors[1] > 0 and errors[1] > errors[2]
+
+
+def test_knee_stage_then_ff_fb_reach_the_targets(with_knee, biped130, input_report, tmp_path):
+    """Issue 4: the knee stage alone lowers the max error (the paper: 110 → 90 mm), knee + FF-3 + FB
+    reaches max ≤ 10 mm and RMS ≤ 2 mm with less ZMP shift than the input's RMS error."""
+    assert list(with_knee.stages) == ["input", "knee", "ff", "fb"]
+    knee = with_knee.stages["knee"].report.summary
+    assert knee["zmp_error"]["max_mm"] < 0.8 * input_report["zmp_error"]["max_mm"]
+    assert knee["zmp_shift"]["max_mm"] == 0.0  # the knee stage moves the body, not the ZMP
+    out = measured(with_knee, biped130, tmp_path)
+    assert out["zmp_error"]["max_mm"] <= 10.0 and out["zmp_error"]["rms_mm"] <= 2.0
+    assert out["zmp_shift"]["rms_mm"] < input_report["zmp_error"]["rms_mm"]
+    assert_limits_kept(out)
+
+
+def test_knee_with_refine_reaches_the_offline_targets(biped130, walk_pattern, input_report, tmp_path):
+    out = measured(compensate(walk_pattern, biped130, refine=True), biped130, tmp_path)
+    assert out["zmp_error"]["max_mm"] <= 2.0
+    assert out["zmp_shift"]["rms_mm"] <= 0.25 * input_report["zmp_error"]["rms_mm"]
+    assert_limits_kept(out)
 
 
 def test_refine_reaches_the_offline_targets(refined, biped130, input_report, tmp_path):
@@ -96,7 +122,7 @@ def test_low_friction_is_kept(tmp_path, walk_pattern, input_report):
     config.write_text(config.read_text().replace("friction = 0.7", f"friction = {mu!r}"))
     robot = load_robot(config)
     assert report(walk_pattern, robot).summary["friction"]["violations"] > 0
-    result = compensate(walk_pattern, robot)
+    result = compensate(walk_pattern, robot, knee=False)
     out = measured(result, robot, tmp_path)
     assert_limits_kept(out)
     assert out["zmp_error"]["max_mm"] <= 10.0 and out["zmp_error"]["rms_mm"] <= 2.0
@@ -125,7 +151,7 @@ def _moved(pattern, angle, shift):
 
 def test_rotating_and_shifting_the_input_rotates_and_shifts_the_output(biped130, walk_pattern, paper):
     angle, shift = np.deg2rad(35.0), np.array([1.5, -2.0])
-    moved = compensate(_moved(walk_pattern, angle, shift), biped130)
+    moved = compensate(_moved(walk_pattern, angle, shift), biped130, knee=False)
     expected = _moved(paper.pattern, angle, shift)
     out = moved.pattern
     assert len(out) == len(expected)
@@ -140,7 +166,7 @@ def test_rotating_and_shifting_the_input_rotates_and_shifts_the_output(biped130,
 
 @pytest.mark.parametrize("variant", ["ff1", "ff2", "off"])
 def test_other_variants_run_and_fb_cleans_up(biped130, walk_pattern, variant):
-    result = compensate(walk_pattern, biped130, ff=variant)
+    result = compensate(walk_pattern, biped130, ff=variant, knee=False)
     assert result.output.max_error_mm <= 10.0
     assert list(result.stages)[-1] == "fb"
 
@@ -155,7 +181,7 @@ def test_divergence_names_time_stage_and_quantity(tmp_path, walk_pattern):
     config.write_text(config.read_text() + "\n[compensation]\nmax_pendulum = 0.002\n")
     robot = load_robot(config)
     with pytest.raises(DivergenceError) as info:
-        compensate(walk_pattern, robot)
+        compensate(walk_pattern, robot, knee=False)
     error = info.value
     assert error.stage == "ff" and "pendulum" in error.quantity and error.exit_code == 3
     assert "max_pendulum" in str(error)
@@ -172,7 +198,7 @@ def test_turning_walk_reaches_the_targets(biped130, turn_deg):
     pattern = generate_walk(biped130, speed_kmh=3.0, steps=10, turn=np.deg2rad(turn_deg))
     input_rms = report(pattern, biped130).summary["zmp_error"]["rms_mm"]
     for refine, (max_mm, rms_mm, shift) in ((False, (10.0, 2.0, 1.0)), (True, (2.0, 0.5, 0.25))):
-        out = compensate(pattern, biped130, refine=refine).output.summary
+        out = compensate(pattern, biped130, refine=refine, knee=False).output.summary
         assert out["zmp_error"]["max_mm"] <= max_mm and out["zmp_error"]["rms_mm"] <= rms_mm
         assert out["zmp_shift"]["rms_mm"] <= shift * input_rms
         assert_limits_kept(out)

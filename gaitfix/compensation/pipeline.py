@@ -2,7 +2,7 @@
 
 ::
 
-    input ──FF (FF-1/2/3)──▶ FF-modified ──FB──▶ FB-modified ──refine…──▶ output
+    input ──knee──▶ knee-compensated ──FF (FF-1/2/3)──▶ FF-modified ──FB──▶ FB-modified ──refine…──▶ output
 
 Every stage returns a modified pattern; its report (``gaitfix report`` of
 that pattern) is the stage's row in the before/after table. FB feeds the
@@ -33,6 +33,7 @@ import numpy as np
 from gaitfix.compensation.apply import Modification, apply_modification
 from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, run_loop
 from gaitfix.compensation.identify import identify
+from gaitfix.compensation.knee import compensate_knee
 from gaitfix.compensation.limits import shrink_polygon
 from gaitfix.compensation.planes import moments_to_planes, world_to_heading
 from gaitfix.compensation.refine import refine_step
@@ -164,6 +165,7 @@ def compensate(
     ff: str = "ff3",
     fb: bool = True,
     refine: bool = False,
+    knee: bool = True,
     models=None,
 ) -> Compensation:
     """Compensate ``pattern`` for the dynamics error of ``robot``'s detailed model.
@@ -175,6 +177,7 @@ def compensate(
         fb: Run the FB stage after FF.
         refine: Repeat the FB pass on the residual until the max error is
             below 0.5 mm or stops improving (offline only; off by default).
+        knee: Run the knee bending compensation (Takenaka 2009, Sec. V) before FF.
         models: Compensation models (default: identified from the URDF).
 
     Raises:
@@ -189,15 +192,16 @@ def compensate(
         )
     check_soles_on_ground(robot, pattern)
     models = models or identify(robot)
-    options = {"ff": ff, "fb": fb, "refine": refine}
-    result, padded = _run(robot, pattern, models, ff, fb, refine), 0.0
+    options = {"knee": knee, "ff": ff, "fb": fb, "refine": refine}
+    steps = (ff, fb, refine, knee)
+    result, padded = _run(robot, pattern, models, *steps), 0.0
     if result is None:  # not at rest at the end: find how much rest the models need, then pad exactly that
         long = pattern.padded(MAX_PAD)
-        result = _run(robot, long, models, ff, fb, refine, require_rest=False)
+        result = _run(robot, long, models, *steps, require_rest=False)
         needed = _rest_needed(list(result.values())[-1].modification, long.dt, len(pattern))
         if needed is not None and needed < MAX_PAD:
             padded = needed
-            result = _run(robot, pattern.padded(padded), models, ff, fb, refine, require_rest=False)
+            result = _run(robot, pattern.padded(padded), models, *steps, require_rest=False)
         else:
             padded = MAX_PAD
     return Compensation(result, padded, {**options, "padded_s": padded})
@@ -227,7 +231,7 @@ def _rest_needed(modification: Modification, dt: float, original: int) -> float 
     return None
 
 
-def _run(robot, pattern, models, ff, fb, refine, require_rest=True):
+def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
     """One run of the stages: ``(stages, total modification)``, or None when the models do not end at rest.
 
     Raises:
@@ -241,6 +245,10 @@ def _run(robot, pattern, models, ff, fb, refine, require_rest=True):
     n = len(pattern)
     total = Modification(np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)))
     stages = {"input": Stage(pattern, report(pattern, robot, dynamics=dynamics), total)}
+    if knee:  # FF and FB then work on the knee-compensated pattern
+        pattern = compensate_knee(robot, pattern).pattern
+        dynamics = evaluate(robot, pattern)
+        stages["knee"] = Stage(pattern, report(pattern, robot, dynamics=dynamics), total)
     about_input = dynamics
     passes = [("ff", ff)] if ff != "off" else []
     if fb:
