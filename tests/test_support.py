@@ -69,3 +69,12 @@ def test_tilted_foot_in_contact_is_rejected_with_row_and_column(biped130, standi
         check_soles_on_ground(biped130, standing_pattern.with_columns(lfoot_pitch=pitch))
     assert info.value.row == 8 and info.value.column == "lfoot_pitch"
     check_soles_on_ground(biped130, standing_pattern)
+
+
+def test_vectorised_distances_equal_the_scalar_ones():
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-1.0, 2.0, (200, 2))
+    from gaitfix.robot.support import signed_distances
+
+    expected = [signed_distance(p, SQUARE) for p in points]
+    assert signed_distances(points, SQUARE) == pytest.approx(expected, abs=1e-12)

@@ -195,15 +195,13 @@ def compensate(
     options = {"knee": knee, "ff": ff, "fb": fb, "refine": refine}
     steps = (ff, fb, refine, knee)
     result, padded = _run(robot, pattern, models, *steps), 0.0
-    if result is None:  # not at rest at the end: find how much rest the models need, then pad exactly that
+    if result is None:  # not at rest at the end: run on a long rest, then keep only the rest needed
         long = pattern.padded(MAX_PAD)
         result = _run(robot, long, models, *steps, require_rest=False)
         needed = _rest_needed(list(result.values())[-1].modification, long.dt, len(pattern))
-        if needed is not None and needed < MAX_PAD:
-            padded = needed
-            result = _run(robot, pattern.padded(padded), models, *steps, require_rest=False)
-        else:
-            padded = MAX_PAD
+        padded = MAX_PAD if needed is None else needed
+        if padded < MAX_PAD:
+            result = _trimmed(robot, result, len(pattern) + int(round(padded / long.dt)))
     return Compensation(result, padded, {**options, "padded_s": padded})
 
 
@@ -218,6 +216,21 @@ def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Mo
             return Modification(total.pendulum + step.pendulum, total.flywheel, step.moment, step.force)
     loop = run_loop(inputs, models, config, variant, stage=name)
     return Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment, loop.force)
+
+
+def _trimmed(robot, stages: dict, count: int) -> dict:
+    """The stages cut to their first ``count`` samples, each re-measured (its report is the cut pattern's).
+
+    The cut falls in the rest where the models are back at rest, so the loops (causal) and the
+    refinement (whose solution has decayed there) are unchanged before it.
+    """
+    out = {}
+    for name, stage in stages.items():
+        head = stage.pattern.head(count)
+        motion = Modification(*(a[:count] for a in (stage.modification.pendulum, stage.modification.flywheel,
+                                                    stage.modification.moment, stage.modification.force)))
+        out[name] = Stage(head, report(head, robot, dynamics=evaluate(robot, head)), motion)
+    return out
 
 
 def _rest_needed(modification: Modification, dt: float, original: int) -> float | None:

@@ -76,12 +76,15 @@ class LegIK:
             pin.forwardKinematics(model, data, q)
             sole = pin.updateFramePlacement(model, data, leg.sole_frame)
             error = pin.log6(sole.actInv(target_in_body)).vector
-            residual = float(np.max(np.abs(error)))
+            residual = float(abs(error).max())
             if residual <= TOLERANCE or iteration == MAX_ITERATIONS:
                 break
             pin.computeJointJacobians(model, data, q)
             jacobian = pin.getFrameJacobian(model, data, leg.sole_frame, pin.LOCAL)[:, leg.idx_v]
-            step, *_ = np.linalg.lstsq(jacobian, error, rcond=1e-10)
+            try:
+                step = np.linalg.solve(jacobian, error)
+            except np.linalg.LinAlgError:  # singular (a straight knee): least squares
+                step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
             q[leg.idx_q] += _limit_step(step)
         return LegSolution(q[leg.idx_q].copy(), residual, iteration)
 
@@ -101,7 +104,7 @@ class LegIK:
 
 def _limit_step(step: np.ndarray, max_step: float = 0.5) -> np.ndarray:
     """Scale a Newton step so no joint moves more than ``max_step`` [rad] at once."""
-    largest = float(np.max(np.abs(step)))
+    largest = float(abs(step).max())
     return step if largest <= max_step else step * (max_step / largest)
 
 

@@ -84,16 +84,48 @@ def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_HEIGHT_IN_
 
 
 def support_polygons(robot, pattern) -> list[np.ndarray | None]:
-    """Per sample the CCW support polygon (M, 2) [m], or None in flight."""
+    """Per sample the CCW support polygon (M, 2) [m], or None in flight.
+
+    Samples with the same soles in contact at the same places share one polygon object
+    (feet in contact do not move, so a pattern has only a few distinct polygons).
+    """
     corners = {side: sole_corners_world(robot, pattern, side)[:, :, :2] for side in robot.legs}
     contacts = {side: pattern.foot(side).contact for side in robot.legs}
+    hulls: dict[bytes, np.ndarray] = {}
     polygons = []
     for k in range(len(pattern)):
         points = [corners[side][k] for side in robot.legs if contacts[side][k]]
-        polygons.append(convex_hull(np.concatenate(points)) if points else None)
+        if not points:
+            polygons.append(None)
+            continue
+        stacked = np.concatenate(points)
+        key = stacked.tobytes()
+        if key not in hulls:
+            hulls[key] = convex_hull(stacked)
+        polygons.append(hulls[key])
     return polygons
+
+
+def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """:func:`signed_distance` of many points (K, 2) to one convex CCW polygon, shape (K,)."""
+    start = polygon[None, :, :]
+    edge = np.roll(polygon, -1, axis=0)[None] - start
+    length = np.linalg.norm(edge, axis=2)
+    offset = points[:, None, :] - start
+    inside = (edge[..., 0] * offset[..., 1] - edge[..., 1] * offset[..., 0]) / length
+    along = np.clip(np.einsum("kij,kij->ki", offset, np.broadcast_to(edge, offset.shape)) / length**2, 0.0, 1.0)
+    nearest = start + along[..., None] * edge
+    outside = np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2), axis=1)
+    return np.where(np.all(inside >= 0, axis=1), np.min(inside, axis=1), -outside)
 
 
 def margins(points: np.ndarray, polygons: list[np.ndarray | None]) -> np.ndarray:
     """Signed distance of each point (N, 2) to its polygon [m], shape (N,); NaN in flight."""
-    return np.array([np.nan if poly is None else signed_distance(p, poly) for p, poly in zip(points, polygons)])
+    out = np.full(len(points), np.nan)
+    groups: dict[int, list[int]] = {}
+    for k, polygon in enumerate(polygons):
+        if polygon is not None:
+            groups.setdefault(id(polygon), []).append(k)
+    for indices in groups.values():
+        out[indices] = signed_distances(points[indices], polygons[indices[0]])
+    return out
