@@ -33,4 +33,4 @@ clean:
 
 # Regenerate the golden outputs of tests/golden/ (after a deliberate change; say why in the commit).
 golden: $(STAMP)
-	$(BIN)/gaitfix compensate samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml -o tests/golden/biped130_walk_4kmh_ff3_fb/expected.csv
+	$(BIN)/gaitfix compensate samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml -o tests/golden/biped130_walk_4kmh_default/expected.csv

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from gaitfix.compensation.planes import heading_to_world, planes_to_moments, zmp_shift_of
+from gaitfix.compensation.planes import heading_to_world, planes_to_moments
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.dynamics import Dynamics, evaluate
 
@@ -57,6 +57,18 @@ def modified_body(pattern: GaitPattern, modification: Modification, models) -> d
     return dict(zip(names, np.concatenate([position, rpy], axis=1).T))
 
 
+def declared_zmp(pattern: GaitPattern, fz: np.ndarray) -> dict[str, np.ndarray]:
+    """``zmp_x, zmp_y`` of a compensated pattern from its ``zmp0_*`` and ``mdfd_m*`` columns and F_z (N,) [N].
+
+    ``p' = p − M_mdfd / F_z`` per plane, i.e. in the world ``(x, y) += (−M_y, M_x) / F_z``.
+    """
+    safe = np.where(fz > 0, fz, np.inf)
+    return {
+        "zmp_x": pattern.columns["zmp0_x"] - pattern.columns["mdfd_my"] / safe,
+        "zmp_y": pattern.columns["zmp0_y"] + pattern.columns["mdfd_mx"] / safe,
+    }
+
+
 def apply_modification(robot, pattern: GaitPattern, modification: Modification, models) -> tuple[GaitPattern, Dynamics]:
     """The modified pattern and its detailed-model dynamics (about its own, modified, desired ZMP).
 
@@ -69,19 +81,12 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
     yaw = pattern.body_rpy[:, 2]
     body = pattern.with_columns(**modified_body(pattern, modification, models))
     dynamics = evaluate(robot, body)
-    fz = dynamics.force[:, 2]
-    zmp0 = pattern.zmp
-    shift = zmp_shift_of(modification.moment, np.where(fz > 0, fz, np.inf))
-    zmp = zmp0.copy()
-    zmp[:, :2] += heading_to_world(shift, yaw)
     moment = planes_to_moments(modification.moment, yaw)
     force = heading_to_world(modification.force, yaw)
     pendulum = heading_to_world(modification.pendulum, yaw)
     columns = {
-        "zmp_x": zmp[:, 0],
-        "zmp_y": zmp[:, 1],
-        "zmp0_x": zmp0[:, 0],
-        "zmp0_y": zmp0[:, 1],
+        "zmp0_x": pattern.columns["zmp_x"],
+        "zmp0_y": pattern.columns["zmp_y"],
         "mdfd_mx": moment[:, 0],
         "mdfd_my": moment[:, 1],
         "mdfd_fx": force[:, 0],
@@ -91,5 +96,6 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         "wheel_pitch": modification.flywheel[:, 0],
         "wheel_roll": -modification.flywheel[:, 1],
     }
-    modified = body.with_columns(**columns)
+    declared = body.with_columns(**columns)
+    modified = declared.with_columns(**declared_zmp(declared, dynamics.force[:, 2]))
     return modified, dynamics.about(modified.zmp)

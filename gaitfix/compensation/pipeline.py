@@ -30,7 +30,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from gaitfix.compensation.apply import Modification, apply_modification
+from gaitfix.compensation.apply import Modification, apply_modification, declared_zmp
 from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, run_loop
 from gaitfix.compensation.identify import identify
 from gaitfix.compensation.knee import compensate_knee
@@ -229,7 +229,11 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
         head = stage.pattern.head(count)
         motion = Modification(*(a[:count] for a in (stage.modification.pendulum, stage.modification.flywheel,
                                                     stage.modification.moment, stage.modification.force)))
-        out[name] = Stage(head, report(head, robot, dynamics=evaluate(robot, head)), motion)
+        dynamics = evaluate(robot, head)
+        if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
+            head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
+            dynamics = dynamics.about(head.zmp)
+        out[name] = Stage(head, report(head, robot, dynamics=dynamics), motion)
     return out
 
 

@@ -48,8 +48,3 @@ def planes_to_moments(plane_moment: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """Plane moments (N, 2) → world horizontal moments (N, 2) ``(M_x, M_y)`` [N·m]."""
     heading = np.stack([-plane_moment[:, 1], plane_moment[:, 0]], axis=1)
     return heading_to_world(heading, yaw)
-
-
-def zmp_shift_of(plane_moment: np.ndarray, fz: np.ndarray) -> np.ndarray:
-    """Heading-frame shift of the desired ZMP (N, 2) [m] that a declared plane moment implies: ``−M / F_z``."""
-    return -plane_moment / fz[:, None]
