@@ -27,6 +27,8 @@ samples: $(STAMP)
 	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 4 --steps 12 -o samples/patterns/biped130_walk_4kmh.csv
 	$(BIN)/gaitfix convert samples/patterns/biped130_walk_4kmh.csv samples/patterns/biped130_walk_4kmh.mcap
 	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 2 --steps 10 -o samples/patterns/biped130_walk_2kmh.csv
+	$(BIN)/gaitfix generate run --robot samples/robots/biped130/biped130.toml --speed 6 --steps 10 -o samples/patterns/biped130_run_6kmh.csv
+	$(BIN)/gaitfix generate run --robot samples/robots/biped130/biped130.toml --speed 6 --steps 10 -o samples/patterns/biped130_run_6kmh.mcap
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -142,6 +142,29 @@ def walk(robot_path, speed, steps, dt, turn, output):
     click.echo(f"wrote {output}: {len(pattern)} samples, {pattern.duration:.3f} s")
 
 
+@generate.command()
+@robot_option
+@click.option("--speed", type=float, required=True, metavar="KMH", help="Running speed [km/h].")
+@click.option("--steps", type=int, required=True, metavar="N", help="Number of running steps (stance + flight).")
+@click.option("--dt", type=float, default=0.005, show_default=True, help="Sample period [s].")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
+def run(robot_path, speed, steps, dt, output):
+    """A run with flight phases, from a point mass at the CoM (no knees).
+
+    Starts and ends standing in double support at the robot's standard
+    posture; the desired ZMP is the point mass's own ZMP, flights ballistic.
+    """
+    from gaitfix.generate.run import generate_run
+    from gaitfix.io import write_pattern
+    from gaitfix.robot import load_robot
+
+    robot = load_robot(robot_path)
+    pattern = generate_run(robot, speed_kmh=speed, steps=steps, dt=dt)
+    options = {"generator": "run", "speed_kmh": speed, "steps": steps, "dt": dt}
+    write_pattern(pattern, output, metadata={"robot": robot.name, "options": options})
+    click.echo(f"wrote {output}: {len(pattern)} samples, {pattern.duration:.3f} s")
+
+
 @cli.command()
 @click.argument("source", type=click.Path(dir_okay=False))
 @click.argument("target", type=click.Path(dir_okay=False))

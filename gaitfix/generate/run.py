@@ -16,21 +16,31 @@ Timeline, in whole samples (stance ``T_s``, flight ``T_f``, step period ``T = T_
 - a final stance on the last landing foot, while the other comes down beside it; double support
   while the ZMP returns to the feet's midpoint, then standing ``STAND_AFTER``.
 
-Timing rule, speed ``v`` [m/s], CoM height ``z_c`` [m] (both rounded to 10 ms): the stance sweeps the
-CoM over ``STANCE_SWEEP z_c`` around the foot, ``T_s = 0.54 z_c / v``; the flight scales with the
-pendulum time (dynamic similarity), ``T_f = 0.3 √(z_c / g)``. biped130 at 6 km/h: 0.22 s, 0.08 s.
+Timing rule, speed ``v`` [m/s], standard body height ``h_b`` [m] (the legs' scale; both rounded to
+10 ms): the stance sweeps the body over ``0.43 h_b``, ``T_s = 0.43 h_b / v``; the flight scales with
+the pendulum time (dynamic similarity), ``T_f = 0.32 √(h_b / g)``. biped130 (h_b = 0.62 m) at
+6 km/h: 0.16 s and 0.08 s, L = 0.40 m, 4.2 steps/s. Longer stances leave the trailing foot out of
+reach at take-off (the swing's smooth step starts at rest), and its flat sole past the ankle's
+−1 rad limit; ``stance_time``, ``flight_time`` override the rule.
 
-Vertical. The force ``F_z`` is ``m g`` standing, 0 in flight, and in stance a bump with no jump of
-force or force rate, ``s`` running over the stance's samples strictly inside (0, 1):
+Vertical. ``F_z = m g`` standing, 0 in flight, and in each stance a plateau ``φ`` with smooth-step
+edges (:func:`stance_bump`, no jump of force or its first three derivatives at touchdown and
+take-off), ``s`` running over the stance's samples strictly inside (0, 1):
 
-    φ(s) = s² (1 − s)²,   F_z = A φ   (first stance m g (1 − μ) + A φ, last m g μ + A φ, μ = smooth_step).
+    F_z = A φ(s) + B φ(s) (1 − 2s)    (first stance + m g (1 − μ(s)), last + m g μ(s); μ = smooth_step).
 
-``A`` follows from discrete momentum balance: with ``v_{k+½} = (z_{k+1} − z_k)/Δt``,
-``v_{k+½} = v_{k−½} + Δt (F_z,k / m − g)``; a flight of ``n_f`` samples is symmetric when it starts
-at ``+g n_f Δt / 2`` and ends at the opposite, so each stance turns the incoming vertical velocity
-(0 for the first) into that (0 for the last). ``z`` follows by the same recursion, hence flights are
-ballistic to rounding; a smooth step in the final double support takes up the height drift, and
-``F_z = m (z̈ + g)`` there (central differences).
+With ``v_{k+½} = (z_{k+1} − z_k)/Δt`` the recursion is ``v_{k+½} = v_{k−½} + Δt (F_z,k / m − g)``. A
+flight of ``n_f`` samples is symmetric when it starts at ``v_f = g n_f Δt / 2`` and ends at ``−v_f``,
+and then lowers z by ``Δt v_f`` between its first sample and the next stance's. Per stance, momentum
+balance gives one linear condition on (A, B), the height another:
+
+    Δt Σ_j (F_z,j / m − g) = v_out − v_in,    Δt n v_in + Δt² Σ_j (n − j)(F_z,j / m − g) = z_out − z_in
+
+with ``v_in = 0`` (first) or ``−v_f``, ``v_out = v_f`` or 0 (last), every stance starting at the
+standing height ``z_c`` and rising ``Δt v_f`` (the last: ending at ``z_c``) — so B = 0 in the steady
+stances (symmetric), the first one crouches and pushes off, the last one catches the landing.
+z follows by the same recursion, hence flights are ballistic to rounding. What rounding leaves of the
+height is taken up by a smooth step over the final double support, where ``F_z = m (z̈ + g)``.
 
 Horizontal, per axis, with the ZMP ``p`` (stance: the sole origin; double support: the smooth
 transfer; flight: the CoM's ground projection, not used): ``ẍ = a (x − p)``, ``a = F_z / (m z)``
@@ -65,21 +75,22 @@ from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
 STAND_BEFORE = 1.6  # [s] standing before the ZMP moves to the first stance foot
 STAND_AFTER = 1.5  # [s] standing after the ZMP is back at the feet's midpoint
 SHIFT_TIME = 0.5  # [s] ZMP transfer in the first and last double supports (and the height correction)
-STANCE_SWEEP = 0.54  # the stance sweeps the CoM over this times z_c
-FLIGHT_COEFFICIENT = 0.3  # flight time over √(z_c / g)
+STANCE_SWEEP = 0.43  # the stance sweeps the body over this times the standard body height
+FLIGHT_COEFFICIENT = 0.32  # flight time over √(body height / g)
 PHASE_TIME_PER_SECOND = 100  # stance and flight times from the rule are whole 10 ms
-SWING_HEIGHT = 0.06  # [m] peak sole height of a swing
+SWING_HEIGHT = 0.02  # [m] peak sole height of a swing
+BUMP_EDGE = 0.2  # share of the stance over which the force rises from 0 (and falls back to 0)
 RAMP_UP = (0.5, 0.75)  # advances [L] of the first landings
 RAMP_DOWN = (0.75, 0.5, 0.25)  # advances [L] of the last landings
 OTHER = {"left": "right", "right": "left"}
 
 
-def run_timing(speed: float, com_height: float, g: float = GRAVITY) -> tuple[float, float]:
-    """Stance and flight times [s] of the timing rule for speed [m/s] and CoM height [m]."""
+def run_timing(speed: float, height: float, g: float = GRAVITY) -> tuple[float, float]:
+    """Stance and flight times [s] of the timing rule for speed [m/s] and standard body height [m]."""
     def rounded(value: float) -> float:
         return max(round(value * PHASE_TIME_PER_SECOND), 1) / PHASE_TIME_PER_SECOND
 
-    return rounded(STANCE_SWEEP * com_height / speed), rounded(FLIGHT_COEFFICIENT * math.sqrt(com_height / g))
+    return rounded(STANCE_SWEEP * height / speed), rounded(FLIGHT_COEFFICIENT * math.sqrt(height / g))
 
 
 def landing_advance(i: int, steps: int) -> float:
@@ -104,19 +115,18 @@ def schedule(feet: dict, length: float, steps: int, first_swing: str, n_stand: i
              n_stance: int, n_flight: int) -> list[Stance]:
     """The ``steps + 1`` stances (the last one brings the other foot down), sole positions ``feet`` (3,)."""
     side, foot = OTHER[first_swing], np.append(feet[OTHER[first_swing]], 0.0)
-    start, stances = n_stand + n_shift, []
-    for i in range(steps + 1):
-        if i:
-            side, foot = OTHER[side], np.array([foot[0] + landing_advance(i, steps) * length, feet[OTHER[side]][1],
-                                                0.0, 0.0])
+    stances = [Stance(side, n_stand + n_shift, n_stand + n_shift + n_stance, foot)]
+    for i in range(1, steps + 1):
+        side, start = OTHER[side], stances[-1].end + n_flight
+        foot = np.array([foot[0] + landing_advance(i, steps) * length, feet[side][1], 0.0, 0.0])
         stances.append(Stance(side, start, start + n_stance, foot))
-        start += n_stance + n_flight
     return stances
 
 
 def stance_bump(s: np.ndarray) -> np.ndarray:
-    """φ(s) = s² (1 − s)²: zero with zero slope at touchdown (s = 0) and take-off (s = 1)."""
-    return s**2 * (1.0 - s) ** 2
+    """φ(s) = μ(min(s, 1 − s) / r), r = ``BUMP_EDGE``: a plateau rising from touchdown (s = 0) and
+    falling to take-off (s = 1) with zero slope, curvature and jerk at both (μ = smooth_step)."""
+    return smooth_step(np.clip(np.minimum(s, 1.0 - s) / BUMP_EDGE, 0.0, 1.0))
 
 
 def flights(stances: list[Stance], n: int, n_flight: int) -> np.ndarray:
@@ -127,13 +137,9 @@ def flights(stances: list[Stance], n: int, n_flight: int) -> np.ndarray:
     return flight
 
 
-def vertical(stances: list[Stance], flight: np.ndarray, n_flight: int, mass: float, z0: float, crouch: float,
-             dt: float, n_shift: int, g: float = GRAVITY) -> tuple[np.ndarray, np.ndarray]:
-    """CoM height z [m] and vertical force F_z [N] (N,) (module docstring, "Vertical").
-
-    Standing at ``z0`` [m]; each stance starts at ``z0 − crouch`` [m], reached and left in the
-    double supports of the first and last ``n_shift`` samples around the run.
-    """
+def vertical(stances: list[Stance], flight: np.ndarray, n_flight: int, mass: float, z0: float, dt: float,
+             n_shift: int, g: float = GRAVITY) -> tuple[np.ndarray, np.ndarray]:
+    """CoM height z [m] and vertical force F_z [N] (N,) from standing at ``z0`` [m] (module docstring, "Vertical")."""
     n = len(flight)
     force = np.where(flight, 0.0, mass * g)
     takeoff = 0.5 * g * n_flight * dt  # [m/s] vertical speed leaving a stance, minus that landing
@@ -142,7 +148,7 @@ def vertical(stances: list[Stance], flight: np.ndarray, n_flight: int, mass: flo
         s = np.arange(1, n_s + 1) / (n_s + 1)
         mu, phi = smooth_step(s), stance_bump(s)
         shapes = np.stack([phi, phi * (1.0 - 2.0 * s)])
-        base = mass * g * ((1.0 - mu) if first else mu if final else 0.0 * s)
+        base = mass * g * ((1.0 - mu) if first else mu if final else np.zeros(n_s))
         w0, v_out = (0.0 if first else -takeoff), (0.0 if final else takeoff)
         rise = 0.0 if final else dt * takeoff
         # velocity change and rise over the stance, linear in the accelerations F_z,j / m − g
@@ -151,10 +157,9 @@ def vertical(stances: list[Stance], flight: np.ndarray, n_flight: int, mass: flo
         amplitudes = np.linalg.solve(weights @ shapes.T / mass, target)
         force[st.start:st.end] = base + amplitudes @ shapes
     velocity = dt * np.cumsum(force / mass - g)  # v_{k+½}, from rest
-    z = (z0 - crouch) + np.concatenate([[0.0], dt * np.cumsum(velocity[:-1])])
-    k, first, last = np.arange(n), stances[0].start, stances[-1].end  # z is constant after last (to rounding)
-    z += crouch * (1.0 - smooth_step(np.clip((k - (first - n_shift)) / n_shift, 0.0, 1.0)))
-    z += (z0 - z[last]) * smooth_step(np.clip((k - (last - 1)) / n_shift, 0.0, 1.0))
+    z = z0 + np.concatenate([[0.0], dt * np.cumsum(velocity[:-1])])
+    last = stances[-1].end  # z is constant from here on, at z0 to rounding: take up what is left
+    z += (z0 - z[last]) * smooth_step(np.clip((np.arange(n) - (last - 1)) / n_shift, 0.0, 1.0))
     z[last - 1 + n_shift:] = z0
     padded = np.concatenate([z[:1], z, z[-1:]])
     force = np.where(flight, 0.0, mass * ((padded[2:] - 2.0 * z + padded[:-2]) / dt**2 + g))
@@ -173,21 +178,21 @@ def solve_horizontal(a: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
 
 
 def run_columns(robot, speed: float, steps: int, dt: float, stance_time: float, flight_time: float,
-                crouch: float, swing_height: float, first_swing: str) -> dict:
+                swing_height: float, first_swing: str) -> dict:
     """The pattern's columns for speed [m/s], stance and flight times [s] (module docstring)."""
     standard, mass = robot.standard, robot.mass
     offset = body_to_com_at_rest(robot)
     z0 = float(standard.body_position[2] - offset[2])
     feet = {side: np.asarray(standard.feet[side], dtype=np.float64) for side in FOOT_PREFIX}
     n_stand, n_shift, n_after = (int(round(d / dt)) for d in (STAND_BEFORE, SHIFT_TIME, STAND_AFTER))
-    n_stance, n_flight = max(int(round(stance_time / dt)), 3), max(int(round(flight_time / dt)), 1)
+    n_stance, n_flight = int(round(stance_time / dt)), int(round(flight_time / dt))
     length = speed * (n_stance + n_flight) * dt
     stances = schedule(feet, length, steps, first_swing, n_stand, n_shift, n_stance, n_flight)
     last = stances[-1]
     n = last.end + n_shift + n_after
     t = np.arange(n) * dt
     flight = flights(stances, n, n_flight)
-    z, fz = vertical(stances, flight, n_flight, mass, z0, crouch, dt, n_shift)
+    z, fz = vertical(stances, flight, n_flight, mass, z0, dt, n_shift)
 
     # ZMP: the standard feet's midpoint, to the first stance sole, stance soles, back to the midpoint.
     k = np.arange(n)
@@ -210,7 +215,8 @@ def run_columns(robot, speed: float, steps: int, dt: float, stance_time: float, 
     landings.append((OTHER[last.side], np.array([last.foot[0], feet[OTHER[last.side]][1], 0.0, 0.0]), last.end,
                      len(stances)))
     for side, foot, touchdown, i in landings:
-        start, liftoff = (standing[side], stances[0].start - 1) if i == 1 else (stances[i - 2].foot, stances[i - 2].end - 1)
+        before = stances[i - 2] if i >= 2 else None
+        start, liftoff = (standing[side], stances[0].start - 1) if before is None else (before.foot, before.end - 1)
         plans[side].append(Step(side, t[liftoff], t[touchdown], start, foot))
 
     zeros = np.zeros(n)
@@ -259,12 +265,13 @@ def generate_run(
         raise InputError("generate run needs speed > 0, steps ≥ 2, dt > 0, swing_height ≥ 0")
     if first_swing not in FOOT_PREFIX:
         raise InputError(f"first_swing must be 'left' or 'right', not {first_swing!r}")
-    for name, value in (("stance_time", stance_time), ("flight_time", flight_time)):
-        if value is not None and not (value >= 3 * dt if name == "stance_time" else value >= dt):
-            raise InputError(f"{name} must be at least {3 if name == 'stance_time' else 1} samples, got {value!r}")
     speed = speed_kmh / 3.6
-    rule = run_timing(speed, float(robot.standard.body_position[2] - body_to_com_at_rest(robot)[2]))
-    stance_time, flight_time = stance_time or rule[0], flight_time or rule[1]
+    rule = run_timing(speed, float(robot.standard.body_position[2]))
+    stance_time = rule[0] if stance_time is None else stance_time
+    flight_time = rule[1] if flight_time is None else flight_time
+    if not (stance_time >= 3 * dt and flight_time >= dt):
+        raise InputError(f"stance_time ({stance_time!r} s) must be at least 3 samples, flight_time "
+                         f"({flight_time!r} s) at least 1 (dt = {dt!r} s)")
     columns = run_columns(robot, speed, steps, dt, stance_time, flight_time, swing_height, first_swing)
     extension = leg_extension(robot, columns)
     if extension > REACH_LIMIT:
