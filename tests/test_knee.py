@@ -73,17 +73,18 @@ def test_residuals_below_the_tolerance_over_the_walk(biped130, walk_pattern, kne
         if s.k % 40 == 0:
             residual = knee.equations(s, _unknowns(out, s.k))
             assert np.all(np.abs(residual[:2]) <= 2 * tol * unit15), (s.t, residual)
-            assert np.all(np.abs(residual[2:]) <= 2 * tol * unit16), (s.t, residual)
+            assert np.all(np.abs(residual[2:4]) <= 2 * tol * unit16), (s.t, residual)
+            assert abs(residual[4]) <= 2 * tol * unit15, (s.t, residual)
 
 
 def test_matches_a_brute_force_solve(biped130, walk_pattern, knee_walk):
     """scipy's Levenberg–Marquardt from the uncompensated pose (+ an offset) finds the same body pose."""
     knee = KneeModel(biped130)
-    norm = np.array([knee.scale[0]] * 2 + [knee.scale[1]] * 2)
+    norm = np.array([knee.scale[0]] * 2 + [knee.scale[1]] * 2 + [knee.scale[0]])
     biggest = int(np.argmax(np.abs(knee_walk.shift[:, 0])))
     for k in sorted({0, 400, 650, 900, 1150, biggest}):
         s = _sample(knee, walk_pattern, k)
-        start = _unknowns(walk_pattern, k) + np.array([0.005, -0.005, 0.02, -0.02])
+        start = _unknowns(walk_pattern, k) + np.array([0.005, -0.005, 0.02, -0.02, 0.003])
         brute = least_squares(lambda u: knee.equations(s, u) / norm, start, method="lm",
                               xtol=1e-15, ftol=1e-15, gtol=1e-15)
         assert brute.success and np.max(np.abs(brute.fun)) < 1e-9, brute.message
@@ -121,10 +122,12 @@ def test_nominal_joint_columns_change_nothing_and_unknown_joints_are_named(biped
     elbow = biped130.nominal_q[biped130.model.idx_qs[biped130.model.getJointId("l_elbow")]]
     with_column = compensate_knee(biped130, head.with_columns(q_l_elbow=np.full(len(head), elbow)))
     np.testing.assert_allclose(with_column.shift, knee_walk.shift[:60], rtol=0, atol=1e-10)
-    # An arm swung forward moves the upper-body CoM in both models alike: only its turn with the body differs.
+    # An arm swung forward moves the upper-body CoM in both models alike horizontally; it raises the CoM,
+    # which the vertical equation takes back by lowering the body (so the legs, and the shift, change a little).
     moved = compensate_knee(biped130, head.with_columns(q_l_shoulder_pitch=np.full(len(head), -0.5)))
     assert np.max(np.abs(moved.translational)) <= moved.tolerance * moved.scale[0]
-    assert 1e-8 < np.max(np.abs(moved.shift - with_column.shift)) < 1e-5
+    assert 1e-8 < np.max(np.abs(moved.shift - with_column.shift)) < 1e-3
+    assert np.all(moved.lift < with_column.lift)
     with pytest.raises(PatternError, match="q_no_such_joint"):
         compensate_knee(biped130, head.with_columns(q_no_such_joint=np.zeros(len(head))))
 

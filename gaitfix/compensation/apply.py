@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from gaitfix.compensation.planes import heading_to_world, planes_to_moments
@@ -69,7 +70,41 @@ def declared_zmp(pattern: GaitPattern, fz: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def apply_modification(robot, pattern: GaitPattern, modification: Modification, models) -> tuple[GaitPattern, Dynamics]:
+def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float = 1e-9,
+                    iterations: int = 8) -> tuple[GaitPattern, np.ndarray]:
+    """``pattern`` with ``body_z`` moved so that the detailed model's CoM height is ``target`` (N,) [m].
+
+    The pendulum and flywheel are horizontal models: shifting and inclining the body with the
+    feet fixed also moves the CoM a little vertically, which would add a vertical force (in a
+    flight phase, one that must be zero). Per sample a secant iteration on the body height,
+    legs by IK, to ``tolerance`` [m]. Returns the pattern and its joint trajectory (N, nq).
+    """
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    model, data = robot.model, robot.model.createData()
+
+    def com_height(candidate: GaitPattern) -> tuple[np.ndarray, np.ndarray]:
+        q = joint_trajectory(robot, candidate)
+        return np.array([pin.centerOfMass(model, data, qk)[2] for qk in q]), q
+
+    z = pattern.columns["body_z"].copy()
+    height, q = com_height(pattern)
+    slope = np.ones(len(z))
+    for _ in range(iterations):
+        error = height - target
+        if np.max(np.abs(error)) <= tolerance:
+            break
+        step = -error / slope
+        pattern = pattern.with_columns(body_z=z + step)
+        new_height, q = com_height(pattern)
+        moved = np.abs(step) > 1e-12
+        slope[moved] = (new_height[moved] - height[moved]) / step[moved]
+        z, height = z + step, new_height
+    return pattern, q
+
+
+def apply_modification(robot, pattern: GaitPattern, modification: Modification, models,
+                       com_height: np.ndarray | None = None) -> tuple[GaitPattern, Dynamics]:
     """The modified pattern and its detailed-model dynamics (about its own, modified, desired ZMP).
 
     Args:
@@ -77,10 +112,14 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         pattern: The input pattern (its desired ZMP is the one moments are about).
         modification: Total compensation motion and declared moment and force.
         models: The compensation models (for C).
+        com_height: Detailed-model CoM height to keep [m] (N,), e.g. the input's; None: body_z unchanged.
     """
     yaw = pattern.body_rpy[:, 2]
     body = pattern.with_columns(**modified_body(pattern, modification, models))
-    dynamics = evaluate(robot, body)
+    q = None
+    if com_height is not None:
+        body, q = hold_com_height(robot, body, com_height)
+    dynamics = evaluate(robot, body, q)
     moment = planes_to_moments(modification.moment, yaw)
     force = heading_to_world(modification.force, yaw)
     pendulum = heading_to_world(modification.pendulum, yaw)

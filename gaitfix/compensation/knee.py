@@ -2,12 +2,21 @@
 
 The pattern was designed on a model without knees. Its knee bending is
 compensated kinematically by moving the detailed model's body (x, y, pitch,
-roll; z and yaw stay the pattern's) so that, per sample and per plane of the
+roll, z; yaw stays the pattern's) so that, per sample and per plane of the
 heading frame (sagittal: x, θ = pitch; lateral: y, θ = −roll), over the groups
 ``i`` = thigh and shin of both legs plus the upper body:
 
     Eq. 15   Σ m_i (x_i^c − x_i^t)                          = K15
     Eq. 16   Σ m_i h_i (x_i^c − x_i^t) + Σ I_i (θ_i^c − θ_i^t) = K16
+
+and, beyond the paper (which neglects vertical motion), vertically
+
+    m (c_z^c − z_body^t) = K15z,
+
+the detailed model's CoM height following the pattern's body height as the
+approximate model's mass does (it rides on the body). Without it, bending and
+lifting the legs moves the detailed CoM vertically, which in a flight phase
+means a vertical force where there must be none.
 
 Groups, by the position in the leg chain of each body's parent joint: *thigh* =
 bodies of the joints before the knee, *shin* = bodies of the knee up to, not
@@ -35,7 +44,7 @@ relative to the standard posture.
 
 ``K15, K16`` are both sides evaluated at the standard posture (non-zero: the
 detailed CoMs lie off the hip–ankle lines), so the standard posture is its own
-solution. Per sample the four equations are solved for ``(x, y, pitch, roll)``
+solution. Per sample the five equations are solved for ``(x, y, pitch, roll, z)``
 by Newton's method, started from the previous samples' correction (linearly
 extrapolated from the last two), with a forward-difference Jacobian (step
 1e-6 m / rad) carried from sample to sample and updated by Broyden's rule
@@ -62,7 +71,7 @@ from gaitfix.errors import InputError, PatternError, UnreachableError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.ik import LegIK
 
-UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll")
+UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")
 """The pattern columns the compensation changes, in the order of the unknowns ``u``."""
 MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
@@ -77,12 +86,14 @@ class KneeResult:
     """The knee-compensated pattern and diagnostics (plane arrays: column 0 sagittal, 1 lateral).
 
     Attributes:
-        pattern: The input with ``body_x, body_y, body_pitch, body_roll`` replaced.
+        pattern: The input with ``body_x, body_y, body_pitch, body_roll, body_z`` replaced.
         translational: Eq. 15 residual ``E15 − K15`` [kg·m], shape (N, 2).
         rotational: Eq. 16 residual ``E16 − K16`` [kg·m²], shape (N, 2).
+        vertical: Residual of the vertical equation ``m (c_z^c − z_body) − K`` [kg·m], shape (N,).
         iterations: Newton steps per sample, shape (N,).
         shift: Body correction in the heading frame [m], shape (N, 2).
         tilt: Body correction of the plane angles (Δpitch, −Δroll) [rad], shape (N, 2).
+        lift: Body height correction [m], shape (N,).
         scale: ``(m L, m L²)``, the residual units the tolerance is relative to.
         tolerance: The relative tolerance used.
     """
@@ -90,9 +101,11 @@ class KneeResult:
     pattern: GaitPattern
     translational: np.ndarray
     rotational: np.ndarray
+    vertical: np.ndarray
     iterations: np.ndarray
     shift: np.ndarray
     tilt: np.ndarray
+    lift: np.ndarray
     scale: tuple[float, float]
     tolerance: float
 
@@ -155,9 +168,9 @@ class KneeModel:
         self.line_std = np.array([_line_angles(line) for _, line in lines])
         self.length = float(standard.com[2])
         self.scale = (robot.mass * self.length, robot.mass * self.length**2)
-        self.constant = np.zeros(4)
+        self.constant = np.zeros(5)
         rest = next(self.samples(_standing(robot)))
-        self.constant = self.equations(rest, rest.body[[0, 1, 4, 3]])
+        self.constant = self.equations(rest, rest.body[[0, 1, 4, 3, 2]])
 
     def samples(self, pattern: GaitPattern):
         """Per sample of ``pattern``, a :class:`Sample`: its template configuration and telescopic model."""
@@ -175,10 +188,10 @@ class KneeModel:
             yield Sample(k, float(pattern.t[k]), q, body[k], soles, np.array(c_t), np.array(theta_t))
 
     def equations(self, s: Sample, u: np.ndarray) -> np.ndarray:
-        """``[E15_sag, E15_lat, E16_sag, E16_lat] − K`` [kg·m, kg·m²], the body at ``u = (x, y, pitch, roll)``."""
+        """``[E15_sag, E15_lat, E16_sag, E16_lat, E15_z] − K`` [kg·m, kg·m²], the body at ``u = (x, y, pitch, roll, z)``."""
         robot, model, data = self.robot, self.robot.model, self.data
         rotation = pin.rpy.rpyToMatrix(u[3], u[2], s.body[5])
-        body = pin.SE3(rotation, np.array([u[0], u[1], s.body[2]]))
+        body = pin.SE3(rotation, np.array([u[0], u[1], u[4]]))
         q = s.q.copy()
         q[:7] = pin.SE3ToXYZQUAT(body)
         for side, ik in self.iks.items():
@@ -203,7 +216,8 @@ class KneeModel:
         theta.append(np.array([u[2] - s.body[4], -(u[3] - s.body[3])]))
         e15 = delta.sum(axis=0)
         e16 = (self.height[:, None] * delta).sum(axis=0) + (self.inertia * np.array(theta)).sum(axis=0)
-        return np.concatenate([e15, e16]) - self.constant
+        e15z = robot.mass * (data.com[0][2] - s.body[2])  # the CoM height follows the pattern's body height
+        return np.concatenate([e15, e16, [e15z]]) - self.constant
 
     def _leg(self, s: Sample, side: str, target: pin.SE3) -> np.ndarray:
         """Leg angles reaching ``target`` (sole in the body), warm-started; UnreachableError if none."""
@@ -220,7 +234,7 @@ class KneeModel:
 
     def solve(self, s: Sample, u: np.ndarray, tolerance: float, jacobian=None):
         """Newton–Broyden iterations from ``u``; returns ``(u, residual [kg·m, kg·m²], steps, jacobian)``."""
-        norm = np.array([self.scale[0]] * 2 + [self.scale[1]] * 2)
+        norm = np.array([self.scale[0]] * 2 + [self.scale[1]] * 2 + [self.scale[0]])
         r = self.equations(s, u) / norm
         steps, fresh = 0, False
         while np.max(np.abs(r)) > tolerance:
@@ -228,7 +242,7 @@ class KneeModel:
                 raise InputError(f"{self.source}: row {s.k + 1} (t={s.t:.6g} s): knee compensation did not converge "
                                  f"(relative residual {np.max(np.abs(r)):.3g} after {steps} Newton steps)")
             if jacobian is None:
-                columns = [(self.equations(s, u + FD_STEP * e) / norm - r) / FD_STEP for e in np.eye(4)]
+                columns = [(self.equations(s, u + FD_STEP * e) / norm - r) / FD_STEP for e in np.eye(5)]
                 jacobian = np.column_stack(columns)
                 fresh = True
             step = -np.linalg.solve(jacobian, r)
@@ -285,24 +299,26 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9) -> Kne
     """
     knee = KneeModel(robot, pattern.source)
     n = len(pattern)
-    solution, residual = np.empty((n, 4)), np.empty((n, 4))
-    correction, iterations = np.zeros((n, 4)), np.zeros(n, dtype=int)  # (shift in the heading frame, tilt)
+    solution, residual = np.empty((n, 5)), np.empty((n, 5))
+    correction, iterations = np.zeros((n, 5)), np.zeros(n, dtype=int)  # (shift in the heading frame, tilt, lift)
     jacobian = None
     for s in knee.samples(pattern):
         k, rz = s.k, _rz(s.body[5])
         guess = 2 * correction[k - 1] - correction[k - 2] if k >= 2 else correction[max(k - 1, 0)]
-        start = s.body[[0, 1, 4, 3]] + np.array([*(rz[:2, :2] @ guess[:2]), guess[2], -guess[3]])
+        start = s.body[[0, 1, 4, 3, 2]] + np.array([*(rz[:2, :2] @ guess[:2]), guess[2], -guess[3], guess[4]])
         solution[k], residual[k], iterations[k], jacobian = knee.solve(s, start, tolerance, jacobian)
-        delta = solution[k] - s.body[[0, 1, 4, 3]]
-        correction[k] = [*(rz[:2, :2].T @ delta[:2]), delta[2], -delta[3]]
+        delta = solution[k] - s.body[[0, 1, 4, 3, 2]]
+        correction[k] = [*(rz[:2, :2].T @ delta[:2]), delta[2], -delta[3], delta[4]]
     out = pattern.with_columns(**{name: solution[:, i] for i, name in enumerate(UNKNOWNS)})
     return KneeResult(
         pattern=out,
         translational=residual[:, :2],
-        rotational=residual[:, 2:],
+        rotational=residual[:, 2:4],
+        vertical=residual[:, 4],
         iterations=iterations,
         shift=correction[:, :2],
-        tilt=correction[:, 2:],
+        tilt=correction[:, 2:4],
+        lift=correction[:, 4],
         scale=knee.scale,
         tolerance=tolerance,
     )

@@ -54,6 +54,8 @@ MAX_PAD = 6.0
 REFINE_TOLERANCE_MM = 0.5
 """Refine stops when the max ZMP error is below this [mm]."""
 MAX_REFINE_PASSES = 8
+FB_PASSES = 2
+"""FB runs its linearised loop this many times, each on the residual of the previous one."""
 
 
 @dataclass(frozen=True)
@@ -266,10 +268,10 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
         pattern = compensate_knee(robot, pattern).pattern
         dynamics = evaluate(robot, pattern)
         stages["knee"] = Stage(pattern, report(pattern, robot, dynamics=dynamics), total)
-    about_input = dynamics
+    about_input, base_height = dynamics, dynamics.com[:, 2]
     passes = [("ff", ff)] if ff != "off" else []
     if fb:
-        passes.append(("fb", "ff3"))
+        passes += [("fb", "ff3")] * FB_PASSES
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
     refined = []
@@ -282,7 +284,7 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
             error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,
                                                                     "quantity": error.quantity, "message": str(error)}}
             raise
-        modified, modified_dynamics = apply_modification(robot, pattern, candidate, models)
+        modified, modified_dynamics = apply_modification(robot, pattern, candidate, models, base_height)
         stage = Stage(modified, report(modified, robot, dynamics=modified_dynamics), candidate)
         if name == "refine":
             if refined and stage.report.max_error_mm >= refined[-1].report.max_error_mm:
