@@ -79,6 +79,22 @@ def _zmp_error(t: np.ndarray, error: np.ndarray) -> dict:
     }
 
 
+def _transitions(t: np.ndarray, dynamics: Dynamics, mask: np.ndarray) -> dict:
+    """Samples in contact whose F_z is below the threshold (touchdown, lift-off): reported apart.
+
+    Their equivalent ZMP error divides by a small F_z, so it is large and says little; what matters
+    there is the moment itself, reported as the largest |M_xy| about the desired ZMP [N·m].
+    """
+    moment = np.linalg.norm(dynamics.moment[mask, :2], axis=1)
+    error = np.linalg.norm(np.nan_to_num(dynamics.zmp_error[mask]), axis=1)
+    return {
+        "samples": int(np.sum(mask)),
+        "max_mm": _mm(np.max(error)) if error.size else 0.0,
+        "max_moment_nm": round(float(np.max(moment)), 4) if moment.size else 0.0,
+        "times_s": [float(x) for x in t[mask][:MAX_LISTED_TIMES]],
+    }
+
+
 def _friction(t: np.ndarray, force: np.ndarray, mu: float) -> dict:
     ratio = np.linalg.norm(force[:, :2], axis=1) / force[:, 2]
     bad = np.flatnonzero(ratio > mu)
@@ -185,6 +201,7 @@ def report(
         "min_force": min_force,
         "considered_samples": int(np.sum(considered)),
         "zmp_error": _zmp_error(tc, dynamics.zmp_error[considered]),
+        "transitions": _transitions(t, dynamics, ~pattern.in_flight & ~considered),
         "friction": _friction(tc, dynamics.force[considered], robot.config.friction),
         "support": _support(tc, desired_margin[considered], real_margin[considered]),
         "zmp_shift": _zmp_shift(pattern),

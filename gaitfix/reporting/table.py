@@ -16,6 +16,9 @@ def format_report(summary: dict) -> str:
         ("ZMP error max", f"{err['max_mm']:8.2f} mm at t={err['t_max_s']:.3f} s   "
                           f"(|x| {err['max_x_mm']:.2f}, |y| {err['max_y_mm']:.2f} mm)"),
         ("ZMP error RMS", f"{err['rms_mm']:8.2f} mm   (x {err['rms_x_mm']:.2f}, y {err['rms_y_mm']:.2f} mm)"),
+        ("transitions", f"{summary['transitions']['samples']} samples in contact below the force threshold "
+                        f"(touchdown, lift-off): max |M| {summary['transitions']['max_moment_nm']:.2f} N·m, "
+                        f"max error {summary['transitions']['max_mm']:.1f} mm"),
         ("friction", f"worst |F_xy|/F_z {fr['worst_ratio']:.3f} (mu {fr['mu']:g}), {fr['violations']} violations"),
         ("support", f"desired ZMP outside {sup['desired_outside']}, detailed-model ZMP outside "
                     f"{sup['real_outside']}, min margin {sup['min_margin_mm']:.1f} mm"),
