@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install clean samples golden
+.PHONY: demo test install clean samples golden figures
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -36,3 +36,10 @@ clean:
 # Regenerate the golden outputs of tests/golden/ (after a deliberate change; say why in the commit).
 golden: $(STAMP)
 	$(BIN)/gaitfix compensate samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml -o tests/golden/biped130_walk_4kmh_default/expected.csv
+
+# The README's figures: pendulum and flywheel states of the 6 km/h run with and without the knee
+# stage (without it the models run away: exit 3, plots up to that time), and the 4 km/h walk.
+figures: $(STAMP)
+	$(BIN)/gaitfix compensate samples/patterns/biped130_run_6kmh.csv --robot samples/robots/biped130/biped130.toml -o out/run_knee.csv --plots docs/figures/run_knee
+	-$(BIN)/gaitfix compensate samples/patterns/biped130_run_6kmh.csv --robot samples/robots/biped130/biped130.toml -o out/run_noknee.csv --knee off --plots docs/figures/run_noknee
+	$(BIN)/gaitfix compensate samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml -o out/walk.csv --plots docs/figures/walk

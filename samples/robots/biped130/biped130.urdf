@@ -440,132 +440,132 @@
     <child link="head" />
     <origin xyz="0 0 0.37" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-1.2" upper="1.2" effort="10" velocity="16" />
+    <limit lower="-1.2" upper="1.2" effort="10" velocity="20" />
   </joint>
   <joint name="l_shoulder_pitch" type="revolute">
     <parent link="torso" />
     <child link="l_shoulder" />
     <origin xyz="0 0.2 0.32" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="-3" upper="1.2" effort="40" velocity="16" />
+    <limit lower="-3" upper="1.2" effort="40" velocity="20" />
   </joint>
   <joint name="l_shoulder_roll" type="revolute">
     <parent link="l_shoulder" />
     <child link="l_upper_arm" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="1 0 0" />
-    <limit lower="-0.05" upper="2.5" effort="40" velocity="16" />
+    <limit lower="-0.05" upper="2.5" effort="40" velocity="20" />
   </joint>
   <joint name="l_elbow" type="revolute">
     <parent link="l_upper_arm" />
     <child link="l_forearm" />
     <origin xyz="0 0 -0.25" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="-2.5" upper="0" effort="25" velocity="16" />
+    <limit lower="-2.5" upper="0" effort="25" velocity="20" />
   </joint>
   <joint name="l_hip_yaw" type="revolute">
     <parent link="pelvis" />
     <child link="l_hip_yaw_link" />
     <origin xyz="0 0.08 -0.06" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-0.6" upper="0.6" effort="80" velocity="16" />
+    <limit lower="-0.6" upper="0.6" effort="80" velocity="20" />
   </joint>
   <joint name="l_hip_roll" type="revolute">
     <parent link="l_hip_yaw_link" />
     <child link="l_hip_roll_link" />
     <origin xyz="0 0 -0.04" rpy="0 0 0" />
     <axis xyz="1 0 0" />
-    <limit lower="-0.5" upper="0.5" effort="120" velocity="16" />
+    <limit lower="-0.5" upper="0.5" effort="120" velocity="20" />
   </joint>
   <joint name="l_hip_pitch" type="revolute">
     <parent link="l_hip_roll_link" />
     <child link="l_thigh" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="-2" upper="0.6" effort="150" velocity="16" />
+    <limit lower="-2" upper="0.6" effort="150" velocity="20" />
   </joint>
   <joint name="l_knee" type="revolute">
     <parent link="l_thigh" />
     <child link="l_shin" />
     <origin xyz="0 0 -0.28" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="0" upper="2.4" effort="150" velocity="16" />
+    <limit lower="0" upper="2.4" effort="150" velocity="20" />
   </joint>
   <joint name="l_ankle_pitch" type="revolute">
     <parent link="l_shin" />
     <child link="l_ankle_link" />
     <origin xyz="0 0 -0.28" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="-1" upper="0.8" effort="80" velocity="16" />
+    <limit lower="-1" upper="0.8" effort="80" velocity="20" />
   </joint>
   <joint name="l_ankle_roll" type="revolute">
     <parent link="l_ankle_link" />
     <child link="l_foot" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="1 0 0" />
-    <limit lower="-0.5" upper="0.5" effort="60" velocity="16" />
+    <limit lower="-0.5" upper="0.5" effort="60" velocity="20" />
   </joint>
   <joint name="r_shoulder_pitch" type="revolute">
     <parent link="torso" />
     <child link="r_shoulder" />
     <origin xyz="0 -0.2 0.32" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="-3" upper="1.2" effort="40" velocity="16" />
+    <limit lower="-3" upper="1.2" effort="40" velocity="20" />
   </joint>
   <joint name="r_shoulder_roll" type="revolute">
     <parent link="r_shoulder" />
     <child link="r_upper_arm" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="1 0 0" />
-    <limit lower="-2.5" upper="0.05" effort="40" velocity="16" />
+    <limit lower="-2.5" upper="0.05" effort="40" velocity="20" />
   </joint>
   <joint name="r_elbow" type="revolute">
     <parent link="r_upper_arm" />
     <child link="r_forearm" />
     <origin xyz="0 0 -0.25" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="-2.5" upper="0" effort="25" velocity="16" />
+    <limit lower="-2.5" upper="0" effort="25" velocity="20" />
   </joint>
   <joint name="r_hip_yaw" type="revolute">
     <parent link="pelvis" />
     <child link="r_hip_yaw_link" />
     <origin xyz="0 -0.08 -0.06" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-0.6" upper="0.6" effort="80" velocity="16" />
+    <limit lower="-0.6" upper="0.6" effort="80" velocity="20" />
   </joint>
   <joint name="r_hip_roll" type="revolute">
     <parent link="r_hip_yaw_link" />
     <child link="r_hip_roll_link" />
     <origin xyz="0 0 -0.04" rpy="0 0 0" />
     <axis xyz="1 0 0" />
-    <limit lower="-0.5" upper="0.5" effort="120" velocity="16" />
+    <limit lower="-0.5" upper="0.5" effort="120" velocity="20" />
   </joint>
   <joint name="r_hip_pitch" type="revolute">
     <parent link="r_hip_roll_link" />
     <child link="r_thigh" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="-2" upper="0.6" effort="150" velocity="16" />
+    <limit lower="-2" upper="0.6" effort="150" velocity="20" />
   </joint>
   <joint name="r_knee" type="revolute">
     <parent link="r_thigh" />
     <child link="r_shin" />
     <origin xyz="0 0 -0.28" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="0" upper="2.4" effort="150" velocity="16" />
+    <limit lower="0" upper="2.4" effort="150" velocity="20" />
   </joint>
   <joint name="r_ankle_pitch" type="revolute">
     <parent link="r_shin" />
     <child link="r_ankle_link" />
     <origin xyz="0 0 -0.28" rpy="0 0 0" />
     <axis xyz="0 1 0" />
-    <limit lower="-1" upper="0.8" effort="80" velocity="16" />
+    <limit lower="-1" upper="0.8" effort="80" velocity="20" />
   </joint>
   <joint name="r_ankle_roll" type="revolute">
     <parent link="r_ankle_link" />
     <child link="r_foot" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="1 0 0" />
-    <limit lower="-0.5" upper="0.5" effort="60" velocity="16" />
+    <limit lower="-0.5" upper="0.5" effort="60" velocity="20" />
   </joint>
 </robot>
