@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import shutil
+
+import numpy as np
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -51,8 +53,29 @@ def scale_leg_masses(factor: float):
     return edit
 
 
+def moved_pattern(pattern, angle: float, shift=(0.0, 0.0)):
+    """The whole pattern rotated by ``angle`` [rad] about z through the origin, then shifted by ``shift`` (2,) [m].
+
+    Points (ZMP, body, feet) are rotated and shifted, vectors (pendulum, declared force and moment)
+    only rotated, yaws turned by ``angle``.
+    """
+    c, s = np.cos(angle), np.sin(angle)
+    columns = dict(pattern.columns)
+    points = ("zmp", "zmp0", "body", "lfoot", "rfoot")
+    vectors = {"pend": ("pend_x", "pend_y"), "mdfd_f": ("mdfd_fx", "mdfd_fy"), "mdfd_m": ("mdfd_mx", "mdfd_my")}
+    for prefix in (*points, *vectors):
+        nx, ny = vectors.get(prefix, (f"{prefix}_x", f"{prefix}_y"))
+        if nx not in columns:
+            continue
+        offset = shift if prefix in points else (0.0, 0.0)
+        x, y = columns[nx], columns[ny]
+        columns[nx], columns[ny] = c * x - s * y + offset[0], s * x + c * y + offset[1]
+        if f"{prefix}_yaw" in columns:
+            columns[f"{prefix}_yaw"] = columns[f"{prefix}_yaw"] + angle
+    return pattern.from_columns(columns, pattern.source)
+
+
 # -- fixtures (re-exported by conftest.py) ------------------------------------
-import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 

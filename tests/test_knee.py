@@ -12,6 +12,7 @@ from gaitfix.compensation import knee as knee_module
 from gaitfix.compensation.knee import KneeModel, compensate_knee
 from gaitfix.errors import InputError, PatternError, UnreachableError
 from gaitfix.pattern import GaitPattern
+from robots import moved_pattern
 
 BODY = knee_module.UNKNOWNS
 ROTATION = math.radians(30.0)
@@ -29,18 +30,6 @@ def _unknowns(pattern: GaitPattern, k: int) -> np.ndarray:
 
 def _sample(knee: KneeModel, pattern: GaitPattern, k: int):
     return next(s for s in knee.samples(pattern) if s.k == k)
-
-
-def _rotated(pattern: GaitPattern, angle: float) -> GaitPattern:
-    """The pattern rotated about the world z axis through the origin by ``angle`` [rad]."""
-    c, s = math.cos(angle), math.sin(angle)
-    cols = dict(pattern.columns)
-    for prefix in ("zmp", "body", "lfoot", "rfoot"):
-        x, y = pattern.columns[f"{prefix}_x"], pattern.columns[f"{prefix}_y"]
-        cols[f"{prefix}_x"], cols[f"{prefix}_y"] = c * x - s * y, s * x + c * y
-        if prefix != "zmp":
-            cols[f"{prefix}_yaw"] = pattern.columns[f"{prefix}_yaw"] + angle
-    return GaitPattern.from_columns(cols, pattern.source)
 
 
 def test_standard_posture_is_its_own_solution(biped130, standing_pattern):
@@ -96,10 +85,10 @@ def test_corrections_rotate_with_the_walk(biped130, walk_pattern, knee_walk):
 
     To 1e-7 m / rad: the residual tolerance fixes the pose to ~2e-8 (lateral |J⁻¹| ≈ 0.5 m per kg·m).
     """
-    rotated = compensate_knee(biped130, _rotated(walk_pattern, ROTATION))
+    rotated = compensate_knee(biped130, moved_pattern(walk_pattern, ROTATION))
     np.testing.assert_allclose(rotated.shift, knee_walk.shift, rtol=0, atol=1e-7)
     np.testing.assert_allclose(rotated.tilt, knee_walk.tilt, rtol=0, atol=1e-7)
-    expected = _rotated(knee_walk.pattern, ROTATION)
+    expected = moved_pattern(knee_walk.pattern, ROTATION)
     for name in BODY:
         np.testing.assert_allclose(rotated.pattern.columns[name], expected.columns[name], rtol=0, atol=1e-7)
 

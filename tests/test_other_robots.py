@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robots import standing_pattern_of
+from robots import moved_pattern, standing_pattern_of
 
 SPEED_KMH = 1.5
 STEPS = 6
@@ -322,22 +322,10 @@ def test_report_of_the_walk(case):
     assert summary["friction"]["violations"] == 0
 
 
-def _rotated(pattern, angle: float):
-    """The pattern rotated about the world z axis through the origin by ``angle`` [rad]."""
-    c, s = math.cos(angle), math.sin(angle)
-    cols = dict(pattern.columns)
-    for prefix in ("zmp", "body", "lfoot", "rfoot"):
-        x, y = pattern.columns[f"{prefix}_x"], pattern.columns[f"{prefix}_y"]
-        cols[f"{prefix}_x"], cols[f"{prefix}_y"] = c * x - s * y, s * x + c * y
-        if prefix != "zmp":
-            cols[f"{prefix}_yaw"] = pattern.columns[f"{prefix}_yaw"] + angle
-    return type(pattern).from_columns(cols, pattern.source)
-
-
 def test_zmp_error_is_rotation_invariant(case):
     import gaitfix
 
-    rotated = gaitfix.report(_rotated(case.pattern, ROTATION), case.robot)
+    rotated = gaitfix.report(moved_pattern(case.pattern, ROTATION), case.robot)
     before, after = case.report.dynamics.zmp_error, rotated.dynamics.zmp_error
     np.testing.assert_allclose(np.linalg.norm(after, axis=1), np.linalg.norm(before, axis=1), rtol=0, atol=1e-6)
     c, s = math.cos(ROTATION), math.sin(ROTATION)

@@ -8,7 +8,7 @@ from gaitfix.errors import DivergenceError, InputError
 from gaitfix.io import read_pattern, write_pattern
 from gaitfix.reporting import report
 from gaitfix.robot import load_robot
-from robots import copy_biped130
+from robots import copy_biped130, moved_pattern
 
 
 @pytest.fixture(scope="module")
@@ -131,28 +131,10 @@ def test_low_friction_is_kept(tmp_path, walk_pattern, input_report):
     assert pendulum < 0.05 and flywheel < 0.1
 
 
-def _moved(pattern, angle, shift):
-    """The whole pattern rotated by ``angle`` about z through the origin, then shifted by ``shift`` (2,)."""
-    c, s = np.cos(angle), np.sin(angle)
-    columns = dict(pattern.columns)
-    points = ("zmp", "zmp0", "body", "lfoot", "rfoot")
-    vectors = {"pend": ("pend_x", "pend_y"), "mdfd_f": ("mdfd_fx", "mdfd_fy"), "mdfd_m": ("mdfd_mx", "mdfd_my")}
-    for prefix in (*points, *vectors):
-        nx, ny = vectors.get(prefix, (f"{prefix}_x", f"{prefix}_y"))
-        if nx not in columns:
-            continue
-        offset = shift if prefix in points else (0.0, 0.0)
-        x, y = columns[nx], columns[ny]
-        columns[nx], columns[ny] = c * x - s * y + offset[0], s * x + c * y + offset[1]
-        if f"{prefix}_yaw" in columns:
-            columns[f"{prefix}_yaw"] = columns[f"{prefix}_yaw"] + angle
-    return pattern.from_columns(columns, pattern.source)
-
-
 def test_rotating_and_shifting_the_input_rotates_and_shifts_the_output(biped130, walk_pattern, paper):
     angle, shift = np.deg2rad(35.0), np.array([1.5, -2.0])
-    moved = compensate(_moved(walk_pattern, angle, shift), biped130, knee=False)
-    expected = _moved(paper.pattern, angle, shift)
+    moved = compensate(moved_pattern(walk_pattern, angle, shift), biped130, knee=False)
+    expected = moved_pattern(paper.pattern, angle, shift)
     out = moved.pattern
     assert len(out) == len(expected)
     for x, y in (("zmp_x", "zmp_y"), ("zmp0_x", "zmp0_y"), ("body_x", "body_y"), ("pend_x", "pend_y"),
