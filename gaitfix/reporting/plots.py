@@ -41,6 +41,21 @@ def _save(fig, path: Path) -> None:
         fig.savefig(stream, format="png", dpi=110)
 
 
+def _finish(plt, fig, ax, pattern, ylabels, title: str, path: Path, legend_all: bool = True) -> Path:
+    """Label, shade and grid the time axes ``ax``, then write the figure to ``path``."""
+    for i, (axis, label) in enumerate(zip(ax, ylabels)):
+        _shade_phases(axis, pattern)
+        axis.set_ylabel(label)
+        axis.grid(alpha=0.3)
+        if legend_all or i == 0:
+            axis.legend(loc="upper right", fontsize=8)
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    _save(fig, path)
+    plt.close(fig)
+    return path
+
+
 def plot_compensation(result, robot, folder) -> list[Path]:
     """Write the four PNGs of a :class:`~gaitfix.compensation.pipeline.Compensation` into ``folder``."""
     plt = _pyplot()
@@ -56,33 +71,17 @@ def plot_compensation(result, robot, folder) -> list[Path]:
         error = np.nan_to_num(stage.report.dynamics.zmp_error) * 1e3
         for axis, column in zip(ax, error.T):
             axis.plot(stage.pattern.t, column, lw=1, label=name)
-    for axis, name in zip(ax, ("x (forward)", "y (left)")):
-        _shade_phases(axis, pattern)
-        axis.set_ylabel(f"ZMP error {name} [mm]")
-        axis.grid(alpha=0.3)
-    ax[0].legend(loc="upper right", fontsize=8)
-    ax[-1].set_xlabel("t [s]")
-    fig.suptitle("Equivalent ZMP error of the detailed model, per stage")
-    written.append(folder / "zmp_error.png")
-    _save(fig, written[-1])
-    plt.close(fig)
+    written.append(_finish(plt, fig, ax, pattern, ("ZMP error x (forward) [mm]", "ZMP error y (left) [mm]"),
+                           "Equivalent ZMP error of the detailed model, per stage", folder / "zmp_error.png",
+                           legend_all=False))
 
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     motion = final.modification
     for j, plane in enumerate(("sagittal", "lateral")):
         ax[0].plot(t, motion.pendulum[:, j] * 1e3, lw=1, label=plane)
         ax[1].plot(t, motion.flywheel[:, j] * 1e3, lw=1, label=plane)
-    ax[0].set_ylabel("pendulum x_p [mm]")
-    ax[1].set_ylabel("flywheel θ_w [mrad]")
-    for axis in ax:
-        _shade_phases(axis, pattern)
-        axis.grid(alpha=0.3)
-        axis.legend(loc="upper right", fontsize=8)
-    ax[-1].set_xlabel("t [s]")
-    fig.suptitle("Compensation model states (total over stages)")
-    written.append(folder / "models.png")
-    _save(fig, written[-1])
-    plt.close(fig)
+    written.append(_finish(plt, fig, ax, pattern, ("pendulum x_p [mm]", "flywheel θ_w [mrad]"),
+                           "Compensation model states (total over stages)", folder / "models.png"))
 
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for name, stage in result.stages.items():
@@ -93,17 +92,9 @@ def plot_compensation(result, robot, folder) -> list[Path]:
     mu = robot.config.friction
     ax[1].plot(t, np.linalg.norm(d.force[:, :2], axis=1), lw=1, label="|F_xy| (detailed model, output)")
     ax[1].plot(t, mu * np.maximum(d.force[:, 2], 0.0), "k--", lw=1, label="μ F_z")
-    ax[0].set_ylabel("|moment error| [N·m]")
-    ax[1].set_ylabel("horizontal force [N]")
-    for axis in ax:
-        _shade_phases(axis, pattern)
-        axis.grid(alpha=0.3)
-        axis.legend(loc="upper right", fontsize=8)
-    ax[-1].set_xlabel("t [s]")
-    fig.suptitle("Moment error about the desired ZMP, and horizontal force against friction")
-    written.append(folder / "moment_force.png")
-    _save(fig, written[-1])
-    plt.close(fig)
+    written.append(_finish(plt, fig, ax, pattern, ("|moment error| [N·m]", "horizontal force [N]"),
+                           "Moment error about the desired ZMP, and horizontal force against friction",
+                           folder / "moment_force.png"))
 
     fig, ax = plt.subplots(figsize=(12, 4))
     from gaitfix.robot.support import sole_corners_world

@@ -1,0 +1,222 @@
+"""Open-loop replay of a gait pattern in MuJoCo, measured per physics step.
+
+:func:`simulate` drives every joint of the :mod:`~gaitfix.replay.scene`
+toward the pattern's joint trajectory (:func:`~gaitfix.robot.trajectory.joint_trajectory`,
+the same leg IK as the detailed-model evaluation), linearly interpolated
+between samples, with the interpolation's velocity fed forward: the servo
+torque is ``kp (q* − q) + kv (q̇* − q̇)`` (``ctrl = q* + kv/kp · q̇*``).
+
+Initial state: the first sample's configuration (root pose from the
+pattern's body, Pinocchio's ``(x, y, z, w)`` quaternion reordered for
+MuJoCo), at rest, shifted vertically so that the lowest sole corner of the
+feet in contact touches the ground; then ``settings.settle_s`` of holding
+it (not reported) so the contacts settle.
+
+Every physics step records the ground reaction from the sole contacts
+(:mod:`~gaitfix.replay.contact`), the sole frames, the body's height and
+tilt. Each pattern sample ``k`` reports the steps within half a sample
+period of ``t_k``: mean force, the centre of pressure of their summed
+forces, mean positions. The replay stops at a fall: the body's up axis more
+than ``settings.fall_tilt`` away from the pattern's body up axis (for an
+upright pattern, the tilt from vertical), or the body height below
+``settings.fall_height_fraction`` of its initial height. (No other geom than
+the soles exists, so "a non-sole part touches the ground" cannot happen.)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from gaitfix.replay.contact import ContactReader
+from gaitfix.replay.scene import Scene, build_scene
+from gaitfix.replay.settings import ReplaySettings, replay_settings
+from gaitfix.robot.config import SIDES
+
+
+@dataclass(frozen=True)
+class Replay:
+    """A replay, per pattern sample (NaN after a fall).
+
+    Attributes:
+        t: Sample times [s], shape (N,).
+        zmp: Measured centre of pressure on the ground [m], shape (N, 2); NaN without vertical force.
+        force: Total contact force on the robot [N], shape (N, 3).
+        foot_force: Vertical contact force per side [N], shape (N,) each.
+        sole_position: Sole frame origin per side [m], shape (N, 3) each.
+        base_position: Root link origin [m], shape (N, 3).
+        tilt: Angle between the body's up axis and the pattern's [rad], shape (N,).
+        initial_height: Root height after settling [m].
+        fell: Whether the robot fell.
+        t_fall: Time of the fall [s], or None.
+        simulated_s: Physics time simulated, settling included [s].
+        wall_s: Wall-clock time of the physics loop [s].
+        peak_torque: Largest |servo torque| per joint over the replay [N·m], by joint name.
+        effort: URDF effort limit per joint [N·m], by joint name (inf when none).
+        q: The pattern's configurations the servos followed, shape (N, nq).
+        settings: The settings used.
+    """
+
+    t: np.ndarray
+    zmp: np.ndarray
+    force: np.ndarray
+    foot_force: dict[str, np.ndarray]
+    sole_position: dict[str, np.ndarray]
+    base_position: np.ndarray
+    tilt: np.ndarray
+    initial_height: float
+    fell: bool
+    t_fall: float | None
+    simulated_s: float
+    wall_s: float
+    peak_torque: dict[str, float]
+    effort: dict[str, float]
+    q: np.ndarray
+    settings: ReplaySettings
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated time per wall-clock time of the physics loop."""
+        return self.simulated_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+def actuator_targets(scene: Scene, q: np.ndarray) -> np.ndarray:
+    """Joint targets of configurations ``q`` (N, nq) in actuator order [rad or m], shape (N, nu)."""
+    order = {int(adr): i for i, adr in enumerate(scene.qpos_index)}
+    return scene.joint_values(q)[:, [order[int(adr)] for adr in scene.actuator_qpos]]
+
+
+def _controls(targets: np.ndarray, dt: float, settings: ReplaySettings, steps: int) -> np.ndarray:
+    """``ctrl`` per physics step (steps, nu): interpolated targets plus kv/kp times their rate."""
+    if len(targets) == 1:
+        return np.repeat(targets, steps, axis=0)
+    s = np.arange(steps) * settings.timestep / dt
+    k = np.minimum(np.floor(s).astype(int), len(q) - 2)
+    frac = np.clip(s - k, 0.0, 1.0)[:, None]
+    rate = (targets[k + 1] - targets[k]) / dt
+    rate[s >= len(q) - 1] = 0.0  # past the last sample: hold it
+    return (1.0 - frac) * targets[k] + frac * targets[k + 1] + settings.kv / settings.kp * rate
+
+
+def _up_axes(pattern) -> np.ndarray:
+    """The pattern's body z axis in the world per sample, shape (N, 3)."""
+    return np.array([pin.rpy.rpyToMatrix(r)[:, 2] for r in pattern.body_rpy])
+
+
+def _place_on_ground(scene: Scene, data: mujoco.MjData, sides: tuple[str, ...]) -> None:
+    """Shift the root vertically so the lowest sole corner of ``sides`` is at z = 0."""
+    model = scene.model
+    mujoco.mj_kinematics(model, data)
+    lowest = np.inf
+    for side in sides:
+        g = scene.sole_geoms[side]
+        corners = np.array([[sx, sy, -1.0] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)]) * model.geom_size[g]
+        z = data.geom_xpos[g][2] + corners @ data.geom_xmat[g].reshape(3, 3)[2]
+        lowest = min(lowest, float(z.min()))
+    data.qpos[2] -= lowest
+
+
+def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarray | None = None,
+             scene: Scene | None = None) -> Replay:
+    """Replay ``pattern`` on ``robot`` in MuJoCo (see the module docstring).
+
+    Args:
+        robot: A :class:`~gaitfix.robot.model.Robot`.
+        pattern: The :class:`~gaitfix.pattern.GaitPattern` to replay.
+        settings: Default :func:`~gaitfix.replay.settings.replay_settings` of the robot.
+        q: The configurations to follow (N, nq); default the pattern's joint trajectory.
+        scene: A scene built with the same settings (built when None).
+
+    Raises:
+        UnreachableError, PatternError: from the joint trajectory.
+    """
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    settings = settings or replay_settings(robot)
+    scene = scene or build_scene(robot, settings)
+    q = joint_trajectory(robot, pattern) if q is None else np.asarray(q)
+    model, h, n, dt = scene.model, settings.timestep, len(pattern), pattern.dt
+    data = mujoco.MjData(model)
+    steps = int(round(pattern.duration / h)) + 1  # records at t0, t0 + h, …, t_end
+    targets = actuator_targets(scene, q)
+    ctrl = _controls(targets, dt if n > 1 else h, settings, steps)
+    up = _up_axes(pattern)
+
+    data.qpos[:] = scene.qpos(q[0])
+    contact0 = tuple(s for s in SIDES if pattern.foot(s).contact[0]) or SIDES
+    _place_on_ground(scene, data, contact0)
+    reader = ContactReader(scene)
+    started = time.perf_counter()
+    data.ctrl[:] = targets[0]
+    for _ in range(int(round(settings.settle_s / h))):
+        mujoco.mj_step(model, data)
+    initial_height = float(data.xpos[scene.root_body][2])
+
+    force = np.zeros((steps, 3))
+    moment = np.zeros((steps, 2))  # Σ f_z,i (x_i, y_i)
+    foot_fz = np.zeros((steps, len(SIDES)))
+    soles = np.zeros((steps, len(SIDES), 3))
+    base = np.zeros((steps, 3))
+    axis = np.zeros((steps, 3))
+    peak = np.zeros(model.nu)
+    sites = [scene.sole_sites[s] for s in SIDES]
+    root = scene.root_body
+    stride = max(1, int(round(dt / h)))
+    fell, t_fall, done = False, None, steps
+    for i in range(steps):
+        data.ctrl[:] = ctrl[i]
+        mujoco.mj_step(model, data)  # contacts and positions below are those of the state before the step
+        reader.read(data, force[i], moment[i], foot_fz[i])
+        soles[i] = data.site_xpos[sites]
+        base[i] = data.xpos[root]
+        axis[i] = data.xmat[root][2::3]
+        np.maximum(peak, np.abs(data.actuator_force), out=peak)
+        if i % stride == 0:
+            k = min(int(round(i * h / dt)), n - 1)
+            tilt = np.arccos(np.clip(axis[i] @ up[k], -1.0, 1.0))
+            if not np.all(np.isfinite(base[i])) or tilt > settings.fall_tilt \
+                    or base[i][2] < settings.fall_height_fraction * initial_height:
+                fell, t_fall, done = True, float(pattern.t[0] + i * h), i + 1
+                break
+    wall = time.perf_counter() - started
+
+    sample = np.minimum(np.floor(np.arange(done) * h / dt + 0.5 + 1e-9).astype(int), n - 1)
+    reached = int(sample[-1]) + 1 if not fell else int(sample[-1])  # the fall's sample is incomplete
+    count = np.bincount(sample, minlength=n)[:, None].astype(float)
+
+    def per_sample(values: np.ndarray) -> np.ndarray:
+        flat = values[:done].reshape(done, -1)
+        sums = np.stack([np.bincount(sample, flat[:, j], minlength=n) for j in range(flat.shape[1])], axis=1)
+        out = sums / np.where(count > 0, count, np.nan)
+        out[reached:] = np.nan
+        return out.reshape((n,) + values.shape[1:])
+
+    mean_force, mean_moment = per_sample(force), per_sample(moment)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zmp = np.where(mean_force[:, 2:] > 1e-6, mean_moment / mean_force[:, 2:], np.nan)
+    mean_axis = per_sample(axis)
+    mean_axis /= np.linalg.norm(mean_axis, axis=1, keepdims=True)
+    sole_mean, fz_mean = per_sample(soles), per_sample(foot_fz)
+    names = [model.joint(model.actuator_trnid[a, 0]).name for a in range(model.nu)]
+    return Replay(
+        t=np.array(pattern.t),
+        zmp=zmp,
+        force=mean_force,
+        foot_force={s: fz_mean[:, j] for j, s in enumerate(SIDES)},
+        sole_position={s: sole_mean[:, j] for j, s in enumerate(SIDES)},
+        base_position=per_sample(base),
+        tilt=np.arccos(np.clip(np.sum(mean_axis * up, axis=1), -1.0, 1.0)),
+        initial_height=initial_height,
+        fell=fell,
+        t_fall=t_fall,
+        simulated_s=settings.settle_s + done * h,
+        wall_s=wall,
+        peak_torque=dict(zip(names, peak.tolist())),
+        effort=dict(zip(names, scene.effort.tolist())),
+        q=q,
+        settings=settings,
+    )
