@@ -156,6 +156,7 @@ def build_scene(robot, settings: ReplaySettings) -> Scene:
     for joint in joints:
         limited = joint.actfrclimited != mujoco.mjtLimited.mjLIMITED_FALSE and joint.actfrcrange[1] > joint.actfrcrange[0]
         effort.append(float(joint.actfrcrange[1]) if limited else np.inf)
+        joint.armature = settings.armature
         if not settings.effort_limits:
             joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
         actuator = spec.add_actuator(name=f"gaitfix_{joint.name}", target=joint.name,

@@ -21,6 +21,8 @@ KP_PER_KG = 500.0
 """[N·m/rad per kg] Servo stiffness per kilogram of robot mass: kp = KP_PER_KG · m."""
 KV_PER_SQRT_KP = 1.4
 """Servo damping kv = KV_PER_SQRT_KP · sqrt(kp) [N·m·s/rad] (replay-notes)."""
+ARMATURE = 0.02
+"""[kg·m²] Rotor inertia added to every joint (placeholder, tuned below)."""
 TIMESTEP = 0.001
 """[s] Physics step (1 kHz)."""
 CONTACT_TIMECONST = 0.005
@@ -29,7 +31,7 @@ CONTACT_DAMPRATIO = 1.0
 """Contact solref damping ratio (critically damped)."""
 SOLE_THICKNESS = 0.01
 """[m] Thickness of each sole box; its bottom face is the sole plane."""
-SETTLE_S = 0.3
+SETTLE_S = 1.0
 """[s] Holding the first sample before the pattern starts (not reported), so the contacts settle."""
 FALL_TILT = 0.5
 """[rad] Fallen when the body's up axis deviates this much from the pattern's body up axis."""
@@ -50,6 +52,7 @@ class ReplaySettings:
     Attributes:
         kp: Servo stiffness of every joint [N·m/rad].
         kv: Servo damping [N·m·s/rad].
+        armature: Rotor inertia added to every joint [kg·m²].
         timestep: Physics step [s].
         friction: Coulomb friction coefficient of sole–ground contacts.
         contact_timeconst: Contact solref time constant [s].
@@ -67,6 +70,7 @@ class ReplaySettings:
     kp: float
     kv: float
     friction: float
+    armature: float = ARMATURE
     timestep: float = TIMESTEP
     contact_timeconst: float = CONTACT_TIMECONST
     contact_dampratio: float = CONTACT_DAMPRATIO

@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.replay.contact import ContactReader
+from gaitfix.replay.contact import ContactLog
 from gaitfix.replay.scene import Scene, build_scene
 from gaitfix.replay.settings import ReplaySettings, replay_settings
 from gaitfix.robot.config import SIDES
@@ -95,10 +95,10 @@ def _controls(targets: np.ndarray, dt: float, settings: ReplaySettings, steps: i
     if len(targets) == 1:
         return np.repeat(targets, steps, axis=0)
     s = np.arange(steps) * settings.timestep / dt
-    k = np.minimum(np.floor(s).astype(int), len(q) - 2)
+    k = np.minimum(np.floor(s).astype(int), len(targets) - 2)
     frac = np.clip(s - k, 0.0, 1.0)[:, None]
     rate = (targets[k + 1] - targets[k]) / dt
-    rate[s >= len(q) - 1] = 0.0  # past the last sample: hold it
+    rate[s >= len(targets) - 1] = 0.0  # past the last sample: hold it
     return (1.0 - frac) * targets[k] + frac * targets[k + 1] + settings.kv / settings.kp * rate
 
 
@@ -149,16 +149,13 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     data.qpos[:] = scene.qpos(q[0])
     contact0 = tuple(s for s in SIDES if pattern.foot(s).contact[0]) or SIDES
     _place_on_ground(scene, data, contact0)
-    reader = ContactReader(scene)
+    log = ContactLog(scene, steps)
     started = time.perf_counter()
     data.ctrl[:] = targets[0]
     for _ in range(int(round(settings.settle_s / h))):
         mujoco.mj_step(model, data)
     initial_height = float(data.xpos[scene.root_body][2])
 
-    force = np.zeros((steps, 3))
-    moment = np.zeros((steps, 2))  # Σ f_z,i (x_i, y_i)
-    foot_fz = np.zeros((steps, len(SIDES)))
     soles = np.zeros((steps, len(SIDES), 3))
     base = np.zeros((steps, 3))
     axis = np.zeros((steps, 3))
@@ -170,7 +167,7 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     for i in range(steps):
         data.ctrl[:] = ctrl[i]
         mujoco.mj_step(model, data)  # contacts and positions below are those of the state before the step
-        reader.read(data, force[i], moment[i], foot_fz[i])
+        log.record(i, data)
         soles[i] = data.site_xpos[sites]
         base[i] = data.xpos[root]
         axis[i] = data.xmat[root][2::3]
@@ -195,6 +192,7 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
         out[reached:] = np.nan
         return out.reshape((n,) + values.shape[1:])
 
+    force, moment, foot_fz = log.evaluate(done)  # moment: Σ f_z,i (x_i, y_i)
     mean_force, mean_moment = per_sample(force), per_sample(moment)
     with np.errstate(invalid="ignore", divide="ignore"):
         zmp = np.where(mean_force[:, 2:] > 1e-6, mean_moment / mean_force[:, 2:], np.nan)
