@@ -1,0 +1,63 @@
+"""Replaying gait patterns in MuJoCo: does the robot walk, and where is its real ZMP?
+
+The robot's URDF becomes a MuJoCo scene (:mod:`~gaitfix.replay.scene`: free
+root, one box per sole, ground plane, position servos on every joint), the
+pattern's joint trajectory drives the servos open loop
+(:mod:`~gaitfix.replay.simulate`; optionally with the detailed model's torques
+fed forward, :mod:`~gaitfix.replay.feedforward`, or an ankle stabilizer,
+:mod:`~gaitfix.replay.stabilizer`), and the centre of pressure measured from
+the contact forces (:mod:`~gaitfix.replay.contact`), slip, body height and
+tilt are summarised as gait-pattern.md, "Replay JSON"
+(:mod:`~gaitfix.replay.metrics`). Defaults: :mod:`~gaitfix.replay.settings`.
+This package imports MuJoCo; ``import gaitfix`` does not import it::
+
+    from gaitfix.replay import replay
+    result = replay(pattern, robot)
+    result.summary["zmp_tracking"]["median_mm"]
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitfix.replay.metrics import summarize
+from gaitfix.replay.settings import ReplaySettings, replay_settings
+from gaitfix.replay.simulate import Replay, simulate
+
+__all__ = ["ReplayResult", "ReplaySettings", "Replay", "replay", "replay_settings", "simulate"]
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """A replay and its summary.
+
+    Attributes:
+        replay: The per-sample measurements.
+        summary: The JSON object (``schemas/replay.schema.json``).
+        model_zmp: The detailed model's ZMP of the pattern [m], shape (N, 2).
+    """
+
+    replay: Replay
+    summary: dict
+    model_zmp: np.ndarray
+
+
+def replay(pattern, robot, settings: ReplaySettings | None = None) -> ReplayResult:
+    """Replay ``pattern`` on ``robot`` in MuJoCo and summarise it.
+
+    Raises:
+        UnreachableError, PatternError: the pattern's joint trajectory cannot be built.
+    """
+    from gaitfix.robot.dynamics import evaluate
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    started = time.perf_counter()
+    q = joint_trajectory(robot, pattern)
+    model_zmp = pattern.zmp[:, :2] + evaluate(robot, pattern, q).zmp_error
+    result = simulate(robot, pattern, settings, q=q)
+    summary = summarize(result, pattern, robot, model_zmp)
+    summary["wall_s"] = round(time.perf_counter() - started, 3)
+    return ReplayResult(result, summary, model_zmp)

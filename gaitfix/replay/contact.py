@@ -67,7 +67,7 @@ class ContactLog:
         self.geom[i, :n] = contact.geom2[:n]
 
     def evaluate(self, steps: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per step: total force on the robot [N] (S, 3), ``Σ f_z,i (x_i, y_i)`` [N·m] (S, 2), vertical force per side [N] (S, 2)."""
+        """Per step: force on the robot [N] (S, 3), ``Σ f_z,i (x_i, y_i)`` [N·m] (S, 2), f_z per side [N] (S, 2)."""
         s = len(self.count) if steps is None else steps
         frame = self.frame[:s].reshape(s, self.width, 3, 3)
         world = np.einsum("skij,ski->skj", frame, self.local[:s])  # unused slots are zero

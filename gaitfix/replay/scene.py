@@ -130,9 +130,10 @@ def build_scene(robot, settings: ReplaySettings) -> Scene:
         root.add_freejoint(name="gaitfix_root")
     solref = [settings.contact_timeconst, settings.contact_dampratio]
     friction = [settings.friction, 0.005, 0.0001]
+    solimp = list(settings.contact_solimp)
     spec.worldbody.add_geom(
         name=GROUND, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0],
-        contype=2, conaffinity=1, friction=friction, solref=solref,
+        contype=2, conaffinity=1, friction=friction, solref=solref, solimp=solimp,
     )
     half = settings.sole_thickness / 2.0
     for side, leg in robot.legs.items():
@@ -148,13 +149,14 @@ def build_scene(robot, settings: ReplaySettings) -> Scene:
         body.add_geom(
             name=f"gaitfix_{side}_sole", type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[(x1 - x0) / 2.0, (y1 - y0) / 2.0, half], pos=centre, quat=quat,
-            contype=1, conaffinity=2, friction=friction, solref=solref, mass=0.0,
+            contype=1, conaffinity=2, friction=friction, solref=solref, solimp=solimp, mass=0.0,
         )
         body.add_site(name=f"gaitfix_{side}_sole", pos=link_to_sole.translation, quat=quat)
     joints = [j for j in spec.joints if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)]
     effort = []
     for joint in joints:
-        limited = joint.actfrclimited != mujoco.mjtLimited.mjLIMITED_FALSE and joint.actfrcrange[1] > joint.actfrcrange[0]
+        limited = joint.actfrclimited != mujoco.mjtLimited.mjLIMITED_FALSE
+        limited = limited and joint.actfrcrange[1] > joint.actfrcrange[0]
         effort.append(float(joint.actfrcrange[1]) if limited else np.inf)
         joint.armature = settings.armature
         if not settings.effort_limits:

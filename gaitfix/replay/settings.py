@@ -4,31 +4,51 @@ These are module constants (the robot config has no ``[replay]`` section
 yet); :func:`replay_settings` turns them into a :class:`ReplaySettings` for
 one robot, and every field can be overridden with ``dataclasses.replace``.
 
-Why these values (``docs/replay-notes.md``, Talos at 90 kg): position servos
-of kp = 3000 N·m/rad let the joints sag and the robot fall, kp = 2e4 – 1e5
-N·m/rad with kv = 1.4·sqrt(kp) walked; a contact time constant of 0.02 s
-(MuJoCo's default) put 45–65 mm between measured CoP and desired ZMP, 0.005 s
-brought it to 17 mm. Here kp scales with the robot's mass so that it sits in
-the middle of that range for a 90 kg robot (4.5e4) and gives 2.5e4 N·m/rad
-for the 50 kg biped130.
+Why these values (``docs/replay-notes.md``, Talos at 90 kg: kp = 3000 N·m/rad
+sagged and fell, 2e4 – 1e5 N·m/rad with kv = 1.4·sqrt(kp) walked; a contact
+time constant of 0.02 s put 45–65 mm between measured CoP and desired ZMP,
+0.005 s 17 mm), checked on biped130 (50 kg) against the detailed model's ZMP
+of the commanded motion, 2 km/h sample walk:
+
+- kp scales with the mass, 2000 N·m/rad per kg: 1e5 N·m/rad for biped130.
+  Softer servos lag the pattern's accelerations: RMS between measured and
+  detailed-model ZMP on the 2 km/h walk 62–86 mm with kp = 2.5e4 (over the kv
+  and armature values tried), 31–35 mm with 1e5.
+- kv = 1.4·sqrt(kp), with the pattern's velocity fed forward (no lag).
+- Armature 0.1 kg·m² on every joint: MuJoCo computes contact forces with the
+  plain mass matrix and integrates kv implicitly afterwards, which chatters
+  when kv·timestep is large against a light link's inertia (head, forearm,
+  foot); see :data:`ARMATURE`.
+- Open loop, no torque feedforward: the servos see only the joint
+  trajectory. ``torque_feedforward`` and ``stabilizer`` are the options.
+
+Calibration (tests/test_replay.py): standing 5 s, CoP within 0.13 mm of the
+CoM projection and the contact forces within 0.001 % of m g; a ±2 cm, 0.3 Hz
+sideways sway, CoP within 1.3 mm (median 0.2 mm) of the detailed-model ZMP.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-KP_PER_KG = 500.0
+KP_PER_KG = 2000.0
 """[N·m/rad per kg] Servo stiffness per kilogram of robot mass: kp = KP_PER_KG · m."""
 KV_PER_SQRT_KP = 1.4
 """Servo damping kv = KV_PER_SQRT_KP · sqrt(kp) [N·m·s/rad] (replay-notes)."""
-ARMATURE = 0.02
-"""[kg·m²] Rotor inertia added to every joint (placeholder, tuned below)."""
+ARMATURE = 0.1
+"""[kg·m²] Rotor inertia added to every joint. Without it the light links (head, forearms, feet)
+chatter against the stiff servos and contacts at 1 kHz: biped130 standing with kp = 1e5 shakes itself over
+within 0.6 s, with kp = 2.5e4 its vertical force swings ±47 % of m g (±0.001 % with 0.01 kg·m²). MuJoCo adds it in
+joint space only, so it changes how the servos track, not the ground reaction of a given motion.
+Keep kv·timestep / armature below ~10."""
 TIMESTEP = 0.001
 """[s] Physics step (1 kHz)."""
 CONTACT_TIMECONST = 0.005
 """[s] Contact solref time constant (replay-notes: 0.005 s, MuJoCo's default 0.02 s is too soft)."""
 CONTACT_DAMPRATIO = 1.0
 """Contact solref damping ratio (critically damped)."""
+CONTACT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+"""Contact solimp (dmin, dmax, width [m], midpoint, power): MuJoCo's default."""
 SOLE_THICKNESS = 0.01
 """[m] Thickness of each sole box; its bottom face is the sole plane."""
 SETTLE_S = 1.0
@@ -41,6 +61,12 @@ MIN_FORCE_FRACTION = 0.1
 """ZMP tracking covers samples whose measured vertical force exceeds this fraction of m g."""
 TOUCHDOWN_WINDOW_S = 0.03
 """[s] Samples this long after a touchdown (a contact flag going 0 → 1) are reported apart."""
+TORQUE_FEEDFORWARD = False
+"""Add the detailed model's joint torques (:mod:`gaitfix.replay.feedforward`) to the servos."""
+STABILIZER_DAMPING = 300.0
+"""[N·m·s/rad] Foot damping control's D (:mod:`gaitfix.replay.stabilizer`), when the stabilizer is on."""
+STABILIZER_RETURN_S = 0.2
+"""[s] Foot damping control's return time constant T."""
 RESPECT_EFFORT_LIMITS = False
 """Clip servo torques at the URDF ``effort`` limits (off: ideal servos; peaks are reported instead)."""
 
@@ -57,6 +83,7 @@ class ReplaySettings:
         friction: Coulomb friction coefficient of sole–ground contacts.
         contact_timeconst: Contact solref time constant [s].
         contact_dampratio: Contact solref damping ratio.
+        contact_solimp: Contact solimp (dmin, dmax, width [m], midpoint, power).
         sole_thickness: Sole box thickness [m].
         settle_s: Time holding the first sample before the pattern starts [s].
         fall_tilt: Tilt that counts as a fall [rad].
@@ -64,7 +91,10 @@ class ReplaySettings:
         min_force_fraction: Vertical force fraction of m g for ZMP tracking.
         touchdown_window_s: Time after a touchdown reported apart [s].
         effort_limits: Clip servo torques at the URDF effort limits.
-        stabilizer_gain: Ankle ZMP feedback gain [rad/(m·s)]; 0 = open loop.
+        torque_feedforward: Feed the detailed model's joint torques forward to the servos.
+        stabilizer: Close the loop with :mod:`gaitfix.replay.stabilizer` (foot damping); open loop when False.
+        stabilizer_damping: Its D [N·m·s/rad].
+        stabilizer_return_s: Its return time constant T [s].
     """
 
     kp: float
@@ -74,6 +104,7 @@ class ReplaySettings:
     timestep: float = TIMESTEP
     contact_timeconst: float = CONTACT_TIMECONST
     contact_dampratio: float = CONTACT_DAMPRATIO
+    contact_solimp: tuple[float, ...] = CONTACT_SOLIMP
     sole_thickness: float = SOLE_THICKNESS
     settle_s: float = SETTLE_S
     fall_tilt: float = FALL_TILT
@@ -81,7 +112,10 @@ class ReplaySettings:
     min_force_fraction: float = MIN_FORCE_FRACTION
     touchdown_window_s: float = TOUCHDOWN_WINDOW_S
     effort_limits: bool = RESPECT_EFFORT_LIMITS
-    stabilizer_gain: float = 0.0
+    torque_feedforward: bool = TORQUE_FEEDFORWARD
+    stabilizer: bool = False
+    stabilizer_damping: float = STABILIZER_DAMPING
+    stabilizer_return_s: float = STABILIZER_RETURN_S
 
     def as_dict(self) -> dict:
         """The settings as a JSON-ready dict (reported with the results)."""

@@ -1,10 +1,13 @@
-"""Open-loop replay of a gait pattern in MuJoCo, measured per physics step.
+"""Replay of a gait pattern in MuJoCo, open loop by default, measured per physics step.
 
 :func:`simulate` drives every joint of the :mod:`~gaitfix.replay.scene`
 toward the pattern's joint trajectory (:func:`~gaitfix.robot.trajectory.joint_trajectory`,
 the same leg IK as the detailed-model evaluation), linearly interpolated
 between samples, with the interpolation's velocity fed forward: the servo
 torque is ``kp (q* − q) + kv (q̇* − q̇)`` (``ctrl = q* + kv/kp · q̇*``).
+Optional: ``settings.torque_feedforward`` adds the detailed model's joint
+torques (:mod:`~gaitfix.replay.feedforward`), ``settings.stabilizer`` closes
+the loop on the ankles (:mod:`~gaitfix.replay.stabilizer`).
 
 Initial state: the first sample's configuration (root pose from the
 pattern's body, Pinocchio's ``(x, y, z, w)`` quaternion reordered for
@@ -32,6 +35,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.errors import GaitfixError
 from gaitfix.replay.contact import ContactLog
 from gaitfix.replay.scene import Scene, build_scene
 from gaitfix.replay.settings import ReplaySettings, replay_settings
@@ -59,6 +63,8 @@ class Replay:
         effort: URDF effort limit per joint [N·m], by joint name (inf when none).
         q: The pattern's configurations the servos followed, shape (N, nq).
         settings: The settings used.
+        ankle_offsets: The stabilizer's ankle target offsets [rad], shape (N, 2 sides, 2 ankle joints),
+            None in open loop.
     """
 
     t: np.ndarray
@@ -77,6 +83,7 @@ class Replay:
     effort: dict[str, float]
     q: np.ndarray
     settings: ReplaySettings
+    ankle_offsets: np.ndarray | None = None
 
     @property
     def realtime_factor(self) -> float:
@@ -84,22 +91,64 @@ class Replay:
         return self.simulated_s / self.wall_s if self.wall_s > 0 else float("inf")
 
 
+def in_actuator_order(scene: Scene, values: np.ndarray) -> np.ndarray:
+    """Per-joint columns (N, J) in ``scene.joint_names`` order, reordered to MuJoCo's actuators (N, nu)."""
+    order = {int(adr): i for i, adr in enumerate(scene.qpos_index)}
+    return values[:, [order[int(adr)] for adr in scene.actuator_qpos]]
+
+
 def actuator_targets(scene: Scene, q: np.ndarray) -> np.ndarray:
     """Joint targets of configurations ``q`` (N, nq) in actuator order [rad or m], shape (N, nu)."""
-    order = {int(adr): i for i, adr in enumerate(scene.qpos_index)}
-    return scene.joint_values(q)[:, [order[int(adr)] for adr in scene.actuator_qpos]]
+    return in_actuator_order(scene, scene.joint_values(q))
 
 
-def _controls(targets: np.ndarray, dt: float, settings: ReplaySettings, steps: int) -> np.ndarray:
-    """``ctrl`` per physics step (steps, nu): interpolated targets plus kv/kp times their rate."""
+def _controls(targets: np.ndarray, dt: float, settings: ReplaySettings, steps: int,
+              torques: np.ndarray | None = None) -> np.ndarray:
+    """``ctrl`` per physics step (steps, nu): interpolated targets, plus kv/kp times their rate, plus torques/kp."""
     if len(targets) == 1:
-        return np.repeat(targets, steps, axis=0)
+        hold = targets if torques is None else targets + torques / settings.kp
+        return np.repeat(hold, steps, axis=0)
     s = np.arange(steps) * settings.timestep / dt
     k = np.minimum(np.floor(s).astype(int), len(targets) - 2)
     frac = np.clip(s - k, 0.0, 1.0)[:, None]
     rate = (targets[k + 1] - targets[k]) / dt
     rate[s >= len(targets) - 1] = 0.0  # past the last sample: hold it
-    return (1.0 - frac) * targets[k] + frac * targets[k + 1] + settings.kv / settings.kp * rate
+    ctrl = (1.0 - frac) * targets[k] + frac * targets[k + 1] + settings.kv / settings.kp * rate
+    if torques is not None:
+        ctrl += ((1.0 - frac) * torques[k] + frac * torques[k + 1]) / settings.kp
+    return ctrl
+
+
+def _servo_inputs(robot, pattern, scene: Scene, settings: ReplaySettings, q: np.ndarray,
+                  steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """``ctrl`` holding the first sample (nu,), and per physics step (steps, nu), torque feedforward included."""
+    targets = actuator_targets(scene, q)
+    torques = None
+    if settings.torque_feedforward:
+        from gaitfix.replay.feedforward import feedforward_torques
+
+        tau = feedforward_torques(robot, pattern, q)
+        joints = [robot.model.idx_vs[robot.model.getJointId(name)] for name in scene.joint_names]
+        torques = in_actuator_order(scene, tau[:, joints])
+    hold = targets[0] if torques is None else targets[0] + torques[0] / settings.kp
+    dt = pattern.dt if len(pattern) > 1 else settings.timestep
+    return hold, _controls(targets, dt, settings, steps, torques)
+
+
+def _sample_means(done: int, fell: bool, h: float, dt: float, n: int):
+    """Averages of per-step records (done, …) over each sample's ±dt/2 window, (n, …), NaN after a fall."""
+    sample = np.minimum(np.floor(np.arange(done) * h / dt + 0.5 + 1e-9).astype(int), n - 1)
+    reached = int(sample[-1]) + 1 if not fell else int(sample[-1])  # the fall's sample is incomplete
+    count = np.bincount(sample, minlength=n)[:, None].astype(float)
+
+    def per_sample(values: np.ndarray) -> np.ndarray:
+        flat = values[:done].reshape(done, -1)
+        sums = np.stack([np.bincount(sample, flat[:, j], minlength=n) for j in range(flat.shape[1])], axis=1)
+        out = sums / np.where(count > 0, count, np.nan)
+        out[reached:] = np.nan
+        return out.reshape((n,) + values.shape[1:])
+
+    return per_sample
 
 
 def _up_axes(pattern) -> np.ndarray:
@@ -133,6 +182,7 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
 
     Raises:
         UnreachableError, PatternError: from the joint trajectory.
+        GaitfixError: MuJoCo's integration diverged (settings too stiff for the step).
     """
     from gaitfix.robot.trajectory import joint_trajectory
 
@@ -142,16 +192,21 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     model, h, n, dt = scene.model, settings.timestep, len(pattern), pattern.dt
     data = mujoco.MjData(model)
     steps = int(round(pattern.duration / h)) + 1  # records at t0, t0 + h, …, t_end
-    targets = actuator_targets(scene, q)
-    ctrl = _controls(targets, dt if n > 1 else h, settings, steps)
+    hold, ctrl = _servo_inputs(robot, pattern, scene, settings, q, steps)
     up = _up_axes(pattern)
 
     data.qpos[:] = scene.qpos(q[0])
     contact0 = tuple(s for s in SIDES if pattern.foot(s).contact[0]) or SIDES
     _place_on_ground(scene, data, contact0)
     log = ContactLog(scene, steps)
+    stabilizer = None
+    if settings.stabilizer:
+        from gaitfix.replay.stabilizer import FootDamping
+
+        stabilizer = FootDamping(robot, pattern, scene, h, settings.stabilizer_damping, settings.stabilizer_return_s)
+        offsets = np.zeros((steps, len(SIDES), 2))
     started = time.perf_counter()
-    data.ctrl[:] = targets[0]
+    data.ctrl[:] = hold
     for _ in range(int(round(settings.settle_s / h))):
         mujoco.mj_step(model, data)
     initial_height = float(data.xpos[scene.root_body][2])
@@ -166,6 +221,9 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     fell, t_fall, done = False, None, steps
     for i in range(steps):
         data.ctrl[:] = ctrl[i]
+        if stabilizer is not None:
+            stabilizer.apply(min(int(round(i * h / dt)), n - 1), data, data.ctrl)
+            offsets[i] = stabilizer.offset
         mujoco.mj_step(model, data)  # contacts and positions below are those of the state before the step
         log.record(i, data)
         soles[i] = data.site_xpos[sites]
@@ -180,18 +238,15 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
                 fell, t_fall, done = True, float(pattern.t[0] + i * h), i + 1
                 break
     wall = time.perf_counter() - started
+    diverged = data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+    if diverged:
+        raise GaitfixError(
+            f"MuJoCo's integration diverged ({diverged} bad accelerations): the servo gains (kp {settings.kp:g}, "
+            f"kv {settings.kv:g}) are too stiff for the timestep {settings.timestep:g} s and armature "
+            f"{settings.armature:g} kg·m²"
+        )
 
-    sample = np.minimum(np.floor(np.arange(done) * h / dt + 0.5 + 1e-9).astype(int), n - 1)
-    reached = int(sample[-1]) + 1 if not fell else int(sample[-1])  # the fall's sample is incomplete
-    count = np.bincount(sample, minlength=n)[:, None].astype(float)
-
-    def per_sample(values: np.ndarray) -> np.ndarray:
-        flat = values[:done].reshape(done, -1)
-        sums = np.stack([np.bincount(sample, flat[:, j], minlength=n) for j in range(flat.shape[1])], axis=1)
-        out = sums / np.where(count > 0, count, np.nan)
-        out[reached:] = np.nan
-        return out.reshape((n,) + values.shape[1:])
-
+    per_sample = _sample_means(done, fell, h, dt, n)
     force, moment, foot_fz = log.evaluate(done)  # moment: Σ f_z,i (x_i, y_i)
     mean_force, mean_moment = per_sample(force), per_sample(moment)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -217,4 +272,5 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
         effort=dict(zip(names, scene.effort.tolist())),
         q=q,
         settings=settings,
+        ankle_offsets=None if stabilizer is None else per_sample(offsets),
     )

@@ -1,0 +1,306 @@
+"""MuJoCo replay: the scene matches Pinocchio, the measurements are calibrated, falls are caught, the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+from click.testing import CliRunner
+
+from gaitfix.cli import cli
+from gaitfix.errors import InputError
+from gaitfix.io import write_pattern
+from gaitfix.io.schema import validate
+from gaitfix.replay import replay, replay_settings
+from gaitfix.replay.checks import Check, failures, parse_checks
+from gaitfix.replay.contact import ContactLog, contact_forces_reference
+from gaitfix.replay.feedforward import feedforward_torques, split_wrench
+from gaitfix.replay.scene import build_scene, mj_to_pin_quaternion, pin_to_mj_quaternion
+from gaitfix.replay.simulate import _place_on_ground, actuator_targets, in_actuator_order
+from gaitfix.robot.dynamics import GRAVITY
+from gaitfix.robot.trajectory import joint_trajectory
+from robots import BIPED130, standing_pattern_of
+
+
+def smootherstep(u: np.ndarray) -> np.ndarray:
+    """0 → 1 with zero velocity and acceleration at both ends."""
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+
+
+def sway_pattern(robot, amplitude=0.02, frequency=0.3, duration=5.0, ramp=1.0):
+    """Standing, the body swaying sideways ±amplitude [m] at frequency [Hz], faded in and out over ramp [s]."""
+    base = standing_pattern_of(robot, duration)
+    t = base.t
+    fade = smootherstep(np.minimum(t, t[-1] - t) / ramp)
+    shift = amplitude * np.sin(2 * np.pi * frequency * t) * fade
+    return base.with_columns(body_y=base.columns["body_y"] + shift, zmp_y=base.columns["zmp_y"] + shift)
+
+
+def falling_pattern(robot, push=0.15, duration=3.0):
+    """Standing, the body pushed forward by push [m] over 1.5 s: the CoM ends beyond the toes (14 cm)."""
+    base = standing_pattern_of(robot, duration)
+    return base.with_columns(body_x=base.columns["body_x"] + push * smootherstep(base.t / 1.5))
+
+
+@pytest.fixture(scope="module")
+def scene(biped130):
+    return build_scene(biped130, replay_settings(biped130))
+
+
+# -- conventions -----------------------------------------------------------------
+def test_quaternion_orders():
+    rotation = pin.rpy.rpyToMatrix(np.array([0.3, -0.2, 1.1]))
+    xyzw = pin.Quaternion(rotation).coeffs()
+    wxyz = pin_to_mj_quaternion(xyzw)
+    assert wxyz[0] == xyzw[3] and np.array_equal(wxyz[1:], xyzw[:3])
+    matrix = np.zeros(9)
+    mujoco.mju_quat2Mat(matrix, wxyz)
+    np.testing.assert_allclose(matrix.reshape(3, 3), rotation, atol=1e-12)
+    np.testing.assert_array_equal(mj_to_pin_quaternion(wxyz), xyzw)
+
+
+def test_sole_frames_match_pinocchio_for_random_configurations(biped130, scene):
+    """Joints matched by name and the free-flyer quaternion reordered: sole sites = Pinocchio's sole frames."""
+    model, data = scene.model, mujoco.MjData(scene.model)
+    pdata = biped130.model.createData()
+    rng = np.random.default_rng(7)
+    nq = biped130.model.nq
+    assert list(scene.qpos_index) != sorted(scene.qpos_index)  # the orders differ: name matching matters
+    for _ in range(20):
+        q = pin.randomConfiguration(biped130.model, -np.ones(nq), np.ones(nq))
+        q[:3] = rng.uniform(-1, 1, 3)
+        data.qpos[:] = scene.qpos(q)
+        mujoco.mj_kinematics(model, data)
+        pin.framesForwardKinematics(biped130.model, pdata, q)
+        for side, leg in biped130.legs.items():
+            site = scene.sole_sites[side]
+            np.testing.assert_allclose(data.site_xpos[site], pdata.oMf[leg.sole_frame].translation, atol=1e-6)
+            np.testing.assert_allclose(data.site_xmat[site].reshape(3, 3), pdata.oMf[leg.sole_frame].rotation,
+                                       atol=1e-9)
+
+
+def test_inertia_matches_pinocchio(biped130, scene):
+    """Same mass, CoM and joint-space inertia (armature aside): the URDF inertials arrive intact."""
+    model, data = scene.model, mujoco.MjData(scene.model)
+    q = pin.randomConfiguration(biped130.model, -np.ones(biped130.model.nq), np.ones(biped130.model.nq))
+    data.qpos[:] = scene.qpos(q)
+    mujoco.mj_forward(model, data)
+    assert model.body_subtreemass[scene.root_body] == pytest.approx(biped130.mass, rel=1e-12)
+    pdata = biped130.model.createData()
+    np.testing.assert_allclose(data.subtree_com[scene.root_body], pin.centerOfMass(biped130.model, pdata, q),
+                               atol=1e-12)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    full -= np.diag(model.dof_armature)
+    crba = pin.crba(biped130.model, pdata, q)
+    crba = np.triu(crba) + np.triu(crba, 1).T
+    mj_dofs = scene.qpos_index - 1  # after the free joint, one dof per hinge, qpos = dof + 1
+    pin_dofs = np.array([biped130.model.idx_vs[biped130.model.getJointId(n)] for n in scene.joint_names])
+    np.testing.assert_allclose(full[np.ix_(mj_dofs, mj_dofs)], crba[np.ix_(pin_dofs, pin_dofs)], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_scene_of_published_urdfs_with_package_meshes(name, tmp_path):
+    """Talos and G1 (example-robot-data, package:// meshes): their geoms are dropped, soles match Pinocchio."""
+    try:
+        from test_other_robots import ROBOTS, example_robot_data_dir
+    except ImportError:
+        pytest.skip("tests/test_other_robots.py's configs are not available")
+    robots = example_robot_data_dir()
+    if robots is None:
+        pytest.skip("example-robot-data is not installed")
+    from gaitfix.robot import load_robot
+
+    config = tmp_path / f"{name}.toml"
+    config.write_text(ROBOTS[name][0](robots))
+    robot = load_robot(config)
+    scene = build_scene(robot, replay_settings(robot))
+    model, data = scene.model, mujoco.MjData(scene.model)
+    assert model.ngeom == 3 and model.nu == len(robot.actuated_joints)
+    assert model.body_subtreemass[scene.root_body] == pytest.approx(robot.mass)
+    q = pin.randomConfiguration(robot.model, -np.ones(robot.model.nq), np.ones(robot.model.nq))
+    data.qpos[:] = scene.qpos(q)
+    mujoco.mj_kinematics(model, data)
+    pdata = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, pdata, q)
+    for side, leg in robot.legs.items():
+        np.testing.assert_allclose(data.site_xpos[scene.sole_sites[side]], pdata.oMf[leg.sole_frame].translation,
+                                   atol=1e-6)
+
+
+def test_scene_has_only_the_soles_and_the_ground(scene):
+    geoms = {scene.model.geom(g).name for g in range(scene.model.ngeom)}
+    assert geoms == {"gaitfix_ground", "gaitfix_left_sole", "gaitfix_right_sole"}
+    assert scene.model.nu == len(scene.joint_names)
+
+
+def test_contact_log_equals_mj_contact_force(biped130, scene, standing_pattern):
+    model, data = scene.model, mujoco.MjData(scene.model)
+    data.qpos[:] = scene.qpos(joint_trajectory(biped130, standing_pattern)[0])
+    data.ctrl[:] = actuator_targets(scene, joint_trajectory(biped130, standing_pattern))[0]
+    data.qpos[2] += 0.0005
+    log = ContactLog(scene, 1)
+    for _ in range(200):
+        mujoco.mj_step(model, data)
+    log.record(0, data)
+    force, moment, foot_fz = log.evaluate()
+    reference, positions = contact_forces_reference(scene, data)
+    assert len(reference) == 8  # four corners per sole
+    np.testing.assert_allclose(force[0], reference.sum(axis=0), atol=1e-9)
+    np.testing.assert_allclose(moment[0], reference[:, 2] @ positions[:, :2], atol=1e-9)
+    assert foot_fz[0].sum() == pytest.approx(reference[:, 2].sum())
+
+
+# -- calibration -----------------------------------------------------------------
+def test_standing_still_for_5_s(biped130):
+    """No fall, no slip; CoP on the CoM projection within 2 mm; contact forces sum to m g within 1 %."""
+    pattern = standing_pattern_of(biped130, 5.0)
+    result = replay(pattern, biped130)
+    summary, measured = result.summary, result.replay
+    assert not summary["fell"] and summary["t_fall_s"] is None
+    assert summary["slip"]["max_mm"] < 0.1
+    com = biped130.standard.com[:2]
+    assert np.max(np.linalg.norm(measured.zmp - com, axis=1)) < 0.002
+    np.testing.assert_allclose(measured.force[:, 2], biped130.mass * GRAVITY, rtol=0.01)
+    assert np.max(np.abs(measured.force[:, :2])) < 0.01 * biped130.mass * GRAVITY
+    assert summary["realtime_factor"] > 5  # the ≥ 10x target is measured on the sample walk, not under pytest load
+
+
+def test_slow_sway_measures_the_detailed_model_zmp(biped130):
+    """±2 cm sideways at 0.3 Hz: measured CoP = detailed-model ZMP (pattern.zmp + zmp_error) within a few mm."""
+    result = replay(sway_pattern(biped130), biped130)
+    summary = result.summary
+    assert not summary["fell"] and summary["slip"]["max_mm"] < 0.5
+    error = np.linalg.norm(result.replay.zmp - result.model_zmp, axis=1)
+    assert np.median(error) < 0.001 and np.max(error) < 0.004
+    assert summary["model_zmp_tracking"]["rms_mm"] < 2.0
+    # the ZMP really moves (the body's acceleration puts it ahead of the CoM): it is no standing test
+    assert np.ptp(result.replay.zmp[:, 1]) > 0.04
+
+
+def test_feedforward_torques_are_the_servo_torques_of_standing(biped130, scene, standing_pattern):
+    """Symmetric standing: the detailed model's joint torques = what the servos settle to in MuJoCo."""
+    q = joint_trajectory(biped130, standing_pattern)
+    tau = feedforward_torques(biped130, standing_pattern, q)
+    np.testing.assert_allclose(tau[:, :6], 0.0)
+    joints = [biped130.model.idx_vs[biped130.model.getJointId(name)] for name in scene.joint_names]
+    expected = in_actuator_order(scene, tau[:, joints])[0]
+    model, data = scene.model, mujoco.MjData(scene.model)
+    data.qpos[:] = scene.qpos(q[0])
+    _place_on_ground(scene, data, ("left", "right"))
+    data.ctrl[:] = actuator_targets(scene, q)[0]
+    for _ in range(2000):
+        mujoco.mj_step(model, data)
+    assert np.max(np.abs(expected)) > 30  # the knees carry the robot
+    np.testing.assert_allclose(data.actuator_force, expected, atol=0.1)
+
+
+def test_split_wrench_adds_up_and_keeps_each_centre_of_pressure_under_its_sole():
+    soles = [np.array([0.0, 0.08, 0.0]), np.array([0.0, -0.08, 0.0])]
+    force = np.array([10.0, -5.0, 500.0])
+    for zmp_y in (0.0, 0.05):
+        moment = np.cross([0.0, zmp_y, 0.0], force)  # ground reaction through the ZMP
+        parts = split_wrench(force, moment, soles)
+        np.testing.assert_allclose(sum(p[:3] for p in parts), force)
+        np.testing.assert_allclose(sum(p[3:] + np.cross(s, p[:3]) for p, s in zip(parts, soles)), moment, atol=1e-9)
+        for part in parts:
+            assert abs(part[3] / part[2]) < 0.01  # roll moment / f_z: CoP within 1 cm of the sole frame
+    assert parts[0][2] > 0.75 * force[2]  # the ZMP near the left foot loads it
+    single = split_wrench(force, np.cross([0.01, 0.08, 0.0], force), soles[:1])[0]
+    np.testing.assert_allclose(single[3:], np.cross([0.01, 0.0, 0.0], force), atol=1e-9)
+
+
+def test_standing_stays_calibrated_with_feedforward_and_stabilizer(biped130):
+    from dataclasses import replace
+
+    settings = replace(replay_settings(biped130), torque_feedforward=True, stabilizer=True)
+    result = replay(standing_pattern_of(biped130, 2.0), biped130, settings)
+    assert not result.summary["fell"] and result.summary["slip"]["max_mm"] < 0.1
+    assert np.max(np.linalg.norm(result.replay.zmp - biped130.standard.com[:2], axis=1)) < 0.002
+    np.testing.assert_allclose(result.replay.force[:, 2], biped130.mass * GRAVITY, rtol=0.01)
+    assert result.summary["stabilizer"]["max_offset_mrad"] < 1.0
+
+
+# -- falls -----------------------------------------------------------------------
+def test_body_pushed_over_the_toes_falls(biped130):
+    result = replay(falling_pattern(biped130), biped130)
+    assert result.summary["fell"]
+    assert 1.0 < result.summary["t_fall_s"] < 3.0
+    assert np.isnan(result.replay.zmp[-1]).all()  # nothing reported after the fall
+
+
+def test_a_commanded_body_pitch_is_no_fall(biped130):
+    """Tilt is measured against the pattern's body orientation: bowing 0.6 rad on purpose is not falling."""
+    base = standing_pattern_of(biped130, 2.0)
+    pattern = base.with_columns(body_pitch=0.6 * smootherstep(base.t / 1.5))
+    result = replay(pattern, biped130)
+    assert not result.summary["fell"] and result.summary["body"]["max_tilt_rad"] < 0.05
+
+
+# -- summary, checks, CLI -----------------------------------------------------------
+def test_summary_follows_the_schema(biped130, standing_pattern):
+    summary = replay(standing_pattern, biped130).summary
+    validate(summary, "replay")
+    assert summary["pattern"] == "standing" and summary["robot"] == "biped130"
+    assert summary["settings"]["kp"] == pytest.approx(replay_settings(biped130).kp)
+
+
+def test_fail_on_parsing():
+    assert parse_checks(["fall", "slip,zmp:20"]) == [Check("fall"), Check("slip", 5.0), Check("zmp", 20.0)]
+    for bad in ("falls", "zmp", "zmp:abc", "fall:3", "slip:-1"):
+        with pytest.raises(InputError, match="--fail-on"):
+            parse_checks([bad])
+    summary = {"fell": True, "t_fall_s": 1.5, "slip": {"max_mm": 2.0}, "zmp_tracking": {"rms_mm": 30.0}}
+    assert failures(summary, parse_checks(["fall", "slip:1", "zmp:40"])) == [
+        "the robot fell at t=1.500 s", "slip 2.00 mm exceeds 1 mm"]
+
+
+@pytest.fixture
+def run():
+    runner = CliRunner()
+    return lambda *args: runner.invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_cli_replays_a_short_walk(run, biped130, tmp_path):
+    from gaitfix.generate.walk import generate_walk
+
+    source = tmp_path / "walk.csv"
+    write_pattern(generate_walk(biped130, speed_kmh=2.0, steps=2, dt=0.005), source)
+    out, plots = tmp_path / "replay.json", tmp_path / "plots"
+    result = run("replay", source, "--robot", BIPED130, "--json", out, "--plots", plots, "--fail-on", "fall")
+    assert result.exit_code == 0, result.output
+    assert "ZMP tracking" in result.output
+    summary = json.loads(out.read_text())
+    validate(summary, "replay")
+    assert summary["fell"] is False and summary["pattern"] == "walk.csv"
+    assert {p.name for p in plots.iterdir()} == {"replay_zmp.png", "replay_contact.png"}
+    assert "stabilizer" not in summary and summary["placement"]["max_mm"] < 20
+
+
+def test_cli_stabilizer_and_feedforward_flags(run, tmp_path, biped130):
+    source = tmp_path / "standing.csv"
+    write_pattern(standing_pattern_of(biped130, 1.0), source)
+    out = tmp_path / "replay.json"
+    result = run("replay", source, "--robot", BIPED130, "--json", out, "--stabilizer", "--torque-feedforward")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(out.read_text())
+    assert summary["settings"]["stabilizer"] and summary["settings"]["torque_feedforward"]
+    assert "stabilizer" in summary and "ankle offsets" in result.output
+
+
+def test_cli_fail_on_fall_exits_1(run, biped130, tmp_path):
+    source = tmp_path / "push.csv"
+    write_pattern(falling_pattern(biped130), source)
+    out = tmp_path / "replay.json"
+    result = run("replay", source, "--robot", BIPED130, "--json", out, "--fail-on", "fall")
+    assert result.exit_code == 1
+    assert "fell" in result.output and json.loads(out.read_text())["fell"] is True
+
+
+def test_cli_bad_fail_on_exits_2(run, tmp_path):
+    result = run("replay", tmp_path / "missing.csv", "--robot", BIPED130, "--fail-on", "zmp")
+    assert result.exit_code == 2 and "--fail-on" in result.output
