@@ -11,7 +11,6 @@ the friction and the ZMP limits both bind.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest

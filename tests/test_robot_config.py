@@ -8,7 +8,7 @@ import pytest
 
 from gaitfix.errors import ConfigError, NameNotFound
 from gaitfix.robot import load_config, load_robot
-from robots import BIPED130, BIPED130_DIR, copy_biped130
+from robots import BIPED130_DIR, copy_biped130
 
 MINIMAL = """
 [robot]

@@ -67,9 +67,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.errors import InputError, PatternError, UnreachableError
+from gaitfix.errors import InputError, UnreachableError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.ik import LegIK
+from gaitfix.robot.trajectory import joint_templates
 
 UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")
 """The pattern columns the compensation changes, in the order of the unknowns ``u``."""
@@ -270,19 +271,6 @@ def _standing(robot) -> GaitPattern:
             cols[f"{prefix}_{a}"] = np.full(2, value)
         cols[f"{prefix}_contact"] = np.ones(2)
     return GaitPattern.from_columns(cols, "standard posture")
-
-
-def joint_templates(robot, pattern: GaitPattern) -> np.ndarray:
-    """Configurations (N, nq) with the pattern's non-leg ``q_<joint>`` columns set, the rest nominal."""
-    model, q = robot.model, np.tile(robot.nominal_q, (len(pattern), 1))
-    leg_joints = {name for leg in robot.legs.values() for name in leg.joint_names}
-    for name, values in pattern.joint_columns.items():
-        if name not in robot.actuated_joints:
-            raise PatternError(f"joint {name!r} does not exist in robot {robot.name}; valid joints: "
-                               + ", ".join(robot.actuated_joints), pattern.source, column=f"q_{name}")
-        if name not in leg_joints:
-            q[:, model.idx_qs[model.getJointId(name)]] = values
-    return q
 
 
 def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9) -> KneeResult:

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.errors import UnreachableError
 
 TOLERANCE = 1e-9
 """[m, rad] Largest component of the pose error at convergence."""

@@ -31,19 +31,14 @@ def base_configuration(position: np.ndarray, rpy: np.ndarray) -> np.ndarray:
     return out
 
 
-def joint_trajectory(robot, pattern: GaitPattern) -> np.ndarray:
-    """Configurations of the detailed model following ``pattern``, shape (N, nq).
+def joint_templates(robot, pattern: GaitPattern) -> np.ndarray:
+    """Configurations (N, nq): nominal posture with the pattern's non-leg ``q_<joint>`` columns set.
 
     Raises:
-        PatternError: a ``q_<joint>`` column names a joint the robot lacks.
-        UnreachableError: a foot pose is out of a leg's reach, naming time and foot.
+        PatternError: a ``q_<joint>`` column names a joint the robot lacks (the valid ones listed).
     """
-    model = robot.model
-    n = len(pattern)
-    q = np.tile(robot.nominal_q, (n, 1))
-    q[:, :7] = base_configuration(pattern.body_position, pattern.body_rpy)
+    model, q = robot.model, np.tile(robot.nominal_q, (len(pattern), 1))
     leg_joints = {name for leg in robot.legs.values() for name in leg.joint_names}
-    guesses = {}
     for name, values in pattern.joint_columns.items():
         if name not in robot.actuated_joints:
             raise PatternError(
@@ -52,10 +47,23 @@ def joint_trajectory(robot, pattern: GaitPattern) -> np.ndarray:
                 pattern.source,
                 column=f"q_{name}",
             )
-        if name in leg_joints:
-            guesses[name] = values
-        else:
+        if name not in leg_joints:
             q[:, model.idx_qs[model.getJointId(name)]] = values
+    return q
+
+
+def joint_trajectory(robot, pattern: GaitPattern) -> np.ndarray:
+    """Configurations of the detailed model following ``pattern``, shape (N, nq).
+
+    Raises:
+        PatternError: a ``q_<joint>`` column names a joint the robot lacks.
+        UnreachableError: a foot pose is out of a leg's reach, naming time and foot.
+    """
+    n = len(pattern)
+    q = joint_templates(robot, pattern)
+    q[:, :7] = base_configuration(pattern.body_position, pattern.body_rpy)
+    leg_joints = {name for leg in robot.legs.values() for name in leg.joint_names}
+    guesses = {name: values for name, values in pattern.joint_columns.items() if name in leg_joints}
 
     bodies = poses_to_se3(pattern.body_position, pattern.body_rpy)
     for side, leg in robot.legs.items():
