@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
+	mkdir -p out
 	$(BIN)/gaitfix report samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml
 	$(BIN)/gaitfix compensate samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml -o out/biped130_walk_4kmh.csv --report out/biped130_walk_4kmh.report.json
 	$(BIN)/gaitfix report out/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml

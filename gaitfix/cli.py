@@ -59,10 +59,13 @@ def cli():
 
 
 def _write_json(path: str, obj: dict) -> None:
+    from pathlib import Path
+
     from gaitfix.errors import InputError
     from gaitfix.io.atomic import atomic_write
 
     try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
         with atomic_write(path) as f:
             json.dump(obj, f, indent=2)
             f.write("\n")
@@ -247,8 +250,7 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_d
             if plots_dir and getattr(error, "result", None):
                 _plot(error.result, robot, plots_dir, source, len(inputs))
             raise
-        if out_dir:
-            target.parent.mkdir(parents=True, exist_ok=True)
+        target.parent.mkdir(parents=True, exist_ok=True)
         write_pattern(output_pattern(result, robot, joints=joints), target,
                       metadata={"robot": robot.name, "options": result.options})
         if report_path:

@@ -173,6 +173,13 @@ def test_compensate_writes_pattern_table_and_report(run, tmp_path, short_walk):
     assert measured["max_mm"] == pytest.approx(summary["output"]["zmp_error"]["max_mm"], abs=1e-6)
 
 
+def test_compensate_creates_the_output_folder(run, tmp_path, short_walk):
+    out = tmp_path / "new" / "folder" / "out.csv"
+    result = run("compensate", short_walk[0], *ROBOT, "-o", out, "--report", tmp_path / "r" / "report.json")
+    assert result.exit_code == 0, result.output
+    assert out.exists() and (tmp_path / "r" / "report.json").exists()
+
+
 def test_compensate_out_dir_keeps_names_and_formats(run, tmp_path, short_walk):
     result = run("compensate", *short_walk, *ROBOT, "--out-dir", tmp_path / "out", "--ff", "ff2", "--fb", "off")
     assert result.exit_code == 0, result.output
