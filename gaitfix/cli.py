@@ -252,7 +252,7 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_d
             raise
         target.parent.mkdir(parents=True, exist_ok=True)
         write_pattern(output_pattern(result, robot, joints=joints), target,
-                      metadata={"robot": robot.name, "options": result.options})
+                      metadata={"robot": robot.name, "options": result.options, "padded_s": result.padded_s})
         if report_path:
             _write_json(report_path, result.summary())
         if plots_dir:

@@ -22,7 +22,6 @@ import numpy as np
 from gaitfix.errors import PatternError
 
 POSE_SUFFIXES = ("x", "y", "z", "roll", "pitch", "yaw")
-FEET = ("left", "right")
 FOOT_PREFIX = {"left": "lfoot", "right": "rfoot"}
 
 REQUIRED_COLUMNS: tuple[str, ...] = (

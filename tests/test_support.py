@@ -71,10 +71,18 @@ def test_tilted_foot_in_contact_is_rejected_with_row_and_column(biped130, standi
     check_soles_on_ground(biped130, standing_pattern)
 
 
-def test_vectorised_distances_equal_the_scalar_ones():
-    rng = np.random.default_rng(3)
-    points = rng.uniform(-1.0, 2.0, (200, 2))
+def test_distances_match_a_dense_boundary_search():
     from gaitfix.robot.support import signed_distances
 
-    expected = [signed_distance(p, SQUARE) for p in points]
-    assert signed_distances(points, SQUARE) == pytest.approx(expected, abs=1e-12)
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-1.0, 2.0, (200, 2))
+    hexagon = convex_hull(np.array([[0, 0], [1, 0], [1.5, 0.6], [1, 1.2], [0, 1.2], [-0.4, 0.6]], float))
+    s = np.linspace(0.0, 1.0, 4001)[:, None]
+    boundary = np.concatenate([a + s * (b - a) for a, b in zip(hexagon, np.roll(hexagon, -1, axis=0))])
+    nearest = np.min(np.linalg.norm(points[:, None] - boundary[None], axis=2), axis=1)
+    got = signed_distances(points, hexagon)
+    assert np.abs(np.abs(got) - nearest).max() < 1e-3
+    edges = list(zip(hexagon, np.roll(hexagon, -1, axis=0)))
+    inside = np.array([all((b - a)[0] * (p - a)[1] - (b - a)[1] * (p - a)[0] >= 0 for a, b in edges)
+                       for p in points])
+    assert np.array_equal(got > 0, inside)

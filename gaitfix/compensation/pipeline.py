@@ -204,7 +204,7 @@ def compensate(
         padded = MAX_PAD if needed is None else needed
         if padded < MAX_PAD:
             result = _trimmed(robot, result, len(pattern) + int(round(padded / long.dt)))
-    return Compensation(result, padded, {**options, "padded_s": padded})
+    return Compensation(result, padded, options)
 
 
 def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Modification):

@@ -136,14 +136,14 @@ def knee_bent_guess(robot, side: str) -> np.ndarray:
 
 def solve_standard_posture(robot):
     """The standard posture of method.md: body upright at ``body_height``, soles flat under the hips."""
-    from gaitfix.robot.model import StandardPosture
+    from gaitfix.robot.model import STRAIGHT_LEG_HEIGHT_FRACTION, StandardPosture
 
     config = robot.config
     hips = {side: robot.hip_position(side) for side in ("left", "right")}
     spacing = config.foot_spacing if config.foot_spacing is not None else abs(hips["left"][1] - hips["right"][1])
     height = config.body_height
     if height is None:
-        height = 0.92 * robot.straight_leg_height
+        height = STRAIGHT_LEG_HEIGHT_FRACTION * robot.straight_leg_height
     centre_y = 0.5 * (hips["left"][1] + hips["right"][1])
     body = np.array([0.0, 0.0, height])
     q = robot.nominal_q.copy()

@@ -42,17 +42,7 @@ def signed_distance(point: np.ndarray, polygon: np.ndarray) -> float:
 
     Positive inside, negative outside, zero on the edge.
     """
-    start = polygon
-    edge = np.roll(polygon, -1, axis=0) - start
-    length = np.linalg.norm(edge, axis=1)
-    offset = point - start
-    # Inward normal of a CCW edge (ex, ey) is (−ey, ex).
-    inside_distance = (edge[:, 0] * offset[:, 1] - edge[:, 1] * offset[:, 0]) / length
-    if np.all(inside_distance >= 0):
-        return float(np.min(inside_distance))
-    along = np.clip(np.einsum("ij,ij->i", offset, edge) / length**2, 0.0, 1.0)
-    nearest = start + along[:, None] * edge
-    return -float(np.min(np.linalg.norm(point - nearest, axis=1)))
+    return float(signed_distances(np.asarray(point, dtype=float)[None], polygon)[0])
 
 
 def sole_corners_world(robot, pattern, side: str) -> np.ndarray:
@@ -107,7 +97,11 @@ def support_polygons(robot, pattern) -> list[np.ndarray | None]:
 
 
 def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """:func:`signed_distance` of many points (K, 2) to one convex CCW polygon, shape (K,)."""
+    """Signed distances [m] of many points (K, 2) to one convex CCW polygon (M, 2), shape (K,).
+
+    Inside: the smallest distance to an edge line along the inward normal (−e_y, e_x) of each
+    CCW edge e; outside: minus the distance to the nearest point of the boundary.
+    """
     start = polygon[None, :, :]
     edge = np.roll(polygon, -1, axis=0)[None] - start
     length = np.linalg.norm(edge, axis=2)
