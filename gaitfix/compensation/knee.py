@@ -67,7 +67,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.errors import InputError, UnreachableError
+from gaitfix.errors import InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.ik import LegIK
 from gaitfix.robot.trajectory import joint_templates
@@ -222,16 +222,8 @@ class KneeModel:
 
     def _leg(self, s: Sample, side: str, target: pin.SE3) -> np.ndarray:
         """Leg angles reaching ``target`` (sole in the body), warm-started; UnreachableError if none."""
-        leg, ik, robot = self.robot.legs[side], self.iks[side], self.robot
-        sign = robot.standard.knee_sign[side]
-        solution = ik.solve(target, self.guess[side])
-        if not solution.converged or solution.angles[leg.knee_index] * sign < 0:
-            solution = ik.solve(target, robot.standard.q[leg.idx_q])
-        if not solution.converged or solution.angles[leg.knee_index] * sign < -1e-9:
-            excess = max(ik.reach_excess(target), 0.0)
-            raise UnreachableError(self.source, s.t, side, excess, solution.residual, s.k + 1)
-        self.guess[side] = solution.angles
-        return solution.angles
+        self.guess[side] = self.iks[side].solve_bent(target, self.guess[side], self.source, s.t, s.k + 1)
+        return self.guess[side]
 
     def solve(self, s: Sample, u: np.ndarray, tolerance: float, jacobian=None):
         """Newton–Broyden iterations from ``u``; returns ``(u, residual [kg·m, kg·m²], steps, jacobian)``."""

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.errors import UnreachableError
+
 
 TOLERANCE = 1e-9
 """[m, rad] Largest component of the pose error at convergence."""
@@ -86,6 +88,25 @@ class LegIK:
                 step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
             q[leg.idx_q] += _limit_step(step)
         return LegSolution(q[leg.idx_q].copy(), residual, iteration)
+
+    def solve_bent(self, target_in_body: pin.SE3, guess: np.ndarray, source: str, t: float, row: int) -> np.ndarray:
+        """Leg angles [rad] (6,) for ``target_in_body``, knee bent to the standard posture's side.
+
+        Tries ``guess`` (warm start), then the standard posture's leg angles.
+
+        Raises:
+            UnreachableError: neither converges with the knee on that side; names ``source``,
+                the time ``t`` [s], the 1-based ``row`` and how far the foot is out of reach.
+        """
+        leg, robot = self.leg, self.robot
+        sign = robot.standard.knee_sign[leg.side]
+        solution = self.solve(target_in_body, guess)
+        if not solution.converged or solution.angles[leg.knee_index] * sign < 0:
+            solution = self.solve(target_in_body, robot.standard.q[leg.idx_q])
+        if not solution.converged or solution.angles[leg.knee_index] * sign < -1e-9:
+            excess = max(self.reach_excess(target_in_body), 0.0)
+            raise UnreachableError(source, t, leg.side, excess, solution.residual, row)
+        return solution.angles
 
     def reach_excess(self, target_in_body: pin.SE3) -> float:
         """How far [m] the ankle target lies beyond the straight leg's hip–ankle distance (≤ 0: within reach)."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.errors import PatternError, UnreachableError
+from gaitfix.errors import PatternError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.ik import LegIK
 
@@ -70,20 +70,11 @@ def joint_trajectory(robot, pattern: GaitPattern) -> np.ndarray:
         foot = pattern.foot(side)
         soles = poses_to_se3(foot.position, foot.rpy)
         ik = LegIK(robot, side)
-        standard = robot.standard.q[leg.idx_q]
-        knee_sign = robot.standard.knee_sign[side]
-        previous = standard
+        previous = robot.standard.q[leg.idx_q]
         for k in range(n):
-            target = bodies[k].actInv(soles[k])
             guess = previous
             if guesses:
                 guess = np.array([guesses[j][k] if j in guesses else previous[i] for i, j in enumerate(leg.joint_names)])
-            solution = ik.solve(target, guess)
-            if not solution.converged or solution.angles[leg.knee_index] * knee_sign < 0:
-                solution = ik.solve(target, standard)
-            if not solution.converged or solution.angles[leg.knee_index] * knee_sign < -1e-9:
-                raise UnreachableError(
-                    pattern.source, float(pattern.t[k]), side, max(ik.reach_excess(target), 0.0), solution.residual, k + 1
-                )
-            q[k, leg.idx_q] = previous = solution.angles
+            target = bodies[k].actInv(soles[k])
+            q[k, leg.idx_q] = previous = ik.solve_bent(target, guess, pattern.source, float(pattern.t[k]), k + 1)
     return q
