@@ -1,0 +1,55 @@
+"""What every command shares: the error-mapping group, the --robot option, JSON output."""
+
+from __future__ import annotations
+
+import json
+import traceback
+
+import click
+
+from gaitfix.errors import GaitfixError
+
+INTERNAL_ERROR = 4
+
+
+class GaitfixGroup(click.Group):
+    """A click group mapping gaitfix's exceptions to one line on stderr and an exit code."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
+            raise
+        except GaitfixError as error:
+            click.echo(f"gaitfix: {error}", err=True)
+            ctx.exit(error.exit_code)
+        except Exception:
+            click.echo("gaitfix: internal error (a bug; please report it with this traceback):", err=True)
+            traceback.print_exc()
+            ctx.exit(INTERNAL_ERROR)
+
+
+robot_option = click.option(
+    "--robot",
+    "robot_path",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="Robot config TOML (see robot-config.md).",
+)
+
+
+def write_json(path: str, obj: dict) -> None:
+    """Write ``obj`` as indented JSON to ``path`` atomically, creating its folder."""
+    from pathlib import Path
+
+    from gaitfix.errors import InputError
+    from gaitfix.io.atomic import atomic_write
+
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        with atomic_write(path) as f:
+            json.dump(obj, f, indent=2)
+            f.write("\n")
+    except OSError as error:
+        raise InputError(f"{path}: cannot write: {error.strerror or error}") from None
+

@@ -1,0 +1,64 @@
+"""``gaitfix generate walk|run``: gait patterns from approximate (knee-less) models."""
+
+from __future__ import annotations
+
+import click
+
+from gaitfix.cli.common import GaitfixGroup, robot_option
+
+
+@click.group(cls=GaitfixGroup)
+def generate():
+    """Generate gait patterns from an approximate (knee-less) model."""
+
+
+@generate.command()
+@robot_option
+@click.option("--speed", type=float, required=True, metavar="KMH", help="Walking speed [km/h].")
+@click.option("--steps", type=int, required=True, metavar="N", help="Number of steps.")
+@click.option("--dt", type=float, default=0.005, show_default=True, help="Sample period [s].")
+@click.option("--turn", type=float, default=0.0, show_default=True, metavar="DEG",
+              help="Heading change per step [deg], positive to the left (none on the first and last steps).")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
+def walk(robot_path, speed, steps, dt, turn, output):
+    """A walk, straight or turning, from the cart-table model with Kajita's preview control.
+
+    Starts and ends standing in double support at the robot's standard
+    posture; the desired ZMP is the cart-table model's own ZMP.
+    """
+    import math
+
+    from gaitfix.generate.walk import generate_walk
+    from gaitfix.io import write_pattern
+    from gaitfix.robot import load_robot
+
+    robot = load_robot(robot_path)
+    pattern = generate_walk(robot, speed_kmh=speed, steps=steps, dt=dt, turn=math.radians(turn))
+    options = {"generator": "walk", "speed_kmh": speed, "steps": steps, "dt": dt}
+    if turn:
+        options["turn_deg"] = turn  # only when turning: straight walks' metadata as before
+    write_pattern(pattern, output, metadata={"robot": robot.name, "options": options})
+    click.echo(f"wrote {output}: {len(pattern)} samples, {pattern.duration:.3f} s")
+
+
+@generate.command()
+@robot_option
+@click.option("--speed", type=float, required=True, metavar="KMH", help="Running speed [km/h].")
+@click.option("--steps", type=int, required=True, metavar="N", help="Number of running steps (stance + flight).")
+@click.option("--dt", type=float, default=0.005, show_default=True, help="Sample period [s].")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
+def run(robot_path, speed, steps, dt, output):
+    """A run with flight phases, from a point mass at the CoM (no knees).
+
+    Starts and ends standing in double support at the robot's standard
+    posture; the desired ZMP is the point mass's own ZMP, flights ballistic.
+    """
+    from gaitfix.generate.run import generate_run
+    from gaitfix.io import write_pattern
+    from gaitfix.robot import load_robot
+
+    robot = load_robot(robot_path)
+    pattern = generate_run(robot, speed_kmh=speed, steps=steps, dt=dt)
+    options = {"generator": "run", "speed_kmh": speed, "steps": steps, "dt": dt}
+    write_pattern(pattern, output, metadata={"robot": robot.name, "options": options})
+    click.echo(f"wrote {output}: {len(pattern)} samples, {pattern.duration:.3f} s")

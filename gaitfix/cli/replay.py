@@ -1,0 +1,57 @@
+"""``gaitfix replay``: check a pattern in MuJoCo physics."""
+
+from __future__ import annotations
+
+import click
+
+from gaitfix.cli.common import robot_option, write_json
+from gaitfix.errors import CheckFailed
+
+
+@click.command()
+@click.argument("pattern_path", metavar="PATTERN", type=click.Path(dir_okay=False))
+@robot_option
+@click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the replay summary as JSON here.")
+@click.option("--plots", "plots_dir", type=click.Path(file_okay=False),
+              help="Write PNG plots (measured vs desired ZMP, contact forces and tilt) here.")
+@click.option("--fail-on", "fail_on", multiple=True, metavar="CHECK",
+              help="Exit 1 when: fall (the robot fell), slip[:MM] (a contact phase slipped more than MM mm, "
+                   "default 5), zmp:MM (RMS of measured CoP vs desired ZMP above MM mm). Repeat or comma-separate.")
+@click.option("--stabilizer", is_flag=True,
+              help="Close the loop: foot damping control on the ankles (default: open loop).")
+@click.option("--torque-feedforward", is_flag=True,
+              help="Add the detailed model's joint torques to the position servos.")
+def replay(pattern_path, robot_path, json_path, plots_dir, fail_on, stabilizer, torque_feedforward):
+    """Replay PATTERN in MuJoCo (open loop unless --stabilizer) and measure what the robot does.
+
+    Builds the robot from its URDF (one box per sole, free root, position
+    servos on every joint; defaults in gaitfix.replay.settings), drives the
+    joints along the pattern's joint trajectory and measures the centre of
+    pressure from the contact forces, sole slip, body height and tilt.
+    --json writes them per schemas/replay.schema.json.
+    """
+    from dataclasses import replace
+
+    from gaitfix.io import read_pattern
+    from gaitfix.replay import replay as run_replay, replay_settings
+    from gaitfix.replay.checks import failures, format_summary, parse_checks
+    from gaitfix.robot import load_robot
+
+    checks = parse_checks(fail_on)
+    robot = load_robot(robot_path)
+    pattern = read_pattern(pattern_path)
+    settings = replace(replay_settings(robot), stabilizer=stabilizer, torque_feedforward=torque_feedforward)
+    result = run_replay(pattern, robot, settings)
+    if json_path:
+        from gaitfix.io.schema import validate
+
+        validate(result.summary, "replay")
+        write_json(json_path, result.summary)
+    if plots_dir:
+        from gaitfix.replay.plots import plot_replay
+
+        plot_replay(result.replay, pattern, robot, plots_dir, result.model_zmp)
+    click.echo(format_summary(result.summary))
+    failed = failures(result.summary, checks)
+    if failed:
+        raise CheckFailed("; ".join(failed))

@@ -1,0 +1,46 @@
+"""``gaitfix report``: measure how well the URDF model follows a pattern."""
+
+from __future__ import annotations
+
+import click
+
+from gaitfix.cli.common import robot_option, write_json
+from gaitfix.errors import CheckFailed
+
+
+@click.command()
+@click.argument("pattern_path", metavar="PATTERN", type=click.Path(dir_okay=False))
+@robot_option
+@click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the report as JSON here.")
+@click.option("--fail-above", type=float, metavar="MM", help="Exit 1 when the max ZMP error exceeds MM millimetres.")
+@click.option(
+    "--min-force",
+    type=float,
+    default=0.1,
+    show_default=True,
+    metavar="FRACTION",
+    help="Consider only samples whose detailed-model F_z exceeds this fraction of the weight.",
+)
+def report(pattern_path, robot_path, json_path, fail_above, min_force):
+    """Measure how well the robot's URDF model follows PATTERN.
+
+    Prints the equivalent ZMP error (max, RMS), friction use, support
+    polygon margins, ZMP shift, flight consistency and joint-limit
+    violations; --json writes them per schemas/report.schema.json.
+    """
+    from gaitfix.io import read_pattern
+    from gaitfix.reporting import report as measure
+    from gaitfix.reporting.table import format_report
+    from gaitfix.robot import load_robot
+
+    robot = load_robot(robot_path)
+    pattern = read_pattern(pattern_path)
+    result = measure(pattern, robot, min_force=min_force)
+    if json_path:
+        from gaitfix.io.schema import validate
+
+        validate(result.summary, "report")
+        write_json(json_path, result.summary)
+    click.echo(format_report(result.summary))
+    if fail_above is not None and result.max_error_mm > fail_above:
+        raise CheckFailed(f"max ZMP error {result.max_error_mm:.2f} mm exceeds --fail-above {fail_above:g} mm")
