@@ -1,15 +1,16 @@
 """Conformance-style golden files: each tests/golden/<case>/case.toml names an input, a robot,
-`gaitfix compensate` arguments and the expected output, compared column by column."""
+`gaitfix compensate` arguments and the expected output, compared column by column as `gaitfix diff`
+does: t exactly, every other column within the case's atol."""
 
 import tomllib
 from pathlib import Path
 
-import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from gaitfix.cli import cli
 from gaitfix.io import read_pattern
+from gaitfix.pattern_diff import compare_patterns
 
 GOLDEN = Path(__file__).parent / "golden"
 CASES = sorted(p.parent.name for p in GOLDEN.glob("*/case.toml"))
@@ -30,11 +31,10 @@ def test_output_matches_the_golden_file(name, tmp_path):
     case = run_case(name, output)
     got, expected = read_pattern(output), read_pattern(GOLDEN / name / case["expected"])
     assert list(got.columns) == list(expected.columns)
-    assert np.array_equal(got.t, expected.t)
-    for column in expected.columns:
-        difference = np.abs(got.columns[column] - expected.columns[column])
-        worst = int(np.argmax(difference))
-        assert difference[worst] <= case["atol"], f"{column} at t={expected.t[worst]}: {difference[worst]:.3g}"
+    others = [column for column in expected.columns if column != "t"]
+    for columns, atol in ((["t"], 0.0), (others, case["atol"])):
+        diff = compare_patterns(got, expected, atol=atol, columns=columns)
+        assert diff.equal, f"{diff.count} values beyond atol {atol:g}: first {diff.first}, worst {diff.worst}"
 
 
 def test_there_is_a_golden_case():

@@ -17,6 +17,7 @@ from gaitfix import __version__
 from gaitfix.cli.common import GaitfixGroup
 from gaitfix.cli.compensate import compensate
 from gaitfix.cli.convert import convert
+from gaitfix.cli.diff import diff
 from gaitfix.cli.generate import generate
 from gaitfix.cli.identify import identify
 from gaitfix.cli.replay import replay
@@ -34,7 +35,7 @@ def cli():
     """
 
 
-for command in (report, generate, convert, identify, compensate, replay):
+for command in (report, generate, convert, diff, identify, compensate, replay):
     cli.add_command(command)
 
 
