@@ -16,17 +16,17 @@ import os
 from pathlib import Path
 
 from gaitfix.errors import InputError
-from gaitfix.io.csvfile import read_csv, write_csv
-from gaitfix.io.mcapfile import read_mcap, read_metadata, write_mcap
-from gaitfix.pattern import GaitPattern
+from gaitfix.io.csvfile import read_csv_columns, to_pattern, write_csv
+from gaitfix.io.mcapfile import read_mcap_columns, read_metadata, write_mcap
+from gaitfix.pattern import GaitPattern, gives_com
 
-__all__ = ["read_pattern", "write_pattern", "read_metadata", "EXTENSIONS"]
+__all__ = ["read_pattern", "write_pattern", "read_metadata", "pattern_format", "EXTENSIONS"]
 
 EXTENSIONS = (".csv", ".mcap")
 """File extensions gaitfix reads and writes patterns in."""
 
 
-def _format(path: str | os.PathLike) -> str:
+def pattern_format(path: str | os.PathLike) -> str:
     """``".csv"`` or ``".mcap"`` from the file name (case-insensitive).
 
     Raises:
@@ -41,11 +41,15 @@ def _format(path: str | os.PathLike) -> str:
     return suffix
 
 
-def read_pattern(path: str | os.PathLike) -> GaitPattern:
+def read_pattern(path: str | os.PathLike, robot=None) -> GaitPattern:
     """Read and validate a gait pattern file.
 
     Args:
         path: A ``.csv`` or ``.mcap`` file.
+        robot: The :class:`~gaitfix.robot.model.Robot` the pattern is for: a
+            file giving the CoM (``com_x, com_y, com_z``) in place of the root
+            position is converted with it (:mod:`gaitfix.robot.com_input`);
+            without one, such a file is a PatternError.
 
     Returns:
         The pattern, with ``source`` set to ``str(path)``.
@@ -55,9 +59,13 @@ def read_pattern(path: str | os.PathLike) -> GaitPattern:
         PatternError: A file that breaks the contract (names file, row,
             column).
     """
-    if _format(path) == ".csv":
-        return read_csv(path)
-    return read_mcap(path)
+    source = str(path)
+    columns = read_csv_columns(path) if pattern_format(path) == ".csv" else read_mcap_columns(path)
+    if robot is not None and gives_com(columns, source):
+        from gaitfix.robot.com_input import com_to_root
+
+        return com_to_root(robot, columns, source)
+    return to_pattern(columns, source)
 
 
 def write_pattern(pattern: GaitPattern, path: str | os.PathLike, metadata: dict | None = None) -> None:
@@ -75,7 +83,7 @@ def write_pattern(pattern: GaitPattern, path: str | os.PathLike, metadata: dict 
         PatternError: The pattern cannot be stored in that format (MCAP
             needs ``t >= 0``).
     """
-    kind = _format(path)
+    kind = pattern_format(path)
     try:
         if kind == ".csv":
             write_csv(pattern, path)
