@@ -38,6 +38,21 @@ robot_option = click.option(
 )
 
 
+def given_options() -> dict:
+    """The running command's parameters as a user reads them: ``--flag`` (or argument metavar) to value.
+
+    Parameters left unset (None) are omitted; defaults are kept, since they shaped the result.
+    """
+    ctx = click.get_current_context()
+    out = {}
+    for param in ctx.command.params:
+        value = ctx.params.get(param.name)
+        if value is not None:
+            name = max(param.opts, key=len) if isinstance(param, click.Option) else param.human_readable_name
+            out[name] = value
+    return out
+
+
 def write_json(path: str, obj: dict) -> None:
     """Write ``obj`` as indented JSON to ``path`` atomically, creating its folder."""
     from pathlib import Path

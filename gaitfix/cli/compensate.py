@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from gaitfix.cli.common import robot_option, write_json
+from gaitfix.cli.common import given_options, robot_option, write_json
 
 
 @click.command()
@@ -18,6 +18,10 @@ from gaitfix.cli.common import robot_option, write_json
 @click.option("--joints", is_flag=True, help="Add a q_<joint> column for every actuated joint.")
 @click.option("--plots", "plots_dir", type=click.Path(file_okay=False),
               help="Write PNG plots (error per stage, model states, moment and force, ZMP from above) here.")
+@click.option("--html", "html_path", type=click.Path(dir_okay=False),
+              help="Write a self-contained HTML report (stage table, reports, plots, input hashes, options) here; "
+                   "with several INPUTs one per input, named FILE's stem + input name + .html "
+                   "(--html r.html a.csv b.mcap: r.a.csv.html, r.b.mcap.html).")
 @click.option("--knee", type=click.Choice(["on", "off"]), default="on", show_default=True,
               help="Knee bending compensation before FF (Sec. V).")
 @click.option("--ff", type=click.Choice(["ff1", "ff2", "ff3", "off"]), default="ff3", show_default=True,
@@ -26,7 +30,7 @@ from gaitfix.cli.common import robot_option, write_json
               help="Feedback stage (Sec. IV E).")
 @click.option("--refine", is_flag=True,
               help="Offline: non-causal passes on the residual that also give back ZMP shift.")
-def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_dir, knee, ff, fb, refine):
+def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_dir, html_path, knee, ff, fb, refine):
     """Compensate gait patterns for the dynamics error of the robot's URDF model.
 
     Runs the knee compensation, FF (default FF-3, with friction and
@@ -34,7 +38,7 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_d
     and writes the modified pattern: zmp_x/zmp_y hold the modified desired
     ZMP, zmp0_* the input's, plus mdfd_*, pend_*, wheel_* columns. Prints the
     before/after table. Exit 3 when a compensation model diverges (no pattern
-    is written; --report still is, up to that time).
+    is written; --report, --plots and --html still are, up to that time).
     """
     from pathlib import Path
 
@@ -49,6 +53,7 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_d
     from gaitfix.compensation.pipeline import compensate as run_compensation
     from gaitfix.compensation.pipeline import output_pattern
     from gaitfix.io import read_pattern, write_pattern
+    from gaitfix.reporting.html import write_compensation_html
     from gaitfix.reporting.table import format_stages
     from gaitfix.robot import load_robot
 
@@ -63,6 +68,9 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_d
                 write_json(report_path, error.summary)
             if plots_dir and getattr(error, "result", None):
                 _plot(error.result, robot, plots_dir, source, len(inputs))
+            if html_path and getattr(error, "result", None):
+                write_compensation_html(html_path, source, len(inputs), error.result, robot, given_options(),
+                                        summary=error.summary)
             raise
         target.parent.mkdir(parents=True, exist_ok=True)
         write_pattern(output_pattern(result, robot, joints=joints), target,
@@ -71,6 +79,8 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_d
             write_json(report_path, result.summary())
         if plots_dir:
             _plot(result, robot, plots_dir, source, len(inputs))
+        if html_path:
+            write_compensation_html(html_path, source, len(inputs), result, robot, given_options())
         click.echo(f"{source} -> {target}")
         click.echo(format_stages(result.summary()))
 

@@ -1,20 +1,46 @@
-"""PNG plots of a compensation, like the paper's figures (matplotlib, Agg backend, no display).
+"""PNG plots of a report or a compensation, like the paper's figures (matplotlib, Agg backend, no display).
 
-- ``zmp_error.png``: equivalent ZMP error over time per stage (Takenaka 2009, Fig. 14).
-- ``models.png``: pendulum displacement and flywheel inclination per plane (Fig. 15).
-- ``moment_force.png``: residual moment and declared horizontal force with the friction bounds (Fig. 16).
-- ``zmp_top.png``: desired (input and modified) and detailed-model ZMP over the soles, from above.
+- ``zmp_error``: equivalent ZMP error over time per stage (Takenaka 2009, Fig. 14).
+- ``models``: pendulum displacement and flywheel inclination per plane (Fig. 15; compensation only).
+- ``moment_force``: moment error about the desired ZMP, and the detailed model's horizontal force
+  against the friction bound ``μ F_z`` (Fig. 16).
+- ``zmp_top``: desired and detailed-model ZMP over the soles in contact, from above.
 
-Double support and flight phases are shaded.
+Double support (grey) and flight (blue) are shaded on the time axes. Errors, moments and the
+detailed-model ZMP are drawn where the report considers them (a foot in contact, ``F_z`` above
+the report's threshold) and the moment wherever a foot is in contact: elsewhere they divide by a
+small or no ``F_z`` and say nothing (gaps in the lines).
+
+Figures are rendered to :class:`Plot` (PNG bytes) so that the HTML report embeds the same
+images that ``--plots`` writes.
 """
 
 from __future__ import annotations
 
+import io
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from gaitfix.io.atomic import atomic_write
+
+DPI = 110
+
+
+@dataclass(frozen=True)
+class Plot:
+    """One rendered figure.
+
+    Attributes:
+        name: File stem (``zmp_error``, ``models``, ``moment_force``, ``zmp_top``).
+        title: The figure's title, also its caption in the HTML report.
+        png: The PNG file's bytes.
+    """
+
+    name: str
+    title: str
+    png: bytes
 
 
 def _pyplot():
@@ -36,13 +62,16 @@ def _shade_phases(ax, pattern) -> None:
             ax.axvspan(t[start], t[stop - 1], color=color, lw=0, zorder=0, label=label if i == 0 else None)
 
 
-def _save(fig, path: Path) -> None:
-    with atomic_write(path, "wb") as stream:
-        fig.savefig(stream, format="png", dpi=110)
+def _render(plt, fig, name: str, title: str, tight: bool = False) -> Plot:
+    """The figure as a :class:`Plot` (closing it); ``tight`` crops it to what is drawn."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight" if tight else None)
+    plt.close(fig)
+    return Plot(name, title, buffer.getvalue())
 
 
-def _finish(plt, fig, ax, pattern, ylabels, title: str, path: Path, legend_all: bool = True) -> Path:
-    """Label, shade and grid the time axes ``ax``, then write the figure to ``path``."""
+def _time_plot(plt, fig, ax, pattern, ylabels, name: str, title: str, legend_all: bool = True) -> Plot:
+    """Label, shade and grid the time axes ``ax``, then render the figure."""
     for i, (axis, label) in enumerate(zip(ax, ylabels)):
         _shade_phases(axis, pattern)
         axis.set_ylabel(label)
@@ -51,70 +80,129 @@ def _finish(plt, fig, ax, pattern, ylabels, title: str, path: Path, legend_all: 
             axis.legend(loc="upper right", fontsize=8)
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(title)
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _render(plt, fig, name, title)
 
 
-def plot_compensation(result, robot, folder) -> list[Path]:
-    """Write the four PNGs of a :class:`~gaitfix.compensation.pipeline.Compensation` into ``folder``."""
+def considered_error(report) -> np.ndarray:
+    """A report's equivalent ZMP error [m], shape (N, 2), NaN outside its considered samples."""
+    return np.where(report.considered[:, None], report.dynamics.zmp_error, np.nan)
+
+
+def zmp_error_plot(stages: dict, shade, title: str) -> Plot:
+    """Equivalent ZMP error x and y [mm] over time, one line per ``{label: (pattern, report)}``.
+
+    ``shade`` is the pattern whose phases are shaded (the longest one).
+    """
     plt = _pyplot()
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    final = result.final
-    pattern = final.pattern
-    t = pattern.t
-    written = []
-
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    for name, stage in result.stages.items():
-        error = np.nan_to_num(stage.report.dynamics.zmp_error) * 1e3
-        for axis, column in zip(ax, error.T):
-            axis.plot(stage.pattern.t, column, lw=1, label=name)
-    written.append(_finish(plt, fig, ax, pattern, ("ZMP error x (forward) [mm]", "ZMP error y (left) [mm]"),
-                           "Equivalent ZMP error of the detailed model, per stage", folder / "zmp_error.png",
-                           legend_all=False))
+    for label, (pattern, report) in stages.items():
+        for axis, column in zip(ax, considered_error(report).T * 1e3):
+            axis.plot(pattern.t, column, lw=1, label=label)
+    return _time_plot(plt, fig, ax, shade, ("ZMP error x (forward) [mm]", "ZMP error y (left) [mm]"),
+                      "zmp_error", title, legend_all=False)
 
+
+def models_plot(pattern, modification) -> Plot:
+    """Pendulum displacement [mm] and flywheel inclination [mrad] per plane over time."""
+    plt = _pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    motion = final.modification
     for j, plane in enumerate(("sagittal", "lateral")):
-        ax[0].plot(t, motion.pendulum[:, j] * 1e3, lw=1, label=plane)
-        ax[1].plot(t, motion.flywheel[:, j] * 1e3, lw=1, label=plane)
-    written.append(_finish(plt, fig, ax, pattern, ("pendulum x_p [mm]", "flywheel θ_w [mrad]"),
-                           "Compensation model states (total over stages)", folder / "models.png"))
+        ax[0].plot(pattern.t, modification.pendulum[:, j] * 1e3, lw=1, label=plane)
+        ax[1].plot(pattern.t, modification.flywheel[:, j] * 1e3, lw=1, label=plane)
+    return _time_plot(plt, fig, ax, pattern, ("pendulum x_p [mm]", "flywheel θ_w [mrad]"), "models",
+                      "Compensation model states (total over stages)")
 
+
+def moment_force_plot(stages: dict, shade, mu: float) -> Plot:
+    """|M_xy| about the desired ZMP [N·m] in contact, and |F_xy| against ``μ F_z`` [N], per
+    ``{label: (pattern, report)}``; the friction bound is the last one's."""
+    plt = _pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    for name, stage in result.stages.items():
-        d = stage.report.dynamics
-        residual = np.nan_to_num(d.zmp_error) * d.force[:, 2:3]
-        ax[0].plot(stage.pattern.t, np.linalg.norm(residual, axis=1), lw=1, label=name)
-    d = final.report.dynamics
-    mu = robot.config.friction
-    ax[1].plot(t, np.linalg.norm(d.force[:, :2], axis=1), lw=1, label="|F_xy| (detailed model, output)")
-    ax[1].plot(t, mu * np.maximum(d.force[:, 2], 0.0), "k--", lw=1, label="μ F_z")
-    written.append(_finish(plt, fig, ax, pattern, ("|moment error| [N·m]", "horizontal force [N]"),
-                           "Moment error about the desired ZMP, and horizontal force against friction",
-                           folder / "moment_force.png"))
+    for label, (pattern, report) in stages.items():
+        d = report.dynamics
+        moment = np.where(pattern.in_flight, np.nan, np.linalg.norm(d.moment[:, :2], axis=1))
+        ax[0].plot(pattern.t, moment, lw=1, label=label)
+        ax[1].plot(pattern.t, np.linalg.norm(d.force[:, :2], axis=1), lw=1, label=f"|F_xy| {label}")
+    label, (pattern, report) = list(stages.items())[-1]
+    bound = mu * np.where(pattern.in_flight, 0.0, np.maximum(report.dynamics.force[:, 2], 0.0))
+    of = f", {label}" if len(stages) > 1 else ""
+    ax[1].plot(pattern.t, bound, "k--", lw=1, label=f"friction bound μ F_z (μ = {mu:g}{of})")
+    return _time_plot(plt, fig, ax, shade, ("|moment error| [N·m]", "horizontal force [N]"), "moment_force",
+                      "Moment error about the desired ZMP, and horizontal force against friction")
 
-    fig, ax = plt.subplots(figsize=(12, 4))
+
+def zmp_top_plot(robot, pattern, report) -> Plot:
+    """Desired ZMP (and, when compensated, the input's ``zmp0``) and detailed-model ZMP over the soles [m]."""
     from gaitfix.robot.support import sole_corners_world
 
+    plt = _pyplot()
+    soles = []  # each contact phase's sole rectangle at its touchdown, (4, 2) [m]
     for side in ("left", "right"):
         corners = sole_corners_world(robot, pattern, side)[:, :, :2]
-        contact = pattern.foot(side).contact
-        starts = np.flatnonzero(np.diff(np.concatenate([[0], contact.astype(int)])) == 1)
-        for k in starts:
-            ax.fill(*corners[k].T, color="0.9", ec="0.5", lw=0.5)
-    zmp0 = pattern.stack("zmp0_x", "zmp0_y") if "zmp0_x" in pattern.columns else pattern.zmp[:, :2]
-    ax.plot(*zmp0.T, lw=1, label="desired ZMP (input)")
-    ax.plot(*pattern.zmp[:, :2].T, lw=1, label="desired ZMP (output)")
-    ax.plot(*final.report.real_zmp.T, lw=0.8, ls=":", label="detailed-model ZMP (output)")
+        touchdowns = np.flatnonzero(np.diff(np.concatenate([[0], pattern.foot(side).contact.astype(int)])) == 1)
+        soles += [corners[k] for k in touchdowns]
+    xy = pattern.zmp[:, :2]
+    span = np.ptp(np.concatenate([xy, *soles]), axis=0) + 0.02
+    fig, ax = plt.subplots(figsize=(12, float(np.clip(10 * span[1] / span[0] + 1.5, 2.5, 9.0))))
+    for rectangle in soles:
+        ax.fill(*rectangle.T, color="0.9", ec="0.5", lw=0.5)
+    if "zmp0_x" in pattern.columns:
+        ax.plot(*pattern.stack("zmp0_x", "zmp0_y").T, lw=1, label="desired ZMP (input)")
+        ax.plot(*xy.T, lw=1, label="desired ZMP (compensated)")
+    else:
+        ax.plot(*xy.T, lw=1, label="desired ZMP")
+    real = np.where(report.considered[:, None], report.real_zmp, np.nan)
+    ax.plot(*real.T, lw=0.8, ls=":", label="detailed-model ZMP")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(loc="upper right", fontsize=8)
-    ax.set_title("ZMP over the soles (from above)")
-    written.append(folder / "zmp_top.png")
-    _save(fig, written[-1])
-    plt.close(fig)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    title = "ZMP over the soles in contact (from above)"
+    ax.set_title(title)
+    return _render(plt, fig, "zmp_top", title, tight=True)
+
+
+def report_plots(pattern, report, robot) -> list[Plot]:
+    """The plots of one pattern's :class:`~gaitfix.reporting.metrics.Report`: error, moment and force, ZMP."""
+    label = Path(pattern.source).name
+    series = {label: (pattern, report)}
+    return [
+        zmp_error_plot(series, pattern, f"Equivalent ZMP error of the detailed model ({label})"),
+        moment_force_plot(series, pattern, robot.config.friction),
+        zmp_top_plot(robot, pattern, report),
+    ]
+
+
+def compensation_plots(result, robot) -> list[Plot]:
+    """The four plots of a :class:`~gaitfix.compensation.pipeline.Compensation`."""
+    final = result.final
+    stages = {name: (stage.pattern, stage.report) for name, stage in result.stages.items()}
+    return [
+        zmp_error_plot(stages, final.pattern, "Equivalent ZMP error of the detailed model, per stage"),
+        models_plot(final.pattern, final.modification),
+        moment_force_plot(stages, final.pattern, robot.config.friction),
+        zmp_top_plot(robot, final.pattern, final.report),
+    ]
+
+
+def write_plots(plots: list[Plot], folder) -> list[Path]:
+    """Write each plot as ``<folder>/<name>.png`` (the folder created if needed); returns the paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for plot in plots:
+        path = folder / f"{plot.name}.png"
+        with atomic_write(path, "wb") as stream:
+            stream.write(plot.png)
+        written.append(path)
     return written
+
+
+def plot_report(pattern, report, robot, folder) -> list[Path]:
+    """Write the :func:`report_plots` PNGs into ``folder``."""
+    return write_plots(report_plots(pattern, report, robot), folder)
+
+
+def plot_compensation(result, robot, folder) -> list[Path]:
+    """Write the :func:`compensation_plots` PNGs into ``folder``."""
+    return write_plots(compensation_plots(result, robot), folder)

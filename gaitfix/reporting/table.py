@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 
-def format_report(summary: dict) -> str:
-    """A few aligned lines summarising a report's JSON object."""
+def report_rows(summary: dict) -> list[tuple[str, str]]:
+    """A report's JSON object as (section, text) rows: the content of :func:`format_report`."""
     err, fr, sup, shift, fl, jl = (
         summary[k] for k in ("zmp_error", "friction", "support", "zmp_shift", "flight", "joint_limits")
     )
@@ -30,15 +30,27 @@ def format_report(summary: dict) -> str:
     for worst in jl["worst"]:
         rows.append(("", f"{worst['joint']} {worst['kind']} {worst['value']:.3f} beyond {worst['limit']:.3f} "
                          f"at t={worst['t_s']:.3f} s"))
+    return rows
+
+
+def format_report(summary: dict) -> str:
+    """A few aligned lines summarising a report's JSON object."""
+    rows = report_rows(summary)
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
 
 
-def format_stages(summary: dict) -> str:
-    """The before/after table of a compensation: one row per stage (input, knee, ff, fb, refine)."""
-    header = ("stage", "max [mm]", "RMS [mm]", "friction viol.", "ZMP outside (des/real)", "shift max/RMS [mm]",
-              "|pend| max [mm]", "|wheel| max [mrad]")
-    rows = [header]
+STAGE_HEADER = ("stage", "max [mm]", "RMS [mm]", "friction viol.", "ZMP outside (des/real)", "shift max/RMS [mm]",
+                "|pend| max [mm]", "|wheel| max [mrad]")
+"""The columns of :func:`stage_rows`."""
+
+
+def stage_rows(summary: dict) -> list[tuple[str, ...]]:
+    """A compensation's JSON object as one row per stage (input, knee, ff, fb, refine).
+
+    The columns are :data:`STAGE_HEADER`'s; :func:`format_stages` aligns them.
+    """
+    rows = []
     for name, stage in summary["stages"].items():
         err, sup, shift = stage["zmp_error"], stage["support"], stage["zmp_shift"]
         rows.append((
@@ -51,10 +63,22 @@ def format_stages(summary: dict) -> str:
             f"{stage.get('pendulum_max_mm', 0.0):.2f}",
             f"{stage.get('flywheel_max_mrad', 0.0):.2f}",
         ))
-    widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
+    return rows
+
+
+def padding_note(summary: dict) -> str | None:
+    """What a compensation says about the rest it added, or None when it added none."""
+    padded = summary.get("padded_s", 0.0)
+    if not padded:
+        return None
+    return f"(the input was padded with {padded:g} s of rest so that the compensation models end at rest)"
+
+
+def format_stages(summary: dict) -> str:
+    """The before/after table of a compensation: one row per stage (input, knee, ff, fb, refine)."""
+    rows = [STAGE_HEADER, *stage_rows(summary)]
+    widths = [max(len(row[i]) for row in rows) for i in range(len(STAGE_HEADER))]
     lines = ["  ".join(cell.rjust(w) if i else cell.ljust(w) for i, (cell, w) in enumerate(zip(row, widths)))
              for row in rows]
-    padded = summary.get("padded_s", 0.0)
-    if padded:
-        lines.append(f"(the input was padded with {padded:g} s of rest so that the compensation models end at rest)")
-    return "\n".join(lines)
+    note = padding_note(summary)
+    return "\n".join([*lines, note] if note else lines)
