@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from gaitfix.cli.common import robot_option, write_json
+from gaitfix.cli.common import given_options, robot_option, write_json
 from gaitfix.errors import CheckFailed
 
 
@@ -21,12 +21,20 @@ from gaitfix.errors import CheckFailed
     metavar="FRACTION",
     help="Consider only samples whose detailed-model F_z exceeds this fraction of the weight.",
 )
-def report(pattern_path, robot_path, json_path, fail_above, min_force):
+@click.option("--plots", "plots_dir", type=click.Path(file_okay=False),
+              help="Write PNG plots here: ZMP error over time, moment and force against friction, ZMP from above.")
+@click.option("--html", "html_path", type=click.Path(dir_okay=False),
+              help="Write one self-contained HTML report here (table, plots, input hashes, options).")
+def report(pattern_path, robot_path, json_path, fail_above, min_force, plots_dir, html_path):
     """Measure how well the robot's URDF model follows PATTERN.
 
     Prints the equivalent ZMP error (max, RMS), friction use, support
     polygon margins, ZMP shift, flight consistency and joint-limit
     violations; --json writes them per schemas/report.schema.json.
+    --plots writes zmp_error.png, moment_force.png and zmp_top.png;
+    --html one page with the same table and plots embedded, the input's
+    and the robot files' SHA-256, the gaitfix version and these options,
+    that opens offline (no scripts, no external references).
     """
     from gaitfix.io import read_pattern
     from gaitfix.reporting import report as measure
@@ -41,6 +49,16 @@ def report(pattern_path, robot_path, json_path, fail_above, min_force):
 
         validate(result.summary, "report")
         write_json(json_path, result.summary)
+    if plots_dir or html_path:
+        from gaitfix.reporting.html import write_report_html
+        from gaitfix.reporting.plots import report_plots, write_plots
+
+        plots = report_plots(pattern, result, robot)
+        if plots_dir:
+            write_plots(plots, plots_dir)
+        if html_path:
+            write_report_html(html_path, pattern_path, pattern, result, robot, given_options(),
+                              plots=plots)
     click.echo(format_report(result.summary))
     if fail_above is not None and result.max_error_mm > fail_above:
         raise CheckFailed(f"max ZMP error {result.max_error_mm:.2f} mm exceeds --fail-above {fail_above:g} mm")
