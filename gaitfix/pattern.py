@@ -33,6 +33,13 @@ REQUIRED_COLUMNS: tuple[str, ...] = (
 )
 """Columns every pattern has."""
 
+BODY_POSITION_COLUMNS = ("body_x", "body_y", "body_z")
+"""The root link's position [m]; a file may give the CoM instead (:data:`COM_COLUMNS`)."""
+COM_COLUMNS = ("com_x", "com_y", "com_z")
+"""The CoM [m], which a file may give in place of :data:`BODY_POSITION_COLUMNS` (cart-table
+planners plan it); only a robot turns it into the root position (:mod:`gaitfix.robot.com_input`),
+so a :class:`GaitPattern` never holds it."""
+
 OPTIONAL_COLUMNS: tuple[str, ...] = (
     "zmp_z",
     "fz",
@@ -214,6 +221,27 @@ class GaitPattern:
         return GaitPattern.from_columns(merged, self.source)
 
 
+def gives_com(names, source: str = "<pattern>") -> bool:
+    """Whether the column ``names`` give the CoM (``com_x, com_y, com_z``) in place of the root position.
+
+    Raises:
+        PatternError: ``com_*`` together with ``body_x``, ``body_y`` or ``body_z``, or only some of
+            ``com_x, com_y, com_z``; names the columns.
+    """
+    com = [c for c in COM_COLUMNS if c in names]
+    if not com:
+        return False
+    body = [c for c in BODY_POSITION_COLUMNS if c in names]
+    if body:
+        raise PatternError(f"both {', '.join(com)} (the CoM) and {', '.join(body)} (the root link) are given; "
+                           "keep one of the two", source, column=com[0])
+    missing = [c for c in COM_COLUMNS if c not in names]
+    if missing:
+        raise PatternError(f"{', '.join(com)} without {', '.join(missing)}; give all of com_x, com_y, com_z "
+                           "or body_x, body_y, body_z", source, column=missing[0])
+    return True
+
+
 def _fail(pattern: GaitPattern, message: str, row: int | None = None, column: str | None = None):
     t = float(pattern.columns["t"][row]) if row is not None and "t" in pattern.columns else None
     raise PatternError(message, pattern.source, None if row is None else row + 1, column, t)
@@ -222,11 +250,14 @@ def _fail(pattern: GaitPattern, message: str, row: int | None = None, column: st
 def validate(pattern: GaitPattern) -> None:
     """Check a pattern against the file contract; raise PatternError on the first problem.
 
-    Checks, in order: unknown and missing columns, equal lengths, NaN/Inf,
+    Checks, in order: CoM columns (:func:`gives_com`), unknown and missing columns, equal lengths, NaN/Inf,
     time strictly increasing and uniform, contact flags 0/1, positions that
     look like millimetres, feet in contact off the ground.
     """
     cols = pattern.columns
+    if gives_com(cols, pattern.source):
+        _fail(pattern, "com_x, com_y, com_z give the CoM, not the root link (body_x, body_y, body_z); converting "
+                       "them needs the robot: read the file with one (compensate, report, replay --robot)")
     for name in cols:
         if not is_known_column(name):
             _fail(

@@ -39,7 +39,7 @@ def replay(pattern_path, robot_path, json_path, plots_dir, fail_on, stabilizer, 
 
     checks = parse_checks(fail_on)
     robot = load_robot(robot_path)
-    pattern = read_pattern(pattern_path)
+    pattern = read_pattern(pattern_path, robot)
     settings = replace(replay_settings(robot), stabilizer=stabilizer, torque_feedforward=torque_feedforward)
     result = run_replay(pattern, robot, settings)
     if json_path:

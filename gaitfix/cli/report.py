@@ -42,7 +42,7 @@ def report(pattern_path, robot_path, json_path, fail_above, min_force, plots_dir
     from gaitfix.robot import load_robot
 
     robot = load_robot(robot_path)
-    pattern = read_pattern(pattern_path)
+    pattern = read_pattern(pattern_path, robot)
     result = measure(pattern, robot, min_force=min_force)
     if json_path:
         from gaitfix.io.schema import validate

@@ -58,6 +58,7 @@ from gaitfix.errors import InputError
 from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, zmp_reference
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+from gaitfix.robot.com_input import body_to_com_at_rest
 from gaitfix.robot.model import joint_axis
 
 STAND_BEFORE = 1.0  # [s] shortest standing before the first step (at least the horizon)
@@ -138,31 +139,6 @@ def sole_clearance(robot, columns: dict) -> tuple[float, int]:
     a, b = (np.einsum("nkd,ncd->nkc", normals, c) for c in corners)
     gap = np.maximum(b.min(axis=-1) - a.max(axis=-1), a.min(axis=-1) - b.max(axis=-1)).max(axis=-1)
     return float(gap.min()), int(gap.argmin())
-
-
-def body_to_com_at_rest(robot, iterations: int = 8) -> np.ndarray:
-    """Root-minus-CoM offset [m] (3,) with which the detailed model stands still on the cart.
-
-    The cart-table's mass sits on the CoM; standing on the standard feet with
-    the CoM above their midpoint, the detailed model's root is this far from
-    its CoM. (The standard posture itself has its CoM ahead of the feet, so its
-    offset would leave a constant error at rest.) Fixed-point iteration on the
-    body position, legs by IK.
-    """
-    from gaitfix.robot.ik import LegIK
-
-    standard = robot.standard
-    centre = 0.5 * (standard.feet["left"] + standard.feet["right"])
-    body, q = standard.body_position.copy(), standard.q.copy()
-    data = robot.model.createData()
-    for _ in range(iterations):
-        for side, leg in robot.legs.items():
-            target = pin.SE3(np.eye(3), standard.feet[side] - body)
-            q[leg.idx_q] = LegIK(robot, side).solve(target, q[leg.idx_q]).angles
-        q[:3] = body
-        com = pin.centerOfMass(robot.model, data, q)
-        body[:2] -= com[:2] - centre[:2]
-    return body - np.array([centre[0], centre[1], com[2]])
 
 
 def sampled_cart_zmp(x: np.ndarray, dt: float, com_height: float, g: float = GRAVITY) -> np.ndarray:

@@ -48,6 +48,11 @@ def read_csv(path: str | os.PathLike) -> GaitPattern:
             the column.
         InputError: The file cannot be opened or is not UTF-8 text.
     """
+    return to_pattern(read_csv_columns(path), str(path))
+
+
+def read_csv_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The columns of a CSV file, in file order, before the contract checks (errors as :func:`read_csv`)."""
     source = str(path)
     try:
         with open(path, newline="", encoding="utf-8-sig") as stream:
@@ -58,7 +63,7 @@ def read_csv(path: str | os.PathLike) -> GaitPattern:
         raise InputError(f"{source}: cannot read: {error.strerror or error}") from None
     except csv.Error as error:
         raise PatternError(f"not a readable CSV file ({error})", source) from None
-    return to_pattern(columns, source)
+    return columns
 
 
 def _parse(rows: Iterator[list[str]], source: str) -> dict[str, np.ndarray]:

@@ -274,9 +274,14 @@ def read_mcap(path: str | os.PathLike) -> GaitPattern:
             or any contract violation; names the file and, where it applies,
             the 1-based sample (row) and the field (column).
     """
+    return to_pattern(read_mcap_columns(path), str(path))
+
+
+def read_mcap_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The ``/gait/pattern`` fields as columns, before the contract checks (errors as :func:`read_mcap`)."""
     source = str(path)
     channels, messages, _ = _scan(path)
-    return to_pattern(_columns(_pattern_messages(channels, messages, source), source), source)
+    return _columns(_pattern_messages(channels, messages, source), source)
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, str]:
