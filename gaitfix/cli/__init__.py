@@ -20,6 +20,7 @@ from gaitfix.cli.convert import convert
 from gaitfix.cli.diff import diff
 from gaitfix.cli.generate import generate
 from gaitfix.cli.identify import identify
+from gaitfix.cli.init_robot import init_robot
 from gaitfix.cli.replay import replay
 from gaitfix.cli.report import report
 
@@ -35,7 +36,7 @@ def cli():
     """
 
 
-for command in (report, generate, convert, diff, identify, compensate, replay):
+for command in (report, generate, convert, diff, identify, compensate, replay, init_robot):
     cli.add_command(command)
 
 
