@@ -186,17 +186,18 @@ class _Writer:
             self.comment(comment)
         self.lines.append(f"{name} = {value}")
 
-    def relative(self, path: Path) -> str:
-        """A TOML string of ``path`` relative to the config (absolute when they share only the root)."""
+    def path(self, path: Path) -> str:
+        """``path`` relative to the config, or absolute when they share only the root."""
         path = path.resolve()
         shared = os.path.commonpath([path, self.base]) != path.anchor
-        return json.dumps(os.path.relpath(path, self.base) if shared else str(path))
+        return os.path.relpath(path, self.base) if shared else str(path)
 
     def header(self, root: str, model: pin.Model, data: pin.Data, soles: dict, unresolved: list[str], meshes: int) -> None:
         robot = self.robot
         self.comment(f"Robot config for {robot.name}, written by `gaitfix init-robot {self.urdf.name}` (gaitfix "
                      f"{__version__}) from the URDF alone. Every value is a guess; the comment above it says how it "
                      "was found. Check them, the CHECK lines first, and edit what is wrong (keys: robot-config.md).")
+        self.lines.append("#")
         ground = min(s.position[2] for s in soles.values())
         links = [f for f in range(len(model.frames)) if model.frames[f].type == pin.FrameType.BODY]
         top = max(links, key=lambda f: data.oMf[f].translation[2])
@@ -215,8 +216,10 @@ class _Writer:
         config = self.robot.config
         self.lines += ["", "[robot]"]
         self.key("name", json.dumps(config.name), "the URDF's robot name" if urdf_name else "the URDF's file name")
-        self.key("urdf", self.relative(config.urdf), "relative to this file")
-        dirs = ", ".join(self.relative(d) for d in config.package_dirs)
+        urdf = self.path(config.urdf)
+        self.key("urdf", json.dumps(urdf), "absolute: no folder in common with this file" if os.path.isabs(urdf)
+                 else "relative to this file")
+        dirs = ", ".join(json.dumps(self.path(d)) for d in config.package_dirs)
         self.key("package_dirs", f"[{dirs}]", f"the folders where the URDF's {resolved} package:// mesh files were found"
                  if dirs else "the URDF needs no package folder")
         self.key("root_joint", json.dumps(config.root_joint), "the URDF has its own floating root joint"

@@ -74,7 +74,9 @@ class MeshResolver:
     def resolve(self, filename: str) -> Path | None:
         """The mesh file, or None when it cannot be found."""
         if filename.startswith("package://"):
-            for directory in self.search:
+            package = filename.removeprefix("package://").partition("/")[0]
+            # the ROS layout first (a folder holding the package), then any folder holding the path
+            for directory in sorted(self.search, key=lambda d: not (d / package).is_dir()):
                 try:
                     path = resolve_package_uri(filename, (directory,), str(self.urdf))
                 except ConfigError:
