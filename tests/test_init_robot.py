@@ -211,6 +211,20 @@ def test_a_joint_whose_range_excludes_zero_gets_its_nearest_limit(tmp_path):
     assert "head_yaw = 0.2" in guess.text
 
 
+def test_a_floating_root_in_the_urdf_is_kept(tmp_path):
+    def add_floating(text: str) -> str:
+        i = text.index("<link ")
+        joint = '<joint name="float" type="floating"><parent link="world"/><child link="pelvis"/></joint>'
+        return f'{text[:i]}<link name="world"/>{joint}{text[i:]}'
+
+    out = tmp_path / "robot.toml"
+    write_config(write_edited(tmp_path, add_floating), out)
+    robot = load_robot(out)
+    assert robot.config.root_joint == "urdf" and robot.config.posture == {}
+    assert robot.model.nq == load_robot(BIPED130).model.nq  # one free-flyer, not two
+    assert_same_legs(robot, load_robot(BIPED130))
+
+
 # -- errors ----------------------------------------------------------------------------
 def test_missing_urdf_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="URDF not found"):

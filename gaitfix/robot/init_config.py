@@ -96,7 +96,8 @@ def guess_config(urdf: str | os.PathLike, out: str | os.PathLike) -> RobotGuess:
     unresolved = sorted(u for u in uris if resolver.resolve(u) is None)
     soles = {side: find_sole(legs[side], parsed.link_map, model, data, resolver) for side in SIDES}
     leg_joints = {name for leg in legs.values() for name in leg.joints}
-    posture = {name: _nearest_to_zero(model, name) for name in model.names[1:] if name not in leg_joints}
+    posture = {name: _nearest_to_zero(model, name) for name in model.names[1:]
+               if name not in leg_joints and model.joints[model.getJointId(name)].nq == 1}
     config = RobotConfig(
         source=out,
         name=parsed.robot.name or urdf.stem,
@@ -148,8 +149,6 @@ def _root_link(parsed) -> str:
 def _nearest_to_zero(model: pin.Model, name: str) -> float:
     """0, or the nearest limit of a 1-DoF joint whose range excludes 0 [rad or m]."""
     joint = model.joints[model.getJointId(name)]
-    if joint.nq != 1:
-        return 0.0
     lower, upper = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
     return float(min(max(0.0, lower), upper)) if lower <= upper else 0.0
 
