@@ -116,7 +116,7 @@ def test_talos_matches_the_hand_written_config(published, urdf, rect_tolerance):
     """Legs, knees and sole frames exactly; the rectangle exactly from the box URDF, within 8 mm from the mesh."""
     robots, folder, other = published
     out = folder / f"talos_{urdf}.toml"
-    write_config(robots / getattr(other, urdf), out)
+    assert write_config(robots / getattr(other, urdf), out).warnings == ()
     guessed = load_robot(out)
     assert_same_legs(guessed, hand_written(published, "talos"), rect_tolerance)
     assert guessed.config.package_dirs[0] == robots.parents[1]  # package://example-robot-data/... resolves
@@ -190,6 +190,23 @@ def test_feet_without_geometry_get_a_placeholder_and_a_check(tmp_path):
     leg = guess.robot.config.legs["left"]
     assert leg.sole_offset == (0.0, 0.0, 0.0) and leg.sole_rect == (-0.1, 0.1, -0.05, 0.05)
     assert sum("placeholder" in w for w in guess.warnings) == 2
+
+
+def test_a_point_footprint_is_widened_with_a_check(tmp_path):
+    """A foot touching the ground with one sphere: the sole frame at its bottom, a 10 mm square, a CHECK."""
+    def sphere(tree: ET.ElementTree) -> None:
+        for side in "lr":
+            collision = tree.getroot().find(f"link[@name='{side}_foot']/collision")
+            collision.find("origin").set("xyz", "0.02 0 -0.05")
+            geometry = collision.find("geometry")
+            geometry.remove(geometry.find("box"))
+            ET.SubElement(geometry, "sphere", radius="0.01")
+
+    guess = guess_config(copy_biped130(tmp_path, sphere).with_suffix(".urdf"), tmp_path / "robot.toml")
+    leg = guess.robot.config.legs["left"]
+    assert leg.sole_offset == pytest.approx((0.0, 0.0, -0.06), abs=1e-12)
+    assert leg.sole_rect == pytest.approx((0.015, 0.025, -0.005, 0.005), abs=1e-12)
+    assert sum("a line or a point" in w for w in guess.warnings) == 2
 
 
 def test_sides_from_y_when_the_names_do_not_tell(tmp_path):

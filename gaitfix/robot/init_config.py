@@ -191,7 +191,8 @@ class _Writer:
         shared = os.path.commonpath([path, self.base]) != path.anchor
         return os.path.relpath(path, self.base) if shared else str(path)
 
-    def header(self, root: str, model: pin.Model, data: pin.Data, soles: dict, unresolved: list[str], meshes: int) -> None:
+    def header(self, root: str, model: pin.Model, data: pin.Data, soles: dict, unresolved: list[str],
+               meshes: int) -> None:
         robot = self.robot
         self.comment(f"Robot config for {robot.name}, written by `gaitfix init-robot {self.urdf.name}` (gaitfix "
                      f"{__version__}) from the URDF alone. Every value is a guess; the comment above it says how it "
@@ -204,7 +205,8 @@ class _Writer:
                      f"the root link {root} is {-ground:.3f} m above the soles and the highest frame "
                      f"({model.frames[top].name}) {data.oMf[top].translation[2] - ground:.3f} m.")
         if not 1.0 <= robot.mass <= 500.0:
-            self.comment(f"a total mass of {robot.mass:.3g} kg is unusual for a humanoid: are the URDF's units kg and m?", True)
+            self.comment(f"a total mass of {robot.mass:.3g} kg is unusual for a humanoid: are the URDF's units "
+                         "kg and m?", True)
         if ground > -0.1:
             self.comment("the soles are not below the root link at q = 0: gaitfix expects a URDF with z up", True)
         if unresolved:
@@ -219,8 +221,8 @@ class _Writer:
         self.key("urdf", json.dumps(urdf), "absolute: no folder in common with this file" if os.path.isabs(urdf)
                  else "relative to this file")
         dirs = ", ".join(json.dumps(self.path(d)) for d in config.package_dirs)
-        self.key("package_dirs", f"[{dirs}]", f"the folders where the URDF's {resolved} package:// mesh files were found"
-                 if dirs else "the URDF needs no package folder")
+        self.key("package_dirs", f"[{dirs}]", f"the folders where the URDF's {resolved} package:// mesh files were "
+                 "found" if dirs else "the URDF needs no package folder")
         self.key("root_joint", json.dumps(config.root_joint), "the URDF has its own floating root joint"
                  if config.root_joint == "urdf" else "the URDF's root link has no floating joint: gaitfix adds one")
 
@@ -228,8 +230,8 @@ class _Writer:
         robot, leg, config = self.robot, self.robot.legs[side], self.robot.config.legs[side]
         self.lines += ["", f"[legs.{side}]"]
         self.key("joints", "[" + ", ".join(json.dumps(j) for j in leg.joint_names) + "]",
-                 f"{leg.joint_names[0]} .. {leg.joint_names[-1]} (to {found.foot_link}): an unbranched chain of 6 joints "
-                 f"ending in a leaf; {found.side_reason}")
+                 f"{leg.joint_names[0]} .. {leg.joint_names[-1]} (to {found.foot_link}): an unbranched chain of "
+                 f"6 joints ending in a leaf; {found.side_reason}")
         if found.side_check:
             self.comment(found.side_check, True)
         data = robot.model.createData()
@@ -239,22 +241,25 @@ class _Writer:
         bend = ""
         if self.standard is not None:
             bend = f"; bent {self.standard.q[leg.idx_q[leg.knee_index]]:+.2f} rad at the standard posture"
-        self.key("knee", json.dumps(leg.knee), f"joint {leg.knee_index + 1} of 6, axis ({axis[0]:+.2f}, {axis[1]:+.2f}, "
-                 f"{axis[2]:+.2f}) at q = 0: the middle joint whose axis is closest to lateral (robot-config.md){bend}")
+        self.key("knee", json.dumps(leg.knee), f"joint {leg.knee_index + 1} of 6, axis ({axis[0]:+.2f}, "
+                 f"{axis[1]:+.2f}, {axis[2]:+.2f}) at q = 0: the middle joint whose axis is closest to lateral "
+                 f"(robot-config.md){bend}")
         if abs(axis[1]) < 0.7:
             self.comment(f"the {side} knee's axis is not lateral at q = 0: name the joint that bends the leg", True)
         self.key("sole_link", json.dumps(config.sole_link), sole.frame_note)
         self.key("sole_offset", _array(config.sole_offset), "sole frame origin in sole_link's frame [m]")
-        self.key("sole_rpy", _array(config.sole_rpy), "makes the sole frame level at q = 0 (the URDF's zero is taken as "
-                 "feet flat, x forward) [rad]")
-        self.key("sole_rect", _array(config.sole_rect, 4), f"x_min, x_max, y_min, y_max in the sole frame [m]: {sole.rect_note}")
+        self.key("sole_rpy", _array(config.sole_rpy), "makes the sole frame level at q = 0 (the URDF's zero is "
+                 "taken as feet flat, x forward) [rad]")
+        self.key("sole_rect", _array(config.sole_rect, 4),
+                 f"x_min, x_max, y_min, y_max in the sole frame [m]: {sole.rect_note}")
         for warning in sole.warnings:
             self.comment(f"{side} foot: {warning}", True)
 
     def rest(self, zero_joints: list[str]) -> None:
         robot, config = self.robot, self.robot.config
         self.lines += ["", "[contact]"]
-        self.key("friction", _number(config.friction), "Coulomb coefficient sole/ground (gaitfix's default): set your floor's")
+        self.key("friction", _number(config.friction),
+                 "Coulomb coefficient sole/ground (gaitfix's default): set your floor's")
         self.lines += ["", "[posture]"]
         self.comment("nominal angles [rad] of the non-leg joints. Not listed, at 0 (arms straight down may touch "
                      f"the body): {', '.join(zero_joints) or 'none'}")
@@ -268,5 +273,5 @@ class _Writer:
         self.key("body_height", _number(height, 4), f"root link height at the standard posture [m]: "
                  f"{STRAIGHT_LEG_HEIGHT_FRACTION:.0%} of the straight-leg height {robot.straight_leg_height:.4f} m "
                  "(gaitfix's default); lower it for a more crouched gait")
-        self.key("foot_spacing", _number(config.foot_spacing, 4), "lateral distance of the sole frames [m]: theirs at "
-                 f"q = 0, the legs hanging as the URDF draws them (the hips are {hips:.4f} m apart)")
+        self.key("foot_spacing", _number(config.foot_spacing, 4), "lateral distance of the sole frames [m]: theirs "
+                 f"at q = 0, the legs hanging as the URDF draws them (the hips are {hips:.4f} m apart)")

@@ -102,7 +102,8 @@ def find_legs(model: pin.Model, child_link: dict[str, str], source: str) -> dict
         for j in tail:
             if model.joints[j].nq != 1:
                 raise ConfigError(
-                    f"leg joint {model.names[j]!r} has {model.joints[j].nq} coordinates ({model.joints[j].shortname()}); "
+                    f"leg joint {model.names[j]!r} has {model.joints[j].nq} coordinates "
+                    f"({model.joints[j].shortname()}); "
                     "gaitfix needs revolute or prismatic leg joints: make it 'revolute' with limits in the URDF",
                     source,
                 )

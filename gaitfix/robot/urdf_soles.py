@@ -32,6 +32,10 @@ from gaitfix.robot.support import convex_hull
 FOOTPRINT_HEIGHT = 0.01
 """Points this far [m] above the lowest one still belong to the footprint."""
 CIRCLE_POINTS = 32
+MIN_SOLE_SIZE = 0.01
+"""A footprint narrower than this [m] (a line or point contact) is widened to it."""
+MAX_SOLE_GAP = 0.005
+"""A named sole link farther than this [m] from the foot's lowest point gets a CHECK."""
 
 
 @dataclass(frozen=True)
@@ -155,6 +159,15 @@ def inscribed_rectangle(points: np.ndarray) -> tuple[float, float, float, float]
     return float(xs[i]), float(xs[j]), float(y0[i, j]), float(y1[i, j])
 
 
+def _at_least(rect: tuple[float, float, float, float], size: float) -> tuple[float, float, float, float]:
+    """``rect`` widened about its centre to at least ``size`` [m] along x and y."""
+    bounds = []
+    for low, high in (rect[:2], rect[2:]):
+        grow = max(0.0, size - (high - low)) / 2
+        bounds += [low - grow, high + grow]
+    return tuple(bounds)
+
+
 def foot_points(urdf_links: dict, model: pin.Model, data: pin.Data, ankle_id: int, resolver: MeshResolver):
     """Points of the foot's collision shapes (visual ones if it has none) in the root frame.
 
@@ -206,7 +219,8 @@ def find_sole(leg, urdf_links: dict, model: pin.Model, data: pin.Data, resolver:
         else:
             origin = np.array([ankle[0], ankle[1], points[:, 2].min()])
         link_to_sole = data.oMf[model.getFrameId(link, pin.FrameType.BODY)].actInv(pin.SE3(np.eye(3), origin))
-        frame_note = f"no link named *sole*: the foot link, sole frame under the ankle at the foot's lowest point, {ankle[2] - origin[2]:.4g} m below the ankle"
+        frame_note = (f"no link named *sole*: the foot link, sole frame under the ankle at the foot's lowest point, "
+                      f"{ankle[2] - origin[2]:.4g} m below the ankle")
     if points is None:
         rect = (-0.1, 0.1, -0.05, 0.05)
         warnings.append("no readable foot geometry: sole_rect is a 0.2 x 0.1 m placeholder; measure the real sole")
@@ -215,11 +229,17 @@ def find_sole(leg, urdf_links: dict, model: pin.Model, data: pin.Data, resolver:
         local = points - origin  # the sole frame is level, axes those of the root frame
         bottom = local[:, 2].min()
         footprint = local[local[:, 2] <= bottom + FOOTPRINT_HEIGHT, :2]
-        rect = inscribed_rectangle(footprint)
-        rect_note = (f"{rect[1] - rect[0]:.3f} x {rect[3] - rect[2]:.3f} m, the largest rectangle inside the footprint "
-                     f"(points within {FOOTPRINT_HEIGHT * 1e3:g} mm of the lowest) of the {', '.join(used)}")
+        rect = _at_least(inscribed_rectangle(footprint), MIN_SOLE_SIZE)
+        if rect != inscribed_rectangle(footprint):
+            warnings.append(f"the footprint is a line or a point: sole_rect is widened to {MIN_SOLE_SIZE * 1e3:g} mm")
+        rect_note = (f"{rect[1] - rect[0]:.3f} x {rect[3] - rect[2]:.3f} m, the largest rectangle inside the "
+                     f"footprint (points within {FOOTPRINT_HEIGHT * 1e3:g} mm of the lowest) of the {', '.join(used)}")
         if named:
-            frame_note += f"; the foot's lowest point is {-bottom * 1e3:.1f} mm below it"
+            where = "below" if bottom <= 0 else "above"
+            frame_note += f"; the foot's lowest point is {abs(bottom) * 1e3:.1f} mm {where} it"
+            if abs(bottom) > MAX_SOLE_GAP:
+                warnings.append(f"the sole link is {abs(bottom) * 1e3:.1f} mm off the foot's lowest point: "
+                                "set sole_offset")
         if not (rect[0] < 0 < rect[1] and rect[2] < 0 < rect[3]):
             warnings.append("the rectangle does not contain the sole frame origin: check the foot geometry")
     return FoundSole(
