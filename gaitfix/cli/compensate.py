@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
-from gaitfix.cli.common import given_options, robot_option, write_json
+from gaitfix.cli.common import given_options, robot_option
 
 
 @click.command()
@@ -12,7 +14,12 @@ from gaitfix.cli.common import given_options, robot_option, write_json
 @robot_option
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="Output pattern (one INPUT); its extension picks the format.")
-@click.option("--out-dir", type=click.Path(file_okay=False), help="Folder for the outputs (keeping the input names).")
+@click.option("--out-dir", type=click.Path(file_okay=False),
+              help="Folder for the outputs (keeping the input file names) and their reports (NAME.report.json); "
+                   "prints one summary table, exit code of the worst failure.")
+@click.option("--jobs", "workers", type=click.IntRange(min=1), default=1, show_default=True, metavar="N",
+              help="With --out-dir: compensate N files at a time, in worker processes (1: in this process).")
+@click.option("--quiet", is_flag=True, help="With --out-dir: no progress bar (there is none when stderr is not a terminal).")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False),
               help="Write every stage's report as JSON here (one INPUT).")
 @click.option("--joints", is_flag=True, help="Add a q_<joint> column for every actuated joint.")
@@ -30,7 +37,8 @@ from gaitfix.cli.common import given_options, robot_option, write_json
               help="Feedback stage (Sec. IV E).")
 @click.option("--refine", is_flag=True,
               help="Offline: non-causal passes on the residual that also give back ZMP shift.")
-def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_dir, html_path, knee, ff, fb, refine):
+def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path, joints, plots_dir, html_path, knee, ff,
+               fb, refine):
     """Compensate gait patterns for the dynamics error of the robot's URDF model.
 
     Runs the knee compensation, FF (default FF-3, with friction and
@@ -39,57 +47,56 @@ def compensate(inputs, robot_path, output, out_dir, report_path, joints, plots_d
     ZMP, zmp0_* the input's, plus mdfd_*, pend_*, wheel_* columns. Prints the
     before/after table. Exit 3 when a compensation model diverges (no pattern
     is written; --report, --plots and --html still are, up to that time).
-    """
-    from pathlib import Path
 
-    from gaitfix.errors import DivergenceError, InputError
+    With --out-dir, every INPUT (--jobs N at a time) goes to DIR under its
+    file name with its report beside it (NAME.report.json); a failing file
+    does not stop the others. Prints one summary table; the exit code is the
+    worst failure's. INPUTs giving the CoM (com_x, com_y, com_z) instead of
+    the root position are converted with the robot's rest offset.
+    """
+    from gaitfix.errors import InputError
 
     if (output is None) == (out_dir is None):
         raise InputError("give either -o OUTPUT (one input) or --out-dir DIR")
     if output is not None and len(inputs) > 1:
         raise InputError(f"-o takes one input, got {len(inputs)}; use --out-dir for several")
     if report_path is not None and len(inputs) > 1:
-        raise InputError("--report takes one input; use one command per input")
-    from gaitfix.compensation.pipeline import compensate as run_compensation
-    from gaitfix.compensation.pipeline import output_pattern
-    from gaitfix.io import read_pattern, write_pattern
-    from gaitfix.reporting.html import write_compensation_html
-    from gaitfix.reporting.table import format_stages
+        raise InputError("--report takes one input; with --out-dir every report is written as DIR/NAME.report.json")
+    from gaitfix.batch import Job, compensate_file, plan_jobs
     from gaitfix.robot import load_robot
 
     robot = load_robot(robot_path)
-    for source in inputs:
-        pattern = read_pattern(source)
-        target = Path(output) if output else Path(out_dir) / Path(source).name
-        try:
-            result = run_compensation(pattern, robot, ff=ff, fb=fb == "on", refine=refine, knee=knee == "on")
-        except DivergenceError as error:
-            if report_path and getattr(error, "summary", None):
-                write_json(report_path, error.summary)
-            if plots_dir and getattr(error, "result", None):
-                _plot(error.result, robot, plots_dir, source, len(inputs))
-            if html_path and getattr(error, "result", None):
-                write_compensation_html(html_path, source, len(inputs), error.result, robot, given_options(),
-                                        summary=error.summary)
-            raise
-        target.parent.mkdir(parents=True, exist_ok=True)
-        write_pattern(output_pattern(result, robot, joints=joints), target,
-                      metadata={"robot": robot.name, "options": result.options, "padded_s": result.padded_s})
-        if report_path:
-            write_json(report_path, result.summary())
-        if plots_dir:
-            _plot(result, robot, plots_dir, source, len(inputs))
-        if html_path:
-            write_compensation_html(html_path, source, len(inputs), result, robot, given_options())
-        click.echo(f"{source} -> {target}")
-        click.echo(format_stages(result.summary()))
+    options = {"ff": ff, "fb": fb == "on", "refine": refine, "knee": knee == "on"}
+    given = given_options() if html_path else {}
+    if output is None:
+        _batch(plan_jobs(inputs, out_dir, robot_path, options, joints, report_path, plots_dir, html_path, given),
+               workers, robot, quiet)
+        return
+    from gaitfix.reporting.table import format_stages
+
+    result = compensate_file(Job(inputs[0], output, robot_path, options, joints, report_path, plots_dir, html_path,
+                                 given=given), robot)
+    click.echo(f"{inputs[0]} -> {output}")
+    click.echo(format_stages(result.summary()))
 
 
-def _plot(result, robot, plots_dir: str, source: str, count: int) -> None:
-    """Plots of one compensation; in a sub-folder per input when there are several."""
-    from pathlib import Path
+def _stderr_is_terminal() -> bool:
+    """Whether stderr is a terminal (the progress bar shows only there)."""
+    return sys.stderr.isatty()
 
-    from gaitfix.reporting.plots import plot_compensation
 
-    folder = Path(plots_dir) / Path(source).stem if count > 1 else Path(plots_dir)
-    plot_compensation(result, robot, folder)
+def _batch(jobs, workers: int, robot, quiet: bool) -> None:
+    """Run the jobs with a progress bar on stderr, print each failure and the summary table, exit with the worst code."""
+    from gaitfix.batch import run_jobs, worst_exit_code
+    from gaitfix.reporting.table import format_batch
+
+    hidden = quiet or not _stderr_is_terminal()
+    with click.progressbar(length=len(jobs), label="compensating", file=sys.stderr,
+                           hidden=hidden) as bar:
+        results = run_jobs(jobs, workers, robot, on_done=lambda result: bar.update(1))
+    for result in results:
+        if result.exit_code:
+            click.echo(f"gaitfix: {result.message}", err=True)
+    click.echo(format_batch(results))
+    if worst_exit_code(results):
+        click.get_current_context().exit(worst_exit_code(results))

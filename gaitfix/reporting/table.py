@@ -76,9 +76,27 @@ def padding_note(summary: dict) -> str | None:
 
 def format_stages(summary: dict) -> str:
     """The before/after table of a compensation: one row per stage (input, knee, ff, fb, refine)."""
-    rows = [STAGE_HEADER, *stage_rows(summary)]
-    widths = [max(len(row[i]) for row in rows) for i in range(len(STAGE_HEADER))]
-    lines = ["  ".join(cell.rjust(w) if i else cell.ljust(w) for i, (cell, w) in enumerate(zip(row, widths)))
-             for row in rows]
+    lines = aligned([STAGE_HEADER, *stage_rows(summary)])
     note = padding_note(summary)
     return "\n".join([*lines, note] if note else lines)
+
+
+def aligned(rows: list[tuple[str, ...]]) -> list[str]:
+    """Rows of cells as lines: the first column left-aligned, the others right-aligned, two spaces apart."""
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    return ["  ".join(cell.rjust(w) if i else cell.ljust(w) for i, (cell, w) in enumerate(zip(row, widths)))
+            for row in rows]
+
+
+BATCH_HEADER = ("file", "status", "before max/RMS [mm]", "after max/RMS [mm]", "time [s]")
+"""The columns of :func:`format_batch`."""
+
+
+def format_batch(results) -> str:
+    """The summary of a batch: per file (:class:`gaitfix.batch.FileResult`) its status, the max and RMS
+    ZMP error of input and output (``–`` where there is none) and the wall time."""
+    def errors(pair) -> str:
+        return "–" if pair is None else f"{pair[0]:.2f} / {pair[1]:.2f}"
+
+    rows = [(r.source, r.status, errors(r.before), errors(r.after), f"{r.seconds:.1f}") for r in results]
+    return "\n".join(aligned([BATCH_HEADER, *rows]))
