@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install clean samples golden figures
+.PHONY: demo test install clean samples golden figures bench
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +22,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# Speed of `gaitfix compensate` per stage, real-time factor, peak memory (tests/bench/results.json).
+# BENCH_RUNS=N runs per case (default 3); BENCH_ARGS="--hour" adds the one-hour pattern.
+bench: $(STAMP)
+	$(BIN)/python tests/bench/bench.py $(BENCH_ARGS)
 
 # Regenerate the shipped sample patterns (deterministic).
 samples: $(STAMP)

@@ -35,6 +35,7 @@ from gaitfix.compensation.limits import chord, clamp_into, friction_boxes
 from gaitfix.compensation.models import PlaneState, Stabilizer, pendulum_acceleration
 from gaitfix.compensation.planes import PLANES
 from gaitfix.errors import DivergenceError
+from gaitfix.timing import timed
 
 VARIANTS = ("ff1", "ff2", "ff3")
 
@@ -89,6 +90,7 @@ def _moment_interval(fz: float, point: float, span: tuple[float, float]) -> tupl
     return (point - high) * fz, (point - low) * fz
 
 
+@timed("loop")
 def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: str = "ff") -> LoopResult:
     """Run the compensation loop over all samples (module docstring).
 

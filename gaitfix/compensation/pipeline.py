@@ -42,6 +42,7 @@ from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report, report
 from gaitfix.robot.dynamics import Dynamics, evaluate
 from gaitfix.robot.support import check_soles_on_ground, support_polygons
+from gaitfix.timing import section
 
 REST_DISPLACEMENT = 1e-4
 """[m, rad] Model states this close to 0 at the last sample count as at rest."""
@@ -192,8 +193,9 @@ def compensate(
         raise InputError(
             f"{pattern.source}: already compensated (it has zmp0_x); compensate the original pattern instead"
         )
-    check_soles_on_ground(robot, pattern)
-    models = models or identify(robot)
+    with section("stage.setup"):
+        check_soles_on_ground(robot, pattern)
+        models = models or identify(robot)
     options = {"knee": knee, "ff": ff, "fb": fb, "refine": refine}
     steps = (ff, fb, refine, knee)
     result, padded = _run(robot, pattern, models, *steps), 0.0
@@ -203,7 +205,8 @@ def compensate(
         needed = _rest_needed(list(result.values())[-1].modification, long.dt, len(pattern))
         padded = MAX_PAD if needed is None else needed
         if padded < MAX_PAD:
-            result = _trimmed(robot, result, len(pattern) + int(round(padded / long.dt)))
+            with section("stage.trim"):
+                result = _trimmed(robot, result, len(pattern) + int(round(padded / long.dt)))
     return Compensation(result, padded, options)
 
 
@@ -259,15 +262,18 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
     """
     config = robot.config.compensation
     mu = (1.0 - config.friction_margin) * robot.config.friction
-    polygons = _heading_polygons(robot, pattern, config.margin)
-    dynamics = evaluate(robot, pattern)
     n = len(pattern)
     total = Modification(np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)))
-    stages = {"input": Stage(pattern, report(pattern, robot, dynamics=dynamics), total)}
-    if knee:  # FF and FB then work on the knee-compensated pattern
-        pattern = compensate_knee(robot, pattern).pattern
+    with section("stage.input"):
+        polygons = _heading_polygons(robot, pattern, config.margin)
         dynamics = evaluate(robot, pattern)
-        stages["knee"] = Stage(pattern, report(pattern, robot, dynamics=dynamics), total)
+        stages = {"input": Stage(pattern, report(pattern, robot, dynamics=dynamics), total)}
+    if knee:  # FF and FB then work on the knee-compensated pattern
+        with section("stage.knee"):
+            with section("knee"):
+                pattern = compensate_knee(robot, pattern).pattern
+            dynamics = evaluate(robot, pattern)
+            stages["knee"] = Stage(pattern, report(pattern, robot, dynamics=dynamics), total)
     about_input, base_height = dynamics, dynamics.com[:, 2]
     passes = [("ff", ff)] if ff != "off" else []
     if fb:
@@ -276,25 +282,26 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
     refined = []
     for name, variant in passes:
-        inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
-        try:
-            candidate = _pass(name, variant, inputs, models, config, total)
-        except DivergenceError as error:
-            error.result = _diverged(robot, pattern, models, stages, error)
-            error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,
-                                                                    "quantity": error.quantity, "message": str(error)}}
-            raise
-        modified, modified_dynamics = apply_modification(robot, pattern, candidate, models, base_height)
-        stage = Stage(modified, report(modified, robot, dynamics=modified_dynamics), candidate)
-        if name == "refine":
-            if refined and stage.report.max_error_mm >= refined[-1].report.max_error_mm:
+        with section(f"stage.{name}"):
+            inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
+            try:
+                candidate = _pass(name, variant, inputs, models, config, total)
+            except DivergenceError as error:
+                error.result = _diverged(robot, pattern, models, stages, error)
+                error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,
+                                                                        "quantity": error.quantity, "message": str(error)}}
+                raise
+            modified, modified_dynamics = apply_modification(robot, pattern, candidate, models, base_height)
+            stage = Stage(modified, report(modified, robot, dynamics=modified_dynamics), candidate)
+            if name == "refine":
+                if refined and stage.report.max_error_mm >= refined[-1].report.max_error_mm:
+                    break
+                refined.append(stage)
+            else:
+                stages[name] = stage
+            total, about_input = candidate, modified_dynamics.about(pattern.zmp)
+            if name == "refine" and stage.report.max_error_mm < REFINE_TOLERANCE_MM:
                 break
-            refined.append(stage)
-        else:
-            stages[name] = stage
-        total, about_input = candidate, modified_dynamics.about(pattern.zmp)
-        if name == "refine" and stage.report.max_error_mm < REFINE_TOLERANCE_MM:
-            break
     if refined:
         best = _best_refinement(refined, list(stages.values())[-1].report)
         if best is not None:

@@ -19,6 +19,7 @@ from gaitfix.errors import InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.dynamics import Dynamics, evaluate
 from gaitfix.robot.support import check_soles_on_ground, margins, support_polygons
+from gaitfix.timing import timed
 
 DEFAULT_MIN_FORCE = 0.1
 """Fraction of the weight that ``F_z`` must exceed for a sample to be considered."""
@@ -166,6 +167,7 @@ def _joint_limits(robot, t: np.ndarray, dynamics: Dynamics) -> dict:
     return out
 
 
+@timed("report")
 def report(
     pattern: GaitPattern,
     robot,

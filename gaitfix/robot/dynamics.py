@@ -25,6 +25,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.timing import timed
+
 GRAVITY = 9.81
 """[m/s²] Gravitational acceleration, along −z."""
 PAD = 2
@@ -104,6 +106,7 @@ def equivalent_zmp_error(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
     return np.stack([-moment[:, 1] / safe, moment[:, 0] / safe], axis=1)
 
 
+@timed("dynamics")
 def evaluate(robot, pattern, q: np.ndarray | None = None) -> Dynamics:
     """Detailed-model dynamics of ``pattern`` (legs by IK unless ``q`` (N, nq) is given)."""
     if q is None:

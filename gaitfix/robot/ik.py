@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.errors import UnreachableError
+from gaitfix.robot.lie import log6, relative
 
 
 TOLERANCE = 1e-9
@@ -48,6 +49,26 @@ class LegSolution:
         return self.residual <= TOLERANCE
 
 
+@dataclass(frozen=True)
+class LegSolutions:
+    """Result of :meth:`LegIK.solve_many` for N targets.
+
+    Attributes:
+        angles: Leg joint angles [rad], shape (N, 6).
+        residual: Largest component of each final pose error [m, rad], shape (N,).
+        iterations: Newton steps taken per target, shape (N,).
+    """
+
+    angles: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
+
+    @property
+    def converged(self) -> np.ndarray:
+        """Per target, whether the residual is within :data:`TOLERANCE`, shape (N,)."""
+        return self.residual <= TOLERANCE
+
+
 class LegIK:
     """Newton IK for one leg of a robot, with the root link at the origin.
 
@@ -63,6 +84,7 @@ class LegIK:
         self.data = robot.model.createData()
         self.q = robot.nominal_q.copy()
         self.q[:7] = (0, 0, 0, 0, 0, 0, 1)
+        self._chain = None
 
     def solve(self, target_in_body: pin.SE3, guess: np.ndarray) -> LegSolution:
         """Leg angles putting the sole frame at ``target_in_body`` (pose in the root frame).
@@ -88,6 +110,53 @@ class LegIK:
                 step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
             q[leg.idx_q] += _limit_step(step)
         return LegSolution(q[leg.idx_q].copy(), residual, iteration)
+
+    def solve_many(self, rotation: np.ndarray, translation: np.ndarray, guess: np.ndarray,
+                   polish: bool = True) -> LegSolutions:
+        """:meth:`solve` for N targets at once (the same Newton iteration, batched in numpy).
+
+        With ``polish``, a target that has converged takes one more Newton step (its residual,
+        at most :data:`TOLERANCE`, becomes its square: the angles are exact to rounding, and do
+        not depend on the guess); ``residual`` is the one before that step.
+
+        Args:
+            rotation: Target sole rotations relative to the root link, shape (N, 3, 3).
+            translation: Target sole positions relative to the root link [m], shape (N, 3).
+            guess: Starting leg angles [rad], shape (N, 6).
+
+        Raises:
+            UnsupportedModel: the model is not one :mod:`gaitfix.robot.batch_kinematics` handles.
+        """
+        chain = self.chain()
+        angles = np.array(guess, dtype=float)
+        residual, iterations = np.full(len(angles), np.inf), np.zeros(len(angles), dtype=int)
+        active = np.arange(len(angles))
+        for iteration in range(MAX_ITERATIONS + 1):
+            sole_rotation, sole_origin, jacobian = chain.forward(angles[active])
+            error = log6(*relative(sole_rotation, sole_origin, rotation[active], translation[active]))
+            residual[active] = np.abs(error).max(axis=1)
+            iterations[active] = iteration
+            going = residual[active] > TOLERANCE
+            if iteration == MAX_ITERATIONS:
+                break
+            if not polish:
+                active, jacobian, error = active[going], jacobian[going], error[going]
+            angles[active] += _limit_steps(_solve_many(jacobian, error))
+            active = active[going] if polish else active
+            if not len(active):
+                break
+        return LegSolutions(angles, residual, iterations)
+
+    def chain(self):
+        """The leg's :class:`~gaitfix.robot.batch_kinematics.ChainKinematics` (UnsupportedModel if none)."""
+        if self._chain is None:
+            from gaitfix.robot.batch_kinematics import ChainKinematics, UnsupportedModel, for_robot
+
+            batch = for_robot(self.robot)
+            if batch is None:
+                raise UnsupportedModel(f"robot {self.robot.name}: no batched kinematics")
+            self._chain = ChainKinematics(batch, self.leg.joint_ids, self.leg.sole_frame, self.robot.nominal_q)
+        return self._chain
 
     def solve_bent(self, target_in_body: pin.SE3, guess: np.ndarray, source: str, t: float, row: int) -> np.ndarray:
         """Leg angles [rad] (6,) for ``target_in_body``, knee bent to the standard posture's side.
@@ -126,6 +195,26 @@ def _limit_step(step: np.ndarray, max_step: float = 0.5) -> np.ndarray:
     """Scale a Newton step so no joint moves more than ``max_step`` [rad] at once."""
     largest = float(abs(step).max())
     return step if largest <= max_step else step * (max_step / largest)
+
+
+def _limit_steps(steps: np.ndarray, max_step: float = 0.5) -> np.ndarray:
+    """:func:`_limit_step` of each row of ``steps`` (N, 6)."""
+    largest = np.abs(steps).max(axis=1)
+    return steps * np.where(largest <= max_step, 1.0, max_step / np.maximum(largest, max_step))[:, None]
+
+
+def _solve_many(jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """Newton steps (N, 6) solving ``J Δθ = e`` per sample; least squares where ``J`` is singular."""
+    try:
+        return np.linalg.solve(jacobian, error[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        steps = np.empty_like(error)
+        for k, (j, e) in enumerate(zip(jacobian, error)):
+            try:
+                steps[k] = np.linalg.solve(j, e)
+            except np.linalg.LinAlgError:
+                steps[k] = np.linalg.lstsq(j, e, rcond=1e-10)[0]
+        return steps
 
 
 def knee_bent_guess(robot, side: str) -> np.ndarray:

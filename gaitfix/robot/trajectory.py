@@ -14,21 +14,20 @@ import pinocchio as pin
 
 from gaitfix.errors import PatternError
 from gaitfix.pattern import GaitPattern
+from gaitfix.robot.batch_kinematics import UnsupportedModel
 from gaitfix.robot.ik import LegIK
+from gaitfix.robot.lie import matrix_quaternion, rpy_matrix
+from gaitfix.timing import timed
 
 
 def poses_to_se3(position: np.ndarray, rpy: np.ndarray) -> list[pin.SE3]:
     """World poses from positions (N, 3) [m] and roll-pitch-yaw (N, 3) [rad]."""
-    return [pin.SE3(pin.rpy.rpyToMatrix(r), p) for p, r in zip(position, rpy)]
+    return [pin.SE3(r, p) for p, r in zip(position, rpy_matrix(rpy))]
 
 
 def base_configuration(position: np.ndarray, rpy: np.ndarray) -> np.ndarray:
     """Free-flyer configurations ``[x, y, z, qx, qy, qz, qw]``, shape (N, 7), from body poses."""
-    out = np.empty((len(position), 7))
-    out[:, :3] = position
-    for k, r in enumerate(rpy):
-        out[k, 3:] = pin.Quaternion(pin.rpy.rpyToMatrix(r)).coeffs()
-    return out
+    return np.concatenate([position, matrix_quaternion(rpy_matrix(rpy))], axis=1)
 
 
 def joint_templates(robot, pattern: GaitPattern) -> np.ndarray:
@@ -52,8 +51,15 @@ def joint_templates(robot, pattern: GaitPattern) -> np.ndarray:
     return q
 
 
-def joint_trajectory(robot, pattern: GaitPattern) -> np.ndarray:
+@timed("ik")
+def joint_trajectory(robot, pattern: GaitPattern, guess: np.ndarray | None = None) -> np.ndarray:
     """Configurations of the detailed model following ``pattern``, shape (N, nq).
+
+    All samples are solved together (:meth:`LegIK.solve_many`, polished to rounding), started
+    from ``guess`` (N, nq) when given (e.g. the trajectory of a slightly different pattern), else
+    from the pattern's leg ``q_<joint>`` columns and the standard posture. A sample that does not
+    converge there with the knee bent to the standard posture's side is solved again alone,
+    warm-started from the previous sample (:meth:`LegIK.solve_bent`).
 
     Raises:
         PatternError: a ``q_<joint>`` column names a joint the robot lacks.
@@ -62,19 +68,35 @@ def joint_trajectory(robot, pattern: GaitPattern) -> np.ndarray:
     n = len(pattern)
     q = joint_templates(robot, pattern)
     q[:, :7] = base_configuration(pattern.body_position, pattern.body_rpy)
-    leg_joints = {name for leg in robot.legs.values() for name in leg.joint_names}
-    guesses = {name: values for name, values in pattern.joint_columns.items() if name in leg_joints}
-
-    bodies = poses_to_se3(pattern.body_position, pattern.body_rpy)
+    body_rotation = rpy_matrix(pattern.body_rpy)
+    body_transposed = np.swapaxes(body_rotation, 1, 2)
     for side, leg in robot.legs.items():
         foot = pattern.foot(side)
-        soles = poses_to_se3(foot.position, foot.rpy)
+        rotation = body_transposed @ rpy_matrix(foot.rpy)
+        translation = np.einsum("nij,nj->ni", body_transposed, foot.position - pattern.body_position)
+        start = guess[:, leg.idx_q] if guess is not None else _leg_guess(robot, pattern, leg)
         ik = LegIK(robot, side)
-        previous = robot.standard.q[leg.idx_q]
-        for k in range(n):
-            guess = previous
-            if guesses:
-                guess = np.array([guesses[j][k] if j in guesses else previous[i] for i, j in enumerate(leg.joint_names)])
-            target = bodies[k].actInv(soles[k])
-            q[k, leg.idx_q] = previous = ik.solve_bent(target, guess, pattern.source, float(pattern.t[k]), k + 1)
+        try:
+            solution = ik.solve_many(rotation, translation, start)
+        except UnsupportedModel:
+            solution = None
+        sign = robot.standard.knee_sign[side]
+        good = np.zeros(n, dtype=bool) if solution is None else (
+            solution.converged & (solution.angles[:, leg.knee_index] * sign >= 0.0))
+        if solution is not None:
+            q[np.ix_(good, leg.idx_q)] = solution.angles[good]
+        for k in np.flatnonzero(~good):
+            previous = q[k - 1, leg.idx_q] if k > 0 else robot.standard.q[leg.idx_q]
+            target = pin.SE3(rotation[k], translation[k])
+            q[k, leg.idx_q] = ik.solve_bent(target, previous, pattern.source, float(pattern.t[k]), k + 1)
     return q
+
+
+def _leg_guess(robot, pattern: GaitPattern, leg) -> np.ndarray:
+    """Starting leg angles (N, 6): the pattern's ``q_<joint>`` columns of the leg, else the standard posture's."""
+    start = np.tile(robot.standard.q[leg.idx_q], (len(pattern), 1))
+    columns = pattern.joint_columns
+    for i, name in enumerate(leg.joint_names):
+        if name in columns:
+            start[:, i] = columns[name]
+    return start

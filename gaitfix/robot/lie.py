@@ -1,0 +1,118 @@
+"""Rotations and rigid motions of N samples at once, as Pinocchio computes them one at a time.
+
+Arrays carry the samples first: rotations (N, 3, 3), vectors (N, 3),
+quaternions (N, 4) in Pinocchio's order ``(x, y, z, w)``. The formulas are
+Pinocchio's (``pin.log3``, ``pin.log6``, ``Quaternion.toRotationMatrix``,
+``pin.difference`` of a free flyer), so results agree to rounding
+(``tests/test_batch_kinematics.py``).
+
+    exp:   R(a, θ) = I + sin θ [a]ₓ + (1 − cos θ) [a]ₓ²           (unit axis a)
+    log3:  ω = θ s / |s|,  s = vee(R − Rᵀ) / 2,  θ = atan2(|s|, (tr R − 1) / 2)
+    log6:  v = α p − ½ ω × p + β (ω·p) ω,   α = θ sin θ / (2 (1 − cos θ)) = (θ/2) / tan(θ/2),
+           β = 1/θ² − sin θ / (2 θ (1 − cos θ)) = (1 − α) / θ²   (Taylor series below θ = ε^⅓)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+TAYLOR = float(np.finfo(float).eps) ** (1.0 / 3.0)
+"""Below this angle [rad] log6 uses the Taylor series of α, β (Pinocchio's threshold)."""
+NEAR_PI = 1e-2
+"""[rad] log3 is not used this close to π (its axis is ill-conditioned there); callers fall back."""
+
+
+def skew(axis: np.ndarray) -> np.ndarray:
+    """``[a]ₓ`` of vectors (…, 3), shape (…, 3, 3)."""
+    x, y, z = axis[..., 0], axis[..., 1], axis[..., 2]
+    zero = np.zeros_like(x)
+    return np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
+
+
+def quaternion_matrix(quaternion: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of quaternions (N, 4) ``(x, y, z, w)`` (Eigen's formula, not normalised)."""
+    x, y, z, w = quaternion.T
+    tx, ty, tz = 2 * x, 2 * y, 2 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    out = np.empty((len(quaternion), 3, 3))
+    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = 1 - (tyy + tzz), txy - twz, txz + twy
+    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = txy + twz, 1 - (txx + tzz), tyz - twx
+    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = txz - twy, tyz + twx, 1 - (txx + tyy)
+    return out
+
+
+def log3(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation vectors ω (N, 3) [rad] of rotations (N, 3, 3), and their angles θ (N,).
+
+    Accurate for θ up to π − :data:`NEAR_PI`; callers check ``θ`` for the rest.
+    """
+    s = 0.5 * np.stack([rotation[:, 2, 1] - rotation[:, 1, 2], rotation[:, 0, 2] - rotation[:, 2, 0],
+                        rotation[:, 1, 0] - rotation[:, 0, 1]], axis=1)
+    sine = np.sqrt(np.einsum("ni,ni->n", s, s))
+    cosine = 0.5 * (np.trace(rotation, axis1=1, axis2=2) - 1.0)
+    theta = np.arctan2(sine, cosine)
+    safe = np.where(sine > 0.0, sine, 1.0)
+    factor = np.where(theta > TAYLOR, theta / safe, 1.0 + theta * theta / 6.0)
+    return factor[:, None] * s, theta
+
+
+def log6(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """Twists ``(v, ω)`` (N, 6) of rigid motions (R (N, 3, 3), p (N, 3)), as ``pin.log6(M).vector``."""
+    omega, theta = log3(rotation)
+    t2 = theta * theta
+    large = theta >= TAYLOR
+    half = np.where(large, 0.5 * theta, 1.0)
+    exact = half / np.tan(half)  # θ sin θ / (2 (1 − cos θ)) without the cancellation in 1 − cos θ
+    alpha = np.where(large, exact, 1.0 - t2 / 12.0 - t2 * t2 / 720.0)
+    beta = np.where(large, (1.0 - exact) / np.where(large, t2, 1.0), 1.0 / 12.0 + t2 / 720.0)
+    p = translation
+    v = (alpha[:, None] * p - 0.5 * np.cross(omega, p)
+         + (beta * np.einsum("ni,ni->n", omega, p))[:, None] * omega)
+    return np.concatenate([v, omega], axis=1)
+
+
+def relative(rotation0, translation0, rotation1, translation1) -> tuple[np.ndarray, np.ndarray]:
+    """``M0⁻¹ M1`` of two batches of rigid motions: rotation (N, 3, 3) and translation (N, 3)."""
+    r0t = np.swapaxes(rotation0, 1, 2)
+    return r0t @ rotation1, np.einsum("nij,nj->ni", r0t, translation1 - translation0)
+
+
+def free_flyer_difference(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """``pin.difference`` of free-flyer configurations (N, 7) ``[x, y, z, qx, qy, qz, qw]``: log6(M0⁻¹ M1), (N, 6)."""
+    rotation, translation = relative(quaternion_matrix(q0[:, 3:]), q0[:, :3], quaternion_matrix(q1[:, 3:]), q1[:, :3])
+    return log6(rotation, translation)
+
+
+def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` (N, 3, 3) of roll-pitch-yaw angles (N, 3) [rad], as ``pin.rpy.rpyToMatrix``."""
+    (sr, sp, sy), (cr, cp, cy) = np.sin(rpy.T), np.cos(rpy.T)
+    out = np.empty((len(rpy), 3, 3))
+    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = -sp, cp * sr, cp * cr
+    return out
+
+
+def matrix_quaternion(rotation: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) ``(x, y, z, w)`` of rotations (N, 3, 3), by Eigen's algorithm (so with its signs)."""
+    out = np.empty((len(rotation), 4))
+    trace = np.trace(rotation, axis1=1, axis2=2)
+    positive = trace > 0.0
+    r = rotation[positive]
+    t = np.sqrt(trace[positive] + 1.0)
+    half = 0.5 / t
+    out[positive] = np.stack([(r[:, 2, 1] - r[:, 1, 2]) * half, (r[:, 0, 2] - r[:, 2, 0]) * half,
+                              (r[:, 1, 0] - r[:, 0, 1]) * half, 0.5 * t], axis=1)
+    for k in np.flatnonzero(~positive):
+        m = rotation[k]
+        i = 1 if m[1, 1] > m[0, 0] else 0
+        i = 2 if m[2, 2] > m[i, i] else i
+        j, l = (i + 1) % 3, (i + 2) % 3
+        t = np.sqrt(m[i, i] - m[j, j] - m[l, l] + 1.0)
+        out[k, i], half = 0.5 * t, 0.5 / t
+        out[k, 3] = (m[l, j] - m[j, l]) * half
+        out[k, j] = (m[j, i] + m[i, j]) * half
+        out[k, l] = (m[l, i] + m[i, l]) * half
+    return out

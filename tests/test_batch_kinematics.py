@@ -1,0 +1,146 @@
+"""Batched kinematics against Pinocchio, sample by sample, to 1e-12."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from gaitfix.robot.batch_kinematics import BatchKinematics, ChainKinematics, UnsupportedModel, cross, for_robot
+from gaitfix.robot.ik import LegIK
+
+SAMPLES = 60
+
+
+def random_states(model: pin.Model, rng, n: int = SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+    """Configurations (n, nq) with unit quaternions and velocities (n, nv)."""
+    q = rng.uniform(-1.5, 1.5, size=(n, model.nq))
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1)[:, None]
+    return q, rng.normal(size=(n, model.nv))
+
+
+def odd_axes_model() -> pin.Model:
+    """A free-flying tree with unaligned revolute and prismatic joints, rotated placements, branches."""
+    rng = np.random.default_rng(7)
+    model = pin.Model()
+    root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
+    joints = [root]
+    kinds = [lambda a: pin.JointModelRevoluteUnaligned(*a), lambda a: pin.JointModelPrismaticUnaligned(*a),
+             lambda a: pin.JointModelRY()]
+    for i in range(9):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        parent = joints[[0, 1, 2, 1, 4, 0, 6, 7, 3][i]]
+        placement = pin.SE3(pin.rpy.rpyToMatrix(rng.uniform(-1, 1, 3)), rng.uniform(-0.3, 0.3, 3))
+        joint = model.addJoint(parent, kinds[i % 3](axis), placement, f"j{i}")
+        inertia = pin.Inertia(rng.uniform(0.5, 2.0), rng.uniform(-0.1, 0.1, 3),
+                              np.diag(rng.uniform(0.01, 0.1, 3)) + 0.002)
+        model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
+        joints.append(joint)
+    model.appendBodyToJoint(root, pin.Inertia.Random(), pin.SE3.Identity())
+    return model
+
+
+@pytest.fixture(scope="module")
+def odd_model():
+    return odd_axes_model()
+
+
+def test_centre_of_mass_and_centroidal_momentum_match_pinocchio(biped130, odd_model):
+    rng = np.random.default_rng(1)
+    for model in (biped130.model, odd_model):
+        data, batch = model.createData(), BatchKinematics(model)
+        q, v = random_states(model, rng)
+        com, angular = batch.centroidal(q, v)
+        expected = [pin.computeCentroidalMomentum(model, data, qk, vk).angular.copy() for qk, vk in zip(q, v)]
+        expected_com = [pin.centerOfMass(model, data, qk).copy() for qk in q]
+        np.testing.assert_allclose(angular, expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(com, expected_com, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(batch.com(q), expected_com, rtol=0, atol=1e-12)
+
+
+def test_joint_and_frame_placements_match_pinocchio(biped130, odd_model):
+    rng = np.random.default_rng(2)
+    for model in (biped130.model, odd_model):
+        data, batch = model.createData(), BatchKinematics(model)
+        q, _ = random_states(model, rng)
+        rotations, origins = batch.placements(q)
+        frame = model.nframes - 1
+        frame_rotation, frame_origin = batch.frame_placement(rotations, origins, frame)
+        for k, qk in enumerate(q):
+            pin.framesForwardKinematics(model, data, qk)
+            for j in range(1, model.njoints):
+                np.testing.assert_allclose(rotations[j][k], data.oMi[j].rotation, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(origins[j][k], data.oMi[j].translation, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(frame_rotation[k], data.oMf[frame].rotation, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(frame_origin[k], data.oMf[frame].translation, rtol=0, atol=1e-12)
+
+
+def test_chain_pose_and_local_jacobian_match_pinocchio(biped130, odd_model):
+    """The biped's legs, and a chain of unaligned revolute and prismatic joints below a fixed one."""
+    rng = np.random.default_rng(3)
+    chains = [(biped130.model, leg.joint_ids, leg.sole_frame, biped130.nominal_q) for leg in biped130.legs.values()]
+    odd_frame = odd_model.addFrame(pin.Frame("tip", 8, 0, pin.SE3.Random(), pin.FrameType.OP_FRAME))
+    chains.append((odd_model, (7, 8), odd_frame, pin.neutral(odd_model)))
+    for model, ids, frame, reference in chains:
+        data = model.createData()
+        chain = ChainKinematics(BatchKinematics(model), ids, frame, reference)
+        angles = rng.uniform(-1.2, 1.2, size=(SAMPLES, len(ids)))
+        rotation, origin, jacobian = chain.forward(angles)
+        idx_q = [model.idx_qs[j] for j in ids]
+        idx_v = [model.idx_vs[j] for j in ids]
+        for k in range(SAMPLES):
+            q = reference.copy()
+            q[:7] = (0, 0, 0, 0, 0, 0, 1)
+            q[idx_q] = angles[k]
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            expected = pin.getFrameJacobian(model, data, frame, pin.LOCAL)[:, idx_v]
+            np.testing.assert_allclose(rotation[k], data.oMf[frame].rotation, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(origin[k], data.oMf[frame].translation, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(jacobian[k], expected, rtol=0, atol=1e-12)
+
+
+def test_batched_ik_takes_the_same_newton_steps_as_one_sample_at_a_time(biped130):
+    """Same guesses, same iterations and angles as LegIK.solve; polished, the residual is at rounding."""
+    ik, leg = LegIK(biped130, "left"), biped130.legs["left"]
+    rng = np.random.default_rng(4)
+    start = biped130.standard.q[leg.idx_q]
+    guesses = start + rng.uniform(-0.3, 0.3, size=(40, 6))
+    targets = [biped130.sole_in_body(_with_leg(biped130, leg, start + rng.uniform(-0.4, 0.4, 6)), "left")
+               for _ in range(40)]
+    rotation = np.array([t.rotation for t in targets])
+    translation = np.array([t.translation for t in targets])
+    plain = ik.solve_many(rotation, translation, guesses, polish=False)
+    for k, target in enumerate(targets):
+        one = ik.solve(target, guesses[k])
+        assert plain.iterations[k] == one.iterations
+        # each step solves J Δθ = e: rounding (1e-16) grows by the condition of J over the steps
+        np.testing.assert_allclose(plain.angles[k], one.angles, rtol=0, atol=1e-10)
+    polished = ik.solve_many(rotation, translation, guesses)
+    assert polished.converged.all()
+    for k, target in enumerate(targets):
+        assert ik.solve(target, polished.angles[k]).residual < 1e-13
+
+
+def _with_leg(robot, leg, angles) -> np.ndarray:
+    q = robot.nominal_q.copy()
+    q[leg.idx_q] = angles
+    return q
+
+
+def test_cross_product():
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(size=(10, 3)), rng.normal(size=(10, 3))
+    np.testing.assert_allclose(cross(a, b), np.cross(a, b), rtol=0, atol=1e-15)
+
+
+def test_models_with_other_joints_are_refused_and_supported_ones_cached(biped130):
+    model = pin.Model()
+    root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
+    model.addJoint(root, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    with pytest.raises(UnsupportedModel, match="ball"):
+        BatchKinematics(model)
+    with pytest.raises(UnsupportedModel, match="free flyer"):
+        BatchKinematics(pin.buildSampleModelManipulator())
+    assert for_robot(biped130) is for_robot(biped130)

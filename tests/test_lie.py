@@ -1,0 +1,41 @@
+"""Batched rotations and rigid motions against Pinocchio's one-at-a-time functions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from gaitfix.robot.lie import free_flyer_difference, log3, log6, matrix_quaternion, quaternion_matrix, rpy_matrix
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-2, 1e-4, 1e-6, 1e-9, 0.0])
+def test_log6_matches_pinocchio_from_large_to_zero_motions(scale):
+    rng = np.random.default_rng(int(scale * 1e9) % 1000)
+    motions = [pin.exp6(pin.Motion(rng.normal(size=6) * scale)) for _ in range(50)]
+    rotation = np.array([m.rotation for m in motions])
+    translation = np.array([m.translation for m in motions])
+    expected = [pin.log6(m).vector for m in motions]
+    np.testing.assert_allclose(log6(rotation, translation), expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(log3(rotation)[0], [pin.log3(r) for r in rotation], rtol=0, atol=1e-12)
+
+
+def test_free_flyer_difference_is_pinocchios():
+    rng = np.random.default_rng(0)
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
+    q0 = np.array([pin.SE3ToXYZQUAT(pin.SE3.Random()) for _ in range(50)])
+    q1 = np.array([pin.integrate(model, q, rng.normal(size=6) * 0.05) for q in q0])
+    expected = [pin.difference(model, a, b) for a, b in zip(q0, q1)]
+    np.testing.assert_allclose(free_flyer_difference(q0, q1), expected, rtol=0, atol=1e-12)
+
+
+def test_rpy_and_quaternion_conversions_are_pinocchios():
+    rng = np.random.default_rng(1)
+    rpy = rng.uniform(-3.1, 3.1, size=(200, 3))
+    rpy[:20] *= 1e-3  # near the identity (the positive-trace branch)
+    matrices = np.array([pin.rpy.rpyToMatrix(r) for r in rpy])
+    np.testing.assert_allclose(rpy_matrix(rpy), matrices, rtol=0, atol=1e-14)
+    quaternions = matrix_quaternion(matrices)
+    np.testing.assert_allclose(quaternions, [pin.Quaternion(m).coeffs() for m in matrices], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(quaternion_matrix(quaternions), matrices, rtol=0, atol=1e-14)
