@@ -155,6 +155,14 @@ def test_pages_need_nothing_from_outside(pages, name):
     assert not [a for a in page.attributes if a.startswith(("http", "//", "file:", "javascript:"))]
 
 
+def test_the_same_report_gives_the_same_page_byte_for_byte(pages):
+    folder, walk = pages
+    before = (folder / "report.html").read_bytes()
+    result = invoke("report", walk, "--robot", BIPED130, "--json", folder / "report.json", "--plots",
+                    folder / "report_plots", "--html", folder / "report.html", "--min-force", 0.2)
+    assert result.exit_code == 0 and (folder / "report.html").read_bytes() == before
+
+
 def test_several_inputs_give_one_page_each_named_after_the_input(tmp_path, biped130):
     from gaitfix.io import write_pattern
 
