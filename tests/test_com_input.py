@@ -55,14 +55,17 @@ def test_com_csv_and_mcap_read_as_the_body_pattern(biped130, turning_walk, write
             np.testing.assert_allclose(got.columns[name], body.columns[name], rtol=0, atol=1e-12, err_msg=name)
 
 
-def test_report_of_com_file_equals_report_of_body_file(turning_walk, write_raw_csv, tmp_path):
+@pytest.mark.parametrize("command, timings", [("report", ()), ("replay", ("wall_s", "realtime_factor"))])
+def test_json_of_com_file_equals_json_of_body_file(turning_walk, write_raw_csv, tmp_path, command, timings):
     folder, _, com = turning_walk
     write_raw_csv(folder / "com.csv", com)
     for name in ("body", "com"):
-        result = invoke("report", folder / f"{name}.csv", *ROBOT, "--json", tmp_path / f"{name}.json")
+        result = invoke(command, folder / f"{name}.csv", *ROBOT, "--json", tmp_path / f"{name}.json")
         assert result.exit_code == 0, result.output
     a, b = (json.loads((tmp_path / f"{name}.json").read_text()) for name in ("body", "com"))
     assert a.pop("pattern") == "body.csv" and b.pop("pattern") == "com.csv"
+    for key in timings:
+        a.pop(key), b.pop(key)
     assert a == b
 
 
