@@ -17,12 +17,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from gaitfix.compensation.planes import heading_to_world, planes_to_moments
 from gaitfix.pattern import GaitPattern
-from gaitfix.robot.dynamics import Dynamics, evaluate
+from gaitfix.robot.dynamics import Dynamics, center_of_mass, evaluate
 
 
 @dataclass(frozen=True)
@@ -81,11 +80,9 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     """
     from gaitfix.robot.trajectory import joint_trajectory
 
-    model, data = robot.model, robot.model.createData()
-
-    def com_height(candidate: GaitPattern) -> tuple[np.ndarray, np.ndarray]:
-        q = joint_trajectory(robot, candidate)
-        return np.array([pin.centerOfMass(model, data, qk)[2] for qk in q]), q
+    def com_height(candidate: GaitPattern, guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        q = joint_trajectory(robot, candidate, guess)
+        return center_of_mass(robot, q)[:, 2], q
 
     z = pattern.columns["body_z"].copy()
     height, q = com_height(pattern)
@@ -96,7 +93,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
             break
         step = -error / slope
         pattern = pattern.with_columns(body_z=z + step)
-        new_height, q = com_height(pattern)
+        new_height, q = com_height(pattern, q)  # warm start: the legs barely move
         moved = np.abs(step) > 1e-12
         slope[moved] = (new_height[moved] - height[moved]) / step[moved]
         z, height = z + step, new_height

@@ -254,3 +254,33 @@ def for_robot(robot) -> BatchKinematics | None:
         return BatchKinematics(robot.model)
     except UnsupportedModel:
         return None
+
+
+@lru_cache(maxsize=32)
+def _locked(robot, joints: tuple[int, ...], values: bytes):
+    model = robot.model
+    reference = pin.neutral(model)
+    reference[[model.idx_qs[j] for j in joints]] = np.frombuffer(values)
+    reduced = pin.buildReducedModel(model, list(joints), reference) if joints else model
+    kept = [j for j in range(1, model.njoints) if j not in joints]
+    idx_q = np.concatenate([np.arange(model.idx_qs[j], model.idx_qs[j] + model.nqs[j]) for j in kept])
+    idx_v = np.concatenate([np.arange(model.idx_vs[j], model.idx_vs[j] + model.nvs[j]) for j in kept])
+    try:
+        return BatchKinematics(reduced), idx_q, idx_v
+    except UnsupportedModel:
+        return None, idx_q, idx_v
+
+
+def moving_part(robot, q: np.ndarray) -> tuple[BatchKinematics | None, np.ndarray, np.ndarray]:
+    """The robot's model with the joints that ``q`` (N, nq) holds still locked, for kinematics over ``q``.
+
+    A joint whose angle is the same in every sample (an arm at its nominal posture) moves with its
+    parent as one rigid body (``pin.buildReducedModel``), which gives the same CoM and momentum
+    with fewer joints to compute. Returns its :class:`BatchKinematics` (None if unsupported) and
+    the indices of its configuration and velocity entries in the full ``q`` and ``v``.
+    """
+    model = robot.model
+    still = np.all(q == q[:1], axis=0)
+    joints = tuple(j for j in range(2, model.njoints) if model.nqs[j] == 1 and still[model.idx_qs[j]])
+    values = q[0, [model.idx_qs[j] for j in joints]].tobytes()
+    return _locked(robot, joints, values)

@@ -25,6 +25,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.robot.batch_kinematics import moving_part
+from gaitfix.robot.lie import free_flyer_difference
 from gaitfix.timing import timed
 
 GRAVITY = 9.81
@@ -78,12 +80,20 @@ def pad_at_rest(values: np.ndarray, pad: int = PAD) -> np.ndarray:
 
 
 def central_velocities(model: pin.Model, q: np.ndarray, dt: float) -> np.ndarray:
-    """``v_k = difference(q_{k−1}, q_{k+1}) / 2Δt`` for k = 1 … N−2, shape (N−2, nv)."""
+    """``v_k = difference(q_{k−1}, q_{k+1}) / 2Δt`` for k = 1 … N−2, shape (N−2, nv).
+
+    Batched (:func:`~gaitfix.robot.lie.free_flyer_difference` for the root, plain differences for
+    1-DoF joints) when the model is a free flyer and 1-DoF joints; ``pin.difference`` per sample otherwise.
+    """
+    one_dof = all(model.nqs[j] == 1 and model.nvs[j] == 1 for j in range(2, model.njoints))
+    if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer" and one_dof:
+        return np.concatenate([free_flyer_difference(q[:-2, :7], q[2:, :7]), q[2:, 7:] - q[:-2, 7:]],
+                              axis=1) / (2.0 * dt)
     return np.array([pin.difference(model, q[k - 1], q[k + 1]) for k in range(1, len(q) - 1)]) / (2.0 * dt)
 
 
 def centroidal_momentum(model: pin.Model, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """CoM [m] and centroidal angular momentum [kg·m²/s], each shape (N, 3)."""
+    """CoM [m] and centroidal angular momentum [kg·m²/s], each shape (N, 3), by Pinocchio per sample."""
     data = model.createData()
     com = np.empty((len(q), 3))
     angular = np.empty((len(q), 3))
@@ -92,6 +102,28 @@ def centroidal_momentum(model: pin.Model, q: np.ndarray, v: np.ndarray) -> tuple
         com[k] = data.com[0]
         angular[k] = momentum.angular
     return com, angular
+
+
+def robot_centroidal_momentum(robot, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`centroidal_momentum` of ``robot``, batched over the joints that move in ``q`` (N, nq).
+
+    Joints held still throughout are locked into their parents (:func:`~gaitfix.robot.batch_kinematics.moving_part`);
+    Pinocchio per sample when the model is not one the batched kinematics handles.
+    """
+    batch, idx_q, idx_v = moving_part(robot, q)
+    if batch is None:
+        return centroidal_momentum(robot.model, q, v)
+    return batch.centroidal(q[:, idx_q], v[:, idx_v])
+
+
+def center_of_mass(robot, q: np.ndarray) -> np.ndarray:
+    """``pin.centerOfMass`` [m] of ``robot`` for configurations ``q`` (N, nq), shape (N, 3), batched as
+    :func:`robot_centroidal_momentum`."""
+    batch, idx_q, _ = moving_part(robot, q)
+    if batch is None:
+        data = robot.model.createData()
+        return np.array([pin.centerOfMass(robot.model, data, qk) for qk in q])
+    return batch.com(q[:, idx_q])
 
 
 def moment_about(com: np.ndarray, force: np.ndarray, rate: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -116,7 +148,7 @@ def evaluate(robot, pattern, q: np.ndarray | None = None) -> Dynamics:
     model, dt = robot.model, pattern.dt
     padded = pad_at_rest(q, PAD)
     v = central_velocities(model, padded, dt)  # samples −1 … N
-    com, angular = centroidal_momentum(model, padded[1:-1], v)
+    com, angular = robot_centroidal_momentum(robot, padded[1:-1], v)
     acceleration = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
     rate = (angular[2:] - angular[:-2]) / (2.0 * dt)
     com, angular, v = com[1:-1], angular[1:-1], v[1:-1]
