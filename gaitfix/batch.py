@@ -177,6 +177,7 @@ def _robot(path: str):
 
 
 def _errors(summary: dict, stage: str) -> tuple[float, float]:
+    """(max, RMS) ZMP error [mm] of a stage (or ``"output"``) of a compensation's JSON object."""
     error = summary[stage]["zmp_error"] if stage == "output" else summary["stages"][stage]["zmp_error"]
     return error["max_mm"], error["rms_mm"]
 
