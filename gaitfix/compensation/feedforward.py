@@ -25,13 +25,12 @@ previous one's).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from gaitfix.compensation.limiter import limit_force, limit_force_moment
-from gaitfix.compensation.limits import chord, clamp_into, friction_boxes
+from gaitfix.compensation.limits import chord, friction_boxes
 from gaitfix.compensation.models import PlaneState, Stabilizer, pendulum_acceleration
 from gaitfix.compensation.planes import PLANES
 from gaitfix.errors import DivergenceError
@@ -112,28 +111,30 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
     pendulum_stabilizer = Stabilizer(config.pendulum_frequency, config.pendulum_damping, config.pendulum_integral)
     flywheel_stabilizer = Stabilizer(config.flywheel_frequency, config.flywheel_damping)
     pendulums, flywheels = [PlaneState(), PlaneState()], [PlaneState(), PlaneState()]
-    out_pendulum, out_flywheel = np.zeros((n, 2)), np.zeros((n, 2))
-    out_moment, out_force = np.zeros((n, 2)), np.zeros((n, 2))
+    out_pendulum, out_flywheel, out_moment, out_force = [], [], [], []
     use_flywheel = variant == "ff3"
     error, base, force, zmp = (a.tolist() for a in (inputs.moment_error, inputs.moment_base, inputs.force, inputs.zmp))
-    fzs = inputs.fz.tolist()
+    fzs, times = inputs.fz.tolist(), inputs.t.tolist()
+    polygons = [_Polygon(polygon) if polygon is not None else None for polygon in inputs.polygons]
+    bounds = [(config.max_pendulum, config.max_flywheel)] * 2
 
     for k in range(n):
         fz = fzs[k]
         g = max(fz / inputs.mass, 0.0)
-        polygon = inputs.polygons[k]
+        polygon = polygons[k]
         supported = polygon is not None and fz > 0.0
         bias, f_unltd, m_unltd, p_stab = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        out_pendulum.append((pendulums[0].current, pendulums[1].current))
+        out_flywheel.append((flywheels[0].current, flywheels[1].current))
         for j, model in enumerate(planes):
             x, w = pendulums[j], flywheels[j]
-            out_pendulum[k, j], out_flywheel[k, j] = x.current, w.current
             p_stab[j] = pendulum_stabilizer.pendulum_moment(x.current, x.rate(dt), x.integral, model.m_p, model.h, g)
             w_stab = flywheel_stabilizer.flywheel_moment(w.current, w.rate(dt), model.I) if use_flywheel else 0.0
             bias[j] = force[k][j] + (model.m_p * g * x.current - error[k][j]) / model.h
             f_unltd[j] = p_stab[j] / model.h + bias[j]
             m_unltd[j] = base[k][j] + p_stab[j] + w_stab
 
-        f_ltd, m_ltd = list(f_unltd), list(m_unltd)
+        f_ltd, m_ltd = f_unltd, m_unltd
         if variant != "ff1":
             half = friction_boxes(f_unltd[0], f_unltd[1], inputs.friction * fz) if supported else (0.0, 0.0)
             if variant == "ff2":
@@ -141,30 +142,39 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
             else:
                 f_ltd, m_ltd = _limit_both(f_unltd, m_unltd, half, planes, fz, zmp[k], polygon, supported)
 
-        accelerations = []
+        moments = []
         for j, model in enumerate(planes):
             p_stab_ltd = model.h * (f_ltd[j] - bias[j])
             w_stab_ltd = m_ltd[j] - base[k][j] - p_stab_ltd if use_flywheel else 0.0
-            out_moment[k, j] = base[k][j] + p_stab_ltd + w_stab_ltd
-            out_force[k, j] = f_ltd[j]
-            pendulum = pendulum_acceleration(pendulums[j].current, -error[k][j] + p_stab_ltd, model.m_p, model.h, g)
-            accelerations.append((pendulum, w_stab_ltd / model.I))
-        t_next = inputs.t[min(k + 1, n - 1)]
-        for j, (pendulum, flywheel) in enumerate(accelerations):
+            moments.append(base[k][j] + p_stab_ltd + w_stab_ltd)
             x, w = pendulums[j], flywheels[j]
-            x.advance(pendulum, dt)
-            w.advance(flywheel, dt)
-            try:
-                _guard(x.current, config.max_pendulum, t_next, stage, f"{PLANES[j]} pendulum displacement",
-                       "m", "max_pendulum")
-                _guard(w.current, config.max_flywheel, t_next, stage, f"{PLANES[j]} flywheel inclination",
-                       "rad", "max_flywheel")
-            except DivergenceError as error:
-                error.partial = LoopResult(out_pendulum[: k + 1], out_flywheel[: k + 1], out_moment[: k + 1],
-                                           out_force[: k + 1])
-                raise
+            x.advance(pendulum_acceleration(x.current, -error[k][j] + p_stab_ltd, model.m_p, model.h, g), dt)
+            w.advance(w_stab_ltd / model.I, dt)
+        out_moment.append(moments)
+        out_force.append(f_ltd)
+        for j, (max_pendulum, max_flywheel) in enumerate(bounds):
+            if not (abs(pendulums[j].current) <= max_pendulum and abs(flywheels[j].current) <= max_flywheel):
+                partial = LoopResult(*(np.array(a, dtype=float).reshape(-1, 2) for a in
+                                       (out_pendulum, out_flywheel, out_moment, out_force)))
+                _diverged(pendulums[j].current, flywheels[j].current, config, times[min(k + 1, n - 1)], stage,
+                          PLANES[j], partial)
 
-    return LoopResult(out_pendulum, out_flywheel, out_moment, out_force)
+    return LoopResult(*(np.array(a, dtype=float).reshape(n, 2) for a in
+                        (out_pendulum, out_flywheel, out_moment, out_force)))
+
+
+class _Polygon:
+    """A support polygon (M, 2) prepared for the per-sample limiter: vertices as Python floats, coordinate ranges."""
+
+    __slots__ = ("vertices", "low", "high")
+
+    def __init__(self, polygon: np.ndarray):
+        self.vertices = polygon.tolist()
+        self.low, self.high = polygon.min(axis=0).tolist(), polygon.max(axis=0).tolist()
+
+    def clamp(self, axis: int, value: float) -> float:
+        """:func:`~gaitfix.compensation.limits.clamp_into` of ``value`` for coordinate ``axis``."""
+        return min(max(value, self.low[axis]), self.high[axis])
 
 
 def _limit_both(f_unltd, m_unltd, half, planes, fz, zmp, polygon, supported):
@@ -172,24 +182,30 @@ def _limit_both(f_unltd, m_unltd, half, planes, fz, zmp, polygon, supported):
     if not supported:
         return [0.0, 0.0], [0.0, 0.0]
     # Sagittal: chord along heading x through the lateral coordinate asked for.
-    asked_lateral = clamp_into(polygon, 1, zmp[1] - m_unltd[1] / fz)
-    span = chord(polygon, 0, asked_lateral) or (zmp[0], zmp[0])
+    asked_lateral = polygon.clamp(1, zmp[1] - m_unltd[1] / fz)
+    span = chord(polygon.vertices, 0, asked_lateral) or (zmp[0], zmp[0])
     m_lo, m_hi = _moment_interval(fz, zmp[0], span)
     f_s, m_s = limit_force_moment(f_unltd[0], m_unltd[0], planes[0].h, -half[0], half[0], m_lo, m_hi)
     # Lateral: chord along heading y through the sagittal coordinate just chosen.
-    sagittal = clamp_into(polygon, 0, zmp[0] - m_s / fz)
-    span = chord(polygon, 1, sagittal) or (zmp[1], zmp[1])
+    sagittal = polygon.clamp(0, zmp[0] - m_s / fz)
+    span = chord(polygon.vertices, 1, sagittal) or (zmp[1], zmp[1])
     m_lo, m_hi = _moment_interval(fz, zmp[1], span)
     f_l, m_l = limit_force_moment(f_unltd[1], m_unltd[1], planes[1].h, -half[1], half[1], m_lo, m_hi)
     return [f_s, f_l], [m_s, m_l]
 
 
-def _guard(value: float, bound: float, t: float, stage: str, quantity: str, unit: str, key: str) -> None:
-    if not math.isfinite(value) or abs(value) > bound:
-        raise DivergenceError(
-            f"{value:.4g} {unit} is beyond the bound {bound:g} {unit} ([compensation] {key}); the compensation "
-            "models ran away (the limits may be impossible to keep: more friction or support needed)",
-            t,
-            stage,
-            quantity,
-        )
+def _diverged(pendulum: float, flywheel: float, config, t: float, stage: str, plane: str, partial: LoopResult):
+    """Raise the DivergenceError for the state beyond its bound (the pendulum's first), with ``partial`` attached."""
+    pendulum_out = not (abs(pendulum) <= config.max_pendulum)
+    value, bound = (pendulum, config.max_pendulum) if pendulum_out else (flywheel, config.max_flywheel)
+    quantity, unit, key = ((f"{plane} pendulum displacement", "m", "max_pendulum") if pendulum_out
+                           else (f"{plane} flywheel inclination", "rad", "max_flywheel"))
+    error = DivergenceError(
+        f"{value:.4g} {unit} is beyond the bound {bound:g} {unit} ([compensation] {key}); the compensation "
+        "models ran away (the limits may be impossible to keep: more friction or support needed)",
+        t,
+        stage,
+        quantity,
+    )
+    error.partial = partial
+    raise error
