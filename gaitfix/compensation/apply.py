@@ -70,13 +70,14 @@ def declared_zmp(pattern: GaitPattern, fz: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float = 1e-9,
-                    iterations: int = 8) -> tuple[GaitPattern, np.ndarray]:
+                    iterations: int = 8, guess: np.ndarray | None = None) -> tuple[GaitPattern, np.ndarray]:
     """``pattern`` with ``body_z`` moved so that the detailed model's CoM height is ``target`` (N,) [m].
 
     The pendulum and flywheel are horizontal models: shifting and inclining the body with the
     feet fixed also moves the CoM a little vertically, which would add a vertical force (in a
     flight phase, one that must be zero). Per sample a secant iteration on the body height,
-    legs by IK, to ``tolerance`` [m]. Returns the pattern and its joint trajectory (N, nq).
+    legs by IK (started from ``guess`` (N, nq) if given), to ``tolerance`` [m]. Returns the pattern
+    and its joint trajectory (N, nq).
     """
     from gaitfix.robot.trajectory import joint_trajectory
 
@@ -85,7 +86,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
         return center_of_mass(robot, q)[:, 2], q
 
     z = pattern.columns["body_z"].copy()
-    height, q = com_height(pattern)
+    height, q = com_height(pattern, guess)
     slope = np.ones(len(z))
     for _ in range(iterations):
         error = height - target
@@ -101,7 +102,8 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
 
 
 def apply_modification(robot, pattern: GaitPattern, modification: Modification, models,
-                       com_height: np.ndarray | None = None) -> tuple[GaitPattern, Dynamics]:
+                       com_height: np.ndarray | None = None, guess: np.ndarray | None = None
+                       ) -> tuple[GaitPattern, Dynamics]:
     """The modified pattern and its detailed-model dynamics (about its own, modified, desired ZMP).
 
     Args:
@@ -110,12 +112,13 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         modification: Total compensation motion and declared moment and force.
         models: The compensation models (for C).
         com_height: Detailed-model CoM height to keep [m] (N,), e.g. the input's; None: body_z unchanged.
+        guess: Configurations (N, nq) to start the legs' IK from (e.g. those of ``pattern``).
     """
     yaw = pattern.body_rpy[:, 2]
     body = pattern.with_columns(**modified_body(pattern, modification, models))
     q = None
     if com_height is not None:
-        body, q = hold_com_height(robot, body, com_height)
+        body, q = hold_com_height(robot, body, com_height, guess=guess)
     dynamics = evaluate(robot, body, q)
     moment = planes_to_moments(modification.moment, yaw)
     force = heading_to_world(modification.force, yaw)

@@ -26,7 +26,7 @@ how much.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -65,13 +65,20 @@ class Stage:
 
     Attributes:
         pattern: The modified pattern after this stage.
-        report: Its report (``gaitfix report`` of ``pattern``).
+        dynamics: Its detailed-model dynamics (about its desired ZMP).
         modification: The total compensation motion up to this stage.
+        robot: The robot.
     """
 
     pattern: GaitPattern
-    report: Report
+    dynamics: Dynamics = field(repr=False)
     modification: Modification = field(repr=False)
+    robot: object = field(repr=False)
+
+    @cached_property
+    def report(self) -> Report:
+        """Its report (``gaitfix report`` of ``pattern``), computed when first asked for."""
+        return report(self.pattern, self.robot, dynamics=self.dynamics)
 
     def excursion(self) -> tuple[float, float]:
         """Largest |pendulum| [m] and |flywheel| [rad] over both planes."""
@@ -234,11 +241,11 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
         head = stage.pattern.head(count)
         motion = Modification(*(a[:count] for a in (stage.modification.pendulum, stage.modification.flywheel,
                                                     stage.modification.moment, stage.modification.force)))
-        dynamics = evaluate(robot, head)
+        dynamics = evaluate(robot, head, stage.dynamics.q[:count])  # the IK is per sample: the same rows
         if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
             head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
             dynamics = dynamics.about(head.zmp)
-        out[name] = Stage(head, report(head, robot, dynamics=dynamics), motion)
+        out[name] = Stage(head, dynamics, motion, robot)
     return out
 
 
@@ -267,13 +274,13 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
     with section("stage.input"):
         polygons = _heading_polygons(robot, pattern, config.margin)
         dynamics = evaluate(robot, pattern)
-        stages = {"input": Stage(pattern, report(pattern, robot, dynamics=dynamics), total)}
+        stages = {"input": Stage(pattern, dynamics, total, robot)}
     if knee:  # FF and FB then work on the knee-compensated pattern
         with section("stage.knee"):
             with section("knee"):
                 pattern = compensate_knee(robot, pattern).pattern
             dynamics = evaluate(robot, pattern)
-            stages["knee"] = Stage(pattern, report(pattern, robot, dynamics=dynamics), total)
+            stages["knee"] = Stage(pattern, dynamics, total, robot)
     about_input, base_height = dynamics, dynamics.com[:, 2]
     passes = [("ff", ff)] if ff != "off" else []
     if fb:
@@ -291,8 +298,9 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
                 error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,
                                                                         "quantity": error.quantity, "message": str(error)}}
                 raise
-            modified, modified_dynamics = apply_modification(robot, pattern, candidate, models, base_height)
-            stage = Stage(modified, report(modified, robot, dynamics=modified_dynamics), candidate)
+            modified, modified_dynamics = apply_modification(robot, pattern, candidate, models, base_height,
+                                                             guess=about_input.q)
+            stage = Stage(modified, modified_dynamics, candidate, robot)
             if name == "refine":
                 if refined and stage.report.max_error_mm >= refined[-1].report.max_error_mm:
                     break
@@ -322,7 +330,7 @@ def _diverged(robot, pattern, models, stages: dict, error: DivergenceError) -> "
         motion = Modification(before.pendulum[:k] + partial.pendulum, before.flywheel[:k] + partial.flywheel,
                               partial.moment, partial.force)
         modified, dynamics = apply_modification(robot, head, motion, models)
-        stages[error.stage] = Stage(modified, report(modified, robot, dynamics=dynamics), motion)
+        stages[error.stage] = Stage(modified, dynamics, motion, robot)
     return Compensation(stages, 0.0, {"diverged": True})
 
 
