@@ -28,9 +28,11 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python tests/bench/bench.py $(BENCH_ARGS)
 
-# Regenerate the shipped sample patterns (deterministic).
+# Regenerate the shipped sample patterns (deterministic). The 4 km/h walk takes 0.34 s steps, the longest
+# biped130's legs reach at that speed: the cadence rule's 0.30 s swings the foot at up to 9 g and needs
+# friction 0.72 > mu 0.7, which no replay of it survives, compensated or not (README, replay).
 samples: $(STAMP)
-	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 4 --steps 12 -o samples/patterns/biped130_walk_4kmh.csv
+	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 4 --steps 12 --step-time 0.34 -o samples/patterns/biped130_walk_4kmh.csv
 	$(BIN)/gaitfix convert samples/patterns/biped130_walk_4kmh.csv samples/patterns/biped130_walk_4kmh.mcap
 	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 2 --steps 10 -o samples/patterns/biped130_walk_2kmh.csv
 	$(BIN)/gaitfix generate run --robot samples/robots/biped130/biped130.toml --speed 6 --steps 10 -o samples/patterns/biped130_run_6kmh.csv

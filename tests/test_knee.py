@@ -94,7 +94,7 @@ def test_corrections_rotate_with_the_walk(biped130, walk_pattern, knee_walk):
 
 
 def test_knee_compensation_reduces_the_zmp_error(biped130, walk_pattern, knee_walk):
-    """Takenaka 2009, Sec. VI: 110 → 90 mm on their robot; biped130 at 4 km/h: 158.5 → 107.3 mm."""
+    """Takenaka 2009, Sec. VI: 110 → 90 mm on their robot; biped130 at 4 km/h: 145.1 → 107.8 mm."""
     from gaitfix.reporting import report
 
     before = report(walk_pattern, biped130).summary["zmp_error"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -239,6 +240,60 @@ def test_a_commanded_body_pitch_is_no_fall(biped130):
     pattern = base.with_columns(body_pitch=0.6 * smootherstep(base.t / 1.5))
     result = replay(pattern, biped130)
     assert not result.summary["fell"] and result.summary["body"]["max_tilt_rad"] < 0.05
+
+
+# -- what it must show: the 4 km/h walk, raw and compensated -------------------------
+WALK_4KMH = Path(BIPED130).parents[2] / "patterns" / "biped130_walk_4kmh.csv"
+COMPENSATED_4KMH = Path(__file__).parent / "golden" / "biped130_walk_4kmh_default" / "expected.csv"
+"""The default compensation (knee + FF-3 + FB) of the sample walk: the golden file is that output."""
+
+
+@pytest.fixture(scope="module")
+def walk_replays(biped130):
+    """Per name, ``(pattern, replay result)`` in the default (open-loop) setup."""
+    from gaitfix.io import read_pattern
+
+    patterns = {"raw": read_pattern(WALK_4KMH), "compensated": read_pattern(COMPENSATED_4KMH)}
+    return {name: (pattern, replay(pattern, biped130)) for name, pattern in patterns.items()}
+
+
+def test_compensated_walk_is_replayed_to_its_end_and_the_raw_one_falls(walk_replays):
+    raw, compensated = (walk_replays[name][1].summary for name in ("raw", "compensated"))
+    print(f"raw: fell at {raw['t_fall_s']} s; compensated: fell {compensated['fell']}, "
+          f"slip max {compensated['slip']['max_mm']:.2f} mm, ZMP median {compensated['zmp_tracking']['median_mm']:.1f}"
+          f" RMS {compensated['zmp_tracking']['rms_mm']:.1f} mm, {compensated['realtime_factor']:.1f}x real time")
+    assert raw["fell"]
+    assert not compensated["fell"]
+    assert compensated["slip"]["max_mm"] < 5.0  # per contact phase (the real-time factor is printed, not asserted)
+
+
+def test_compensated_walk_tracks_the_desired_zmp_better(walk_replays):
+    """Measured CoP vs each pattern's desired ZMP, over the samples both replays measured (raw: until it fell)."""
+    errors = {name: np.linalg.norm(result.replay.zmp - pattern.zmp[:, :2], axis=1)
+              for name, (pattern, result) in walk_replays.items()}
+    n = min(len(e) for e in errors.values())  # the compensated pattern is the raw one plus rest padding
+    both = np.isfinite(errors["raw"][:n]) & np.isfinite(errors["compensated"][:n])
+    raw, compensated = errors["raw"][:n][both], errors["compensated"][:n][both]
+    assert both.sum() > 300
+    assert np.median(compensated) < 0.5 * np.median(raw)
+    assert np.sqrt(np.mean(compensated**2)) < 0.5 * np.sqrt(np.mean(raw**2))
+
+
+def test_force_difference_control_moves_the_load_between_the_feet(biped130):
+    """Stabilizer on, double support: each foot's measured share of F_z follows the desired split."""
+    from dataclasses import replace
+
+    from gaitfix.io import read_pattern
+    from gaitfix.replay.stabilizer import desired_split
+
+    pattern = read_pattern(COMPENSATED_4KMH)
+    result = replay(pattern, biped130, replace(replay_settings(biped130), stabilizer=True))
+    _, shares = desired_split(pattern)
+    left, right = (result.replay.foot_force[side] for side in ("left", "right"))
+    double = pattern.foot("left").contact & pattern.foot("right").contact & (pattern.t > 1.5) & (pattern.t < 3.0)
+    measured = left[double] / (left[double] + right[double])
+    assert double.sum() > 30
+    assert np.median(np.abs(measured - shares[double, 0])) < 0.05
 
 
 # -- summary, checks, CLI -----------------------------------------------------------

@@ -213,13 +213,14 @@ TURN_SPEED, TURN_STEPS = 2.0, 10  # [km/h], swings
 
 
 def test_straight_walk_is_the_shipped_sample_bit_for_bit(biped130):
-    """turn = 0 (the default) is the straight generator of before: the shipped 4 km/h sample."""
+    """turn = 0 (the default) is the straight generator of before: the shipped 4 km/h sample (0.34 s steps, Makefile)."""
     from robots import WALK_4KMH
 
     from gaitfix.io import read_pattern
 
     shipped = read_pattern(WALK_4KMH)
-    for pattern in (generate_walk(biped130, 4.0, 12), generate_walk(biped130, 4.0, 12, turn=0.0)):
+    for pattern in (generate_walk(biped130, 4.0, 12, step_time=0.34),
+                    generate_walk(biped130, 4.0, 12, step_time=0.34, turn=0.0)):
         assert list(pattern.columns) == list(shipped.columns)
         for name in shipped.columns:
             assert pattern.columns[name].tobytes() == shipped.columns[name].tobytes(), name
@@ -364,3 +365,29 @@ def test_turning_arguments_and_cli(biped130, tmp_path):
     for name in expected.columns:
         assert np.array_equal(written.columns[name], expected.columns[name]), name
     assert written.foot("left").rpy[-1, 2] == pytest.approx(np.radians(-5.0) * 4)
+
+
+def test_cli_step_time_gives_the_steps_and_is_recorded(biped130, tmp_path):
+    from click.testing import CliRunner
+    from robots import BIPED130
+
+    from gaitfix.cli import cli
+    from gaitfix.io import read_pattern
+    import json
+
+    from gaitfix.io.mcapfile import read_metadata
+
+    out = tmp_path / "walk.mcap"
+    args = ["generate", "walk", "--robot", str(BIPED130), "--speed", "2", "--steps", "3", "--step-time", "0.5"]
+    result = CliRunner().invoke(cli, args + ["-o", str(out)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    expected = generate_walk(biped130, 2.0, 3, step_time=0.5)
+    written = read_pattern(out)
+    for name in expected.columns:
+        assert np.array_equal(written.columns[name], expected.columns[name]), name
+    lift_offs = np.flatnonzero(np.diff(written.foot("right").contact.astype(int)) < 0)
+    touchdowns = np.flatnonzero(np.diff(written.foot("right").contact.astype(int)) > 0)
+    assert (touchdowns[0] - lift_offs[0]) * written.dt == pytest.approx(0.5 * 0.8, abs=0.006)  # single support
+    assert json.loads(read_metadata(out)["options"])["step_time"] == 0.5
+    stretched = CliRunner().invoke(cli, args[:-1] + ["5", "-o", str(tmp_path / "far.csv")])
+    assert stretched.exit_code == 2 and "stretches" in stretched.output

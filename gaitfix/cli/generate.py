@@ -17,10 +17,12 @@ def generate():
 @click.option("--speed", type=float, required=True, metavar="KMH", help="Walking speed [km/h].")
 @click.option("--steps", type=int, required=True, metavar="N", help="Number of steps.")
 @click.option("--dt", type=float, default=0.005, show_default=True, help="Sample period [s].")
+@click.option("--step-time", type=float, metavar="S",
+              help="Step time [s]; default: the cadence rule, shortened to the legs' reach.")
 @click.option("--turn", type=float, default=0.0, show_default=True, metavar="DEG",
               help="Heading change per step [deg], positive to the left (none on the first and last steps).")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
-def walk(robot_path, speed, steps, dt, turn, output):
+def walk(robot_path, speed, steps, dt, step_time, turn, output):
     """A walk, straight or turning, from the cart-table model with Kajita's preview control.
 
     Starts and ends standing in double support at the robot's standard
@@ -33,8 +35,10 @@ def walk(robot_path, speed, steps, dt, turn, output):
     from gaitfix.robot import load_robot
 
     robot = load_robot(robot_path)
-    pattern = generate_walk(robot, speed_kmh=speed, steps=steps, dt=dt, turn=math.radians(turn))
+    pattern = generate_walk(robot, speed_kmh=speed, steps=steps, dt=dt, step_time=step_time, turn=math.radians(turn))
     options = {"generator": "walk", "speed_kmh": speed, "steps": steps, "dt": dt}
+    if step_time is not None:
+        options["step_time"] = step_time  # only when given: default walks' metadata as before
     if turn:
         options["turn_deg"] = turn  # only when turning: straight walks' metadata as before
     write_pattern(pattern, output, metadata={"robot": robot.name, "options": options})

@@ -19,8 +19,8 @@ from gaitfix.errors import CheckFailed
                    "default 5), zmp:MM (RMS of measured CoP vs desired ZMP above MM mm). Repeat or comma-separate.")
 @click.option("--stabilizer", is_flag=True,
               help="Close the loop: foot damping control on the ankles (default: open loop).")
-@click.option("--torque-feedforward", is_flag=True,
-              help="Add the detailed model's joint torques to the position servos.")
+@click.option("--torque-feedforward/--no-torque-feedforward", default=True, show_default=True,
+              help="Add the detailed model's joint torques to the position servos (open loop either way).")
 def replay(pattern_path, robot_path, json_path, plots_dir, fail_on, stabilizer, torque_feedforward):
     """Replay PATTERN in MuJoCo (open loop unless --stabilizer) and measure what the robot does.
 

@@ -19,8 +19,16 @@ of the commanded motion, 2 km/h sample walk:
   plain mass matrix and integrates kv implicitly afterwards, which chatters
   when kv·timestep is large against a light link's inertia (head, forearm,
   foot); see :data:`ARMATURE`.
-- Open loop, no torque feedforward: the servos see only the joint
-  trajectory. ``torque_feedforward`` and ``stabilizer`` are the options.
+- Contacts with a 0.001 s time constant at a 0.5 ms step, and the detailed
+  model's joint torques fed forward: still open loop (nothing is measured),
+  but the servos no longer need tracking errors to accelerate the robot. On
+  the 4 km/h walk's weight transfers (the desired ZMP crosses 160 mm in
+  60 ms) the measured CoP lagged the detailed-model ZMP by 13 ms with
+  0.005 s contacts and no feedforward (RMS 13.6 mm), by 1 ms with 0.002 s
+  and feedforward (RMS 1.6 mm); with 0.001 s the compensated walk is replayed
+  to its end (see the README's replay section for the numbers).
+- ``stabilizer`` is the option that closes a loop (foot damping and foot
+  force difference control, :mod:`gaitfix.replay.stabilizer`).
 
 Calibration (tests/test_replay.py): standing 5 s, CoP within 0.13 mm of the
 CoM projection and the contact forces within 0.001 % of m g; a ±2 cm, 0.3 Hz
@@ -41,10 +49,13 @@ chatter against the stiff servos and contacts at 1 kHz: biped130 standing with k
 within 0.6 s, with kp = 2.5e4 its vertical force swings ±47 % of m g (±0.001 % with 0.01 kg·m²). MuJoCo adds it in
 joint space only, so it changes how the servos track, not the ground reaction of a given motion.
 Keep kv·timestep / armature below ~10."""
-TIMESTEP = 0.001
-"""[s] Physics step (1 kHz)."""
-CONTACT_TIMECONST = 0.005
-"""[s] Contact solref time constant (replay-notes: 0.005 s, MuJoCo's default 0.02 s is too soft)."""
+TIMESTEP = 0.0005
+"""[s] Physics step (2 kHz: the contact time constant below needs at least two steps)."""
+CONTACT_TIMECONST = 0.001
+"""[s] Contact solref time constant. Replay-notes found MuJoCo's default 0.02 s too soft and 0.005 s better;
+on biped130's 4 km/h walk 0.005 s still delayed the measured CoP behind the detailed-model ZMP by 13 ms during
+the 60 ms weight transfers (the soles sink and rise under the moving load), 0.002 s by 6 ms, 0.002 s with
+torque feedforward by 1 ms; with 0.001 s the compensated walk is replayed to its end."""
 CONTACT_DAMPRATIO = 1.0
 """Contact solref damping ratio (critically damped)."""
 CONTACT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
@@ -61,12 +72,16 @@ MIN_FORCE_FRACTION = 0.1
 """ZMP tracking covers samples whose measured vertical force exceeds this fraction of m g."""
 TOUCHDOWN_WINDOW_S = 0.03
 """[s] Samples this long after a touchdown (a contact flag going 0 → 1) are reported apart."""
-TORQUE_FEEDFORWARD = False
-"""Add the detailed model's joint torques (:mod:`gaitfix.replay.feedforward`) to the servos."""
+TORQUE_FEEDFORWARD = True
+"""Add the detailed model's joint torques (:mod:`gaitfix.replay.feedforward`) to the servos. Still open loop
+(computed from the pattern alone); without it the servos produce the pattern's accelerations only through
+tracking errors, which lag them (measured: 13 → 6 ms of CoP lag at 0.002 s contacts, 6 → 1 ms)."""
 STABILIZER_DAMPING = 300.0
 """[N·m·s/rad] Foot damping control's D (:mod:`gaitfix.replay.stabilizer`), when the stabilizer is on."""
 STABILIZER_RETURN_S = 0.2
 """[s] Foot damping control's return time constant T."""
+FORCE_DIFFERENCE_DAMPING = 3.0e4
+"""[N·s/m] Foot force difference control's D_z (double support; :mod:`gaitfix.replay.stabilizer`)."""
 RESPECT_EFFORT_LIMITS = False
 """Clip servo torques at the URDF ``effort`` limits (off: ideal servos; peaks are reported instead)."""
 
@@ -95,6 +110,7 @@ class ReplaySettings:
         stabilizer: Close the loop with :mod:`gaitfix.replay.stabilizer` (foot damping); open loop when False.
         stabilizer_damping: Its D [N·m·s/rad].
         stabilizer_return_s: Its return time constant T [s].
+        force_difference_damping: Its foot force difference control's D_z [N·s/m].
     """
 
     kp: float
@@ -116,6 +132,7 @@ class ReplaySettings:
     stabilizer: bool = False
     stabilizer_damping: float = STABILIZER_DAMPING
     stabilizer_return_s: float = STABILIZER_RETURN_S
+    force_difference_damping: float = FORCE_DIFFERENCE_DAMPING
 
     def as_dict(self) -> dict:
         """The settings as a JSON-ready dict (reported with the results)."""

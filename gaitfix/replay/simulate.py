@@ -203,7 +203,8 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     if settings.stabilizer:
         from gaitfix.replay.stabilizer import FootDamping
 
-        stabilizer = FootDamping(robot, pattern, scene, h, settings.stabilizer_damping, settings.stabilizer_return_s)
+        stabilizer = FootDamping(robot, pattern, scene, h, settings.stabilizer_damping, settings.stabilizer_return_s,
+                                 q, settings.force_difference_damping)
         offsets = np.zeros((steps, len(SIDES), 2))
     started = time.perf_counter()
     data.ctrl[:] = hold

@@ -17,45 +17,102 @@ and ``Δθ_j`` is added to their servo targets. Yielding to the moment error
 accelerates the leg so that the centre of pressure moves back toward the
 desired one (ZMP = CoM − (z/g)·c̈); ``T`` returns the ankles to the pattern.
 Feet not in contact only return. Measured and applied every physics step.
+
+Foot force difference control (Kajita 2010, Sec. IV-C), in double support:
+with position servos both feet are pressed onto the ground and how the
+vertical force is shared between them is statically indeterminate — it is
+decided by hundredths of a millimetre of leg deflection, not by the desired
+ZMP, so the load does not move to the next foot when the pattern says
+(measured: a 4 km/h step's 60 ms weight transfer lagged by ~20 ms and tipped
+the robot). The desired split ``f_k^d = φ_k F_z`` (``φ_k`` the vertical share
+of the same least-norm split) is enforced by lengthening one leg and
+shortening the other:
+
+    Δż = ((f_L^d − f_R^d) − (f_L − f_R)) / D_z − Δz / T_z      [m/s]
+
+the left sole target moving down by ``Δz/2`` and the right one up by ``Δz/2``
+along the leg's joint-space direction ``J_leg⁻¹ e_z`` at the pattern's
+configuration (base fixed). Outside double support ``Δz`` only returns.
 """
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from gaitfix.replay.feedforward import split_wrench
 from gaitfix.robot.config import SIDES
 
 MIN_FOOT_FORCE = 20.0
 """[N] A foot takes part when its measured vertical force exceeds this."""
+FORCE_DIFFERENCE_RETURN_S = 0.1
+"""[s] T_z: its return time constant."""
 
 
-def desired_moments(pattern) -> np.ndarray:
-    """Per sample and side, desired moment about the pattern's sole frame per newton of F_z [m], shape (N, 2, 2)."""
+def desired_split(pattern) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample and side, the share of a unit vertical force through the desired ZMP.
+
+    Returns:
+        ``(moments, shares)``: the moment about the pattern's sole frame per newton of F_z [m],
+        shape (N, 2, 2), and the vertical force share φ, shape (N, 2) (0 for feet not in contact).
+    """
     contact = np.stack([pattern.foot(side).contact for side in SIDES], axis=1)
     soles = np.stack([pattern.foot(side).position for side in SIDES], axis=1)
     unit = np.array([0.0, 0.0, 1.0])
-    out = np.zeros((len(pattern), len(SIDES), 2))
+    moments, shares = np.zeros((len(pattern), len(SIDES), 2)), np.zeros((len(pattern), len(SIDES)))
     for k in range(len(pattern)):
         feet = np.flatnonzero(contact[k])
         if len(feet):
             parts = split_wrench(unit, np.cross(pattern.zmp[k], unit), [soles[k, j] for j in feet])
             for j, part in zip(feet, parts):
-                out[k, j] = part[3:5]
+                moments[k, j], shares[k, j] = part[3:5], part[2]
+    return moments, shares
+
+
+def leg_extension_directions(robot, q: np.ndarray) -> np.ndarray:
+    """Per sample and side, the leg joint rates moving the sole up at 1 m/s, body fixed: ``J_leg⁻¹ e_z``.
+
+    Args:
+        q: The pattern's configurations (N, nq).
+
+    Returns:
+        Joint-space directions [rad/m], shape (N, 2, 6), in each leg's joint order.
+    """
+    model = robot.model
+    data = model.createData()
+    out = np.zeros((len(q), len(SIDES), 6))
+    unit = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    for k, qk in enumerate(q):
+        pin.computeJointJacobians(model, data, qk)
+        pin.updateFramePlacements(model, data)
+        for j, side in enumerate(SIDES):
+            leg = robot.legs[side]
+            jacobian = pin.getFrameJacobian(model, data, leg.sole_frame, pin.LOCAL_WORLD_ALIGNED)
+            out[k, j] = np.linalg.solve(jacobian[:, leg.idx_v], unit)
     return out
 
 
 class FootDamping:
     """Foot damping control for one replay (see the module docstring)."""
 
-    def __init__(self, robot, pattern, scene, timestep: float, damping: float, return_time: float):
-        """Args: damping D [N·m·s/rad], return_time T [s] (``ReplaySettings.stabilizer_*``)."""
+    def __init__(self, robot, pattern, scene, timestep: float, damping: float, return_time: float,
+                 q: np.ndarray, force_damping: float = 3.0e4,
+                 force_return_time: float = FORCE_DIFFERENCE_RETURN_S):
+        """Args: damping D [N·m·s/rad], return_time T [s] (``ReplaySettings.stabilizer_*``), the pattern's
+        configurations ``q`` (N, nq), the force difference control's D_z [N·s/m] and T_z [s]."""
         model = scene.model
         self.h, self.damping, self.return_time = timestep, damping, return_time
+        self.force_damping, self.force_return_time = force_damping, force_return_time
         self.contact = np.stack([pattern.foot(side).contact for side in SIDES], axis=1)  # (N, 2)
         self.soles = np.stack([pattern.foot(side).position[:, :2] for side in SIDES], axis=1)  # (N, 2, 2)
-        self.desired = desired_moments(pattern)  # (N, 2, 2) per newton
+        self.desired, self.shares = desired_split(pattern)  # (N, 2, 2) per newton, (N, 2)
+        self.directions = leg_extension_directions(robot, q)  # (N, 2, 6)
+        self.leg_actuators = [
+            np.array([int(np.flatnonzero(model.actuator_trnid[:, 0] == mujoco.mj_name2id(
+                model, mujoco.mjtObj.mjOBJ_JOINT, name))[0]) for name in robot.legs[side].joint_names])
+            for side in SIDES]
+        self.extension = 0.0  # Δz [m]: left sole target down by Δz/2, right one up by Δz/2
         self.foot_of_geom = np.zeros(model.ngeom, dtype=int)
         for j, side in enumerate(SIDES):
             self.foot_of_geom[scene.sole_geoms[side]] = j
@@ -102,3 +159,11 @@ class FootDamping:
             offset[j][1] += rate[1]
         self.offset[:] = offset
         ctrl[self.actuators] += self.offset.ravel()
+        rate = -self.extension / self.force_return_time
+        if flags[0] and flags[1] and sums[0][0] > MIN_FOOT_FORCE and sums[1][0] > MIN_FOOT_FORCE:
+            shares = self.shares[k]
+            error = (shares[0] - shares[1]) * total - (sums[0][0] - sums[1][0])
+            rate += error / self.force_damping
+        self.extension += rate * self.h
+        for j, sign in ((0, 0.5), (1, -0.5)):  # the sole moves up by −Δz/2 (left), +Δz/2 (right)
+            ctrl[self.leg_actuators[j]] -= sign * self.extension * self.directions[k, j]
