@@ -17,10 +17,10 @@ the effect of the FB's own motion is predicted by the pendulum and flywheel
 models, integrated on the same central-difference grid. ``refine`` repeats
 the FB pass on the new residual.
 
-The output starts and ends at rest: when a model state or rate is not back
-near zero at the last sample, the input is padded with rest (copies of its
-last sample) and the pipeline runs again; :attr:`Compensation.padded_s` says
-how much.
+The output starts and ends at rest: the pipeline runs once on the input
+followed by 6 s of rest (copies of its last sample), and the output keeps the
+rest after which every model state and rate is back near zero (none if they
+already are at the input's end); :attr:`Compensation.padded_s` says how much.
 """
 
 from __future__ import annotations
@@ -205,15 +205,23 @@ def compensate(
         models = models or identify(robot)
     options = {"knee": knee, "ff": ff, "fb": fb, "refine": refine}
     steps = (ff, fb, refine, knee)
-    result, padded = _run(robot, pattern, models, *steps), 0.0
-    if result is None:  # not at rest at the end: run on a long rest, then keep only the rest needed
-        long = pattern.padded(MAX_PAD)
+    # Run once on the input followed by a long rest, then keep only the rest needed (none if the
+    # models are at rest at the input's end). The stages are causal, so the samples kept are those
+    # of a run on the shorter pattern, up to the last one, whose derivatives see the rest's.
+    long = pattern.padded(MAX_PAD)
+    try:
         result = _run(robot, long, models, *steps, require_rest=False)
-        needed = _rest_needed(list(result.values())[-1].modification, long.dt, len(pattern))
-        padded = MAX_PAD if needed is None else needed
-        if padded < MAX_PAD:
-            with section("stage.trim"):
-                result = _trimmed(robot, result, len(pattern) + int(round(padded / long.dt)))
+    except DivergenceError:
+        # report the divergence on the input as given (its reports then cover the input, not the rest)
+        short = _run(robot, pattern, models, *steps)
+        if short is not None:
+            return Compensation(short, 0.0, options)
+        raise
+    needed = _rest_needed(list(result.values())[-1].modification, long.dt, len(pattern))
+    padded = MAX_PAD if needed is None else needed
+    if padded < MAX_PAD:
+        with section("stage.trim"):
+            result = _trimmed(robot, result, len(pattern) + int(round(padded / long.dt)))
     return Compensation(result, padded, options)
 
 
