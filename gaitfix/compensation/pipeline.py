@@ -42,7 +42,7 @@ from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report, report
 from gaitfix.robot.dynamics import Dynamics, evaluate
 from gaitfix.robot.support import check_soles_on_ground, support_polygons
-from gaitfix.timing import section
+from gaitfix.timing import section, timed
 
 REST_DISPLACEMENT = 1e-4
 """[m, rad] Model states this close to 0 at the last sample count as at rest."""
@@ -169,6 +169,7 @@ def _at_rest(modification: Modification, dt: float) -> bool:
     return bool(np.all(np.abs(states[-1]) < REST_DISPLACEMENT) and np.all(np.abs(rates) < REST_RATE))
 
 
+@timed("pipeline")
 def compensate(
     pattern: GaitPattern,
     robot,

@@ -96,7 +96,7 @@ class BatchKinematics:
         self.parents = [int(model.parents[j]) for j in range(model.njoints)]
         self.rotation = [np.array(model.jointPlacements[j].rotation) for j in range(model.njoints)]
         self.translation = [np.array(model.jointPlacements[j].translation) for j in range(model.njoints)]
-        self.axis, self.revolute, self.sin_term, self.cos_term = {}, {}, {}, {}
+        self.axis, self.revolute, self.sin_term, self.cos_term, self.aligned = {}, {}, {}, {}, {}
         for j in range(2, model.njoints):
             if model.joints[j].nq != 1 or model.joints[j].nv != 1:
                 raise UnsupportedModel(f"joint {model.names[j]!r} ({model.joints[j].shortname()}) is not 1-DoF")
@@ -104,6 +104,10 @@ class BatchKinematics:
             k = skew(axis)
             self.axis[j], self.revolute[j] = axis, revolute
             self.sin_term[j], self.cos_term[j] = self.rotation[j] @ k, self.rotation[j] @ k @ k
+            along = np.flatnonzero(np.abs(axis) > 1e-15)
+            if revolute and len(along) == 1:  # about ±x, ±y or ±z: rotate two columns (the common case)
+                self.aligned[j] = (int(along[0]), float(np.sign(axis[along[0]])),
+                                   bool(np.array_equal(self.rotation[j], np.eye(3))))
         self.idx_q = [int(model.idx_qs[j]) for j in range(model.njoints)]
         self.idx_v = [int(model.idx_vs[j]) for j in range(model.njoints)]
         inertias = model.inertias
@@ -118,12 +122,26 @@ class BatchKinematics:
         if not self.revolute[j]:
             rotation = times(rotation, self.rotation[j])
             return rotation, origin + times(rotation, self.axis[j]) * angle[:, None]
+        if j in self.aligned:
+            return self._aligned_child(j, rotation, angle), origin
         s, c = np.sin(angle)[:, None, None], (1.0 - np.cos(angle))[:, None, None]
         flat = rotation.reshape(-1, 3)
         child = (flat @ self.rotation[j]).reshape(rotation.shape)
         child += s * (flat @ self.sin_term[j]).reshape(rotation.shape)
         child += c * (flat @ self.cos_term[j]).reshape(rotation.shape)
         return child, origin
+
+    def _aligned_child(self, j: int, rotation: np.ndarray, angle: np.ndarray) -> np.ndarray:
+        """``R X_j(θ)`` for a joint about a coordinate axis ``σ e_i``: columns i+1, i+2 turn by σθ."""
+        axis, sign, plain = self.aligned[j]
+        if not plain:
+            rotation = times(rotation, self.rotation[j])
+        s, c = (sign * np.sin(angle))[:, None], np.cos(angle)[:, None]
+        a, b = (axis + 1) % 3, (axis + 2) % 3
+        child = rotation.copy()
+        child[:, :, a] = c * rotation[:, :, a] + s * rotation[:, :, b]
+        child[:, :, b] = c * rotation[:, :, b] - s * rotation[:, :, a]
+        return child
 
     def placements(self, q: np.ndarray) -> tuple[list, list]:
         """World rotations (N, 3, 3) and origins (N, 3) of every joint (index 0: the universe) for q (N, nq)."""
@@ -235,16 +253,16 @@ class ChainKinematics:
         frame_rotation = times(rotation, self.frame_rotation)
         if not jacobian:
             return frame_rotation, frame_origin, None
-        world = np.empty((n, 6, len(self.joint_ids)))
+        m = len(self.joint_ids)
+        world = np.zeros((n, 3, 2 * m))  # columns: linear parts, then angular parts
         for i, j in enumerate(self.joint_ids):
             if batch.revolute[j]:
-                world[:, :3, i] = cross(axes[i], frame_origin - origins[i])
-                world[:, 3:, i] = axes[i]
+                world[:, :, i] = cross(axes[i], frame_origin - origins[i])
+                world[:, :, m + i] = axes[i]
             else:
-                world[:, :3, i], world[:, 3:, i] = axes[i], 0.0
-        transposed = np.swapaxes(frame_rotation, 1, 2)
-        local = np.concatenate([transposed @ world[:, :3], transposed @ world[:, 3:]], axis=1)
-        return frame_rotation, frame_origin, local
+                world[:, :, i] = axes[i]
+        local = np.einsum("nji,njk->nik", frame_rotation, world)
+        return frame_rotation, frame_origin, np.concatenate([local[:, :, :m], local[:, :, m:]], axis=1)
 
 
 @lru_cache(maxsize=16)

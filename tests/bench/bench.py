@@ -9,8 +9,10 @@ time of the command (robot loading, reading and writing the pattern included), i
 ``dynamics``, ``loop``, ``knee``, ``report``, ``other``; exclusive), and the process's peak
 resident memory. Per case the median and the spread (min, max) over the runs give
 
-- samples per second and the real-time factor, pattern duration / wall time of the command;
-- the linearity of the cost: ``(wall of the 10 x walk / wall of the walk) / (its length ratio)``;
+- samples per second and the real-time factor, pattern duration / wall time of the pipeline
+  (``gaitfix.compensate``: all stages, their reports included), and the same for the whole
+  command (imports of Pinocchio and SciPy, loading the robot, reading and writing files included);
+- the linearity of the cost: ``(pipeline time of the 10 x walk / of the walk) / (its length ratio)``;
 - peak memory; the one-hour pattern's is measured with ``--hour``, or else extrapolated
   linearly in the sample count from the walk and the 10 x walk (``results.json`` says which);
 - ``gaitfix --help``'s wall time.
@@ -61,10 +63,18 @@ def run_one(name: str, hour: bool) -> dict:
         "duration_s": pattern.duration,
         "wall_s": timer.total,
         "cpu_s": cpu,
+        "pipeline_s": timer.inclusive["pipeline"],
         "stages": {k.removeprefix("stage."): v for k, v in timer.inclusive.items() if k.startswith("stage.")},
-        "work": {k: v for k, v in timer.exclusive.items() if not k.startswith("stage.")},
+        "work": {k: v for k, v in _work(timer).items()},
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
+
+
+def _work(timer) -> dict:
+    """Exclusive time per kind of work; the pipeline's own code (in no work section) counts as other."""
+    work = {k: v for k, v in timer.exclusive.items() if not k.startswith("stage.") and k != "pipeline"}
+    work["other"] = work.get("other", 0.0) + timer.exclusive.get("pipeline", 0.0)
+    return work
 
 
 def spread(values: list[float]) -> dict:
@@ -84,17 +94,20 @@ def measure(name: str, runs: int, hour: bool) -> dict:
         results.append(json.loads(done.stdout.strip().splitlines()[-1]))
     first = results[0]
     wall = [r["wall_s"] for r in results]
-    median = statistics.median(wall)
+    pipeline = [r["pipeline_s"] for r in results]
+    median = statistics.median(pipeline)
     keys = sorted({k for r in results for k in r["work"]})
     stage_keys = list(dict.fromkeys(k for r in results for k in r["stages"]))
     return {
         "samples": first["samples"],
         "duration_s": round(first["duration_s"], 4),
         "runs": runs,
-        "wall_s": spread(wall),
-        "cpu_s": spread([r["cpu_s"] for r in results]),
+        "pipeline_s": spread(pipeline),
+        "command_s": spread(wall),
+        "command_cpu_s": spread([r["cpu_s"] for r in results]),
         "samples_per_s": round(first["samples"] / median, 1),
-        "realtime_factor": spread([first["duration_s"] / w for w in wall]),
+        "realtime_factor": spread([first["duration_s"] / w for w in pipeline]),
+        "command_realtime_factor": spread([first["duration_s"] / w for w in wall]),
         "peak_rss_mb": spread([r["peak_rss_mb"] for r in results]),
         "stages_s": {k: round(statistics.median(r["stages"].get(k, 0.0) for r in results), 4) for k in stage_keys},
         "work_s": {k: round(statistics.median(r["work"].get(k, 0.0) for r in results), 4) for k in keys},
@@ -129,7 +142,7 @@ def linearity(results: dict) -> dict:
     """Wall time per sample of the 10 x walk over that of the walk (1.0: linear)."""
     short, long = results["biped130_walk_4kmh"], results["biped130_walk_4kmh_x10"]
     length = long["samples"] / short["samples"]
-    time_ratio = long["wall_s"]["median"] / short["wall_s"]["median"]
+    time_ratio = long["pipeline_s"]["median"] / short["pipeline_s"]["median"]
     return {"length_ratio": round(length, 3), "time_ratio": round(time_ratio, 3),
             "per_sample_ratio": round(time_ratio / length, 3)}
 
@@ -147,12 +160,14 @@ def hour_memory(results: dict) -> dict:
 
 def table(results: dict) -> str:
     """The summary printed at the end."""
-    lines = [f"{'case':26} {'samples':>8} {'wall [s]':>16} {'x real time':>12} {'samples/s':>10} {'peak MB':>8}"]
+    lines = [f"{'case':24} {'samples':>7} {'pipeline [s]':>20} {'x real time':>11} {'samples/s':>9} "
+             f"{'command [s]':>11} {'x real time':>11} {'peak MB':>7}"]
     for name, r in results.items():
-        w = r["wall_s"]
-        lines.append(f"{name:26} {r['samples']:8d} {w['median']:7.3f} ({w['min']:.2f}-{w['max']:.2f}) "
-                     f"{r['realtime_factor']['median']:12.1f} {r['samples_per_s']:10.0f} "
-                     f"{r['peak_rss_mb']['median']:8.0f}")
+        w = r["pipeline_s"]
+        lines.append(f"{name:24} {r['samples']:7d} {w['median']:7.3f} ({w['min']:.3f}-{w['max']:.3f}) "
+                     f"{r['realtime_factor']['median']:11.1f} {r['samples_per_s']:9.0f} "
+                     f"{r['command_s']['median']:11.3f} {r['command_realtime_factor']['median']:11.1f} "
+                     f"{r['peak_rss_mb']['median']:7.0f}")
         lines.append("    stages: " + ", ".join(f"{k} {v:.3f}" for k, v in r["stages_s"].items()))
         lines.append("    work:   " + ", ".join(f"{k} {v:.3f}" for k, v in r["work_s"].items()))
     return "\n".join(lines)
