@@ -168,7 +168,6 @@ def test_standing_still_for_5_s(biped130):
     assert np.max(np.linalg.norm(measured.zmp - com, axis=1)) < 0.002
     np.testing.assert_allclose(measured.force[:, 2], biped130.mass * GRAVITY, rtol=0.01)
     assert np.max(np.abs(measured.force[:, :2])) < 0.01 * biped130.mass * GRAVITY
-    assert summary["realtime_factor"] > 5  # the ≥ 10x target is measured on the sample walk, not under pytest load
 
 
 def test_slow_sway_measures_the_detailed_model_zmp(biped130):

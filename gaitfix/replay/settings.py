@@ -30,9 +30,11 @@ of the commanded motion, 2 km/h sample walk:
 - ``stabilizer`` is the option that closes a loop (foot damping and foot
   force difference control, :mod:`gaitfix.replay.stabilizer`).
 
-Calibration (tests/test_replay.py): standing 5 s, CoP within 0.13 mm of the
-CoM projection and the contact forces within 0.001 % of m g; a ±2 cm, 0.3 Hz
-sideways sway, CoP within 1.3 mm (median 0.2 mm) of the detailed-model ZMP.
+Calibration (tests/test_replay.py), with these defaults: standing 5 s, CoP
+within 0.001 mm of the CoM projection and the contact forces within 1e-9 of
+m g; a ±2 cm, 0.3 Hz sideways sway, CoP within 0.25 mm (median 0.01 mm) of the
+detailed-model ZMP (before torque feedforward and the stiffer contacts: 0.13 mm
+and 1.3 mm).
 """
 
 from __future__ import annotations
@@ -76,8 +78,11 @@ TORQUE_FEEDFORWARD = True
 """Add the detailed model's joint torques (:mod:`gaitfix.replay.feedforward`) to the servos. Still open loop
 (computed from the pattern alone); without it the servos produce the pattern's accelerations only through
 tracking errors, which lag them (measured: 13 → 6 ms of CoP lag at 0.002 s contacts, 6 → 1 ms)."""
-STABILIZER_DAMPING = 300.0
-"""[N·m·s/rad] Foot damping control's D (:mod:`gaitfix.replay.stabilizer`), when the stabilizer is on."""
+STABILIZER_DAMPING = 1000.0
+"""[N·m·s/rad] Foot damping control's D (:mod:`gaitfix.replay.stabilizer`), when the stabilizer is on.
+On the 4 km/h sample walk (RMS of measured CoP vs desired ZMP, raw / compensated): 700 → 32 / 21 mm,
+1000 → 40 / 15 mm, 1500 → 111 / 14 mm, 3000 → the raw walk falls; without it (force difference control
+only) the raw walk falls, with the force difference control off the compensated one tracks at 109 mm."""
 STABILIZER_RETURN_S = 0.2
 """[s] Foot damping control's return time constant T."""
 FORCE_DIFFERENCE_DAMPING = 3.0e4

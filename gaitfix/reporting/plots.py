@@ -43,7 +43,7 @@ class Plot:
     png: bytes
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -52,7 +52,7 @@ def _pyplot():
     return plt
 
 
-def _shade_phases(ax, pattern) -> None:
+def shade_phases(ax, pattern) -> None:
     """Shade double support (grey) and flight (blue) on a time axis."""
     t = pattern.t
     left, right = pattern.foot("left").contact, pattern.foot("right").contact
@@ -62,7 +62,7 @@ def _shade_phases(ax, pattern) -> None:
             ax.axvspan(t[start], t[stop - 1], color=color, lw=0, zorder=0, label=label if i == 0 else None)
 
 
-def _render(plt, fig, name: str, title: str, tight: bool = False) -> Plot:
+def render(plt, fig, name: str, title: str, tight: bool = False) -> Plot:
     """The figure as a :class:`Plot` (closing it); ``tight`` crops it to what is drawn."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight" if tight else None)
@@ -73,14 +73,14 @@ def _render(plt, fig, name: str, title: str, tight: bool = False) -> Plot:
 def _time_plot(plt, fig, ax, pattern, ylabels, name: str, title: str, legend_all: bool = True) -> Plot:
     """Label, shade and grid the time axes ``ax``, then render the figure."""
     for i, (axis, label) in enumerate(zip(ax, ylabels)):
-        _shade_phases(axis, pattern)
+        shade_phases(axis, pattern)
         axis.set_ylabel(label)
         axis.grid(alpha=0.3)
         if legend_all or i == 0:
             axis.legend(loc="upper right", fontsize=8)
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(title)
-    return _render(plt, fig, name, title)
+    return render(plt, fig, name, title)
 
 
 def considered_error(report) -> np.ndarray:
@@ -93,7 +93,7 @@ def zmp_error_plot(stages: dict, shade, title: str) -> Plot:
 
     ``shade`` is the pattern whose phases are shaded (the longest one).
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for label, (pattern, report) in stages.items():
         for axis, column in zip(ax, considered_error(report).T * 1e3):
@@ -104,7 +104,7 @@ def zmp_error_plot(stages: dict, shade, title: str) -> Plot:
 
 def models_plot(pattern, modification) -> Plot:
     """Pendulum displacement [mm] and flywheel inclination [mrad] per plane over time."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for j, plane in enumerate(("sagittal", "lateral")):
         ax[0].plot(pattern.t, modification.pendulum[:, j] * 1e3, lw=1, label=plane)
@@ -116,7 +116,7 @@ def models_plot(pattern, modification) -> Plot:
 def moment_force_plot(stages: dict, shade, mu: float) -> Plot:
     """|M_xy| about the desired ZMP [N·m] in contact, and |F_xy| against ``μ F_z`` [N], per
     ``{label: (pattern, report)}``; the friction bound is the last one's."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for label, (pattern, report) in stages.items():
         d = report.dynamics
@@ -135,7 +135,7 @@ def zmp_top_plot(robot, pattern, report) -> Plot:
     """Desired ZMP (and, when compensated, the input's ``zmp0``) and detailed-model ZMP over the soles [m]."""
     from gaitfix.robot.support import sole_corners_world
 
-    plt = _pyplot()
+    plt = pyplot()
     soles = []  # each contact phase's sole rectangle at its touchdown, (4, 2) [m]
     for side in ("left", "right"):
         corners = sole_corners_world(robot, pattern, side)[:, :, :2]
@@ -159,7 +159,7 @@ def zmp_top_plot(robot, pattern, report) -> Plot:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     title = "ZMP over the soles in contact (from above)"
     ax.set_title(title)
-    return _render(plt, fig, "zmp_top", title, tight=True)
+    return render(plt, fig, "zmp_top", title, tight=True)
 
 
 def report_plots(pattern, report, robot) -> list[Plot]:
