@@ -358,3 +358,31 @@ def test_cli_fail_on_fall_exits_1(run, biped130, tmp_path):
 def test_cli_bad_fail_on_exits_2(run, tmp_path):
     result = run("replay", tmp_path / "missing.csv", "--robot", BIPED130, "--fail-on", "zmp")
     assert result.exit_code == 2 and "--fail-on" in result.output
+
+
+# -- settings from the robot config ------------------------------------------------
+def test_replay_section_of_the_config_overrides_the_defaults(tmp_path):
+    from robots import BIPED130_DIR, copy_biped130
+
+    from gaitfix.errors import ConfigError
+    from gaitfix.robot import load_robot
+    from gaitfix.replay.settings import KV_PER_SQRT_KP
+
+    shipped = (BIPED130_DIR / "biped130.toml").read_text()
+    extra = "\n[replay]\nkp = 40000.0\ncontact_timeconst = 0.002\ntorque_feedforward = false\nfriction = 0.5\n"
+    folders = {name: tmp_path / name for name in ("a", "replay_kp", "replay_servo_gain", "replay_torque_feedforward")}
+    for folder in folders.values():
+        folder.mkdir()
+    robot = load_robot(copy_biped130(folders["a"], config_text=shipped + extra))
+    settings = replay_settings(robot)
+    assert settings.kp == 40000.0 and settings.kv == pytest.approx(KV_PER_SQRT_KP * 200.0)  # kv follows kp
+    assert settings.contact_timeconst == 0.002 and settings.torque_feedforward is False
+    assert settings.friction == 0.5 and settings.timestep == replay_settings(load_robot(BIPED130)).timestep
+    assert replay_settings(robot, kp=1e5).kp == 1e5  # an explicit argument wins
+    result = replay(standing_pattern_of(robot, 0.5), robot)
+    assert result.summary["settings"]["kp"] == 40000.0 and not result.summary["settings"]["torque_feedforward"]
+    for bad, key in (("kp = -1.0", "replay.kp"), ("servo_gain = 1.0", "replay.servo_gain"),
+                     ("torque_feedforward = 1", "replay.torque_feedforward")):
+        with pytest.raises(ConfigError) as info:
+            load_robot(copy_biped130(folders[key.replace(".", "_")], config_text=shipped + f"\n[replay]\n{bad}\n"))
+        assert info.value.key == key

@@ -1,8 +1,10 @@
 """Defaults of the MuJoCo replay: servos, contact, integration, fall and metric thresholds.
 
-These are module constants (the robot config has no ``[replay]`` section
-yet); :func:`replay_settings` turns them into a :class:`ReplaySettings` for
-one robot, and every field can be overridden with ``dataclasses.replace``.
+These are module constants; :func:`replay_settings` turns them into a
+:class:`ReplaySettings` for one robot, with the robot config's ``[replay]``
+section overriding any of them (keys: the fields below, see
+``schemas/robot.schema.json``), and every field can be overridden again with
+``dataclasses.replace``.
 
 Why these values (``docs/replay-notes.md``, Talos at 90 kg: kp = 3000 N·m/rad
 sagged and fell, 2e4 – 1e5 N·m/rad with kv = 1.4·sqrt(kp) walked; a contact
@@ -145,11 +147,17 @@ class ReplaySettings:
 
 
 def replay_settings(robot, kp: float | None = None) -> ReplaySettings:
-    """The default settings for ``robot``: kp from its mass, friction from its ``[contact]``.
+    """The settings for ``robot``: these defaults, kp from its mass, friction from its ``[contact]``,
+    then its config's ``[replay]`` keys.
 
     Args:
         robot: A :class:`~gaitfix.robot.model.Robot`.
-        kp: Servo stiffness [N·m/rad]; default ``KP_PER_KG · robot.mass``. kv follows it.
+        kp: Servo stiffness [N·m/rad]; default ``[replay] kp``, else ``KP_PER_KG · robot.mass``.
+            kv follows it (``KV_PER_SQRT_KP · sqrt(kp)``) unless ``[replay] kv`` is given.
     """
-    kp = KP_PER_KG * robot.mass if kp is None else float(kp)
-    return ReplaySettings(kp=kp, kv=KV_PER_SQRT_KP * kp**0.5, friction=float(robot.config.friction))
+    overrides = dict(robot.config.replay)
+    configured = overrides.pop("kp", KP_PER_KG * robot.mass)
+    kp = float(configured if kp is None else kp)
+    kv = float(overrides.pop("kv", KV_PER_SQRT_KP * kp**0.5))
+    friction = float(overrides.pop("friction", robot.config.friction))
+    return ReplaySettings(kp=kp, kv=kv, friction=friction, **overrides)

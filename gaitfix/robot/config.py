@@ -106,6 +106,8 @@ class RobotConfig:
         body_height: Standard posture root height [m], or None for the default.
         foot_spacing: Standard posture sole spacing [m], or None for the default.
         compensation: The ``[compensation]`` section.
+        replay: The ``[replay]`` section's keys as given (overrides of
+            :func:`gaitfix.replay.settings.replay_settings`'s defaults; checked by the schema).
     """
 
     source: Path
@@ -119,6 +121,7 @@ class RobotConfig:
     body_height: float | None = None
     foot_spacing: float | None = None
     compensation: CompensationConfig = CompensationConfig()
+    replay: dict[str, float | bool] = field(default_factory=dict)
 
 
 def _check_schema(raw: dict, source: str) -> None:
@@ -204,6 +207,7 @@ def load_config(path: str | os.PathLike) -> RobotConfig:
         body_height=standard.get("body_height"),
         foot_spacing=standard.get("foot_spacing"),
         compensation=_compensation(raw.get("compensation", {})),
+        replay=dict(raw.get("replay", {})),
     )
 
 
