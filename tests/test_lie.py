@@ -6,7 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gaitfix.robot.lie import free_flyer_difference, log3, log6, matrix_quaternion, quaternion_matrix, rpy_matrix
+from gaitfix.robot.lie import (free_flyer_difference, log3, log6, matrix_quaternion, matrix_rpy, quaternion_matrix,
+                               rpy_matrix)
 
 
 @pytest.mark.parametrize("scale", [1.0, 1e-2, 1e-4, 1e-6, 1e-9, 0.0])
@@ -39,3 +40,10 @@ def test_rpy_and_quaternion_conversions_are_pinocchios():
     quaternions = matrix_quaternion(matrices)
     np.testing.assert_allclose(quaternions, [pin.Quaternion(m).coeffs() for m in matrices], rtol=0, atol=1e-14)
     np.testing.assert_allclose(quaternion_matrix(quaternions), matrices, rtol=0, atol=1e-14)
+    upright = matrices[np.abs(rpy_of(matrices)[:, 1]) < 1.5]  # away from gimbal lock
+    np.testing.assert_allclose(matrix_rpy(upright), rpy_of(upright), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(rpy_matrix(matrix_rpy(upright)), upright, rtol=0, atol=1e-14)
+
+
+def rpy_of(matrices: np.ndarray) -> np.ndarray:
+    return np.array([pin.rpy.matrixToRpy(m) for m in matrices])

@@ -17,11 +17,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from gaitfix.compensation.planes import heading_to_world, planes_to_moments
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.dynamics import Dynamics, center_of_mass, evaluate
+from gaitfix.robot.lie import matrix_rpy, rpy_matrix
 
 
 @dataclass(frozen=True)
@@ -47,11 +47,10 @@ def modified_body(pattern: GaitPattern, modification: Modification, models) -> d
     shift = modification.pendulum + modification.flywheel * np.array([models.sagittal.C, models.lateral.C])
     position = pattern.body_position.copy()
     position[:, :2] += heading_to_world(shift, yaw)
-    heading = Rotation.from_euler("z", yaw[:, None])
-    incline = Rotation.from_euler("xyz", np.stack([-modification.flywheel[:, 1], modification.flywheel[:, 0],
-                                                   np.zeros(len(yaw))], axis=1))
-    rotation = heading * incline * heading.inv() * Rotation.from_euler("xyz", pattern.body_rpy)
-    rpy = rotation.as_euler("xyz")
+    zero = np.zeros(len(yaw))
+    heading = rpy_matrix(np.stack([zero, zero, yaw], axis=1))
+    incline = rpy_matrix(np.stack([-modification.flywheel[:, 1], modification.flywheel[:, 0], zero], axis=1))
+    rpy = matrix_rpy(heading @ incline @ np.swapaxes(heading, 1, 2) @ rpy_matrix(pattern.body_rpy))
     rpy[:, 2] = yaw + np.angle(np.exp(1j * (rpy[:, 2] - yaw)))  # keep the input's yaw unwrapped
     names = [f"body_{a}" for a in ("x", "y", "z", "roll", "pitch", "yaw")]
     return dict(zip(names, np.concatenate([position, rpy], axis=1).T))

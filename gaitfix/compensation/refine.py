@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_banded
 
 from gaitfix.compensation.limits import chord
 from gaitfix.compensation.planes import PLANES
@@ -60,6 +59,8 @@ def solve_pendulum(target: np.ndarray, g: np.ndarray, m_p: float, h: float, dt: 
     bands[1] = -2.0 * a - m_p * g
     bands[1, 0] += a  # Δx_{−1} = Δx_0
     bands[1, -1] += a  # Δx_N = Δx_{N−1}
+    from scipy.linalg import solve_banded  # here: importing SciPy's linalg takes 0.3 s
+
     return solve_banded((1, 1), bands, target)
 
 

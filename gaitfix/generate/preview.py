@@ -50,7 +50,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_discrete_are
 
 GRAVITY = 9.81
 """[m/s²] Default gravitational acceleration."""
@@ -120,6 +119,8 @@ def preview_gains(
     It = np.array([[1.0], [0.0], [0.0], [0.0]])
     Ft = np.vstack([(C @ A).reshape(1, 3), A])
     Qt = np.diag([q_error, 0.0, 0.0, 0.0])
+    from scipy.linalg import solve_discrete_are  # here: importing SciPy's linalg takes 0.3 s
+
     P = solve_discrete_are(At, Bt, Qt, np.array([[r_input]]))
     S = 1.0 / (r_input + (Bt.T @ P @ Bt).item())
     gi = S * (Bt.T @ P @ It).item()

@@ -52,12 +52,12 @@ import math
 
 import numpy as np
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
 
 from gaitfix.errors import InputError
 from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, zmp_reference
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+from gaitfix.robot.lie import rpy_matrix
 from gaitfix.robot.com_input import body_to_com_at_rest
 from gaitfix.robot.model import joint_axis
 
@@ -104,7 +104,7 @@ def _carried(columns: dict, prefix: str, offset: np.ndarray) -> np.ndarray:
     """World positions [m] (N, 3) of a point ``offset`` [m] from frame ``prefix`` (body or sole), turning with it."""
     position = np.stack([columns[f"{prefix}_{a}"] for a in "xyz"], axis=1)
     rpy = np.stack([columns[f"{prefix}_{a}"] for a in ("roll", "pitch", "yaw")], axis=1)
-    return position + Rotation.from_euler("xyz", rpy).apply(offset)
+    return position + rpy_matrix(rpy) @ offset
 
 
 def leg_extension(robot, columns: dict) -> float:

@@ -116,3 +116,12 @@ def matrix_quaternion(rotation: np.ndarray) -> np.ndarray:
         out[k, j] = (m[j, i] + m[i, j]) * half
         out[k, l] = (m[l, i] + m[i, l]) * half
     return out
+
+
+def matrix_rpy(rotation: np.ndarray) -> np.ndarray:
+    """Roll-pitch-yaw (N, 3) [rad] of rotations (N, 3, 3), pitch in [−π/2, π/2] (``pin.rpy.matrixToRpy``
+    away from pitch = ±π/2, where roll and yaw are not defined apart)."""
+    pitch = np.arctan2(-rotation[:, 2, 0], np.hypot(rotation[:, 2, 1], rotation[:, 2, 2]))
+    roll = np.arctan2(rotation[:, 2, 1], rotation[:, 2, 2])
+    yaw = np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])
+    return np.stack([roll, pitch, yaw], axis=1)

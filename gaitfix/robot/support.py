@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from scipy.spatial.transform import Rotation
 
 from gaitfix.errors import PatternError
 from gaitfix.pattern import FOOT_PREFIX, MAX_SOLE_HEIGHT_IN_CONTACT
+from gaitfix.robot.lie import rpy_matrix
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
@@ -48,7 +48,7 @@ def signed_distance(point: np.ndarray, polygon: np.ndarray) -> float:
 def sole_corners_world(robot, pattern, side: str) -> np.ndarray:
     """Sole rectangle corners of one foot in the world [m], shape (N, 4, 3)."""
     foot = pattern.foot(side)
-    rotation = Rotation.from_euler("xyz", foot.rpy).as_matrix()  # R = Rz(yaw) Ry(pitch) Rx(roll)
+    rotation = rpy_matrix(foot.rpy)  # R = Rz(yaw) Ry(pitch) Rx(roll)
     return foot.position[:, None, :] + np.einsum("nij,cj->nci", rotation, robot.legs[side].sole_corners)
 
 
