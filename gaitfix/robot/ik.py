@@ -26,6 +26,8 @@ from gaitfix.robot.lie import log6, relative
 TOLERANCE = 1e-9
 """[m, rad] Largest component of the pose error at convergence."""
 MAX_ITERATIONS = 60
+CHUNK = 8192
+"""Targets solved together by :meth:`LegIK.solve_many` at most (memory)."""
 KNEE_GUESS = 0.6
 """[rad] Magnitude of the knee bend used to start from a non-singular posture."""
 
@@ -127,6 +129,11 @@ class LegIK:
         Raises:
             UnsupportedModel: the model is not one :mod:`gaitfix.robot.batch_kinematics` handles.
         """
+        if len(guess) > CHUNK:  # bound the per-joint temporaries (N, 3, 3)
+            parts = [self.solve_many(rotation[i:i + CHUNK], translation[i:i + CHUNK], guess[i:i + CHUNK], polish)
+                     for i in range(0, len(guess), CHUNK)]
+            return LegSolutions(*(np.concatenate([getattr(p, f) for p in parts])
+                                  for f in ("angles", "residual", "iterations")))
         chain = self.chain()
         angles = np.array(guess, dtype=float)
         residual, iterations = np.full(len(angles), np.inf), np.zeros(len(angles), dtype=int)
