@@ -386,3 +386,37 @@ def test_replay_section_of_the_config_overrides_the_defaults(tmp_path):
         with pytest.raises(ConfigError) as info:
             load_robot(copy_biped130(folders[key.replace(".", "_")], config_text=shipped + f"\n[replay]\n{bad}\n"))
         assert info.value.key == key
+
+
+# -- video ------------------------------------------------------------------------
+def test_video_films_the_replay(biped130, tmp_path):
+    """An MP4 at 30 frames/s of a stick figure; run in a fresh process so MuJoCo picks EGL (headless)."""
+    import os
+    import subprocess
+    import sys
+
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="imageio-ffmpeg (gaitfix[video]) not installed")
+    source, video = tmp_path / "standing.csv", tmp_path / "standing.mp4"
+    base = standing_pattern_of(biped130, 2.0)
+    write_pattern(base.with_columns(body_y=base.columns["body_y"] + 0.02 * np.sin(np.pi * base.t)), source)
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    done = subprocess.run([sys.executable, "-m", "gaitfix.cli", "replay", str(source), "--robot", BIPED130,
+                           "--video", str(video)], capture_output=True, text=True, env=env, timeout=300)
+    if done.returncode != 0 and "cannot render offscreen" in done.stderr:
+        pytest.skip(f"no offscreen OpenGL here: {done.stderr.strip()}")
+    assert done.returncode == 0, done.stderr
+    frames = imageio_ffmpeg.read_frames(str(video))
+    meta = next(frames)
+    images = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3) for f in frames]
+    assert meta["fps"] == 30 and len(images) == pytest.approx(2.0 * 30, abs=2)
+    blue = [np.count_nonzero((im[..., 2] > im[..., 0] + 60)) for im in (images[0], images[-1])]  # the stick figure
+    assert min(blue) > 500
+    assert np.abs(images[0].astype(int) - images[len(images) // 2].astype(int)).sum() > 0  # it moves
+
+
+def test_video_needs_an_mp4_name(run, tmp_path, biped130):
+    source = tmp_path / "standing.csv"
+    write_pattern(standing_pattern_of(biped130, 0.2), source)
+    result = CliRunner().invoke(cli, ["replay", str(source), "--robot", BIPED130, "--video", str(tmp_path / "a.gif")])
+    assert result.exit_code == 2 and ".mp4" in result.output
+    assert not (tmp_path / "a.gif").exists()

@@ -17,11 +17,15 @@ from gaitfix.errors import CheckFailed
 @click.option("--fail-on", "fail_on", multiple=True, metavar="CHECK",
               help="Exit 1 when: fall (the robot fell), slip[:MM] (a contact phase slipped more than MM mm, "
                    "default 5), zmp:MM (RMS of measured CoP vs desired ZMP above MM mm). Repeat or comma-separate.")
+@click.option("--video", "video_path", type=click.Path(dir_okay=False), metavar="FILE.mp4",
+              help="Film the replay (a stick figure, offscreen; needs pip install 'gaitfix[video]').")
 @click.option("--stabilizer", is_flag=True,
-              help="Close the loop: foot damping control on the ankles (default: open loop).")
-@click.option("--torque-feedforward/--no-torque-feedforward", default=True, show_default=True,
-              help="Add the detailed model's joint torques to the position servos (open loop either way).")
-def replay(pattern_path, robot_path, json_path, plots_dir, fail_on, stabilizer, torque_feedforward):
+              help="Close the loop: foot damping control on the ankles, foot force difference control in double "
+                   "support (default: open loop).")
+@click.option("--torque-feedforward/--no-torque-feedforward", default=None,
+              help="Add the detailed model's joint torques to the position servos (open loop either way); "
+                   "default on, or the config's [replay] torque_feedforward.")
+def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, stabilizer, torque_feedforward):
     """Replay PATTERN in MuJoCo (open loop unless --stabilizer) and measure what the robot does.
 
     Builds the robot from its URDF (one box per sole, free root, position
@@ -30,8 +34,11 @@ def replay(pattern_path, robot_path, json_path, plots_dir, fail_on, stabilizer, 
     pressure from the contact forces, sole slip, body height and tilt.
     --json writes them per schemas/replay.schema.json.
     """
+    import os
     from dataclasses import replace
 
+    if video_path:  # before MuJoCo is imported: it picks its OpenGL back-end then
+        os.environ.setdefault("MUJOCO_GL", "egl")
     from gaitfix.io import read_pattern
     from gaitfix.replay import replay as run_replay, replay_settings
     from gaitfix.replay.checks import failures, format_summary, parse_checks
@@ -40,8 +47,10 @@ def replay(pattern_path, robot_path, json_path, plots_dir, fail_on, stabilizer, 
     checks = parse_checks(fail_on)
     robot = load_robot(robot_path)
     pattern = read_pattern(pattern_path, robot)
-    settings = replace(replay_settings(robot), stabilizer=stabilizer, torque_feedforward=torque_feedforward)
-    result = run_replay(pattern, robot, settings)
+    settings = replace(replay_settings(robot), stabilizer=stabilizer)
+    if torque_feedforward is not None:
+        settings = replace(settings, torque_feedforward=torque_feedforward)
+    result = run_replay(pattern, robot, settings, video=video_path)
     if json_path:
         from gaitfix.io.schema import validate
 

@@ -45,11 +45,13 @@ class ReplayResult:
     model_zmp: np.ndarray
 
 
-def replay(pattern, robot, settings: ReplaySettings | None = None) -> ReplayResult:
-    """Replay ``pattern`` on ``robot`` in MuJoCo and summarise it.
+def replay(pattern, robot, settings: ReplaySettings | None = None, video=None) -> ReplayResult:
+    """Replay ``pattern`` on ``robot`` in MuJoCo and summarise it; ``video``: an MP4 path to film it
+    (:mod:`~gaitfix.replay.video`).
 
     Raises:
         UnreachableError, PatternError: the pattern's joint trajectory cannot be built.
+        InputError, GaitfixError: the video cannot be made (path, imageio-ffmpeg, OpenGL).
     """
     from gaitfix.robot.dynamics import evaluate
     from gaitfix.robot.trajectory import joint_trajectory
@@ -57,7 +59,17 @@ def replay(pattern, robot, settings: ReplaySettings | None = None) -> ReplayResu
     started = time.perf_counter()
     q = joint_trajectory(robot, pattern)
     model_zmp = pattern.zmp[:, :2] + evaluate(robot, pattern, q).zmp_error
-    result = simulate(robot, pattern, settings, q=q)
+    recorder = scene = None
+    if video is not None:
+        from gaitfix.replay.scene import build_scene
+        from gaitfix.replay.video import VideoRecorder
+
+        settings = settings or replay_settings(robot)
+        scene = build_scene(robot, settings, visuals=True)
+        recorder = VideoRecorder(scene.model, video, scene.root_body)
+    result = simulate(robot, pattern, settings, q=q, scene=scene, recorder=recorder)
+    if recorder is not None:
+        recorder.close()
     summary = summarize(result, pattern, robot, model_zmp)
     summary["wall_s"] = round(time.perf_counter() - started, 3)
     return ReplayResult(result, summary, model_zmp)

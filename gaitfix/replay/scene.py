@@ -111,8 +111,9 @@ class Scene:
         return values
 
 
-def build_scene(robot, settings: ReplaySettings) -> Scene:
-    """Compile the MuJoCo scene of ``robot`` (see the module docstring).
+def build_scene(robot, settings: ReplaySettings, visuals: bool = False) -> Scene:
+    """Compile the MuJoCo scene of ``robot`` (see the module docstring); ``visuals`` adds a stick figure
+    for videos (:func:`gaitfix.replay.video.add_stick_figure`: massless, colliding with nothing).
 
     Raises:
         ConfigError: The URDF cannot be read or compiled, or a joint type has no MuJoCo hinge/slide match.
@@ -152,6 +153,10 @@ def build_scene(robot, settings: ReplaySettings) -> Scene:
             contype=1, conaffinity=2, friction=friction, solref=solref, solimp=solimp, mass=0.0,
         )
         body.add_site(name=f"gaitfix_{side}_sole", pos=link_to_sole.translation, quat=quat)
+    if visuals:
+        from gaitfix.replay.video import add_stick_figure
+
+        add_stick_figure(spec)
     joints = [j for j in spec.joints if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)]
     effort = []
     for joint in joints:

@@ -170,7 +170,7 @@ def _place_on_ground(scene: Scene, data: mujoco.MjData, sides: tuple[str, ...]) 
 
 
 def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarray | None = None,
-             scene: Scene | None = None) -> Replay:
+             scene: Scene | None = None, recorder=None) -> Replay:
     """Replay ``pattern`` on ``robot`` in MuJoCo (see the module docstring).
 
     Args:
@@ -179,6 +179,8 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
         settings: Default :func:`~gaitfix.replay.settings.replay_settings` of the robot.
         q: The configurations to follow (N, nq); default the pattern's joint trajectory.
         scene: A scene built with the same settings (built when None).
+        recorder: Called as ``recorder.record(t, data)`` after every physics step, ``t`` [s] since the
+            pattern's start (:class:`~gaitfix.replay.video.VideoRecorder`).
 
     Raises:
         UnreachableError, PatternError: from the joint trajectory.
@@ -227,6 +229,8 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
             offsets[i] = stabilizer.offset
         mujoco.mj_step(model, data)  # contacts and positions below are those of the state before the step
         log.record(i, data)
+        if recorder is not None:
+            recorder.record(i * h, data)
         soles[i] = data.site_xpos[sites]
         base[i] = data.xpos[root]
         axis[i] = data.xmat[root][2::3]
