@@ -13,26 +13,26 @@ SAMPLES = 60
 
 
 def random_states(model: pin.Model, rng, n: int = SAMPLES) -> tuple[np.ndarray, np.ndarray]:
-    """Configurations (n, nq) with unit quaternions and velocities (n, nv)."""
-    q = rng.uniform(-1.5, 1.5, size=(n, model.nq))
-    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1)[:, None]
+    """Configurations (n, nq) with unit quaternions (and unit (cos, sin) of continuous joints), velocities (n, nv)."""
+    q = np.array([pin.randomConfiguration(model, -1.5 * np.ones(model.nq), 1.5 * np.ones(model.nq))
+                  for _ in range(n)])
     return q, rng.normal(size=(n, model.nv))
 
 
 def odd_axes_model() -> pin.Model:
-    """A free-flying tree with unaligned revolute and prismatic joints, rotated placements, branches."""
+    """A free-flying tree with unaligned revolute, prismatic and continuous joints, rotated placements, branches."""
     rng = np.random.default_rng(7)
     model = pin.Model()
     root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
     joints = [root]
     kinds = [lambda a: pin.JointModelRevoluteUnaligned(*a), lambda a: pin.JointModelPrismaticUnaligned(*a),
-             lambda a: pin.JointModelRY()]
+             lambda a: pin.JointModelRY(), lambda a: pin.JointModelRUBZ()]
     for i in range(9):
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
         parent = joints[[0, 1, 2, 1, 4, 0, 6, 7, 3][i]]
         placement = pin.SE3(pin.rpy.rpyToMatrix(rng.uniform(-1, 1, 3)), rng.uniform(-0.3, 0.3, 3))
-        joint = model.addJoint(parent, kinds[i % 3](axis), placement, f"j{i}")
+        joint = model.addJoint(parent, kinds[i % 4](axis), placement, f"j{i}")
         inertia = pin.Inertia(rng.uniform(0.5, 2.0), rng.uniform(-0.1, 0.1, 3),
                               np.diag(rng.uniform(0.01, 0.1, 3)) + 0.002)
         model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())

@@ -115,9 +115,11 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
     use_flywheel = variant == "ff3"
     error, base, force, zmp = (a.tolist() for a in (inputs.moment_error, inputs.moment_base, inputs.force, inputs.zmp))
     fzs, times = inputs.fz.tolist(), inputs.t.tolist()
-    polygons = [_Polygon(polygon) if polygon is not None else None for polygon in inputs.polygons]
+    polygons = _prepared(inputs.polygons)
     bounds = [(config.max_pendulum, config.max_flywheel)] * 2
 
+    constants = [(model.m_p, model.h, model.I) for model in planes]
+    pendulum_moment, flywheel_moment = pendulum_stabilizer.pendulum_moment, flywheel_stabilizer.flywheel_moment
     for k in range(n):
         fz = fzs[k]
         g = max(fz / inputs.mass, 0.0)
@@ -126,13 +128,14 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
         bias, f_unltd, m_unltd, p_stab = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
         out_pendulum.append((pendulums[0].current, pendulums[1].current))
         out_flywheel.append((flywheels[0].current, flywheels[1].current))
-        for j, model in enumerate(planes):
+        error_k, base_k, force_k = error[k], base[k], force[k]
+        for j, (m_p, h, inertia) in enumerate(constants):
             x, w = pendulums[j], flywheels[j]
-            p_stab[j] = pendulum_stabilizer.pendulum_moment(x.current, x.rate(dt), x.integral, model.m_p, model.h, g)
-            w_stab = flywheel_stabilizer.flywheel_moment(w.current, w.rate(dt), model.I) if use_flywheel else 0.0
-            bias[j] = force[k][j] + (model.m_p * g * x.current - error[k][j]) / model.h
-            f_unltd[j] = p_stab[j] / model.h + bias[j]
-            m_unltd[j] = base[k][j] + p_stab[j] + w_stab
+            p_stab[j] = pendulum_moment(x.current, x.rate(dt), x.integral, m_p, h, g)
+            w_stab = flywheel_moment(w.current, w.rate(dt), inertia) if use_flywheel else 0.0
+            bias[j] = force_k[j] + (m_p * g * x.current - error_k[j]) / h
+            f_unltd[j] = p_stab[j] / h + bias[j]
+            m_unltd[j] = base_k[j] + p_stab[j] + w_stab
 
         f_ltd, m_ltd = f_unltd, m_unltd
         if variant != "ff1":
@@ -143,13 +146,13 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
                 f_ltd, m_ltd = _limit_both(f_unltd, m_unltd, half, planes, fz, zmp[k], polygon, supported)
 
         moments = []
-        for j, model in enumerate(planes):
-            p_stab_ltd = model.h * (f_ltd[j] - bias[j])
-            w_stab_ltd = m_ltd[j] - base[k][j] - p_stab_ltd if use_flywheel else 0.0
-            moments.append(base[k][j] + p_stab_ltd + w_stab_ltd)
+        for j, (m_p, h, inertia) in enumerate(constants):
+            p_stab_ltd = h * (f_ltd[j] - bias[j])
+            w_stab_ltd = m_ltd[j] - base_k[j] - p_stab_ltd if use_flywheel else 0.0
+            moments.append(base_k[j] + p_stab_ltd + w_stab_ltd)
             x, w = pendulums[j], flywheels[j]
-            x.advance(pendulum_acceleration(x.current, -error[k][j] + p_stab_ltd, model.m_p, model.h, g), dt)
-            w.advance(w_stab_ltd / model.I, dt)
+            x.advance(pendulum_acceleration(x.current, -error_k[j] + p_stab_ltd, m_p, h, g), dt)
+            w.advance(w_stab_ltd / inertia, dt)
         out_moment.append(moments)
         out_force.append(f_ltd)
         for j, (max_pendulum, max_flywheel) in enumerate(bounds):
@@ -163,6 +166,17 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
                         (out_pendulum, out_flywheel, out_moment, out_force)))
 
 
+_PREPARED: list = [None, None]
+"""The last polygon list prepared and its :class:`_Polygon` s (FF and FB passes share one list)."""
+
+
+def _prepared(polygons: list) -> list:
+    """:class:`_Polygon` per sample (None in flight), reused while the same list comes again."""
+    if _PREPARED[0] is not polygons:
+        _PREPARED[:] = polygons, [_Polygon(polygon) if polygon is not None else None for polygon in polygons]
+    return _PREPARED[1]
+
+
 class _Polygon:
     """A support polygon (M, 2) prepared for the per-sample limiter: vertices as Python floats, coordinate ranges."""
 
@@ -170,7 +184,8 @@ class _Polygon:
 
     def __init__(self, polygon: np.ndarray):
         self.vertices = polygon.tolist()
-        self.low, self.high = polygon.min(axis=0).tolist(), polygon.max(axis=0).tolist()
+        xs, ys = zip(*self.vertices)
+        self.low, self.high = (min(xs), min(ys)), (max(xs), max(ys))
 
     def clamp(self, axis: int, value: float) -> float:
         """:func:`~gaitfix.compensation.limits.clamp_into` of ``value`` for coordinate ``axis``."""

@@ -288,7 +288,7 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
         with section("stage.knee"):
             with section("knee"):
                 pattern = compensate_knee(robot, pattern).pattern
-            dynamics = evaluate(robot, pattern)
+            dynamics = evaluate(robot, pattern, guess=dynamics.q)
             stages["knee"] = Stage(pattern, dynamics, total, robot)
     about_input, base_height = dynamics, dynamics.com[:, 2]
     passes = [("ff", ff)] if ff != "off" else []

@@ -21,7 +21,7 @@ centroidal angular momentum (about ``c``, world axes) are
 — ``pin.centerOfMass`` and ``pin.computeCentroidalMomentum(...).angular``
 (``tests/test_batch_kinematics.py`` checks them to 1e-12). The root must be a
 free flyer (``[x, y, z, qx, qy, qz, qw]``, velocity ``(v, ω)`` in its own
-frame) and every other joint 1-DoF revolute or prismatic; otherwise
+frame) and every other joint 1-DoF revolute (bounded or continuous) or prismatic; otherwise
 :class:`UnsupportedModel` is raised and callers use Pinocchio per sample.
 Long patterns are processed in chunks of :data:`CHUNK` samples.
 """
@@ -97,9 +97,13 @@ class BatchKinematics:
         self.rotation = [np.array(model.jointPlacements[j].rotation) for j in range(model.njoints)]
         self.translation = [np.array(model.jointPlacements[j].translation) for j in range(model.njoints)]
         self.axis, self.revolute, self.sin_term, self.cos_term, self.aligned = {}, {}, {}, {}, {}
+        self.unbounded = set()  # continuous joints: q = (cos θ, sin θ)
         for j in range(2, model.njoints):
-            if model.joints[j].nq != 1 or model.joints[j].nv != 1:
-                raise UnsupportedModel(f"joint {model.names[j]!r} ({model.joints[j].shortname()}) is not 1-DoF")
+            kind = model.joints[j].shortname()
+            if kind.startswith("JointModelRUB") and model.joints[j].nq == 2:
+                self.unbounded.add(j)
+            elif model.joints[j].nq != 1 or model.joints[j].nv != 1:
+                raise UnsupportedModel(f"joint {model.names[j]!r} ({kind}) is not 1-DoF")
             axis, revolute = _axis(model, j)
             k = skew(axis)
             self.axis[j], self.revolute[j] = axis, revolute
@@ -143,6 +147,11 @@ class BatchKinematics:
         child[:, :, b] = c * rotation[:, :, b] - s * rotation[:, :, a]
         return child
 
+    def angle(self, q: np.ndarray, j: int) -> np.ndarray:
+        """Joint ``j``'s angle [rad] (or position [m]) in configurations q (N, nq), shape (N,)."""
+        i = self.idx_q[j]
+        return np.arctan2(q[:, i + 1], q[:, i]) if j in self.unbounded else q[:, i]
+
     def placements(self, q: np.ndarray) -> tuple[list, list]:
         """World rotations (N, 3, 3) and origins (N, 3) of every joint (index 0: the universe) for q (N, nq)."""
         n = len(q)
@@ -151,7 +160,7 @@ class BatchKinematics:
         origins.append(self.translation[1] + q[:, :3] @ self.rotation[1].T)
         for j in range(2, self.njoints):
             parent = self.parents[j]
-            rotation, origin = self.child_pose(j, rotations[parent], origins[parent], q[:, self.idx_q[j]])
+            rotation, origin = self.child_pose(j, rotations[parent], origins[parent], self.angle(q, j))
             rotations.append(rotation)
             origins.append(origin)
         return rotations, origins

@@ -139,12 +139,13 @@ def equivalent_zmp_error(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
 
 
 @timed("dynamics")
-def evaluate(robot, pattern, q: np.ndarray | None = None) -> Dynamics:
-    """Detailed-model dynamics of ``pattern`` (legs by IK unless ``q`` (N, nq) is given)."""
+def evaluate(robot, pattern, q: np.ndarray | None = None, guess: np.ndarray | None = None) -> Dynamics:
+    """Detailed-model dynamics of ``pattern`` (legs by IK, started from ``guess`` (N, nq) if given, unless
+    ``q`` (N, nq) is given)."""
     if q is None:
         from gaitfix.robot.trajectory import joint_trajectory
 
-        q = joint_trajectory(robot, pattern)
+        q = joint_trajectory(robot, pattern, guess)
     model, dt = robot.model, pattern.dt
     padded = pad_at_rest(q, PAD)
     v = central_velocities(model, padded, dt)  # samples −1 … N
