@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from gaitfix.errors import UnreachableError
 from gaitfix.robot.lie import log6, relative
+from gaitfix.timing import timed
 
 
 TOLERANCE = 1e-9
@@ -113,6 +114,7 @@ class LegIK:
             q[leg.idx_q] += _limit_step(step)
         return LegSolution(q[leg.idx_q].copy(), residual, iteration)
 
+    @timed("ik")
     def solve_many(self, rotation: np.ndarray, translation: np.ndarray, guess: np.ndarray,
                    polish: bool = True) -> LegSolutions:
         """:meth:`solve` for N targets at once (the same Newton iteration, batched in numpy).

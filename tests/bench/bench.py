@@ -52,6 +52,7 @@ def run_one(name: str, hour: bool) -> dict:
 
     case = next(c for c in cases(hour) if c.name == name)
     pattern = read_pattern(case.pattern)
+    _time_the_pipeline()
     with tempfile.TemporaryDirectory() as folder:
         args = ["compensate", str(case.pattern), "--robot", str(case.robot), "-o", str(Path(folder) / "out.csv")]
         cpu = time.process_time()
@@ -68,6 +69,15 @@ def run_one(name: str, hour: bool) -> dict:
         "work": {k: v for k, v in _work(timer).items()},
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
+
+
+def _time_the_pipeline() -> None:
+    """Make ``gaitfix.compensate`` a ``pipeline`` section if it is not one (code from before the timing sections)."""
+    import gaitfix.compensation.pipeline as pipeline
+    from gaitfix.timing import timed
+
+    if not hasattr(pipeline.compensate, "__wrapped__"):
+        pipeline.compensate = timed("pipeline")(pipeline.compensate)
 
 
 def _work(timer) -> dict:
