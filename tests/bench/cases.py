@@ -1,8 +1,8 @@
 """The benchmark's cases: a robot config and a pattern each, made once under ``out/bench/``.
 
-- ``biped130_walk_4kmh``: the shipped 12-step 4 km/h walk (8.41 s, 1683 samples at 200 Hz);
-- ``biped130_walk_4kmh_x10``: the same walk 10 x as long (264 steps, 84 s), on circles (6 deg a step:
-  straight, 88 m would leave the patterns' 10 m range);
+- ``biped130_walk_4kmh``: the shipped 12-step 4 km/h walk (0.34 s steps, 8.93 s, 1787 samples at 200 Hz);
+- ``biped130_walk_4kmh_x10``: the same walk 10 x as long (248 steps, 89.2 s), on circles (6 deg a
+  step: straight, 94 m would leave the patterns' 10 m range);
 - ``talos_walk``: PAL Talos (example-robot-data ``talos_reduced.urdf``: 32 joints, 38 DoF with the
   free flyer) walking 12 steps at 1.5 km/h, with the config of ``tests/test_other_robots.py``;
 - ``biped130_hour`` (only with ``--hour``): one hour at 200 Hz (720 001 samples), a
@@ -48,7 +48,8 @@ def _talos_config() -> Path:
     return path
 
 
-def _walk(robot_path: Path, name: str, speed_kmh: float, steps: int, turn_deg: float = 0.0) -> Path:
+def _walk(robot_path: Path, name: str, speed_kmh: float, steps: int, turn_deg: float = 0.0,
+          step_time: float | None = None) -> Path:
     """A generated walk, written once as ``out/bench/<name>.csv``."""
     path = WORK / f"{name}.csv"
     if not path.exists():
@@ -57,7 +58,8 @@ def _walk(robot_path: Path, name: str, speed_kmh: float, steps: int, turn_deg: f
         import gaitfix
 
         robot = gaitfix.load_robot(robot_path)
-        walk = gaitfix.generate_walk(robot, speed_kmh=speed_kmh, steps=steps, turn=math.radians(turn_deg))
+        walk = gaitfix.generate_walk(robot, speed_kmh=speed_kmh, steps=steps, turn=math.radians(turn_deg),
+                                     step_time=step_time)
         gaitfix.write_pattern(walk, path)
     return path
 
@@ -95,10 +97,10 @@ def _hour(name: str, lap: Path) -> Path:
 def cases(hour: bool = False) -> list[Case]:
     """The cases, their files made if missing."""
     WORK.mkdir(parents=True, exist_ok=True)
-    long_walk = _walk(BIPED130, "biped130_walk_4kmh_x10", 4.0, 264, turn_deg=6.0)  # 88 m: on circles
+    long_walk = _walk(BIPED130, "biped130_walk_4kmh_x10", 4.0, 248, turn_deg=6.0, step_time=0.34)  # on circles
     out = [
         Case("biped130_walk_4kmh", BIPED130, WALK_4KMH, "shipped 4 km/h walk, 12 steps"),
-        Case("biped130_walk_4kmh_x10", BIPED130, long_walk, "4 km/h walk, 264 steps (10 x as long) turning 6 deg a step"),
+        Case("biped130_walk_4kmh_x10", BIPED130, long_walk, "4 km/h walk, 248 steps (10 x as long) turning 6 deg a step"),
     ]
     talos = _talos_config()
     out.append(Case("talos_walk", talos, _walk(talos, "talos_walk_1p5kmh", 1.5, 12),
