@@ -81,9 +81,10 @@ def _time_the_pipeline() -> None:
 
 
 def _work(timer) -> dict:
-    """Exclusive time per kind of work; the pipeline's own code (in no work section) counts as other."""
-    work = {k: v for k, v in timer.exclusive.items() if not k.startswith("stage.") and k != "pipeline"}
-    work["other"] = work.get("other", 0.0) + timer.exclusive.get("pipeline", 0.0)
+    """Exclusive time per kind of work; code in no work section (the pipeline's and stages' own) is other."""
+    own = [k for k in timer.exclusive if k.startswith("stage.") or k == "pipeline"]
+    work = {k: v for k, v in timer.exclusive.items() if k not in own}
+    work["other"] = work.get("other", 0.0) + sum(timer.exclusive[k] for k in own)
     return work
 
 
