@@ -22,8 +22,9 @@ import functools
 import time
 from collections import defaultdict
 from contextlib import contextmanager
+from typing import Self
 
-_active: "Timer | None" = None
+_active: Timer | None = None
 
 
 class Timer:
@@ -44,7 +45,7 @@ class Timer:
         self.total = 0.0
         self._stack: list[list] = []  # [name, start, time spent in nested sections]
 
-    def __enter__(self) -> "Timer":
+    def __enter__(self) -> Self:
         global _active
         if _active is not None:
             raise RuntimeError("a Timer is already active")

@@ -6,7 +6,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gaitfix.robot.batch_kinematics import BatchKinematics, ChainKinematics, UnsupportedModel, cross, for_robot
+from gaitfix.robot.batch_kinematics import (
+    BatchKinematics,
+    ChainKinematics,
+    UnsupportedModel,
+    cross,
+    for_robot,
+)
 from gaitfix.robot.ik import LegIK
 
 SAMPLES = 60

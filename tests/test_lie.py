@@ -6,8 +6,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gaitfix.robot.lie import (free_flyer_difference, log3, log6, matrix_quaternion, matrix_rpy, quaternion_matrix,
-                               rpy_matrix)
+from gaitfix.robot.lie import (
+    free_flyer_difference,
+    log3,
+    log6,
+    matrix_quaternion,
+    matrix_rpy,
+    quaternion_matrix,
+    rpy_matrix,
+)
 
 
 @pytest.mark.parametrize("scale", [1.0, 1e-2, 1e-4, 1e-6, 1e-9, 0.0])

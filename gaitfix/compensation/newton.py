@@ -16,8 +16,8 @@ The systems are independent: splitting them into groups gives the same results.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

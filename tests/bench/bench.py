@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from cases import ROOT, cases  # noqa: E402
+from cases import ROOT, cases
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
 HOUR_SAMPLES = 720_001
@@ -73,7 +73,7 @@ def run_one(name: str, hour: bool) -> dict:
 
 def _time_the_pipeline() -> None:
     """Make ``gaitfix.compensate`` a ``pipeline`` section if it is not one (code from before the timing sections)."""
-    import gaitfix.compensation.pipeline as pipeline
+    from gaitfix.compensation import pipeline
     from gaitfix.timing import timed
 
     if not hasattr(pipeline.compensate, "__wrapped__"):
@@ -171,8 +171,8 @@ def hour_memory(results: dict) -> dict:
 
 def table(results: dict) -> str:
     """The summary printed at the end."""
-    lines = [f"{'case':24} {'samples':>7} {'pipeline [s]':>20} {'x real time':>11} {'samples/s':>9} "
-             f"{'command [s]':>11} {'x real time':>11} {'peak MB':>7}"]
+    lines = [(f"{'case':24} {'samples':>7} {'pipeline [s]':>20} {'x real time':>11} {'samples/s':>9} "
+              f"{'command [s]':>11} {'x real time':>11} {'peak MB':>7}")]
     for name, r in results.items():
         w = r["pipeline_s"]
         lines.append(f"{name:24} {r['samples']:7d} {w['median']:7.3f} ({w['min']:.3f}-{w['max']:.3f}) "
@@ -186,7 +186,7 @@ def table(results: dict) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=int(os.environ.get("BENCH_RUNS", 3)))
+    parser.add_argument("--runs", type=int, default=int(os.environ.get("BENCH_RUNS", "3")))
     parser.add_argument("--hour", action="store_true", help="also run the one-hour pattern (once)")
     parser.add_argument("--case", action="append", help="only these cases (default: all)")
     parser.add_argument("--output", type=Path, default=RESULTS)

@@ -70,12 +70,12 @@ def _hour(name: str, lap: Path) -> Path:
     path = WORK / f"{name}.csv"
     if not path.exists():
         import numpy as np
-
-        import gaitfix
         from robots import moved_pattern
 
+        import gaitfix
+
         walk = gaitfix.read_pattern(lap)
-        total = int(round(3600.0 / walk.dt)) + 1
+        total = round(3600.0 / walk.dt) + 1
         turn = walk.columns["body_yaw"][-1] - walk.columns["body_yaw"][0]
         laps, angle, end = [], 0.0, np.zeros(2)
         while sum(len(a["t"]) for a in laps) < total:
