@@ -180,7 +180,7 @@ def _prepared(polygons: list) -> list:
 class _Polygon:
     """A support polygon (M, 2) prepared for the per-sample limiter: vertices as Python floats, coordinate ranges."""
 
-    __slots__ = ("vertices", "low", "high")
+    __slots__ = ("high", "low", "vertices")
 
     def __init__(self, polygon: np.ndarray):
         self.vertices = polygon.tolist()

@@ -23,7 +23,6 @@ from gaitfix.errors import UnreachableError
 from gaitfix.robot.lie import log6, relative
 from gaitfix.timing import timed
 
-
 TOLERANCE = 1e-9
 """[m, rad] Largest component of the pose error at convergence."""
 MAX_ITERATIONS = 60
@@ -159,7 +158,11 @@ class LegIK:
     def chain(self):
         """The leg's :class:`~gaitfix.robot.batch_kinematics.ChainKinematics` (UnsupportedModel if none)."""
         if self._chain is None:
-            from gaitfix.robot.batch_kinematics import ChainKinematics, UnsupportedModel, for_robot
+            from gaitfix.robot.batch_kinematics import (
+                ChainKinematics,
+                UnsupportedModel,
+                for_robot,
+            )
 
             batch = for_robot(self.robot)
             if batch is None:
