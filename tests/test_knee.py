@@ -134,3 +134,15 @@ def test_non_convergence_names_the_time(biped130, walk_pattern, monkeypatch):
     monkeypatch.setattr(knee_module, "MAX_ITERATIONS", 0)
     with pytest.raises(InputError, match=r"row 1 \(t=0 s\): knee compensation did not converge"):
         compensate_knee(biped130, walk_pattern.head(5))
+
+
+def test_each_sample_is_solved_on_its_own(biped130, walk_pattern, knee_walk, monkeypatch):
+    """In chunks (memory) or started from other legs, the samples give the same poses; polished far below tol."""
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    monkeypatch.setattr(knee_module, "CHUNK", 97)
+    chunked = compensate_knee(biped130, walk_pattern, legs=joint_trajectory(biped130, walk_pattern))
+    for name in BODY:
+        np.testing.assert_allclose(chunked.pattern.columns[name], knee_walk.pattern.columns[name], rtol=0, atol=1e-12)
+    moved = knee_walk.iterations > 0
+    assert np.max(np.abs(knee_walk.translational[moved])) < 1e-2 * knee_walk.tolerance * knee_walk.scale[0]

@@ -45,14 +45,16 @@ relative to the standard posture.
 ``K15, K16`` are both sides evaluated at the standard posture (non-zero: the
 detailed CoMs lie off the hip–ankle lines), so the standard posture is its own
 solution. Per sample the five equations are solved for ``(x, y, pitch, roll, z)``
-by Newton's method, started from the previous samples' correction (linearly
-extrapolated from the last two), with a forward-difference Jacobian (step
-1e-6 m / rad) carried from sample to sample and updated by Broyden's rule
-``J += (Δr − J Δu) Δuᵀ / |Δu|²``; it is recomputed whenever a step shrinks the
-residual less than tenfold. Each evaluation is both legs' IK
-(:class:`~gaitfix.robot.ik.LegIK`, warm-started) and one
-``pin.centerOfMass`` with subtree CoMs: a group's first moment is a difference
-of subtrees' (thigh = subtree(hip) − subtree(knee), …).
+by Newton's method, all samples together (each on its own, so a sample's result
+does not depend on the others): started from the pattern's own pose, with a
+forward-difference Jacobian (step 1e-6 m / rad) per sample, updated by Broyden's
+rule ``J += (Δr − J Δu) Δuᵀ / |Δu|²`` and recomputed for the samples where a
+step shrinks the residual less than tenfold; a sample within the tolerance takes
+one more step (its residual, the one reported, is then far below it). Each
+evaluation is both legs' IK (:meth:`~gaitfix.robot.ik.LegIK.solve_many`,
+warm-started from the previous iterate's legs) and the links' CoMs
+(:class:`~gaitfix.robot.batch_kinematics.BatchKinematics`): a group's first
+moment is a difference of subtrees' (thigh = subtree(hip) − subtree(knee), …).
 
 Convergence: ``|E15 − K15| ≤ tol · m L`` and ``|E16 − K16| ≤ tol · m L²`` per
 plane, ``m`` the total mass and ``L`` the standard CoM height (biped130 with
@@ -67,9 +69,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.errors import InputError
+from gaitfix.compensation.newton import NewtonSettings, solve_all
+from gaitfix.errors import ConfigError, InputError
 from gaitfix.pattern import GaitPattern
+from gaitfix.robot.batch_kinematics import apply, for_robot, times
 from gaitfix.robot.ik import LegIK
+from gaitfix.robot.lie import matrix_quaternion, matrix_rpy, rpy_matrix
 from gaitfix.robot.trajectory import joint_templates
 
 UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")
@@ -80,6 +85,8 @@ FD_STEP = 1e-6
 """[m, rad] Forward-difference step of the Jacobian."""
 CONTRACTION = 0.1
 """A step must shrink the residual at least this much, or the Jacobian is recomputed."""
+CHUNK = 4096
+"""Samples solved together at most (each on its own: the chunks only bound the memory)."""
 
 
 @dataclass(frozen=True)
@@ -111,27 +118,51 @@ class KneeResult:
     tolerance: float
 
 
-def _rz(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+def _rz(yaw: np.ndarray) -> np.ndarray:
+    """``Rz(ψ)`` (N, 3, 3) of yaws (N,) [rad]."""
+    zero = np.zeros(len(yaw))
+    return rpy_matrix(np.stack([zero, zero, yaw], axis=1))
 
 
 def _line_angles(u: np.ndarray) -> np.ndarray:
-    """Plane angles (pitch, −roll) [rad] of a downward line ``u`` (3,) in the heading frame."""
-    return np.array([np.arctan2(-u[0], -u[2]), np.arctan2(-u[1], -u[2])])
+    """Plane angles (pitch, −roll) [rad], shape (…, 2), of downward lines ``u`` (…, 3) in the heading frame."""
+    return np.stack([np.arctan2(-u[..., 0], -u[..., 2]), np.arctan2(-u[..., 1], -u[..., 2])], axis=-1)
 
 
-@dataclass
+@dataclass(frozen=True)
+class Samples:
+    """A pattern's samples as the equations need them (see :meth:`KneeModel.batch`), N samples.
+
+    Attributes:
+        t: Time [s], shape (N,).
+        q: Template configurations (non-leg joints set), shape (N, nq).
+        body: The pattern's body ``(x, y, z, roll, pitch, yaw)``, shape (N, 6).
+        rotation: The pattern's body rotation, shape (N, 3, 3).
+        heading: ``Rz(ψ)ᵀ`` of the pattern's yaw, shape (N, 3, 3).
+        soles: Side to the sole's world rotation (N, 3, 3) and position (N, 3) [m].
+        c_t: Telescopic thigh/shin CoMs [m], shape (N, 4, 3), order left thigh, left shin, right thigh, right shin.
+        theta_t: Their plane angles [rad], shape (N, 4, 2).
+        source: The pattern's source, for messages.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    body: np.ndarray
+    rotation: np.ndarray
+    heading: np.ndarray
+    soles: dict
+    c_t: np.ndarray
+    theta_t: np.ndarray
+    source: str
+
+
+@dataclass(frozen=True)
 class Sample:
-    """One pattern sample as the equations need it (see :meth:`KneeModel.samples`)."""
+    """One sample ``k`` of :class:`Samples` (see :meth:`KneeModel.samples`)."""
 
     k: int
     t: float
-    q: np.ndarray  # template configuration: non-leg joints set
-    body: np.ndarray  # pattern's (x, y, z, roll, pitch, yaw)
-    soles: dict  # side -> sole SE3 in the world
-    c_t: np.ndarray  # telescopic thigh/shin CoMs (4, 3), order (left thigh, left shin, right thigh, right shin)
-    theta_t: np.ndarray  # their plane angles (4, 2)
+    samples: Samples
 
 
 class KneeModel:
@@ -141,7 +172,7 @@ class KneeModel:
         from gaitfix.generate.walk import hip_centre
 
         self.robot, self.source, model = robot, source, robot.model
-        self.data, standard = model.createData(), robot.standard
+        standard = robot.standard
         self.iks = {side: LegIK(robot, side) for side in robot.legs}
         self.guess = {side: standard.q[leg.idx_q].copy() for side, leg in robot.legs.items()}
         data = model.createData()
@@ -170,83 +201,132 @@ class KneeModel:
         self.length = float(standard.com[2])
         self.scale = (robot.mass * self.length, robot.mass * self.length**2)
         self.constant = np.zeros(5)
+        self.kinematics = for_robot(robot)
+        if self.kinematics is None:
+            raise ConfigError(f"robot {robot.name}: the knee compensation needs a free-flying root and 1-DoF "
+                              "joints", str(robot.config.source), "robot.urdf")
+        self.members = {j: list(model.subtrees[j]) for j in self.subtree_roots}
         rest = next(self.samples(_standing(robot)))
-        self.constant = self.equations(rest, rest.body[[0, 1, 4, 3, 2]])
+        self.constant = self.equations(rest, rest.samples.body[0, [0, 1, 4, 3, 2]])
+
+    def batch(self, pattern: GaitPattern) -> Samples:
+        """The samples of ``pattern``: template configurations and the telescopic model."""
+        body = np.hstack([pattern.body_position, pattern.body_rpy])
+        rotation, heading = rpy_matrix(pattern.body_rpy), np.swapaxes(_rz(body[:, 5]), 1, 2)
+        soles, c_t, theta_t = {}, [], []
+        for i, side in enumerate(self.robot.legs):
+            foot = pattern.foot(side)
+            soles[side] = (rpy_matrix(foot.rpy), foot.position)
+            hip = body[:, :3] + rotation @ self.hip[side]
+            ankle = foot.position + soles[side][0] @ self.ankle[side]
+            c_t += [hip + self.fraction[2 * i + d] * (ankle - hip) for d in (0, 1)]
+            theta_t += [_line_angles(apply(heading, ankle - hip)) - self.line_std[i]] * 2
+        return Samples(pattern.t, joint_templates(self.robot, pattern), body, rotation, heading, soles,
+                       np.stack(c_t, axis=1), np.stack(theta_t, axis=1), pattern.source)
 
     def samples(self, pattern: GaitPattern):
-        """Per sample of ``pattern``, a :class:`Sample`: its template configuration and telescopic model."""
-        body = np.hstack([pattern.body_position, pattern.body_rpy])
-        feet = {side: pattern.foot(side) for side in self.robot.legs}
-        for k, q in enumerate(joint_templates(self.robot, pattern)):
-            pose = pin.SE3(pin.rpy.rpyToMatrix(body[k, 3:]), body[k, :3])
-            heading = _rz(body[k, 5]).T
-            soles, c_t, theta_t = {}, [], []
-            for i, (side, foot) in enumerate(feet.items()):
-                soles[side] = pin.SE3(pin.rpy.rpyToMatrix(foot.rpy[k]), foot.position[k])
-                hip, ankle = pose.act(self.hip[side]), soles[side].act(self.ankle[side])
-                c_t += [hip + self.fraction[2 * i + d] * (ankle - hip) for d in (0, 1)]
-                theta_t += [_line_angles(heading @ (ankle - hip)) - self.line_std[i]] * 2
-            yield Sample(k, float(pattern.t[k]), q, body[k], soles, np.array(c_t), np.array(theta_t))
+        """Per sample of ``pattern``, a :class:`Sample` (for :meth:`equations`)."""
+        batch = self.batch(pattern)
+        for k in range(len(pattern)):
+            yield Sample(k, float(pattern.t[k]), batch)
 
     def equations(self, s: Sample, u: np.ndarray) -> np.ndarray:
-        """``[E15_sag, E15_lat, E16_sag, E16_lat, E15_z] − K`` [kg·m, kg·m²], the body at ``u = (x, y, pitch, roll, z)``."""
-        robot, model, data = self.robot, self.robot.model, self.data
-        rotation = pin.rpy.rpyToMatrix(u[3], u[2], s.body[5])
-        body = pin.SE3(rotation, np.array([u[0], u[1], u[4]]))
-        q = s.q.copy()
-        q[:7] = pin.SE3ToXYZQUAT(body)
-        for side, ik in self.iks.items():
-            q[robot.legs[side].idx_q] = self._leg(s, side, body.actInv(s.soles[side]))
-        pin.centerOfMass(model, data, q, True)
-        # subtree CoMs come in each joint's frame (data.com[0]: the whole robot, in the world)
-        moment = {j: data.mass[j] * data.oMi[j].act(data.com[j]) for j in self.subtree_roots}
+        """``[E15_sag, E15_lat, E16_sag, E16_lat, E15_z] − K`` [kg·m, kg·m²], the body at ``u = (x, y, pitch, roll, z)``.
+
+        One sample of :meth:`equations_many`, the legs' IK warm-started from the previous call's.
+        """
+        guesses = {side: guess[None] for side, guess in self.guess.items()}
+        residual = self.equations_many(s.samples, np.array([s.k]), u[None], guesses)[0]
+        self.guess = {side: guess[0] for side, guess in guesses.items()}
+        return residual
+
+    def equations_many(self, batch: Samples, rows: np.ndarray, u: np.ndarray, guesses: dict) -> np.ndarray:
+        """:meth:`equations` of the samples ``rows`` (n,) of ``batch`` at unknowns ``u`` (n, 5), shape (n, 5).
+
+        ``guesses`` maps each side to the legs' starting angles (n, 6); they are replaced by the solutions.
+
+        Raises:
+            UnreachableError: a sole is out of its leg's reach, naming its time and row.
+        """
+        robot, batch_kinematics = self.robot, self.kinematics
+        body = batch.body[rows]
+        rotation = rpy_matrix(np.stack([u[:, 3], u[:, 2], body[:, 5]], axis=1))
+        position = np.stack([u[:, 0], u[:, 1], u[:, 4]], axis=1)
+        transposed = np.swapaxes(rotation, 1, 2)
+        q = batch.q[rows]
+        q[:, :3], q[:, 3:7] = position, matrix_quaternion(rotation)
+        for side in self.iks:
+            sole_rotation, sole_position = (a[rows] for a in batch.soles[side])
+            guesses[side] = self._legs(batch, rows, side, transposed @ sole_rotation,
+                                       apply(transposed, sole_position - position), guesses[side])
+            q[:, robot.legs[side].idx_q] = guesses[side]
+        rotations, origins = batch_kinematics.placements(q)
+        moments = [None] + [batch_kinematics.mass[j] * (origins[j] + times(rotations[j], batch_kinematics.lever[j]))
+                            for j in range(1, batch_kinematics.njoints)]
+        total = sum(moments[1:])
+        subtree = {j: sum(moments[i] for i in self.members[j]) for j in self.subtree_roots}
         first = []  # m_i x_i^c per group, in the order of self.mass
         for hip, knee, last in self.subtrees:
-            first += [moment[hip] - moment[knee], moment[knee] - moment[last]]
-        first.append(data.mass[0] * data.com[0] - sum(moment[hip] for hip, _, _ in self.subtrees))
-        first = np.array(first)
-        upper_local = rotation.T @ (first[-1] / self.mass[-1] - body.translation)
-        pattern_rotation = pin.rpy.rpyToMatrix(s.body[3:])
-        c_t = np.vstack([s.c_t, s.body[:3] + pattern_rotation @ upper_local])
-        heading = _rz(s.body[5]).T
-        delta = ((first - self.mass[:, None] * c_t) @ heading.T)[:, :2]  # m_i (x_i^c − x_i^t), heading frame
+            first += [subtree[hip] - subtree[knee], subtree[knee] - subtree[last]]
+        first.append(total - sum(subtree[hip] for hip, _, _ in self.subtrees))
+        first = np.stack(first, axis=1)
+        upper_local = apply(transposed, first[:, -1] / self.mass[-1] - position)
+        c_t = np.concatenate([batch.c_t[rows], (body[:, :3] + apply(batch.rotation[rows], upper_local))[:, None]],
+                             axis=1)
+        heading = batch.heading[rows]
+        delta = np.einsum("nij,ngj->ngi", heading, first - self.mass[:, None] * c_t)[:, :, :2]  # heading frame
         theta = []
-        for j, r_std, theta_t in zip(self.links, self.rotation_std, s.theta_t):
-            rpy = pin.rpy.matrixToRpy(heading @ data.oMi[j].rotation @ r_std.T)
-            theta.append(np.array([rpy[1], -rpy[0]]) - theta_t)
-        theta.append(np.array([u[2] - s.body[4], -(u[3] - s.body[3])]))
-        e15 = delta.sum(axis=0)
-        e16 = (self.height[:, None] * delta).sum(axis=0) + (self.inertia * np.array(theta)).sum(axis=0)
-        e15z = robot.mass * (data.com[0][2] - s.body[2])  # the CoM height follows the pattern's body height
-        return np.concatenate([e15, e16, [e15z]]) - self.constant
+        for i, (j, r_std) in enumerate(zip(self.links, self.rotation_std)):
+            rpy = matrix_rpy(heading @ rotations[j] @ r_std.T)
+            theta.append(np.stack([rpy[:, 1], -rpy[:, 0]], axis=1) - batch.theta_t[rows, i])
+        theta.append(np.stack([u[:, 2] - body[:, 4], -(u[:, 3] - body[:, 3])], axis=1))
+        theta = np.stack(theta, axis=1)
+        e15 = delta.sum(axis=1)
+        e16 = (self.height[:, None] * delta).sum(axis=1) + (self.inertia * theta).sum(axis=1)
+        e15z = robot.mass * (total[:, 2] / batch_kinematics.total_mass - body[:, 2])  # CoM height follows the body's
+        return np.concatenate([e15, e16, e15z[:, None]], axis=1) - self.constant
 
-    def _leg(self, s: Sample, side: str, target: pin.SE3) -> np.ndarray:
-        """Leg angles reaching ``target`` (sole in the body), warm-started; UnreachableError if none."""
-        self.guess[side] = self.iks[side].solve_bent(target, self.guess[side], self.source, s.t, s.k + 1)
-        return self.guess[side]
+    def _legs(self, batch: Samples, rows, side: str, rotation, translation, guess) -> np.ndarray:
+        """Leg angles (n, 6) reaching the sole poses in the body, from ``guess``; UnreachableError if none."""
+        ik, leg = self.iks[side], self.robot.legs[side]
+        solution = ik.solve_many(rotation, translation, guess)
+        angles = solution.angles
+        bent = solution.angles[:, leg.knee_index] * self.robot.standard.knee_sign[side] >= 0.0
+        for i in np.flatnonzero(~(solution.converged & bent)):  # alone, as the trajectory does
+            k = int(rows[i])
+            angles[i] = ik.solve_bent(pin.SE3(rotation[i], translation[i]), guess[i], batch.source,
+                                      float(batch.t[k]), k + 1)
+        return angles
 
-    def solve(self, s: Sample, u: np.ndarray, tolerance: float, jacobian=None):
-        """Newton–Broyden iterations from ``u``; returns ``(u, residual [kg·m, kg·m²], steps, jacobian)``."""
+    def solve_many(self, batch: Samples, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None):
+        """The samples ``rows`` (n,) solved from the pattern's pose (module docstring); the legs' IK starts
+        from ``legs`` (n, nq) if given (e.g. the pattern's joint trajectory), else from the standard posture.
+
+        Returns ``(u (n, 5), residual (n, 5) [kg·m, kg·m²], steps (n,))``.
+
+        Raises:
+            InputError: a sample not within ``tolerance`` after :data:`MAX_ITERATIONS` steps (naming the first).
+        """
         norm = np.array([self.scale[0]] * 2 + [self.scale[1]] * 2 + [self.scale[0]])
-        r = self.equations(s, u) / norm
-        steps, fresh = 0, False
-        while np.max(np.abs(r)) > tolerance:
-            if steps >= MAX_ITERATIONS:
-                raise InputError(f"{self.source}: row {s.k + 1} (t={s.t:.6g} s): knee compensation did not converge "
-                                 f"(relative residual {np.max(np.abs(r)):.3g} after {steps} Newton steps)")
-            if jacobian is None:
-                columns = [(self.equations(s, u + FD_STEP * e) / norm - r) / FD_STEP for e in np.eye(5)]
-                jacobian = np.column_stack(columns)
-                fresh = True
-            step = -np.linalg.solve(jacobian, r)
-            u = u + step
-            r_new = self.equations(s, u) / norm
-            if np.max(np.abs(r_new)) > CONTRACTION * np.max(np.abs(r)) and not fresh:
-                jacobian = None
-            else:  # Broyden's update: the secant condition J step = r_new − r
-                jacobian = jacobian + np.outer(r_new - r - jacobian @ step, step) / (step @ step)
-            r, steps, fresh = r_new, steps + 1, False
-        return u, r * norm, steps, jacobian
+        guesses = {side: np.tile(self.robot.standard.q[leg.idx_q], (len(rows), 1)) if legs is None
+                   else legs[:, leg.idx_q] for side, leg in self.robot.legs.items()}
+
+        def residual(local: np.ndarray, at: np.ndarray, trial: bool) -> np.ndarray:
+            start = {side: guess[local] for side, guess in guesses.items()}
+            r = self.equations_many(batch, rows[local], at, start) / norm
+            if not trial:  # the legs of the last iterate start the next one
+                for side, legs_of_side in start.items():
+                    guesses[side][local] = legs_of_side
+            return r
+
+        def stuck(i: int, r: np.ndarray, steps: int) -> None:
+            k = int(rows[i])
+            raise InputError(f"{batch.source}: row {k + 1} (t={batch.t[k]:.6g} s): knee compensation did not "
+                             f"converge (relative residual {np.max(np.abs(r)):.3g} after {steps} Newton steps)")
+
+        settings = NewtonSettings(tolerance, FD_STEP, CONTRACTION, MAX_ITERATIONS)
+        u, r, steps = solve_all(residual, batch.body[rows][:, [0, 1, 4, 3, 2]], settings, stuck)
+        return u, r * norm, steps
 
 
 def _standing(robot) -> GaitPattern:
@@ -265,30 +345,29 @@ def _standing(robot) -> GaitPattern:
     return GaitPattern.from_columns(cols, "standard posture")
 
 
-def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9) -> KneeResult:
+def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: np.ndarray | None = None
+                    ) -> KneeResult:
     """The knee-compensated pattern (Takenaka 2009, Eq. 15/16; see the module docstring).
 
     Args:
         robot: The :class:`~gaitfix.robot.model.Robot`.
         pattern: The gait pattern (desired ZMP, feet and everything but the four body columns is kept).
         tolerance: Relative residual tolerance: Eq. 15 in units of ``m L`` [kg·m], Eq. 16 of ``m L²`` [kg·m²].
+        legs: Configurations (N, nq) to start the legs' IK from (the pattern's joint trajectory, if known).
 
     Raises:
         UnreachableError: a sole is out of its leg's reach for a body pose tried, naming time and foot.
         InputError: Newton's method did not converge at a sample (naming its time).
     """
     knee = KneeModel(robot, pattern.source)
-    n = len(pattern)
-    solution, residual = np.empty((n, 5)), np.empty((n, 5))
-    correction, iterations = np.zeros((n, 5)), np.zeros(n, dtype=int)  # (shift in the heading frame, tilt, lift)
-    jacobian = None
-    for s in knee.samples(pattern):
-        k, rz = s.k, _rz(s.body[5])
-        guess = 2 * correction[k - 1] - correction[k - 2] if k >= 2 else correction[max(k - 1, 0)]
-        start = s.body[[0, 1, 4, 3, 2]] + np.array([*(rz[:2, :2] @ guess[:2]), guess[2], -guess[3], guess[4]])
-        solution[k], residual[k], iterations[k], jacobian = knee.solve(s, start, tolerance, jacobian)
-        delta = solution[k] - s.body[[0, 1, 4, 3, 2]]
-        correction[k] = [*(rz[:2, :2].T @ delta[:2]), delta[2], -delta[3], delta[4]]
+    batch = knee.batch(pattern)
+    parts = [knee.solve_many(batch, rows, tolerance, None if legs is None else legs[rows])
+             for rows in np.array_split(np.arange(len(pattern)), -(-len(pattern) // CHUNK))]  # samples apart
+    solution, residual, iterations = (np.concatenate(arrays) for arrays in zip(*parts))
+    rz = _rz(batch.body[:, 5])
+    delta = solution - batch.body[:, [0, 1, 4, 3, 2]]
+    shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, :2])  # into the heading frame
+    correction = np.concatenate([shift, delta[:, 2:3], -delta[:, 3:4], delta[:, 4:5]], axis=1)
     out = pattern.with_columns(**{name: solution[:, i] for i, name in enumerate(UNKNOWNS)})
     return KneeResult(
         pattern=out,

@@ -287,7 +287,7 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
     if knee:  # FF and FB then work on the knee-compensated pattern
         with section("stage.knee"):
             with section("knee"):
-                pattern = compensate_knee(robot, pattern).pattern
+                pattern = compensate_knee(robot, pattern, legs=dynamics.q).pattern
             dynamics = evaluate(robot, pattern, guess=dynamics.q)
             stages["knee"] = Stage(pattern, dynamics, total, robot)
     about_input, base_height = dynamics, dynamics.com[:, 2]
