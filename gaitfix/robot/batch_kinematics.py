@@ -142,9 +142,13 @@ class BatchKinematics:
             rotation = times(rotation, self.rotation[j])
         s, c = (sign * np.sin(angle))[:, None], np.cos(angle)[:, None]
         a, b = (axis + 1) % 3, (axis + 2) % 3
-        child = rotation.copy()
-        child[:, :, a] = c * rotation[:, :, a] + s * rotation[:, :, b]
-        child[:, :, b] = c * rotation[:, :, b] - s * rotation[:, :, a]
+        column_a, column_b = rotation[:, :, a], rotation[:, :, b]
+        child = np.empty((len(angle), 3, 3))
+        child[:, :, axis] = rotation[:, :, axis]
+        np.multiply(c, column_a, out=child[:, :, a])
+        child[:, :, a] += s * column_b
+        np.multiply(c, column_b, out=child[:, :, b])
+        child[:, :, b] -= s * column_a
         return child
 
     def angle(self, q: np.ndarray, j: int) -> np.ndarray:
