@@ -18,6 +18,9 @@ from gaitfix.errors import InputError, PatternError
 from gaitfix.io.atomic import atomic_write
 from gaitfix.pattern import CONTACT_COLUMNS, GaitPattern
 
+BLOCK = 65536
+"""Rows parsed or formatted at a time: bounds the Python objects held for a long pattern."""
+
 
 def to_pattern(columns: dict[str, np.ndarray], source: str) -> GaitPattern:
     """Check ``columns`` against the contract, with errors attributed to ``source``.
@@ -70,6 +73,7 @@ def _parse(rows: Iterator[list[str]], source: str) -> dict[str, np.ndarray]:
     """Header and cells to float64 columns (no contract checks yet)."""
     header = _read_header(rows, source)
     values: list[list[float]] = [[] for _ in header]
+    blocks: list[list[np.ndarray]] = [[] for _ in header]  # Python floats turned into arrays every BLOCK rows
     row = 0
     for cells in rows:
         if not cells:  # blank line
@@ -81,7 +85,17 @@ def _parse(rows: Iterator[list[str]], source: str) -> dict[str, np.ndarray]:
             )
         for name, cell, column in zip(header, cells, values):
             column.append(_number(cell, source, row, name))
-    return {name: np.array(column, dtype=np.float64) for name, column in zip(header, values)}
+        if row % BLOCK == 0:
+            _flush(values, blocks)
+    _flush(values, blocks)
+    return {name: np.concatenate(block) for name, block in zip(header, blocks)}
+
+
+def _flush(values: list[list[float]], blocks: list[list[np.ndarray]]) -> None:
+    """Move the parsed values of each column into a float64 array of its blocks."""
+    for column, block in zip(values, blocks):
+        block.append(np.array(column, dtype=np.float64))
+        column.clear()
 
 
 def _read_header(rows: Iterator[list[str]], source: str) -> list[str]:
@@ -114,11 +128,12 @@ def write_csv(pattern: GaitPattern, path: str | os.PathLike) -> None:
         path: The ``.csv`` file to create or replace.
     """
     names = list(pattern.columns)
-    cells = [_format_column(name, pattern.columns[name]) for name in names]
     with atomic_write(path, "w") as stream:
         writer = csv.writer(stream, lineterminator="\n")
         writer.writerow(names)
-        writer.writerows(zip(*cells))
+        for start in range(0, len(pattern), BLOCK):  # formatted BLOCK rows at a time (memory)
+            cells = [_format_column(name, pattern.columns[name][start:start + BLOCK]) for name in names]
+            writer.writerows(zip(*cells))
 
 
 def _format_column(name: str, values: np.ndarray) -> Iterable[str]:
