@@ -246,11 +246,12 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
     refinement (whose solution has decayed there) are unchanged before it.
     """
     out = {}
-    for name, stage in stages.items():
+    for name in list(stages):
+        stage = stages.pop(name)  # copies below: the long stage's memory goes as soon as it is cut
         head = stage.pattern.head(count)
-        motion = Modification(*(a[:count] for a in (stage.modification.pendulum, stage.modification.flywheel,
-                                                    stage.modification.moment, stage.modification.force)))
-        dynamics = evaluate(robot, head, stage.dynamics.q[:count])  # the IK is per sample: the same rows
+        motion = Modification(*(a[:count].copy() for a in (stage.modification.pendulum, stage.modification.flywheel,
+                                                           stage.modification.moment, stage.modification.force)))
+        dynamics = evaluate(robot, head, stage.dynamics.q[:count].copy())  # the IK is per sample: the same rows
         if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
             head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
             dynamics = dynamics.about(head.zmp)
