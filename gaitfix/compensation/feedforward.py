@@ -25,6 +25,8 @@ previous one's).
 
 from __future__ import annotations
 
+import gc
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,50 +122,64 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
 
     constants = [(model.m_p, model.h, model.I) for model in planes]
     pendulum_moment, flywheel_moment = pendulum_stabilizer.pendulum_moment, flywheel_stabilizer.flywheel_moment
-    for k in range(n):
-        fz = fzs[k]
-        g = max(fz / inputs.mass, 0.0)
-        polygon = polygons[k]
-        supported = polygon is not None and fz > 0.0
-        bias, f_unltd, m_unltd, p_stab = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-        out_pendulum.append((pendulums[0].current, pendulums[1].current))
-        out_flywheel.append((flywheels[0].current, flywheels[1].current))
-        error_k, base_k, force_k = error[k], base[k], force[k]
-        for j, (m_p, h, inertia) in enumerate(constants):
-            x, w = pendulums[j], flywheels[j]
-            p_stab[j] = pendulum_moment(x.current, x.rate(dt), x.integral, m_p, h, g)
-            w_stab = flywheel_moment(w.current, w.rate(dt), inertia) if use_flywheel else 0.0
-            bias[j] = force_k[j] + (m_p * g * x.current - error_k[j]) / h
-            f_unltd[j] = p_stab[j] / h + bias[j]
-            m_unltd[j] = base_k[j] + p_stab[j] + w_stab
+    with _without_gc():
+        for k in range(n):
+            fz = fzs[k]
+            g = max(fz / inputs.mass, 0.0)
+            polygon = polygons[k]
+            supported = polygon is not None and fz > 0.0
+            bias, f_unltd, m_unltd, p_stab = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+            out_pendulum.append((pendulums[0].current, pendulums[1].current))
+            out_flywheel.append((flywheels[0].current, flywheels[1].current))
+            error_k, base_k, force_k = error[k], base[k], force[k]
+            for j, (m_p, h, inertia) in enumerate(constants):
+                x, w = pendulums[j], flywheels[j]
+                p_stab[j] = pendulum_moment(x.current, x.rate(dt), x.integral, m_p, h, g)
+                w_stab = flywheel_moment(w.current, w.rate(dt), inertia) if use_flywheel else 0.0
+                bias[j] = force_k[j] + (m_p * g * x.current - error_k[j]) / h
+                f_unltd[j] = p_stab[j] / h + bias[j]
+                m_unltd[j] = base_k[j] + p_stab[j] + w_stab
 
-        f_ltd, m_ltd = f_unltd, m_unltd
-        if variant != "ff1":
-            half = friction_boxes(f_unltd[0], f_unltd[1], inputs.friction * fz) if supported else (0.0, 0.0)
-            if variant == "ff2":
-                f_ltd = [limit_force(f_unltd[j], -half[j], half[j]) for j in range(2)]
-            else:
-                f_ltd, m_ltd = _limit_both(f_unltd, m_unltd, half, planes, fz, zmp[k], polygon, supported)
+            f_ltd, m_ltd = f_unltd, m_unltd
+            if variant != "ff1":
+                half = friction_boxes(f_unltd[0], f_unltd[1], inputs.friction * fz) if supported else (0.0, 0.0)
+                if variant == "ff2":
+                    f_ltd = [limit_force(f_unltd[j], -half[j], half[j]) for j in range(2)]
+                else:
+                    f_ltd, m_ltd = _limit_both(f_unltd, m_unltd, half, planes, fz, zmp[k], polygon, supported)
 
-        moments = []
-        for j, (m_p, h, inertia) in enumerate(constants):
-            p_stab_ltd = h * (f_ltd[j] - bias[j])
-            w_stab_ltd = m_ltd[j] - base_k[j] - p_stab_ltd if use_flywheel else 0.0
-            moments.append(base_k[j] + p_stab_ltd + w_stab_ltd)
-            x, w = pendulums[j], flywheels[j]
-            x.advance(pendulum_acceleration(x.current, -error_k[j] + p_stab_ltd, m_p, h, g), dt)
-            w.advance(w_stab_ltd / inertia, dt)
-        out_moment.append(moments)
-        out_force.append(f_ltd)
-        for j, (max_pendulum, max_flywheel) in enumerate(bounds):
-            if not (abs(pendulums[j].current) <= max_pendulum and abs(flywheels[j].current) <= max_flywheel):
-                partial = LoopResult(*(np.array(a, dtype=float).reshape(-1, 2) for a in
-                                       (out_pendulum, out_flywheel, out_moment, out_force)))
-                _diverged(pendulums[j].current, flywheels[j].current, config, times[min(k + 1, n - 1)], stage,
-                          PLANES[j], partial)
+            moments = []
+            for j, (m_p, h, inertia) in enumerate(constants):
+                p_stab_ltd = h * (f_ltd[j] - bias[j])
+                w_stab_ltd = m_ltd[j] - base_k[j] - p_stab_ltd if use_flywheel else 0.0
+                moments.append(base_k[j] + p_stab_ltd + w_stab_ltd)
+                x, w = pendulums[j], flywheels[j]
+                x.advance(pendulum_acceleration(x.current, -error_k[j] + p_stab_ltd, m_p, h, g), dt)
+                w.advance(w_stab_ltd / inertia, dt)
+            out_moment.append(moments)
+            out_force.append(f_ltd)
+            for j, (max_pendulum, max_flywheel) in enumerate(bounds):
+                if not (abs(pendulums[j].current) <= max_pendulum and abs(flywheels[j].current) <= max_flywheel):
+                    partial = LoopResult(*(np.array(a, dtype=float).reshape(-1, 2) for a in
+                                           (out_pendulum, out_flywheel, out_moment, out_force)))
+                    _diverged(pendulums[j].current, flywheels[j].current, config, times[min(k + 1, n - 1)], stage,
+                              PLANES[j], partial)
 
     return LoopResult(*(np.array(a, dtype=float).reshape(n, 2) for a in
                         (out_pendulum, out_flywheel, out_moment, out_force)))
+
+
+@contextmanager
+def _without_gc():
+    """No cyclic garbage collection inside: the loop makes many small objects and no cycles, and the
+    collector's passes over them cost ~30 % of its time (more the longer the pattern)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 _PREPARED: list = [None, None]
