@@ -414,6 +414,21 @@ def test_video_films_the_replay(biped130, tmp_path):
     assert np.abs(images[0].astype(int) - images[len(images) // 2].astype(int)).sum() > 0  # it moves
 
 
+def test_video_without_an_opengl_back_end_is_one_line(tmp_path, biped130):
+    import os
+    import subprocess
+    import sys
+
+    source = tmp_path / "standing.csv"
+    write_pattern(standing_pattern_of(biped130, 0.2), source)
+    done = subprocess.run([sys.executable, "-m", "gaitfix.cli", "replay", str(source), "--robot", BIPED130,
+                           "--video", str(tmp_path / "a.mp4")], capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, MUJOCO_GL="no-such-back-end"))
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "MUJOCO_GL=no-such-back-end" in done.stderr
+    assert not (tmp_path / "a.mp4").exists()
+
+
 def test_video_needs_an_mp4_name(run, tmp_path, biped130):
     source = tmp_path / "standing.csv"
     write_pattern(standing_pattern_of(biped130, 0.2), source)

@@ -39,6 +39,13 @@ def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, 
 
     if video_path:  # before MuJoCo is imported: it picks its OpenGL back-end then
         os.environ.setdefault("MUJOCO_GL", "egl")
+        try:
+            import mujoco  # noqa: F401
+        except Exception as error:  # a missing libEGL/OSMesa surfaces as ImportError, OSError, RuntimeError…
+            from gaitfix.errors import InputError
+
+            raise InputError(f"--video: MuJoCo cannot render offscreen with MUJOCO_GL={os.environ['MUJOCO_GL']} "
+                             f"({error}); try MUJOCO_GL=osmesa, or replay without --video") from None
     from gaitfix.io import read_pattern
     from gaitfix.replay import replay as run_replay, replay_settings
     from gaitfix.replay.checks import failures, format_summary, parse_checks

@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from gaitfix.errors import GaitfixError, InputError
+from gaitfix.errors import InputError
 
 LIMB_RADIUS = 0.015
 """[m] Radius of the stick figure's capsules."""
@@ -54,8 +54,8 @@ class VideoRecorder:
         body the camera follows.
 
         Raises:
-            InputError: the path is not an ``.mp4`` or imageio-ffmpeg is not installed.
-            GaitfixError: no offscreen OpenGL context (MUJOCO_GL).
+            InputError: the path is not an ``.mp4``, imageio-ffmpeg is not installed, or there is no
+                offscreen OpenGL context (MUJOCO_GL).
         """
         self.path = Path(path)
         if self.path.suffix.lower() != ".mp4":
@@ -67,8 +67,8 @@ class VideoRecorder:
         try:
             self.renderer = mujoco.Renderer(model, *SIZE)
         except Exception as error:  # MuJoCo raises plain exceptions for missing GL back-ends
-            raise GaitfixError(f"--video: MuJoCo cannot render offscreen ({error}); set MUJOCO_GL=egl or "
-                               "MUJOCO_GL=osmesa (with the library installed)") from None
+            raise InputError(f"--video: MuJoCo cannot render offscreen ({error}); set MUJOCO_GL=egl or "
+                             "MUJOCO_GL=osmesa (with the library installed)") from None
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         self.camera.trackbodyid = root_body
