@@ -386,3 +386,20 @@ def test_compensation_reaches_the_targets(case, refine):
     assert out["zmp_shift"]["rms_mm"] <= (0.25 if refine else 1.0) * input_rms
     assert out["friction"]["violations"] == 0
     assert out["support"]["desired_outside"] == 0 and out["support"]["real_outside"] == 0
+
+
+def test_replay_in_mujoco_walks_and_compensation_tracks_better(case):
+    """Issue 5 on published humanoids: the scene builds from their URDF, the compensated walk stays up and
+    does not slip in the default (open-loop) setup, and its measured CoP is closer to its desired ZMP."""
+    from gaitfix.compensation.pipeline import compensate, output_pattern
+    from gaitfix.replay import replay
+
+    compensated = output_pattern(compensate(case.pattern, case.robot), case.robot, joints=False)
+    summaries = {name: replay(pattern, case.robot).summary
+                 for name, pattern in (("raw", case.pattern), ("compensated", compensated))}
+    for name, summary in summaries.items():
+        print(f"{case.name} {name}: fell {summary['fell']}, ZMP RMS {summary['zmp_tracking']['rms_mm']:.1f} mm, "
+              f"slip {summary['slip']['max_mm']:.2f} mm, {summary['realtime_factor']:.1f}x real time")
+    good, raw = summaries["compensated"], summaries["raw"]
+    assert not good["fell"] and good["slip"]["max_mm"] < 5.0
+    assert good["zmp_tracking"]["rms_mm"] < 0.5 * raw["zmp_tracking"]["rms_mm"]
