@@ -23,7 +23,7 @@ from gaitfix.replay.scene import build_scene, mj_to_pin_quaternion, pin_to_mj_qu
 from gaitfix.replay.simulate import _place_on_ground, actuator_targets, in_actuator_order
 from gaitfix.robot.dynamics import GRAVITY
 from gaitfix.robot.trajectory import joint_trajectory
-from robots import BIPED130, standing_pattern_of
+from robots import BIPED130, WALK_4KMH, standing_pattern_of
 
 
 def smootherstep(u: np.ndarray) -> np.ndarray:
@@ -242,7 +242,6 @@ def test_a_commanded_body_pitch_is_no_fall(biped130):
 
 
 # -- what it must show: the 4 km/h walk, raw and compensated -------------------------
-WALK_4KMH = Path(BIPED130).parents[2] / "patterns" / "biped130_walk_4kmh.csv"
 COMPENSATED_4KMH = Path(__file__).parent / "golden" / "biped130_walk_4kmh_default" / "expected.csv"
 """The default compensation (knee + FF-3 + FB) of the sample walk: the golden file is that output."""
 
@@ -389,19 +388,26 @@ def test_replay_section_of_the_config_overrides_the_defaults(tmp_path):
 
 
 # -- video ------------------------------------------------------------------------
-def test_video_films_the_replay(biped130, tmp_path):
-    """An MP4 at 30 frames/s of a stick figure; run in a fresh process so MuJoCo picks EGL (headless)."""
+def _replay_in_a_fresh_process(source, video, mujoco_gl: str | None):
+    """``gaitfix replay SOURCE --video VIDEO`` in a new Python, so that MuJoCo picks its GL back-end anew."""
     import os
     import subprocess
     import sys
 
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    if mujoco_gl is not None:
+        env["MUJOCO_GL"] = mujoco_gl
+    return subprocess.run([sys.executable, "-m", "gaitfix.cli", "replay", str(source), "--robot", str(BIPED130),
+                           "--video", str(video)], capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_video_films_the_replay(biped130, tmp_path):
+    """An MP4 at 30 frames/s of a stick figure, with the default back-end (EGL, headless)."""
     imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="imageio-ffmpeg (gaitfix[video]) not installed")
     source, video = tmp_path / "standing.csv", tmp_path / "standing.mp4"
     base = standing_pattern_of(biped130, 2.0)
     write_pattern(base.with_columns(body_y=base.columns["body_y"] + 0.02 * np.sin(np.pi * base.t)), source)
-    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
-    done = subprocess.run([sys.executable, "-m", "gaitfix.cli", "replay", str(source), "--robot", BIPED130,
-                           "--video", str(video)], capture_output=True, text=True, env=env, timeout=300)
+    done = _replay_in_a_fresh_process(source, video, None)
     if done.returncode != 0 and "cannot render offscreen" in done.stderr:
         pytest.skip(f"no offscreen OpenGL here: {done.stderr.strip()}")
     assert done.returncode == 0, done.stderr
@@ -415,15 +421,9 @@ def test_video_films_the_replay(biped130, tmp_path):
 
 
 def test_video_without_an_opengl_back_end_is_one_line(tmp_path, biped130):
-    import os
-    import subprocess
-    import sys
-
     source = tmp_path / "standing.csv"
     write_pattern(standing_pattern_of(biped130, 0.2), source)
-    done = subprocess.run([sys.executable, "-m", "gaitfix.cli", "replay", str(source), "--robot", BIPED130,
-                           "--video", str(tmp_path / "a.mp4")], capture_output=True, text=True, timeout=300,
-                          env=dict(os.environ, MUJOCO_GL="no-such-back-end"))
+    done = _replay_in_a_fresh_process(source, tmp_path / "a.mp4", "no-such-back-end")
     assert done.returncode == 2, done.stderr
     assert done.stderr.count("\n") == 1 and "MUJOCO_GL=no-such-back-end" in done.stderr
     assert not (tmp_path / "a.mp4").exists()
@@ -432,6 +432,6 @@ def test_video_without_an_opengl_back_end_is_one_line(tmp_path, biped130):
 def test_video_needs_an_mp4_name(run, tmp_path, biped130):
     source = tmp_path / "standing.csv"
     write_pattern(standing_pattern_of(biped130, 0.2), source)
-    result = CliRunner().invoke(cli, ["replay", str(source), "--robot", BIPED130, "--video", str(tmp_path / "a.gif")])
+    result = run("replay", source, "--robot", BIPED130, "--video", tmp_path / "a.gif")
     assert result.exit_code == 2 and ".mp4" in result.output
     assert not (tmp_path / "a.gif").exists()

@@ -44,7 +44,3 @@ def main() -> None:
     """Console-script entry point."""
     sys.exit(cli.main(prog_name="gaitfix"))
 
-
-if __name__ == "__main__":
-    main()
-

@@ -3,9 +3,10 @@
 The robot's URDF becomes a MuJoCo scene (:mod:`~gaitfix.replay.scene`: free
 root, one box per sole, ground plane, position servos on every joint), the
 pattern's joint trajectory drives the servos open loop
-(:mod:`~gaitfix.replay.simulate`; optionally with the detailed model's torques
-fed forward, :mod:`~gaitfix.replay.feedforward`, or an ankle stabilizer,
-:mod:`~gaitfix.replay.stabilizer`), and the centre of pressure measured from
+(:mod:`~gaitfix.replay.simulate`, with the detailed model's torques fed
+forward, :mod:`~gaitfix.replay.feedforward`; optionally a stabilizer,
+:mod:`~gaitfix.replay.stabilizer`; optionally filmed, :mod:`~gaitfix.replay.video`),
+and the centre of pressure measured from
 the contact forces (:mod:`~gaitfix.replay.contact`), slip, body height and
 tilt are summarised as gait-pattern.md, "Replay JSON"
 (:mod:`~gaitfix.replay.metrics`). Defaults: :mod:`~gaitfix.replay.settings`.

@@ -17,8 +17,9 @@ not matter), then
 - sets the step, ``implicitfast`` (so kv is integrated implicitly), elliptic
   friction cones and gravity 9.81 m/s².
 
-The only geoms are the two soles and the ground, so no other part of the
-robot can touch anything. :class:`Scene` maps Pinocchio configurations to
+The only colliding geoms are the two soles and the ground, so no other part
+of the robot can touch anything (``visuals`` adds a stick figure for videos
+that collides with nothing). :class:`Scene` maps Pinocchio configurations to
 MuJoCo ``qpos``: the free-flyer quaternion is ``(qx, qy, qz, qw)`` in
 Pinocchio and ``(qw, qx, qy, qz)`` in MuJoCo; joints are matched by name.
 """

@@ -10,10 +10,10 @@ Why these values (``docs/replay-notes.md``, Talos at 90 kg: kp = 3000 N·m/rad
 sagged and fell, 2e4 – 1e5 N·m/rad with kv = 1.4·sqrt(kp) walked; a contact
 time constant of 0.02 s put 45–65 mm between measured CoP and desired ZMP,
 0.005 s 17 mm), checked on biped130 (50 kg) against the detailed model's ZMP
-of the commanded motion, 2 km/h sample walk:
+of the commanded motion:
 
 - kp scales with the mass, 2000 N·m/rad per kg: 1e5 N·m/rad for biped130.
-  Softer servos lag the pattern's accelerations: RMS between measured and
+  Softer servos lag (measured with 0.005 s contacts and no feedforward) the pattern's accelerations: RMS between measured and
   detailed-model ZMP on the 2 km/h walk 62–86 mm with kp = 2.5e4 (over the kv
   and armature values tried), 31–35 mm with 1e5.
 - kv = 1.4·sqrt(kp), with the pattern's velocity fed forward (no lag).
@@ -56,10 +56,8 @@ Keep kv·timestep / armature below ~10."""
 TIMESTEP = 0.0005
 """[s] Physics step (2 kHz: the contact time constant below needs at least two steps)."""
 CONTACT_TIMECONST = 0.001
-"""[s] Contact solref time constant. Replay-notes found MuJoCo's default 0.02 s too soft and 0.005 s better;
-on biped130's 4 km/h walk 0.005 s still delayed the measured CoP behind the detailed-model ZMP by 13 ms during
-the 60 ms weight transfers (the soles sink and rise under the moving load), 0.002 s by 6 ms, 0.002 s with
-torque feedforward by 1 ms; with 0.001 s the compensated walk is replayed to its end."""
+"""[s] Contact solref time constant: the soles sink and rise under a moving load, which delays the measured
+CoP (0.005 s: 13 ms on the 4 km/h walk's weight transfers, 0.002 s: 6 ms; see the module docstring)."""
 CONTACT_DAMPRATIO = 1.0
 """Contact solref damping ratio (critically damped)."""
 CONTACT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
@@ -77,9 +75,9 @@ MIN_FORCE_FRACTION = 0.1
 TOUCHDOWN_WINDOW_S = 0.03
 """[s] Samples this long after a touchdown (a contact flag going 0 → 1) are reported apart."""
 TORQUE_FEEDFORWARD = True
-"""Add the detailed model's joint torques (:mod:`gaitfix.replay.feedforward`) to the servos. Still open loop
-(computed from the pattern alone); without it the servos produce the pattern's accelerations only through
-tracking errors, which lag them (measured: 13 → 6 ms of CoP lag at 0.002 s contacts, 6 → 1 ms)."""
+"""Add the detailed model's joint torques (:mod:`gaitfix.replay.feedforward`) to the servos: still open loop
+(computed from the pattern alone); without them the servos accelerate the robot only through tracking errors,
+which lag (6 → 1 ms of CoP lag at 0.002 s contacts)."""
 STABILIZER_DAMPING = 1000.0
 """[N·m·s/rad] Foot damping control's D (:mod:`gaitfix.replay.stabilizer`), when the stabilizer is on.
 On the 4 km/h sample walk (RMS of measured CoP vs desired ZMP, raw / compensated): 700 → 32 / 21 mm,

@@ -4,10 +4,11 @@
 toward the pattern's joint trajectory (:func:`~gaitfix.robot.trajectory.joint_trajectory`,
 the same leg IK as the detailed-model evaluation), linearly interpolated
 between samples, with the interpolation's velocity fed forward: the servo
-torque is ``kp (q* − q) + kv (q̇* − q̇)`` (``ctrl = q* + kv/kp · q̇*``).
-Optional: ``settings.torque_feedforward`` adds the detailed model's joint
-torques (:mod:`~gaitfix.replay.feedforward`), ``settings.stabilizer`` closes
-the loop on the ankles (:mod:`~gaitfix.replay.stabilizer`).
+torque is ``kp (q* − q) + kv (q̇* − q̇) + τ*`` (``ctrl = q* + kv/kp · q̇* +
+τ*/kp``), ``τ*`` the detailed model's joint torques
+(:mod:`~gaitfix.replay.feedforward`) when ``settings.torque_feedforward``
+(the default). ``settings.stabilizer`` closes the loop on the legs
+(:mod:`~gaitfix.replay.stabilizer`).
 
 Initial state: the first sample's configuration (root pose from the
 pattern's body, Pinocchio's ``(x, y, z, w)`` quaternion reordered for

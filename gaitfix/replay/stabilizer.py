@@ -97,8 +97,7 @@ class FootDamping:
     """Foot damping control for one replay (see the module docstring)."""
 
     def __init__(self, robot, pattern, scene, timestep: float, damping: float, return_time: float,
-                 q: np.ndarray, force_damping: float = 3.0e4,
-                 force_return_time: float = FORCE_DIFFERENCE_RETURN_S):
+                 q: np.ndarray, force_damping: float, force_return_time: float = FORCE_DIFFERENCE_RETURN_S):
         """Args: damping D [N·m·s/rad], return_time T [s] (``ReplaySettings.stabilizer_*``), the pattern's
         configurations ``q`` (N, nq), the force difference control's D_z [N·s/m] and T_z [s]."""
         model = scene.model
