@@ -125,3 +125,10 @@ def walk_pattern():
     from gaitfix.io import read_pattern
 
     return read_pattern(WALK_4KMH)
+
+
+def sha256(path) -> str:
+    """The SHA-256 of a file's bytes, in hex (computed here, independently of gaitfix's own hashing)."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

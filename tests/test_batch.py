@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import json
 import shutil
 
 import pytest
 from click.testing import CliRunner
-from robots import BIPED130, PATTERNS
+from robots import BIPED130, PATTERNS, sha256
 
 from gaitfix.batch import FileResult, Job, output_names, run_job
 from gaitfix.cli import cli
@@ -23,10 +22,6 @@ RUN_6KMH = PATTERNS / "biped130_run_6kmh.csv"  # diverges without the knee stage
 
 def invoke(*args):
     return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
-
-
-def sha256(path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,6 @@ screenshot shows the images at their decoded size.
 """
 
 import base64
-import hashlib
 import io
 import json
 import re
@@ -23,7 +22,7 @@ from gaitfix import __version__
 from gaitfix.cli import cli
 from gaitfix.reporting.html import html_path
 from gaitfix.reporting.table import STAGE_HEADER, report_rows, stage_rows
-from robots import BIPED130, standing_pattern_of
+from robots import BIPED130, sha256, standing_pattern_of
 
 URDF = BIPED130.parent / "biped130.urdf"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -75,10 +74,6 @@ class Page(HTMLParser):
             assert image["src"].startswith(prefix)
             out.append(base64.b64decode(image["src"][len(prefix):], validate=True))
         return out
-
-
-def sha256(path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def invoke(*args):
