@@ -98,5 +98,6 @@ def _batch(jobs, workers: int, robot, quiet: bool) -> None:
         if result.exit_code:
             click.echo(f"gaitfix: {result.message}", err=True)
     click.echo(format_batch(results))
-    if worst_exit_code(results):
-        click.get_current_context().exit(worst_exit_code(results))
+    worst = worst_exit_code(results)
+    if worst:
+        click.get_current_context().exit(worst)
