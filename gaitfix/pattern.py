@@ -202,6 +202,10 @@ class GaitPattern:
         return {name[2:]: v for name, v in self.columns.items() if name.startswith("q_")}
 
     # -- derived patterns -------------------------------------------------
+    def rows(self, start: int, stop: int | None = None) -> "GaitPattern":
+        """Samples ``start`` … ``stop − 1`` (views of the columns; at least one sample)."""
+        return GaitPattern(MappingProxyType({k: v[start:stop] for k, v in self.columns.items()}), self.source)
+
     def head(self, count: int) -> "GaitPattern":
         """The first ``count`` samples (at least 2)."""
         return GaitPattern.from_columns({k: v[: max(count, 2)] for k, v in self.columns.items()}, self.source)

@@ -40,6 +40,17 @@ class Modification:
     moment: np.ndarray
     force: np.ndarray
 
+    def rows(self, start: int, stop: int | None = None) -> "Modification":
+        """Rows ``start`` … ``stop − 1`` (copies)."""
+        return Modification(*(a[start:stop].copy() for a in self._arrays()))
+
+    def then(self, following: "Modification") -> "Modification":
+        """These rows followed by ``following``'s."""
+        return Modification(*(np.concatenate([a, b]) for a, b in zip(self._arrays(), following._arrays())))
+
+    def _arrays(self) -> tuple[np.ndarray, ...]:
+        return self.pendulum, self.flywheel, self.moment, self.force
+
 
 def modified_body(pattern: GaitPattern, modification: Modification, models) -> dict[str, np.ndarray]:
     """Body columns of the modified pattern (``body_x`` … ``body_yaw``)."""

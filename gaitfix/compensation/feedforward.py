@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import gc
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -67,6 +67,11 @@ class LoopInputs:
     mass: float
     friction: float
 
+    def tail(self, start: int) -> "LoopInputs":
+        """The inputs from sample ``start`` on."""
+        return LoopInputs(self.t[start:], self.fz[start:], self.force[start:], self.moment_error[start:],
+                          self.moment_base[start:], self.zmp[start:], self.polygons[start:], self.mass, self.friction)
+
 
 @dataclass(frozen=True)
 class LoopResult:
@@ -83,6 +88,30 @@ class LoopResult:
     flywheel: np.ndarray
     moment: np.ndarray
     force: np.ndarray
+    state: "LoopState | None" = None
+
+
+@dataclass(frozen=True)
+class LoopState:
+    """The models' state before a sample: enough to go on with the loop from there (a long pattern in windows).
+
+    Attributes:
+        pendulums: Sagittal and lateral pendulum :class:`PlaneState` (copies).
+        flywheels: Sagittal and lateral flywheel :class:`PlaneState` (copies).
+    """
+
+    pendulums: tuple[PlaneState, PlaneState]
+    flywheels: tuple[PlaneState, PlaneState]
+
+    @classmethod
+    def at_rest(cls) -> "LoopState":
+        """All models at 0, at rest (the start of a pattern)."""
+        return cls((PlaneState(), PlaneState()), (PlaneState(), PlaneState()))
+
+    @classmethod
+    def of(cls, pendulums, flywheels) -> "LoopState":
+        """A snapshot (copies) of the loop's running states."""
+        return cls(tuple(replace(s) for s in pendulums), tuple(replace(s) for s in flywheels))
 
 
 def _moment_interval(fz: float, point: float, span: tuple[float, float]) -> tuple[float, float]:
@@ -92,7 +121,8 @@ def _moment_interval(fz: float, point: float, span: tuple[float, float]) -> tupl
 
 
 @timed("loop")
-def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: str = "ff") -> LoopResult:
+def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: str = "ff",
+             start: LoopState | None = None, snapshot: int | None = None) -> LoopResult:
     """Run the compensation loop over all samples (module docstring).
 
     Args:
@@ -101,6 +131,10 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
         config: :class:`~gaitfix.robot.config.CompensationConfig` (gains, bounds).
         variant: ``"ff1"``, ``"ff2"`` or ``"ff3"``.
         stage: Stage name for error messages.
+        start: The models' state before the first sample (default: at rest), e.g. the
+            ``state`` of the run over the samples before these.
+        snapshot: Return in ``LoopResult.state`` the state before sample ``snapshot``
+            (``0 ≤ snapshot ≤ N``); None: no state.
 
     Raises:
         DivergenceError: a state beyond its bound (``max_pendulum``, ``max_flywheel``).
@@ -112,7 +146,9 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
     planes = [models.plane(name) for name in PLANES]
     pendulum_stabilizer = Stabilizer(config.pendulum_frequency, config.pendulum_damping, config.pendulum_integral)
     flywheel_stabilizer = Stabilizer(config.flywheel_frequency, config.flywheel_damping)
-    pendulums, flywheels = [PlaneState(), PlaneState()], [PlaneState(), PlaneState()]
+    start = start or LoopState.at_rest()
+    pendulums, flywheels = [replace(s) for s in start.pendulums], [replace(s) for s in start.flywheels]
+    state = None
     out_pendulum, out_flywheel, out_moment, out_force = [], [], [], []
     use_flywheel = variant == "ff3"
     error, base, force, zmp = (a.tolist() for a in (inputs.moment_error, inputs.moment_base, inputs.force, inputs.zmp))
@@ -124,6 +160,8 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
     pendulum_moment, flywheel_moment = pendulum_stabilizer.pendulum_moment, flywheel_stabilizer.flywheel_moment
     with _without_gc():
         for k in range(n):
+            if k == snapshot:
+                state = LoopState.of(pendulums, flywheels)
             fz = fzs[k]
             g = max(fz / inputs.mass, 0.0)
             polygon = polygons[k]
@@ -165,8 +203,10 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
                     _diverged(pendulums[j].current, flywheels[j].current, config, times[min(k + 1, n - 1)], stage,
                               PLANES[j], partial)
 
+    if snapshot == n:
+        state = LoopState.of(pendulums, flywheels)
     return LoopResult(*(np.array(a, dtype=float).reshape(n, 2) for a in
-                        (out_pendulum, out_flywheel, out_moment, out_force)))
+                        (out_pendulum, out_flywheel, out_moment, out_force)), state=state)
 
 
 @contextmanager

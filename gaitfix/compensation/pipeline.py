@@ -116,13 +116,19 @@ class Compensation:
 
     def summary(self) -> dict:
         """``{"stages": {name: report JSON}, "output": report JSON, …}`` (gait-pattern.md, "Report JSON")."""
-        stages = {}
-        for name, stage in self.stages.items():
-            pendulum, flywheel = stage.excursion()
-            stages[name] = {**stage.report.summary, "pendulum_max_mm": round(pendulum * 1e3, 4),
-                            "flywheel_max_mrad": round(flywheel * 1e3, 4)}
-        return {"stages": stages, "output": stages[list(stages)[-1]], "padded_s": self.padded_s,
-                "options": self.options}
+        stages = {name: stage_summary(stage.report.summary, *stage.excursion()) for name, stage in self.stages.items()}
+        return self.summary_of(stages, self.padded_s, self.options)
+
+    @staticmethod
+    def summary_of(stages: dict[str, dict], padded_s: float, options: dict) -> dict:
+        """The JSON object of :meth:`summary` from each stage's :func:`stage_summary`."""
+        return {"stages": stages, "output": stages[list(stages)[-1]], "padded_s": padded_s, "options": options}
+
+
+def stage_summary(report_summary: dict, pendulum: float, flywheel: float) -> dict:
+    """A stage's entry in the compensation JSON: its report plus the largest |pendulum| [m] and |flywheel| [rad]."""
+    return {**report_summary, "pendulum_max_mm": round(float(pendulum) * 1e3, 4),
+            "flywheel_max_mrad": round(float(flywheel) * 1e3, 4)}
 
 
 def _heading_polygons(robot, pattern: GaitPattern, margin: float) -> list:
@@ -195,14 +201,8 @@ def compensate(
         InputError: a pattern that is already compensated, an unknown variant.
         DivergenceError: a compensation model ran away (exit code 3).
     """
-    if ff not in (*VARIANTS, "off"):
-        raise InputError(f"--ff {ff!r} is not a variant; valid: {', '.join(VARIANTS)}, off")
-    if "zmp0_x" in pattern.columns:
-        raise InputError(
-            f"{pattern.source}: already compensated (it has zmp0_x); compensate the original pattern instead"
-        )
     with section("stage.setup"):
-        check_soles_on_ground(robot, pattern)
+        check_input(pattern, robot, ff)
         models = models or identify(robot)
     options = {"knee": knee, "ff": ff, "fb": fb, "refine": refine}
     steps = (ff, fb, refine, knee)
@@ -226,8 +226,24 @@ def compensate(
     return Compensation(result, padded, options)
 
 
-def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Modification):
+def check_input(pattern: GaitPattern, robot, ff: str) -> None:
+    """Raise InputError for an unknown FF variant or a pattern already compensated, PatternError for
+    soles off the ground."""
+    if ff not in (*VARIANTS, "off"):
+        raise InputError(f"--ff {ff!r} is not a variant; valid: {', '.join(VARIANTS)}, off")
+    if "zmp0_x" in pattern.columns:
+        raise InputError(
+            f"{pattern.source}: already compensated (it has zmp0_x); compensate the original pattern instead"
+        )
+    check_soles_on_ground(robot, pattern)
+
+
+def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Modification,
+          window: "Window | None" = None, index: int = 0):
     """One stage's correction: the loop (FF, FB) or the non-causal refinement (with the loop as fallback).
+
+    In a :class:`Window` the loop starts at its ``start`` row from the carried state, the rows
+    before it are the carried ones, and the state at ``snapshot`` is kept for the next window.
 
     Returns the new total modification.
     """
@@ -235,8 +251,18 @@ def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Mo
         step = refine_step(inputs, models, total.force)
         if step is not None:
             return Modification(total.pendulum + step.pendulum, total.flywheel, step.moment, step.force)
-    loop = run_loop(inputs, models, config, variant, stage=name)
-    return Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment, loop.force)
+    if window is None:
+        loop = run_loop(inputs, models, config, variant, stage=name)
+        return Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment, loop.force)
+    begin = window.start
+    state, before = window.carried[index] if window.carried else (None, None)
+    loop = run_loop(inputs.tail(begin), models, config, variant, stage=name, start=state,
+                    snapshot=window.snapshot - begin)
+    computed = Modification(total.pendulum[begin:] + loop.pendulum, total.flywheel[begin:] + loop.flywheel,
+                            loop.moment, loop.force)
+    out = computed if before is None else before.then(computed)
+    window.carry.append((loop.state, out.rows(window.snapshot - window.margin, window.snapshot)))
+    return out
 
 
 def _trimmed(robot, stages: dict, count: int) -> dict:
@@ -249,8 +275,7 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
     for name in list(stages):
         stage = stages.pop(name)  # copies below: the long stage's memory goes as soon as it is cut
         head = stage.pattern.head(count)
-        motion = Modification(*(a[:count].copy() for a in (stage.modification.pendulum, stage.modification.flywheel,
-                                                           stage.modification.moment, stage.modification.force)))
+        motion = stage.modification.rows(0, count)
         dynamics = evaluate(robot, head, stage.dynamics.q[:count].copy())  # the IK is per sample: the same rows
         if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
             head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
@@ -263,15 +288,15 @@ def _rest_needed(modification: Modification, dt: float, original: int) -> float 
     """Rest [s] after the ``original`` samples after which the models are at rest, or None if never."""
     for extra in np.arange(0.0, MAX_PAD + 1e-9, PAD_RESOLUTION):
         end = original + int(round(extra / dt))
-        cut = Modification(*(a[:end] for a in (modification.pendulum, modification.flywheel,
-                                                 modification.moment, modification.force)))
-        if _at_rest(cut, dt):
+        if _at_rest(modification.rows(0, end), dt):
             return float(extra)
     return None
 
 
-def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
-    """One run of the stages: ``(stages, total modification)``, or None when the models do not end at rest.
+def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, window: "Window | None" = None):
+    """One run of the stages: name to :class:`Stage`, or None when the models do not end at rest.
+
+    With a :class:`Window`, ``pattern`` is a window of a longer pattern (:mod:`gaitfix.compensation.windows`).
 
     Raises:
         DivergenceError: with ``summary``, the report JSON of the stages done and of the
@@ -298,12 +323,14 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True):
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
     refined = []
-    for name, variant in passes:
+    for index, (name, variant) in enumerate(passes):
         with section(f"stage.{name}"):
             inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
             try:
-                candidate = _pass(name, variant, inputs, models, config, total)
+                candidate = _pass(name, variant, inputs, models, config, total, window, index)
             except DivergenceError as error:
+                if window is not None:  # the windows' runner reports it
+                    raise
                 error.result = _diverged(robot, pattern, models, stages, error)
                 error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,
                                                                         "quantity": error.quantity, "message": str(error)}}

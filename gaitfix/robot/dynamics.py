@@ -68,6 +68,14 @@ class Dynamics:
         """m g [N]."""
         return self.mass * GRAVITY
 
+    def rows(self, start: int, stop: int | None = None) -> "Dynamics":
+        """Samples ``start`` … ``stop − 1`` (views)."""
+        cut = slice(start, stop)
+        return replace(self, q=self.q[cut], v=self.v[cut], com=self.com[cut],
+                       com_acceleration=self.com_acceleration[cut], angular_momentum=self.angular_momentum[cut],
+                       angular_momentum_rate=self.angular_momentum_rate[cut], force=self.force[cut],
+                       moment=self.moment[cut], zmp_error=self.zmp_error[cut])
+
     def about(self, point: np.ndarray) -> "Dynamics":
         """The same dynamics with the moment and the ZMP error taken about other desired ZMPs ``point`` (N, 3) [m]."""
         moment = moment_about(self.com, self.force, self.angular_momentum_rate, point)

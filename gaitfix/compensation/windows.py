@@ -1,0 +1,163 @@
+"""Long patterns in windows: the whole pipeline a few thousand samples at a time, in bounded memory.
+
+A one-hour pattern at 200 Hz has 720 001 samples; keeping every stage's
+pattern and dynamics of all of them takes gigabytes. No stage needs them all:
+
+- the leg IK, the knee compensation and the modified body are per sample;
+- the dynamics of sample k need samples k − 1 and k + 1 (central differences);
+- the FF and FB loops are causal: sample k needs the models' state before it
+  and the inputs at k.
+
+So the padded pattern (input, then :data:`~gaitfix.compensation.pipeline.MAX_PAD`
+of rest) is cut into windows of :data:`WINDOW` rows ``[a, b)``, each run by the
+same stages on the rows ``[a − MARGIN, b + MARGIN)``. There, each loop starts
+at row ``a`` from the state the previous window reached there, and the rows
+before ``a`` of each pass's modification are the previous window's (carried):
+every row of ``[a − MARGIN, b]`` is then what the whole-pattern run computes.
+Rows near the right edge are not (their derivatives see the window's end), but
+each pass spoils only the two rows next to the edge, far fewer than
+:data:`MARGIN`. Each window's rows ``[a, b)`` go to the reports (merged) and to
+the output as soon as the window is done. The last window holds the whole rest,
+so the rest is cut as :func:`~gaitfix.compensation.pipeline.compensate` cuts it.
+
+The result equals :func:`~gaitfix.compensation.pipeline.compensate`'s up to
+rounding (tested); ``--refine`` is non-causal and needs the whole pattern.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from gaitfix.compensation.pipeline import MAX_PAD, Compensation, _rest_needed, _run, _trimmed, stage_summary
+from gaitfix.errors import DivergenceError, InputError
+from gaitfix.pattern import GaitPattern
+from gaitfix.reporting.metrics import ReportAccumulator
+from gaitfix.robot.dynamics import Dynamics
+
+WINDOW = 4096
+"""Rows per window: bounds the memory (about 10 kB per row and stage)."""
+MARGIN = 16
+"""Rows computed on each side of a window beyond the rows it keeps (each pass needs two)."""
+
+
+@dataclass
+class Window:
+    """Where a window's rows are, and what it takes from and gives to its neighbours (pipeline ``_run``).
+
+    Attributes:
+        start: The window's first own row (row ``a``), in window coordinates: its loops start there.
+        snapshot: Row ``b`` in window coordinates, where the next window starts.
+        margin: Rows the next window takes before its start.
+        carried: Per pass the loop state at ``start`` and the pass's modification of the rows
+            before it, from the previous window; None for the first window.
+        carry: Filled by the run: the same for the next window.
+    """
+
+    start: int
+    snapshot: int
+    margin: int
+    carried: list | None
+    carry: list = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class WindowedCompensation:
+    """What :func:`compensate_windows` returns: the reports, not the patterns (they went to ``on_rows``).
+
+    Attributes:
+        stages: Stage name to its summary (report JSON plus model excursions), in order.
+        padded_s: Rest kept after the input [s].
+        options: The options that shaped the result.
+    """
+
+    stages: dict[str, dict]
+    padded_s: float
+    options: dict
+
+    def summary(self) -> dict:
+        """As :meth:`Compensation.summary`."""
+        return Compensation.summary_of(self.stages, self.padded_s, self.options)
+
+
+def window_bounds(samples: int, padded: int, window: int = WINDOW) -> list[tuple[int, int]]:
+    """Windows ``[a, b)`` over ``padded`` rows: ``window`` rows each, the last holding every row from
+    ``samples`` (the first rest row) on."""
+    starts = list(range(0, samples, window)) or [0]
+    ends = starts[1:] + [padded]
+    return list(zip(starts, ends))
+
+
+def _rows(pattern: GaitPattern, start: int, stop: int) -> GaitPattern:
+    """Rows ``[start, stop)`` of ``pattern`` followed by rest (copies of its last sample, time running on)."""
+    n = len(pattern)
+    if stop <= n:
+        return pattern.rows(start, stop)
+    extra = stop - max(start, n)
+    columns = {}
+    for name, values in pattern.columns.items():
+        kept = values[start:n]
+        columns[name] = np.concatenate([kept, np.full(extra, values[-1])])
+    steps = np.arange(max(start, n) - n + 1, stop - n + 1)
+    columns["t"][len(columns["t"]) - extra:] = pattern.t[-1] + steps * pattern.dt
+    return GaitPattern(MappingProxyType(columns), pattern.source)
+
+
+def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPattern, Dynamics], None],
+                       ff: str = "ff3", fb: bool = True, knee: bool = True, models=None,
+                       window: int = WINDOW) -> WindowedCompensation:
+    """:func:`~gaitfix.compensation.pipeline.compensate` of a long pattern, window by window (module docstring).
+
+    Args:
+        pattern: The input gait pattern.
+        robot: The :class:`~gaitfix.robot.model.Robot`.
+        on_rows: Called with each window's output rows and their detailed-model dynamics, in order.
+        ff, fb, knee, models: As :func:`~gaitfix.compensation.pipeline.compensate` (no ``refine``).
+        window: Rows per window.
+
+    Raises:
+        InputError, DivergenceError: as :func:`~gaitfix.compensation.pipeline.compensate`.
+    """
+    from gaitfix.compensation.identify import identify
+    from gaitfix.compensation.pipeline import check_input
+
+    check_input(pattern, robot, ff)
+    models = models or identify(robot)
+    options = {"knee": knee, "ff": ff, "fb": fb, "refine": False}
+    n, dt = len(pattern), pattern.dt
+    padded = n + int(round(MAX_PAD / dt))
+    accumulators: dict[str, ReportAccumulator] = {}
+    excursions: dict[str, np.ndarray] = {}
+    carried, rest_kept = None, MAX_PAD
+    for a, b in window_bounds(n, padded, window):
+        lo, hi = max(a - MARGIN, 0), min(b + MARGIN, padded)
+        frame = Window(a - lo, b - lo, MARGIN, carried)
+        try:
+            stages = _run(robot, _rows(pattern, lo, hi), models, ff, fb, False, knee, require_rest=False,
+                          window=frame)
+        except DivergenceError as error:
+            error.summary = {"diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
+                                          "message": str(error)}}
+            raise
+        keep = b - lo
+        if b == padded:  # the last window: keep only the rest needed, as compensate does
+            final = list(stages.values())[-1].modification
+            needed = _rest_needed(final, dt, n - lo)
+            if needed is not None and needed < MAX_PAD:
+                rest_kept = needed
+                keep = n - lo + int(round(needed / dt))
+                stages = _trimmed(robot, stages, keep)
+        for name, stage in stages.items():
+            rows, dynamics = stage.pattern.rows(a - lo, keep), stage.dynamics.rows(a - lo, keep)
+            accumulators.setdefault(name, ReportAccumulator(robot, source=pattern.source)).add(rows, dynamics)
+            motion = stage.modification.rows(a - lo, keep)
+            reach = np.array([np.max(np.abs(motion.pendulum)), np.max(np.abs(motion.flywheel))])
+            excursions[name] = np.maximum(excursions.get(name, reach), reach)
+        final = list(stages.values())[-1]
+        on_rows(final.pattern.rows(a - lo, keep), final.dynamics.rows(a - lo, keep))
+        carried = frame.carry
+    summaries = {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
+    return WindowedCompensation(summaries, rest_kept, options)
