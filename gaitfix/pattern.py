@@ -14,7 +14,7 @@ z up, ground at z = 0; orientations are roll, pitch, yaw with
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 import numpy as np
@@ -112,26 +112,31 @@ class GaitPattern:
     Attributes:
         columns: Column name to float64 array of shape (N,), in file order.
         source: Where it came from (file name), for messages.
+        file_rows: The samples' 1-based data rows in ``source``, shape (N,), when they are not
+            1 … N (a window or a selection of a longer pattern); see :meth:`row`.
     """
 
     columns: Mapping[str, np.ndarray]
     source: str = "<pattern>"
+    file_rows: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @classmethod
-    def from_columns(cls, columns: Mapping[str, np.ndarray], source: str = "<pattern>") -> "GaitPattern":
+    def from_columns(cls, columns: Mapping[str, np.ndarray], source: str = "<pattern>",
+                     file_rows: np.ndarray | None = None) -> "GaitPattern":
         """Validate ``columns`` and wrap them in a pattern.
 
         Args:
             columns: Ordered mapping of column name to values; each becomes a
                 read-only float64 array of shape (N,).
             source: File name used in error messages.
+            file_rows: The samples' rows in ``source`` if not 1 … N (see the attribute).
         """
         frozen = {}
         for name, values in columns.items():
             array = np.array(values, dtype=np.float64).reshape(-1)
             array.setflags(write=False)
             frozen[name] = array
-        pattern = cls(MappingProxyType(frozen), source)
+        pattern = cls(MappingProxyType(frozen), source, file_rows)
         validate(pattern)
         return pattern
 
@@ -204,11 +209,43 @@ class GaitPattern:
     # -- derived patterns -------------------------------------------------
     def rows(self, start: int, stop: int | None = None) -> "GaitPattern":
         """Samples ``start`` … ``stop − 1`` (views of the columns; at least one sample)."""
-        return GaitPattern(MappingProxyType({k: v[start:stop] for k, v in self.columns.items()}), self.source)
+        return GaitPattern(MappingProxyType({k: v[start:stop] for k, v in self.columns.items()}), self.source,
+                           self._file_rows(slice(start, stop)))
+
+    def row(self, k: int) -> int:
+        """The 1-based data row in ``source`` of sample ``k``, for messages."""
+        return int(self.file_rows[k]) if self.file_rows is not None else k + 1
+
+    def _file_rows(self, index) -> np.ndarray:
+        return (self.file_rows if self.file_rows is not None else np.arange(1, len(self) + 1))[index]
+
+    def distinct(self, *arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Where the samples repeat the one before (a pattern at rest, its padded end).
+
+        A sample repeats the previous one when it has the same value in every column but ``t``
+        and the same row in each of ``arrays`` (N, …). Returns ``(first, inverse)``: the rows that
+        do not repeat (M,) and, per sample, the index into ``first`` of the row it equals (N,), so
+        that a per-sample function ``f`` of the rows has ``f(rows)[inverse] == f(rows[first])[inverse]``.
+        """
+        n = len(self)
+        same = np.ones(max(n - 1, 0), dtype=bool)
+        for name, values in self.columns.items():
+            if name != "t":
+                same &= values[1:] == values[:-1]
+        for values in arrays:
+            same &= np.all((values[1:] == values[:-1]).reshape(n - 1, -1), axis=1)
+        new = np.concatenate([[True], ~same])
+        return np.flatnonzero(new), np.cumsum(new) - 1
+
+    def take(self, index: np.ndarray) -> "GaitPattern":
+        """The samples ``index`` (a boolean mask or row indices), e.g. those still to be solved."""
+        return GaitPattern(MappingProxyType({k: v[index] for k, v in self.columns.items()}), self.source,
+                           self._file_rows(index))
 
     def head(self, count: int) -> "GaitPattern":
         """The first ``count`` samples (at least 2)."""
-        return GaitPattern.from_columns({k: v[: max(count, 2)] for k, v in self.columns.items()}, self.source)
+        rows = None if self.file_rows is None else self.file_rows[: max(count, 2)]
+        return GaitPattern.from_columns({k: v[: max(count, 2)] for k, v in self.columns.items()}, self.source, rows)
 
     def padded(self, seconds: float) -> "GaitPattern":
         """This pattern followed by ``seconds`` [s] of rest: copies of the last sample, time running on."""
@@ -218,11 +255,16 @@ class GaitPattern:
         columns["t"] = np.concatenate([self.t, self.t[-1] + steps * self.dt])
         return GaitPattern.from_columns(columns, self.source)
 
+    def replaced(self, **updates: np.ndarray) -> "GaitPattern":
+        """Columns replaced or appended without the contract checks: for computed columns of a
+        pattern already checked (the checks cost more than a stage's arithmetic on long patterns)."""
+        return GaitPattern(MappingProxyType({**self.columns, **updates}), self.source, self.file_rows)
+
     def with_columns(self, **updates: np.ndarray) -> "GaitPattern":
         """A new, validated pattern with columns replaced or appended (in call order)."""
         merged = dict(self.columns)
         merged.update(updates)
-        return GaitPattern.from_columns(merged, self.source)
+        return GaitPattern.from_columns(merged, self.source, self.file_rows)
 
 
 def gives_com(names, source: str = "<pattern>") -> bool:
@@ -248,7 +290,7 @@ def gives_com(names, source: str = "<pattern>") -> bool:
 
 def _fail(pattern: GaitPattern, message: str, row: int | None = None, column: str | None = None):
     t = float(pattern.columns["t"][row]) if row is not None and "t" in pattern.columns else None
-    raise PatternError(message, pattern.source, None if row is None else row + 1, column, t)
+    raise PatternError(message, pattern.source, None if row is None else pattern.row(row), column, t)
 
 
 def validate(pattern: GaitPattern) -> None:

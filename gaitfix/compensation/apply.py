@@ -86,29 +86,30 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     The pendulum and flywheel are horizontal models: shifting and inclining the body with the
     feet fixed also moves the CoM a little vertically, which would add a vertical force (in a
     flight phase, one that must be zero). Per sample a secant iteration on the body height,
-    legs by IK (started from ``guess`` (N, nq) if given), to ``tolerance`` [m]. Returns the pattern
-    and its joint trajectory (N, nq).
+    legs by IK (started from ``guess`` (N, nq) if given, then from the previous iterate), until
+    the height is within ``tolerance`` [m]; each sample stops on its own (its result does not
+    depend on the other samples). Returns the pattern and its joint trajectory (N, nq).
     """
     from gaitfix.robot.trajectory import joint_trajectory
 
-    def com_height(candidate: GaitPattern, guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        q = joint_trajectory(robot, candidate, guess)
-        return center_of_mass(robot, q)[:, 2], q
-
     z = pattern.columns["body_z"].copy()
-    height, q = com_height(pattern, guess)
+    q = joint_trajectory(robot, pattern, guess)
+    height = center_of_mass(robot, q)[:, 2]
     slope = np.ones(len(z))
     for _ in range(iterations):
         error = height - target
-        if np.max(np.abs(error)) <= tolerance:
+        active = np.flatnonzero(np.abs(error) > tolerance)
+        if active.size == 0:
             break
-        step = -error / slope
-        pattern = pattern.with_columns(body_z=z + step)
-        new_height, q = com_height(pattern, q)  # warm start: the legs barely move
+        step = -error[active] / slope[active]
+        trial = pattern.take(active).replaced(body_z=z[active] + step)
+        q_trial = joint_trajectory(robot, trial, q[active])  # warm start: the legs barely move
+        new_height = center_of_mass(robot, q_trial)[:, 2]
         moved = np.abs(step) > 1e-12
-        slope[moved] = (new_height[moved] - height[moved]) / step[moved]
-        z, height = z + step, new_height
-    return pattern, q
+        slope[active[moved]] = (new_height[moved] - height[active[moved]]) / step[moved]
+        z[active] += step
+        height[active], q[active] = new_height, q_trial
+    return pattern.with_columns(body_z=z), q
 
 
 def apply_modification(robot, pattern: GaitPattern, modification: Modification, models,

@@ -33,6 +33,7 @@ import numpy as np
 from gaitfix.compensation.apply import Modification, apply_modification, declared_zmp
 from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, run_loop
 from gaitfix.compensation.identify import identify
+from gaitfix.compensation.knee import UNKNOWNS as KNEE_UNKNOWNS
 from gaitfix.compensation.knee import compensate_knee
 from gaitfix.compensation.limits import shrink_polygon
 from gaitfix.compensation.planes import moments_to_planes, world_to_heading
@@ -52,6 +53,9 @@ PAD_RESOLUTION = 0.5
 """[s] Rest is added in multiples of this."""
 MAX_PAD = 6.0
 """[s] At most this much rest is added."""
+REST_TRIES = (3.5, MAX_PAD)
+"""[s] Rest the pipeline runs with, in turn, until the models come to rest within one (:func:`run_with_rest`):
+most patterns need about 3 s (the stabilisers' slowest pole, the PID's integral one, is at 1.5 rad/s)."""
 REFINE_TOLERANCE_MM = 0.5
 """Refine stops when the max ZMP error is below this [mm]."""
 MAX_REFINE_PASSES = 8
@@ -206,24 +210,42 @@ def compensate(
         models = models or identify(robot)
     options = {"knee": knee, "ff": ff, "fb": fb, "refine": refine}
     steps = (ff, fb, refine, knee)
-    # Run once on the input followed by a long rest, then keep only the rest needed (none if the
-    # models are at rest at the input's end). The stages are causal, so the samples kept are those
-    # of a run on the shorter pattern, up to the last one, whose derivatives see the rest's.
-    long = pattern.padded(MAX_PAD)
+    tries = (MAX_PAD,) if refine else REST_TRIES  # refine is not causal: its rest is always MAX_PAD
+
+    def run(rest: int) -> dict:
+        return _run(robot, pattern.padded(rest * pattern.dt), models, *steps, require_rest=False)
+
     try:
-        result = _run(robot, long, models, *steps, require_rest=False)
+        result, padded = run_with_rest(run, len(pattern), pattern.dt, robot, tries)
     except DivergenceError:
         # report the divergence on the input as given (its reports then cover the input, not the rest)
         short = _run(robot, pattern, models, *steps)
         if short is not None:
             return Compensation(short, 0.0, options)
         raise
-    needed = _rest_needed(list(result.values())[-1].modification, long.dt, len(pattern))
-    padded = MAX_PAD if needed is None else needed
-    if padded < MAX_PAD:
-        with section("stage.trim"):
-            result = _trimmed(robot, result, len(pattern) + int(round(padded / long.dt)))
     return Compensation(result, padded, options)
+
+
+def run_with_rest(run, original: int, dt: float, robot, tries: tuple[float, ...] = None) -> tuple[dict, float]:
+    """The stages of the input followed by the shortest rest after which the models are at rest.
+
+    ``run(rows)`` runs the stages on the ``original`` input samples followed by ``rows`` samples
+    of rest. For each rest in ``tries`` [s] (default :data:`REST_TRIES`) in turn, the rest kept
+    is the first multiple of :data:`PAD_RESOLUTION` shorter than it after which the models are
+    at rest; the stages are cut there (:func:`_trimmed`). The stages are causal, so the samples
+    kept are those of a run with the longest rest, up to the last one, whose derivatives see
+    the rest's. If none comes to rest, the last try is kept whole.
+
+    Returns the stages and the rest kept [s].
+    """
+    tries = tries or REST_TRIES
+    for rest in tries:
+        stages = run(int(round(rest / dt)))
+        needed = _rest_needed(list(stages.values())[-1].modification, dt, original, rest)
+        if needed is not None and needed < rest:
+            with section("stage.trim"):
+                return _trimmed(robot, stages, original + int(round(needed / dt))), needed
+    return stages, tries[-1]
 
 
 def check_input(pattern: GaitPattern, robot, ff: str) -> None:
@@ -284,9 +306,9 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
     return out
 
 
-def _rest_needed(modification: Modification, dt: float, original: int) -> float | None:
-    """Rest [s] after the ``original`` samples after which the models are at rest, or None if never."""
-    for extra in np.arange(0.0, MAX_PAD + 1e-9, PAD_RESOLUTION):
+def _rest_needed(modification: Modification, dt: float, original: int, rest: float = MAX_PAD) -> float | None:
+    """Rest [s] (at most ``rest``) after the ``original`` samples after which the models are at rest, or None."""
+    for extra in np.arange(0.0, rest + 1e-9, PAD_RESOLUTION):
         end = original + int(round(extra / dt))
         if _at_rest(modification.rows(0, end), dt):
             return float(extra)
@@ -313,7 +335,7 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
     if knee:  # FF and FB then work on the knee-compensated pattern
         with section("stage.knee"):
             with section("knee"):
-                pattern = compensate_knee(robot, pattern, legs=dynamics.q).pattern
+                pattern = _knee_compensated(robot, pattern, dynamics.q)
             dynamics = evaluate(robot, pattern, guess=dynamics.q)
             stages["knee"] = Stage(pattern, dynamics, total, robot)
     about_input, base_height = dynamics, dynamics.com[:, 2]
@@ -354,6 +376,14 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
     if require_rest and not _at_rest(list(stages.values())[-1].modification, pattern.dt):
         return None
     return stages
+
+
+def _knee_compensated(robot, pattern: GaitPattern, legs: np.ndarray) -> GaitPattern:
+    """:func:`~gaitfix.compensation.knee.compensate_knee` of ``pattern`` (IK started from ``legs`` (N, nq)),
+    solved once for samples repeating the one before (the rest at the end: a third of the samples)."""
+    first, inverse = pattern.distinct(legs)
+    solved = compensate_knee(robot, pattern.take(first), legs=legs[first]).pattern
+    return pattern.with_columns(**{name: solved.columns[name][inverse] for name in KNEE_UNKNOWNS})
 
 
 def _diverged(robot, pattern, models, stages: dict, error: DivergenceError) -> "Compensation":

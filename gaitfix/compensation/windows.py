@@ -32,8 +32,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from gaitfix.compensation.pipeline import MAX_PAD, Compensation, _rest_needed, _run, _trimmed, stage_summary
-from gaitfix.errors import DivergenceError, InputError
+from gaitfix.compensation.pipeline import Compensation, _run, run_with_rest, stage_summary
+from gaitfix.errors import DivergenceError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import ReportAccumulator
 from gaitfix.robot.dynamics import Dynamics
@@ -83,19 +83,18 @@ class WindowedCompensation:
         return Compensation.summary_of(self.stages, self.padded_s, self.options)
 
 
-def window_bounds(samples: int, padded: int, window: int = WINDOW) -> list[tuple[int, int]]:
-    """Windows ``[a, b)`` over ``padded`` rows: ``window`` rows each, the last holding every row from
-    ``samples`` (the first rest row) on."""
-    starts = list(range(0, samples, window)) or [0]
-    ends = starts[1:] + [padded]
-    return list(zip(starts, ends))
+def window_bounds(samples: int, window: int = WINDOW) -> list[tuple[int, int]]:
+    """Windows ``[a, b)`` over ``samples`` rows, ``window`` rows each (the last one up to ``samples``, to which
+    the rest is added)."""
+    starts = list(range(0, samples, window))
+    return list(zip(starts, starts[1:] + [samples]))
 
 
 def _rows(pattern: GaitPattern, start: int, stop: int) -> GaitPattern:
     """Rows ``[start, stop)`` of ``pattern`` followed by rest (copies of its last sample, time running on)."""
     n = len(pattern)
     if stop <= n:
-        return pattern.rows(start, stop)
+        return pattern.rows(start, stop)  # its file_rows: start + 1 …
     extra = stop - max(start, n)
     columns = {}
     for name, values in pattern.columns.items():
@@ -103,7 +102,16 @@ def _rows(pattern: GaitPattern, start: int, stop: int) -> GaitPattern:
         columns[name] = np.concatenate([kept, np.full(extra, values[-1])])
     steps = np.arange(max(start, n) - n + 1, stop - n + 1)
     columns["t"][len(columns["t"]) - extra:] = pattern.t[-1] + steps * pattern.dt
-    return GaitPattern(MappingProxyType(columns), pattern.source)
+    return GaitPattern(MappingProxyType(columns), pattern.source, np.arange(start + 1, stop + 1))
+
+
+def _run_window(robot, pattern: GaitPattern, models, steps: tuple, low: int, start: int, stop: int,
+                snapshot: int, carried: list | None) -> tuple[dict, list]:
+    """The stages on the rows ``[low, stop)`` of ``pattern`` and its rest, the loops from row ``start``
+    on, from ``carried``; returns the stages and what the window from row ``snapshot`` takes."""
+    frame = Window(start - low, snapshot - low, MARGIN, carried)
+    stages = _run(robot, _rows(pattern, low, stop), models, *steps, require_rest=False, window=frame)
+    return stages, frame.carry
 
 
 def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPattern, Dynamics], None],
@@ -128,36 +136,34 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
     models = models or identify(robot)
     options = {"knee": knee, "ff": ff, "fb": fb, "refine": False}
     n, dt = len(pattern), pattern.dt
-    padded = n + int(round(MAX_PAD / dt))
     accumulators: dict[str, ReportAccumulator] = {}
     excursions: dict[str, np.ndarray] = {}
-    carried, rest_kept = None, MAX_PAD
-    for a, b in window_bounds(n, padded, window):
-        lo, hi = max(a - MARGIN, 0), min(b + MARGIN, padded)
-        frame = Window(a - lo, b - lo, MARGIN, carried)
-        try:
-            stages = _run(robot, _rows(pattern, lo, hi), models, ff, fb, False, knee, require_rest=False,
-                          window=frame)
-        except DivergenceError as error:
-            error.summary = {"diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
-                                          "message": str(error)}}
-            raise
-        keep = b - lo
-        if b == padded:  # the last window: keep only the rest needed, as compensate does
-            final = list(stages.values())[-1].modification
-            needed = _rest_needed(final, dt, n - lo)
-            if needed is not None and needed < MAX_PAD:
-                rest_kept = needed
-                keep = n - lo + int(round(needed / dt))
-                stages = _trimmed(robot, stages, keep)
-        for name, stage in stages.items():
-            rows, dynamics = stage.pattern.rows(a - lo, keep), stage.dynamics.rows(a - lo, keep)
-            accumulators.setdefault(name, ReportAccumulator(robot, source=pattern.source)).add(rows, dynamics)
-            motion = stage.modification.rows(a - lo, keep)
-            reach = np.array([np.max(np.abs(motion.pendulum)), np.max(np.abs(motion.flywheel))])
-            excursions[name] = np.maximum(excursions.get(name, reach), reach)
-        final = list(stages.values())[-1]
-        on_rows(final.pattern.rows(a - lo, keep), final.dynamics.rows(a - lo, keep))
-        carried = frame.carry
+    carried, rest_kept = None, 0.0
+    steps = (ff, fb, False, knee)
+    try:
+        for a, b in window_bounds(n, window):
+            lo = max(a - MARGIN, 0)
+            if b < n:
+                stop = min(b + MARGIN, n)
+                stages, carried = _run_window(robot, pattern, models, steps, lo, a, stop, b, carried)
+                keep = b - lo
+            else:  # the last window holds the rest, as long as the models need (as compensate keeps it)
+                def run(rest: int, low: int = lo, start: int = a, before: list | None = carried) -> dict:
+                    return _run_window(robot, pattern, models, steps, low, start, n + rest, n + rest, before)[0]
+
+                stages, rest_kept = run_with_rest(run, n - lo, dt, robot)
+                keep = len(list(stages.values())[-1].pattern)
+            for name, stage in stages.items():
+                rows, dynamics = stage.pattern.rows(a - lo, keep), stage.dynamics.rows(a - lo, keep)
+                accumulators.setdefault(name, ReportAccumulator(robot, source=pattern.source)).add(rows, dynamics)
+                motion = stage.modification.rows(a - lo, keep)
+                reach = np.array([np.max(np.abs(motion.pendulum)), np.max(np.abs(motion.flywheel))])
+                excursions[name] = np.maximum(excursions.get(name, reach), reach)
+            final = list(stages.values())[-1]
+            on_rows(final.pattern.rows(a - lo, keep), final.dynamics.rows(a - lo, keep))
+    except DivergenceError as error:
+        error.summary = {"diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
+                                      "message": str(error)}}
+        raise
     summaries = {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
     return WindowedCompensation(summaries, rest_kept, options)

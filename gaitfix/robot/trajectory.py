@@ -59,12 +59,21 @@ def joint_trajectory(robot, pattern: GaitPattern, guess: np.ndarray | None = Non
     from ``guess`` (N, nq) when given (e.g. the trajectory of a slightly different pattern), else
     from the pattern's leg ``q_<joint>`` columns and the standard posture. A sample that does not
     converge there with the knee bent to the standard posture's side is solved again alone,
-    warm-started from the previous sample (:meth:`LegIK.solve_bent`).
+    warm-started from the previous sample (:meth:`LegIK.solve_bent`). A sample repeating the one
+    before (:meth:`GaitPattern.distinct`, the guess included) takes its solution.
 
     Raises:
         PatternError: a ``q_<joint>`` column names a joint the robot lacks.
         UnreachableError: a foot pose is out of a leg's reach, naming time and foot.
     """
+    first, inverse = pattern.distinct() if guess is None else pattern.distinct(guess)
+    if len(first) < len(pattern):  # a sample repeating the one before has its solution
+        return _solve(robot, pattern.take(first), None if guess is None else guess[first])[inverse]
+    return _solve(robot, pattern, guess)
+
+
+def _solve(robot, pattern: GaitPattern, guess: np.ndarray | None) -> np.ndarray:
+    """:func:`joint_trajectory` of every sample."""
     n = len(pattern)
     q = joint_templates(robot, pattern)
     q[:, :7] = base_configuration(pattern.body_position, pattern.body_rpy)
@@ -88,7 +97,7 @@ def joint_trajectory(robot, pattern: GaitPattern, guess: np.ndarray | None = Non
         for k in np.flatnonzero(~good):
             previous = q[k - 1, leg.idx_q] if k > 0 else robot.standard.q[leg.idx_q]
             target = pin.SE3(rotation[k], translation[k])
-            q[k, leg.idx_q] = ik.solve_bent(target, previous, pattern.source, float(pattern.t[k]), k + 1)
+            q[k, leg.idx_q] = ik.solve_bent(target, previous, pattern.source, float(pattern.t[k]), pattern.row(k))
     return q
 
 
