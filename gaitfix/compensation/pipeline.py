@@ -298,7 +298,10 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
         stage = stages.pop(name)  # copies below: the long stage's memory goes as soon as it is cut
         head = stage.pattern.head(count)
         motion = stage.modification.rows(0, count)
-        dynamics = evaluate(robot, head, stage.dynamics.q[:count].copy())  # the IK is per sample: the same rows
+        # Only the last two samples' derivatives see the cut (copies of the last sample after it):
+        # re-evaluated from the four last samples, the rows before kept (the IK is per sample).
+        end = evaluate(robot, head.rows(count - 4, count), stage.dynamics.q[count - 4:count])
+        dynamics = stage.dynamics.rows(0, count - 2).then(end.rows(2))
         if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
             head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
             dynamics = dynamics.about(head.zmp)

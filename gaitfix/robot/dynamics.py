@@ -35,6 +35,11 @@ PAD = 2
 """Copies of the first and last sample added at each end (at rest)."""
 
 
+PER_SAMPLE = ("q", "v", "com", "com_acceleration", "angular_momentum", "angular_momentum_rate", "force", "moment",
+              "zmp_error")
+"""The :class:`Dynamics` fields with a row per sample."""
+
+
 @dataclass(frozen=True)
 class Dynamics:
     """What the detailed model needs to follow a pattern, per sample.
@@ -70,11 +75,12 @@ class Dynamics:
 
     def rows(self, start: int, stop: int | None = None) -> "Dynamics":
         """Samples ``start`` … ``stop − 1`` (views)."""
-        cut = slice(start, stop)
-        return replace(self, q=self.q[cut], v=self.v[cut], com=self.com[cut],
-                       com_acceleration=self.com_acceleration[cut], angular_momentum=self.angular_momentum[cut],
-                       angular_momentum_rate=self.angular_momentum_rate[cut], force=self.force[cut],
-                       moment=self.moment[cut], zmp_error=self.zmp_error[cut])
+        return replace(self, **{name: getattr(self, name)[start:stop] for name in PER_SAMPLE})
+
+    def then(self, following: "Dynamics") -> "Dynamics":
+        """These samples followed by ``following``'s (same model)."""
+        return replace(self, **{name: np.concatenate([getattr(self, name), getattr(following, name)])
+                                for name in PER_SAMPLE})
 
     def about(self, point: np.ndarray) -> "Dynamics":
         """The same dynamics with the moment and the ZMP error taken about other desired ZMPs ``point`` (N, 3) [m]."""
