@@ -1,0 +1,71 @@
+"""Long patterns in windows: the same output and reports as the whole-pattern pipeline."""
+
+import numpy as np
+import pytest
+
+from gaitfix.compensation import pipeline
+from gaitfix.compensation.pipeline import compensate
+from gaitfix.compensation.windows import compensate_windows, window_bounds
+from gaitfix.io import read_pattern
+from robots import PATTERNS
+
+
+def windowed(pattern, robot, window, **options):
+    """The windowed run's output rows joined, their dynamics' q joined, and its result."""
+    blocks, joints = [], []
+    result = compensate_windows(pattern, robot, lambda rows, dynamics: (blocks.append(rows), joints.append(dynamics.q)),
+                                window=window, **options)
+    columns = {name: np.concatenate([b.columns[name] for b in blocks]) for name in blocks[0].columns}
+    return columns, np.concatenate(joints), result
+
+
+def largest_difference(columns: dict, pattern) -> dict:
+    return {name: float(np.max(np.abs(columns[name] - pattern.columns[name]))) for name in pattern.columns}
+
+
+def test_windows_cover_the_samples_once():
+    assert window_bounds(10, 4) == [(0, 4), (4, 8), (8, 10)]
+    assert window_bounds(8, 4) == [(0, 4), (4, 8)]
+    assert window_bounds(3, 4) == [(0, 3)]
+
+
+@pytest.fixture(scope="module")
+def whole(biped130, walk_pattern):
+    return compensate(walk_pattern, biped130)
+
+
+@pytest.mark.parametrize("window", [300, 1024])
+def test_windowed_walk_is_the_whole_walk(biped130, walk_pattern, whole, window):
+    """Windows much shorter than the walk (several steps cut mid-stance) give the whole run's output:
+    every column within rounding, the same rest kept, the same stage reports."""
+    columns, q, result = windowed(walk_pattern, biped130, window)
+    assert list(columns) == list(whole.pattern.columns)
+    assert len(columns["t"]) == len(whole.pattern)
+    differences = largest_difference(columns, whole.pattern)
+    assert max(differences.values()) < 1e-9, differences
+    assert np.max(np.abs(q - whole.output.dynamics.q)) < 1e-12
+    assert result.padded_s == whole.padded_s
+    assert result.summary()["stages"].keys() == whole.summary()["stages"].keys()
+    for name, expected in whole.summary()["stages"].items():
+        got = result.summary()["stages"][name]
+        assert got == expected, name
+
+
+def test_windowed_running_is_the_whole_run(biped130):
+    """With flight phases (a window edge in the air) and a longer rest."""
+    running = read_pattern(PATTERNS / "biped130_run_6kmh.csv")
+    expected = compensate(running, biped130)
+    columns, _, result = windowed(running, biped130, 700)
+    assert max(largest_difference(columns, expected.pattern).values()) < 1e-8
+    assert result.padded_s == expected.padded_s
+    assert result.summary()["output"] == expected.summary()["output"]
+
+
+def test_a_short_rest_gives_the_samples_of_the_long_one(biped130, walk_pattern, whole, monkeypatch):
+    """The stages are causal: the output with the first rest tried is the output with only MAX_PAD tried."""
+    assert whole.padded_s < pipeline.REST_TRIES[0]  # the short try is the one kept here
+    monkeypatch.setattr(pipeline, "REST_TRIES", (pipeline.MAX_PAD,))
+    long = compensate(walk_pattern, biped130)
+    assert long.padded_s == whole.padded_s
+    assert max(largest_difference(dict(long.pattern.columns), whole.pattern).values()) == 0.0
+
