@@ -72,17 +72,19 @@ class Stage:
         dynamics: Its detailed-model dynamics (about its desired ZMP).
         modification: The total compensation motion up to this stage.
         robot: The robot.
+        support: Its support polygons (:func:`~gaitfix.robot.support.support_polygons`), if known.
     """
 
     pattern: GaitPattern
     dynamics: Dynamics = field(repr=False)
     modification: Modification = field(repr=False)
     robot: object = field(repr=False)
+    support: list | None = field(default=None, repr=False)
 
     @cached_property
     def report(self) -> Report:
         """Its report (``gaitfix report`` of ``pattern``), computed when first asked for."""
-        return report(self.pattern, self.robot, dynamics=self.dynamics)
+        return report(self.pattern, self.robot, dynamics=self.dynamics, polygons=self.support)
 
     def excursion(self) -> tuple[float, float]:
         """Largest |pendulum| [m] and |flywheel| [rad] over both planes."""
@@ -135,8 +137,8 @@ def stage_summary(report_summary: dict, pendulum: float, flywheel: float) -> dic
             "flywheel_max_mrad": round(float(flywheel) * 1e3, 4)}
 
 
-def _heading_polygons(robot, pattern: GaitPattern, margin: float) -> list:
-    """Per sample the support polygon shrunk by ``margin`` [m], in heading coordinates (or None)."""
+def _heading_polygons(robot, pattern: GaitPattern, margin: float, support: list) -> list:
+    """Per sample the support polygon (``support``) shrunk by ``margin`` [m], in heading coordinates (or None)."""
     yaw = pattern.body_rpy[:, 2]
 
     @lru_cache(maxsize=None)
@@ -144,7 +146,7 @@ def _heading_polygons(robot, pattern: GaitPattern, margin: float) -> list:
         return shrink_polygon(np.frombuffer(key).reshape(count, 2), margin)
 
     out = []
-    for k, polygon in enumerate(support_polygons(robot, pattern)):
+    for k, polygon in enumerate(support):
         if polygon is None:
             out.append(None)
             continue
@@ -305,7 +307,7 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
         if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
             head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
             dynamics = dynamics.about(head.zmp)
-        out[name] = Stage(head, dynamics, motion, robot)
+        out[name] = Stage(head, dynamics, motion, robot, None if stage.support is None else stage.support[:count])
     return out
 
 
@@ -332,15 +334,16 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
     n = len(pattern)
     total = Modification(np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)))
     with section("stage.input"):
-        polygons = _heading_polygons(robot, pattern, config.margin)
+        support = support_polygons(robot, pattern)  # the stages move the body, not the feet
+        polygons = _heading_polygons(robot, pattern, config.margin, support)
         dynamics = evaluate(robot, pattern)
-        stages = {"input": Stage(pattern, dynamics, total, robot)}
+        stages = {"input": Stage(pattern, dynamics, total, robot, support)}
     if knee:  # FF and FB then work on the knee-compensated pattern
         with section("stage.knee"):
             with section("knee"):
                 pattern = _knee_compensated(robot, pattern, dynamics.q)
             dynamics = evaluate(robot, pattern, guess=dynamics.q)
-            stages["knee"] = Stage(pattern, dynamics, total, robot)
+            stages["knee"] = Stage(pattern, dynamics, total, robot, support)
     about_input, base_height = dynamics, dynamics.com[:, 2]
     passes = [("ff", ff)] if ff != "off" else []
     if fb:
@@ -362,7 +365,7 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
                 raise
             modified, modified_dynamics = apply_modification(robot, pattern, candidate, models, base_height,
                                                              guess=about_input.q)
-            stage = Stage(modified, modified_dynamics, candidate, robot)
+            stage = Stage(modified, modified_dynamics, candidate, robot, support)
             if name == "refine":
                 if refined and stage.report.max_error_mm >= refined[-1].report.max_error_mm:
                     break

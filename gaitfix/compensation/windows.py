@@ -155,7 +155,9 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
                 keep = len(list(stages.values())[-1].pattern)
             for name, stage in stages.items():
                 rows, dynamics = stage.pattern.rows(a - lo, keep), stage.dynamics.rows(a - lo, keep)
-                accumulators.setdefault(name, ReportAccumulator(robot, source=pattern.source)).add(rows, dynamics)
+                support = None if stage.support is None else stage.support[a - lo:keep]
+                accumulators.setdefault(name, ReportAccumulator(robot, source=pattern.source)).add(rows, dynamics,
+                                                                                                    support)
                 motion = stage.modification.rows(a - lo, keep)
                 reach = np.array([np.max(np.abs(motion.pendulum)), np.max(np.abs(motion.flywheel))])
                 excursions[name] = np.maximum(excursions.get(name, reach), reach)

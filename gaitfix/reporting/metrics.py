@@ -418,8 +418,10 @@ class ReportAccumulator:
             raise ValueError(f"a block's dynamics of mass {dynamics.mass!r} kg continue dynamics of {self._mass!r} kg")
 
     @timed("report")
-    def add(self, pattern_rows: GaitPattern, dynamics_rows: Dynamics) -> BlockSamples:
-        """Add the next block of rows: ``pattern_rows`` and their detailed-model ``dynamics_rows``.
+    def add(self, pattern_rows: GaitPattern, dynamics_rows: Dynamics, polygons: list | None = None) -> BlockSamples:
+        """Add the next block of rows: ``pattern_rows`` and their detailed-model ``dynamics_rows``
+        (and their :func:`~gaitfix.robot.support.support_polygons`, if known: the stages of a
+        compensation share their feet).
 
         The pattern is not checked against the robot here (its soles on the ground: the caller's
         :func:`~gaitfix.robot.support.check_soles_on_ground` of the whole pattern, as :func:`report` does).
@@ -438,7 +440,7 @@ class ReportAccumulator:
         t, zmp, in_flight = pattern.t, pattern.zmp[:, :2], pattern.in_flight
         considered = ~in_flight & (dynamics.force[:, 2] > self.min_force * dynamics.weight)
         real_zmp = zmp + np.nan_to_num(dynamics.zmp_error)
-        polygons = support_polygons(self.robot, pattern)
+        polygons = support_polygons(self.robot, pattern) if polygons is None else polygons
         desired_margin, real_margin = margins(zmp, polygons), margins(real_zmp, polygons)
         tc = t[considered]
         self._zmp_error.add(tc, dynamics.zmp_error[considered])
@@ -490,6 +492,7 @@ def report(
     robot,
     min_force: float = DEFAULT_MIN_FORCE,
     dynamics: Dynamics | None = None,
+    polygons: list | None = None,
 ) -> Report:
     """Evaluate ``pattern`` on ``robot`` and summarise it (gait-pattern.md, "Report JSON"):
     a :class:`ReportAccumulator` given the whole pattern as one block.
@@ -499,10 +502,11 @@ def report(
         robot: A :class:`~gaitfix.robot.model.Robot`.
         min_force: Considered samples need ``F_z > min_force · m g``.
         dynamics: Precomputed dynamics of this pattern (else computed).
+        polygons: Its precomputed :func:`~gaitfix.robot.support.support_polygons` (else computed).
     """
     accumulator = ReportAccumulator(robot, min_force, source=pattern.source)
     check_soles_on_ground(robot, pattern)
     dynamics = evaluate(robot, pattern) if dynamics is None else dynamics
-    samples = accumulator.add(pattern, dynamics)
+    samples = accumulator.add(pattern, dynamics, polygons)
     return Report(accumulator.summary(), dynamics, samples.considered, samples.real_zmp, samples.desired_margin,
                   samples.real_margin)
