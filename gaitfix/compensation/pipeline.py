@@ -26,7 +26,7 @@ already are at the input's end); :attr:`Compensation.padded_s` says how much.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
+from functools import cached_property
 
 import numpy as np
 
@@ -139,21 +139,21 @@ def stage_summary(report_summary: dict, pendulum: float, flywheel: float) -> dic
 
 def _heading_polygons(robot, pattern: GaitPattern, margin: float, support: list) -> list:
     """Per sample the support polygon (``support``) shrunk by ``margin`` [m], in heading coordinates (or None)."""
-    yaw = pattern.body_rpy[:, 2]
-
-    @lru_cache(maxsize=None)
-    def shrunk(key: bytes, count: int) -> np.ndarray:
-        return shrink_polygon(np.frombuffer(key).reshape(count, 2), margin)
-
+    shrunk: dict[int, np.ndarray] = {}  # by polygon object: the support list holds them meanwhile
+    turned: dict[tuple[int, float], np.ndarray] = {}  # by polygon object and yaw
     out = []
-    for k, polygon in enumerate(support):
+    for polygon, yaw in zip(support, pattern.columns["body_yaw"].tolist()):
         if polygon is None:
             out.append(None)
             continue
-        small = shrunk(np.ascontiguousarray(polygon).tobytes(), len(polygon))
-        if len(small) == 0:  # narrower than twice the margin: its centre only
-            small = polygon.mean(axis=0, keepdims=True)
-        out.append(world_to_heading(small, np.full(len(small), yaw[k])))
+        key = (id(polygon), yaw)
+        if key not in turned:
+            if id(polygon) not in shrunk:
+                small = shrink_polygon(polygon, margin)
+                shrunk[id(polygon)] = small if len(small) else polygon.mean(axis=0, keepdims=True)  # else its centre
+            small = shrunk[id(polygon)]
+            turned[key] = world_to_heading(small, np.full(len(small), yaw))
+        out.append(turned[key])
     return out
 
 
@@ -421,9 +421,11 @@ def _best_refinement(candidates: list, before: Report):
 
 def output_pattern(result: Compensation, robot, joints: bool = False) -> GaitPattern:
     """The output pattern, with a ``q_<joint>`` column per actuated joint when ``joints``."""
-    pattern = result.pattern
-    if not joints:
-        return pattern
-    model, q = robot.model, result.output.dynamics.q
+    return with_joint_columns(result.pattern, robot, result.output.dynamics.q) if joints else result.pattern
+
+
+def with_joint_columns(pattern: GaitPattern, robot, q: np.ndarray) -> GaitPattern:
+    """``pattern`` with a ``q_<joint>`` column per actuated joint from its configurations ``q`` (N, nq)."""
+    model = robot.model
     columns = {f"q_{name}": q[:, model.idx_qs[model.getJointId(name)]] for name in robot.actuated_joints}
-    return pattern.with_columns(**columns)
+    return pattern.replaced(**columns)
