@@ -37,6 +37,7 @@ from gaitfix.errors import DivergenceError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import ReportAccumulator
 from gaitfix.robot.dynamics import Dynamics
+from gaitfix.timing import timed
 
 WINDOW = 4096
 """Rows per window: bounds the memory (about 10 kB per row and stage)."""
@@ -114,6 +115,7 @@ def _run_window(robot, pattern: GaitPattern, models, steps: tuple, low: int, sta
     return stages, frame.carry
 
 
+@timed("pipeline")
 def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPattern, Dynamics], None],
                        ff: str = "ff3", fb: bool = True, knee: bool = True, models=None,
                        window: int = WINDOW) -> WindowedCompensation:

@@ -10,7 +10,9 @@ time of the command (robot loading, reading and writing the pattern included), i
 resident memory. Per case the median and the spread (min, max) over the runs give
 
 - samples per second and the real-time factor, pattern duration / wall time of the pipeline
-  (``gaitfix.compensate``: all stages, their reports included), and the same for the whole
+  (``gaitfix.compensate`` or, for the window-by-window run the command makes by default,
+  ``compensate_windows``: all stages, their reports included; writing the output rows, which
+  the windowed run does as it goes, is timed apart as ``write_s``), and the same for the whole
   command (imports of Pinocchio and SciPy, loading the robot, reading and writing files included);
 - the linearity of the cost: ``(pipeline time of the 10 x walk / of the walk) / (its length ratio)``;
 - peak memory; the one-hour pattern's is measured with ``--hour``, or else extrapolated
@@ -64,7 +66,8 @@ def run_one(name: str, hour: bool) -> dict:
         "duration_s": pattern.duration,
         "wall_s": timer.total,
         "cpu_s": cpu,
-        "pipeline_s": timer.inclusive["pipeline"],
+        "pipeline_s": timer.inclusive["pipeline"] - timer.inclusive.get("write", 0.0),  # its output's writing apart
+        "write_s": timer.inclusive.get("write", 0.0),
         "stages": {k.removeprefix("stage."): v for k, v in timer.inclusive.items() if k.startswith("stage.")},
         "work": {k: v for k, v in _work(timer).items()},
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -161,7 +164,8 @@ def linearity(results: dict) -> dict:
 def hour_memory(results: dict) -> dict:
     """Peak memory of the one-hour pattern: measured, or a line through the walk and the 10 x walk."""
     if "biped130_hour" in results:
-        return {"biped130_mb": results["biped130_hour"]["peak_rss_mb"]["median"], "how": "measured"}
+        return {f"{robot}_mb": results[f"{robot}_hour"]["peak_rss_mb"]["median"] for robot in ("biped130", "talos")
+                if f"{robot}_hour" in results} | {"how": "measured"}
     short, long = results["biped130_walk_4kmh"], results["biped130_walk_4kmh_x10"]
     slope = (long["peak_rss_mb"]["median"] - short["peak_rss_mb"]["median"]) / (long["samples"] - short["samples"])
     estimate = short["peak_rss_mb"]["median"] + slope * (HOUR_SAMPLES - short["samples"])
@@ -200,13 +204,14 @@ def main() -> None:
     for case in cases(args.hour):
         if args.case and case.name not in args.case:
             continue
-        runs = 1 if case.name == "biped130_hour" else args.runs
+        runs = 1 if case.name.endswith("_hour") else args.runs
         print(f"{case.name}: {case.description}, {runs} runs ...", flush=True)
         results[case.name] = measure(case.name, runs, args.hour)
     summary = {**start, "command": "gaitfix compensate PATTERN --robot CFG -o OUT (knee + FF-3 + FB)",
                "cases": results, "help_s": help_time()}
     if "biped130_walk_4kmh" in results and "biped130_walk_4kmh_x10" in results:
         summary["linearity"] = linearity(results)
+    if "biped130_hour" in results or "linearity" in summary:
         summary["hour_peak_memory"] = hour_memory(results)
     args.output.write_text(json.dumps(summary, indent=2) + "\n")
     print(table(results))
