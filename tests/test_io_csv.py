@@ -222,7 +222,7 @@ def test_failed_pattern_write_leaves_old_file(tmp_path, pattern, monkeypatch):
     def explode(name, values):  # fails half-way through writing the rows
         yield from ("1",) * 10
         raise MemoryError
-    monkeypatch.setattr(csvfile, "_format_column", explode)
+    monkeypatch.setattr(csvfile, "format_cells", explode)
     with pytest.raises(MemoryError):
         write_pattern(pattern, path)
     assert path.read_text() == "previous" and list(tmp_path.iterdir()) == [path]

@@ -5,22 +5,27 @@ same columns in SI units (s, m, rad, N; world frame), and converting one
 into the other and back gives the same numbers bit for bit. Every writer is
 atomic (:func:`gaitfix.io.atomic.atomic_write`)::
 
-    from gaitfix.io import read_pattern, write_pattern
+    from gaitfix.io import open_pattern_writer, read_pattern, write_pattern
     pattern = read_pattern("walk.csv")
     write_pattern(pattern, "walk.mcap", metadata={"robot": "biped130"})
+    with open_pattern_writer("long.mcap", metadata={"robot": "biped130"}) as writer:
+        for block in blocks:  # consecutive rows of one pattern: same bytes as write_pattern
+            writer.write(block)
 """
 
 from __future__ import annotations
 
 import os
+from contextlib import AbstractContextManager
 from pathlib import Path
 
 from gaitfix.errors import InputError
-from gaitfix.io.csvfile import read_csv_columns, to_pattern, write_csv
-from gaitfix.io.mcapfile import read_mcap_columns, read_metadata, write_mcap
+from gaitfix.io.csvfile import open_csv_writer, read_csv_columns, to_pattern
+from gaitfix.io.mcapfile import open_mcap_writer, read_mcap_columns, read_metadata
+from gaitfix.io.writer import BlockWriter
 from gaitfix.pattern import GaitPattern, gives_com
 
-__all__ = ["read_pattern", "write_pattern", "read_metadata", "pattern_format", "EXTENSIONS"]
+__all__ = ["EXTENSIONS", "open_pattern_writer", "pattern_format", "read_metadata", "read_pattern", "write_pattern"]
 
 EXTENSIONS = (".csv", ".mcap")
 """File extensions gaitfix reads and writes patterns in."""
@@ -68,8 +73,39 @@ def read_pattern(path: str | os.PathLike, robot=None) -> GaitPattern:
     return to_pattern(columns, source)
 
 
+def open_pattern_writer(
+    path: str | os.PathLike, metadata: dict | None = None
+) -> AbstractContextManager[BlockWriter]:
+    """Write a pattern file block by block, atomically, never holding the whole pattern.
+
+    Use as ``with open_pattern_writer(path, metadata) as writer:
+    writer.write(block)`` for consecutive row blocks of one pattern (same
+    columns in the same order, any sizes >= 1; see
+    :meth:`~gaitfix.io.writer.BlockWriter.write`). The file's bytes are those
+    of :func:`write_pattern` of all the rows, wherever the blocks are cut. On
+    normal exit the complete file replaces ``path``; on an exception inside
+    the ``with`` nothing is left and an existing ``path`` is untouched.
+
+    Args:
+        path: A ``.csv`` or ``.mcap`` file to create or replace.
+        metadata: As for :func:`write_pattern`.
+
+    Raises:
+        InputError: An unknown extension (at the call), or the file cannot
+            be written.
+        PatternError: From ``write``: a row the format cannot store (MCAP
+            needs ``t >= 0``), its 1-based row counted over all blocks.
+        ValueError: From ``write``: a block whose columns differ from the
+            first block's (names or order), or no rows at all on exit — a
+            programming error, not user input.
+    """
+    if pattern_format(path) == ".csv":
+        return open_csv_writer(path)
+    return open_mcap_writer(path, metadata)
+
+
 def write_pattern(pattern: GaitPattern, path: str | os.PathLike, metadata: dict | None = None) -> None:
-    """Write a gait pattern file, atomically.
+    """Write a gait pattern file, atomically (:func:`open_pattern_writer` with one block).
 
     Args:
         pattern: The pattern to write.
@@ -83,11 +119,5 @@ def write_pattern(pattern: GaitPattern, path: str | os.PathLike, metadata: dict 
         PatternError: The pattern cannot be stored in that format (MCAP
             needs ``t >= 0``).
     """
-    kind = pattern_format(path)
-    try:
-        if kind == ".csv":
-            write_csv(pattern, path)
-        else:
-            write_mcap(pattern, path, metadata)
-    except OSError as error:
-        raise InputError(f"{path}: cannot write: {error.strerror or error}") from None
+    with open_pattern_writer(path, metadata) as writer:
+        writer.write(pattern)

@@ -10,16 +10,18 @@ from __future__ import annotations
 
 import csv
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
+from contextlib import AbstractContextManager
+from typing import IO
 
 import numpy as np
 
 from gaitfix.errors import InputError, PatternError
-from gaitfix.io.atomic import atomic_write
-from gaitfix.pattern import CONTACT_COLUMNS, GaitPattern
+from gaitfix.io.writer import BlockWriter, format_cells, open_block_writer
+from gaitfix.pattern import GaitPattern
 
 BLOCK = 65536
-"""Rows parsed or formatted at a time: bounds the Python objects held for a long pattern."""
+"""Rows parsed at a time: bounds the Python floats held reading a long pattern (writing: ``writer.ROWS``)."""
 
 
 def to_pattern(columns: dict[str, np.ndarray], source: str) -> GaitPattern:
@@ -120,24 +122,41 @@ def _number(cell: str, source: str, row: int, column: str) -> float:
         raise PatternError(f"{cell!r} is not a number", source, row, column) from None
 
 
+class CsvWriter(BlockWriter):
+    """Rows appended to a CSV text stream: the header before the first block, then one line per row."""
+
+    def __init__(self, stream: IO[str], source: str):
+        super().__init__(source)
+        self._csv = csv.writer(stream, lineterminator="\n")
+
+    def _begin(self, names: tuple[str, ...]) -> None:
+        self._csv.writerow(names)
+
+    def _rows(self, columns: dict[str, np.ndarray], first: int) -> None:
+        self._csv.writerows(zip(*(format_cells(name, values) for name, values in columns.items())))
+
+
+def open_csv_writer(path: str | os.PathLike) -> AbstractContextManager[CsvWriter]:
+    """A :class:`CsvWriter` on ``path``, atomic (:func:`~gaitfix.io.writer.open_block_writer`).
+
+    Args:
+        path: The ``.csv`` file to create or replace.
+
+    Raises:
+        InputError: The file cannot be written.
+    """
+    return open_block_writer(path, "w", lambda stream: CsvWriter(stream, str(path)))
+
+
 def write_csv(pattern: GaitPattern, path: str | os.PathLike) -> None:
-    """Write ``pattern`` as CSV, atomically.
+    """Write ``pattern`` as CSV, atomically: one block of :func:`open_csv_writer`.
 
     Args:
         pattern: The pattern; columns are written in its order.
         path: The ``.csv`` file to create or replace.
+
+    Raises:
+        InputError: The file cannot be written.
     """
-    names = list(pattern.columns)
-    with atomic_write(path, "w") as stream:
-        writer = csv.writer(stream, lineterminator="\n")
-        writer.writerow(names)
-        for start in range(0, len(pattern), BLOCK):  # formatted BLOCK rows at a time (memory)
-            cells = [_format_column(name, pattern.columns[name][start:start + BLOCK]) for name in names]
-            writer.writerows(zip(*cells))
-
-
-def _format_column(name: str, values: np.ndarray) -> Iterable[str]:
-    """Cells of one column: ``repr`` of each float64, contact flags as ``0``/``1``."""
-    if name in CONTACT_COLUMNS:
-        return [str(int(v)) for v in values.tolist()]
-    return [repr(v) for v in values.tolist()]
+    with open_csv_writer(path) as writer:
+        writer.write(pattern)

@@ -21,8 +21,9 @@ from __future__ import annotations
 import io
 import json
 import os
+from contextlib import AbstractContextManager
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 from mcap.records import Channel, Message, Metadata
@@ -31,10 +32,10 @@ from mcap.writer import LIBRARY_IDENTIFIER, MCAP0_MAGIC, CompressionType, Writer
 
 import gaitfix
 from gaitfix.errors import InputError, PatternError
-from gaitfix.io.atomic import atomic_write
 from gaitfix.io.csvfile import to_pattern
 from gaitfix.io.schema import schema_text
-from gaitfix.pattern import CONTACT_COLUMNS, GaitPattern
+from gaitfix.io.writer import BlockWriter, format_cells, open_block_writer
+from gaitfix.pattern import GaitPattern
 
 PATTERN_TOPIC = "/gait/pattern"
 TF_TOPIC = "/tf"
@@ -93,46 +94,68 @@ def rpy_to_quaternion(rpy: np.ndarray) -> np.ndarray:
          cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy], axis=1)
 
 
-def _log_times(pattern: GaitPattern, source: str) -> list[int]:
-    """``round(t * 1e9)`` [ns] per sample; MCAP times are unsigned 64-bit."""
-    t = pattern.t
+def _log_times(t: np.ndarray, source: str, first: int) -> list[int]:
+    """``round(t * 1e9)`` [ns] per sample; MCAP times are unsigned 64-bit.
+
+    Args:
+        t: Times [s] of consecutive rows, shape (n,).
+        source: File name for the error.
+        first: 0-based index of ``t[0]`` in the whole pattern (for the row named).
+
+    Raises:
+        PatternError: ``t < 0`` or ``t >= 2**64 ns``, naming the 1-based row of the pattern.
+    """
     bad = np.flatnonzero((t < 0) | (t * 1e9 >= 2.0**64))
     if bad.size:
-        row, value = int(bad[0]), float(t[bad[0]])
+        row, value = first + int(bad[0]), float(t[bad[0]])
         raise PatternError(
             f"time {value!r} s cannot be an MCAP log time (MCAP times are unsigned: "
             "0 <= t < 1.8e10 s); shift the pattern's time", source, row + 1, "t", value)
     return [round(v * 1e9) for v in t.tolist()]
 
 
-def _sample_messages(pattern: GaitPattern) -> list[bytes]:
-    """One compact JSON object per sample, fields in column order."""
-    names = list(pattern.columns)
-    columns = [
-        [int(v) for v in values.tolist()] if name in CONTACT_COLUMNS else values.tolist()
-        for name, values in pattern.columns.items()
+def sample_template(names: tuple[str, ...]) -> str:
+    """One ``/gait/pattern`` message as a ``%`` template: ``{"t":%s,"zmp_x":%s,...}``.
+
+    Exactly ``json.dumps(dict(zip(names, values)), separators=(",", ":"))``
+    with the values left out: keys are JSON strings (``json.dumps``, ASCII
+    escapes), and a float is written as ``float.__repr__`` by JSON and by
+    ``%s`` alike, an int (contact flag) as its digits.
+    """
+    return "{" + ",".join(json.dumps(name).replace("%", "%%") + ":%s" for name in names) + "}"
+
+
+def tf_template() -> str:
+    """One ``/tf`` message as a ``%`` template, 9 values per frame of :data:`TF_FRAMES`.
+
+    Per frame: sec, nsec, translation x, y, z [m], rotation x, y, z, w; the
+    layout of ``json.dumps({"transforms": [...]}, separators=(",", ":"))``.
+    """
+    frames = [
+        '{"timestamp":{"sec":%s,"nsec":%s},"parent_frame_id":' + json.dumps(WORLD_FRAME)
+        + ',"child_frame_id":' + json.dumps(frame)
+        + ',"translation":{"x":%s,"y":%s,"z":%s},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}'
+        for frame in TF_FRAMES
     ]
-    return [json.dumps(dict(zip(names, row)), separators=(",", ":"), allow_nan=False).encode()
-            for row in zip(*columns)]
+    return '{"transforms":[' + ",".join(frames) + "]}"
 
 
-def _tf_messages(pattern: GaitPattern, log_times: list[int]) -> list[bytes]:
-    """One foxglove.FrameTransforms per sample: world -> body, lfoot, rfoot."""
-    poses = []
+def _tf_fields(columns: dict[str, np.ndarray], cells: dict[str, list[str]], log_times: list[int]) -> list[list]:
+    """The :func:`tf_template` values, one list of n per template slot.
+
+    Args:
+        columns: n rows of the pattern's columns.
+        cells: Their text (:func:`~gaitfix.io.writer.format_cells`): the translations [m] as they are.
+        log_times: The rows' log times [ns].
+    """
+    secs = [ns // 10**9 for ns in log_times]
+    nsecs = [ns % 10**9 for ns in log_times]
+    fields = []
     for frame in TF_FRAMES:
-        xyz = pattern.stack(*(f"{frame}_{a}" for a in "xyz")).tolist()
-        quat = rpy_to_quaternion(pattern.stack(*(f"{frame}_{a}" for a in ("roll", "pitch", "yaw"))))
-        poses.append((frame, xyz, quat.tolist()))
-    messages = []
-    for i, ns in enumerate(log_times):
-        stamp = {"sec": ns // 10**9, "nsec": ns % 10**9}
-        transforms = [
-            {"timestamp": stamp, "parent_frame_id": WORLD_FRAME, "child_frame_id": frame,
-             "translation": dict(zip("xyz", xyz[i])), "rotation": dict(zip("xyzw", quat[i]))}
-            for frame, xyz, quat in poses
-        ]
-        messages.append(json.dumps({"transforms": transforms}, separators=(",", ":")).encode())
-    return messages
+        rpy = np.stack([columns[f"{frame}_{a}"] for a in ("roll", "pitch", "yaw")], axis=1)
+        quat = [list(map(repr, q)) for q in rpy_to_quaternion(rpy).T.tolist()]
+        fields += [secs, nsecs, *(cells[f"{frame}_{a}"] for a in "xyz"), *quat]
+    return fields
 
 
 def _metadata_record(metadata: dict | None) -> dict[str, str]:
@@ -144,8 +167,72 @@ def _metadata_record(metadata: dict | None) -> dict[str, str]:
     return record
 
 
+class McapWriter(BlockWriter):
+    """Rows appended to an MCAP binary stream: two messages per row, zstd chunks.
+
+    The file starts (header, schemas, channels, metadata) when the writer is
+    made; each row adds a ``/gait/pattern`` and a ``/tf`` message with
+    ``sequence`` = its 0-based index in the pattern. mcap's
+    :class:`~mcap.writer.Writer` closes a chunk as soon as its records pass
+    ``chunk_size`` bytes (1 MiB), so the chunks depend on the message
+    sequence alone, not on the blocks, and only the open chunk is held (plus
+    one small chunk index per chunk for the summary).
+    """
+
+    def __init__(self, stream: IO[bytes], source: str, metadata: dict | None = None):
+        super().__init__(source)
+        writer = Writer(stream, compression=COMPRESSION)
+        writer.start(profile="", library=f"gaitfix/{gaitfix.__version__} {LIBRARY_IDENTIFIER}")
+        sample_schema = writer.register_schema(
+            "gaitfix.GaitSample", "jsonschema", schema_text("gait_sample").encode())
+        tf_schema = writer.register_schema(
+            "foxglove.FrameTransforms", "jsonschema", json.dumps(FRAME_TRANSFORMS_SCHEMA).encode())
+        self._sample_channel = writer.register_channel(PATTERN_TOPIC, "json", sample_schema)
+        self._tf_channel = writer.register_channel(TF_TOPIC, "json", tf_schema)
+        writer.add_metadata(METADATA_NAME, _metadata_record(metadata))
+        self._writer = writer
+        self._sample = ""
+        self._tf = tf_template()
+
+    def _begin(self, names: tuple[str, ...]) -> None:
+        self._sample = sample_template(names)
+
+    def _rows(self, columns: dict[str, np.ndarray], first: int) -> None:
+        log_times = _log_times(columns["t"], self.source, first)
+        for name, values in columns.items():
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:  # JSON has no NaN/Inf; a validated pattern has none either
+                raise ValueError(f"{self.source}: row {first + int(bad[0]) + 1}, column {name}: "
+                                 f"{float(values[bad[0]])!r} cannot be written as JSON")
+        sample, tf = self._sample, self._tf
+        cells = {name: format_cells(name, values) for name, values in columns.items()}
+        samples = zip(*cells.values())
+        tfs = zip(*_tf_fields(columns, cells, log_times))
+        add, sample_channel, tf_channel = self._writer.add_message, self._sample_channel, self._tf_channel
+        for seq, ns, fields, tf_fields in zip(range(first, first + len(log_times)), log_times, samples, tfs):
+            add(sample_channel, ns, (sample % fields).encode(), ns, seq)
+            add(tf_channel, ns, (tf % tf_fields).encode(), ns, seq)
+
+    def _end(self) -> None:
+        self._writer.finish()
+
+
+def open_mcap_writer(path: str | os.PathLike, metadata: dict | None = None) -> AbstractContextManager[McapWriter]:
+    """An :class:`McapWriter` on ``path``, atomic (:func:`~gaitfix.io.writer.open_block_writer`).
+
+    Args:
+        path: The ``.mcap`` file to create or replace.
+        metadata: Extra entries of the ``gaitfix`` metadata record (as
+            :func:`write_mcap`).
+
+    Raises:
+        InputError: The file cannot be written.
+    """
+    return open_block_writer(path, "wb", lambda stream: McapWriter(stream, str(path), metadata))
+
+
 def write_mcap(pattern: GaitPattern, path: str | os.PathLike, metadata: dict | None = None) -> None:
-    """Write ``pattern`` as MCAP, atomically and reproducibly.
+    """Write ``pattern`` as MCAP, atomically and reproducibly: one block of :func:`open_mcap_writer`.
 
     Args:
         pattern: The pattern to write; its ``t`` must be >= 0.
@@ -156,23 +243,10 @@ def write_mcap(pattern: GaitPattern, path: str | os.PathLike, metadata: dict | N
 
     Raises:
         PatternError: A negative time (MCAP times are unsigned).
+        InputError: The file cannot be written.
     """
-    log_times = _log_times(pattern, str(path))
-    samples, tfs = _sample_messages(pattern), _tf_messages(pattern, log_times)
-    with atomic_write(path, "wb") as stream:
-        writer = Writer(stream, compression=COMPRESSION)
-        writer.start(profile="", library=f"gaitfix/{gaitfix.__version__} {LIBRARY_IDENTIFIER}")
-        sample_schema = writer.register_schema(
-            "gaitfix.GaitSample", "jsonschema", schema_text("gait_sample").encode())
-        tf_schema = writer.register_schema(
-            "foxglove.FrameTransforms", "jsonschema", json.dumps(FRAME_TRANSFORMS_SCHEMA).encode())
-        sample_channel = writer.register_channel(PATTERN_TOPIC, "json", sample_schema)
-        tf_channel = writer.register_channel(TF_TOPIC, "json", tf_schema)
-        writer.add_metadata(METADATA_NAME, _metadata_record(metadata))
-        for seq, (ns, sample, tf) in enumerate(zip(log_times, samples, tfs)):
-            writer.add_message(sample_channel, ns, sample, ns, seq)
-            writer.add_message(tf_channel, ns, tf, ns, seq)
-        writer.finish()
+    with open_mcap_writer(path, metadata) as writer:
+        writer.write(pattern)
 
 
 def _scan(path: str | os.PathLike) -> tuple[dict[int, Channel], list[Message], list[Metadata]]:
