@@ -75,10 +75,10 @@ def reference_mcap(pattern: GaitPattern, metadata: dict | None) -> bytes:
                                        json.dumps(FRAME_TRANSFORMS_SCHEMA).encode())
     sample_channel = writer.register_channel("/gait/pattern", "json", sample_schema)
     tf_channel = writer.register_channel("/tf", "json", tf_schema)
-    writer.add_metadata("gaitfix", record)
     for seq, (ns, sample, tf) in enumerate(zip(log_times, samples, tfs)):
         writer.add_message(sample_channel, ns, sample, ns, seq)
         writer.add_message(tf_channel, ns, tf, ns, seq)
+    writer.add_metadata("gaitfix", record)  # last: the writer's metadata can be completed until it closes
     writer.finish()
     return out.getvalue()
 
@@ -91,6 +91,18 @@ def blocks_of(pattern: GaitPattern, cuts: list[int], as_patterns: list[bool]) ->
     return [pattern.rows(start, stop) if as_patterns[k % len(as_patterns)]
             else {name: values[start:stop] for name, values in pattern.columns.items()}
             for k, (start, stop) in enumerate(itertools.pairwise(edges))]
+
+
+def test_metadata_completed_before_closing(tmp_path):
+    """Entries added to ``writer.metadata`` before the writer closes are in the file (a windowed
+    compensation knows the rest it kept only at its end)."""
+    from gaitfix.io import read_metadata
+
+    pattern = GaitPattern.from_columns(standing_columns(), "standing")
+    with open_pattern_writer(tmp_path / "a.mcap", {"robot": "r"}) as writer:
+        writer.write(pattern)
+        writer.metadata["padded_s"] = 1.5
+    assert read_metadata(tmp_path / "a.mcap") == {"version": gaitfix.__version__, "robot": "r", "padded_s": "1.5"}
 
 
 def stream(path: Path, blocks: list, metadata: dict | None = None) -> bytes:

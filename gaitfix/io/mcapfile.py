@@ -170,8 +170,10 @@ def _metadata_record(metadata: dict | None) -> dict[str, str]:
 class McapWriter(BlockWriter):
     """Rows appended to an MCAP binary stream: two messages per row, zstd chunks.
 
-    The file starts (header, schemas, channels, metadata) when the writer is
-    made; each row adds a ``/gait/pattern`` and a ``/tf`` message with
+    The file starts (header, schemas, channels) when the writer is made; the
+    metadata record is written last, so that :attr:`metadata` can still be
+    completed by then (a windowed compensation knows the rest it kept only at
+    its end); each row adds a ``/gait/pattern`` and a ``/tf`` message with
     ``sequence`` = its 0-based index in the pattern. mcap's
     :class:`~mcap.writer.Writer` closes a chunk as soon as its records pass
     ``chunk_size`` bytes (1 MiB), so the chunks depend on the message
@@ -189,7 +191,7 @@ class McapWriter(BlockWriter):
             "foxglove.FrameTransforms", "jsonschema", json.dumps(FRAME_TRANSFORMS_SCHEMA).encode())
         self._sample_channel = writer.register_channel(PATTERN_TOPIC, "json", sample_schema)
         self._tf_channel = writer.register_channel(TF_TOPIC, "json", tf_schema)
-        writer.add_metadata(METADATA_NAME, _metadata_record(metadata))
+        self.metadata = dict(metadata or {})
         self._writer = writer
         self._sample = ""
         self._tf = tf_template()
@@ -214,6 +216,7 @@ class McapWriter(BlockWriter):
             add(tf_channel, ns, (tf % tf_fields).encode(), ns, seq)
 
     def _end(self) -> None:
+        self._writer.add_metadata(METADATA_NAME, _metadata_record(self.metadata))  # complete only now
         self._writer.finish()
 
 

@@ -58,12 +58,15 @@ class BlockWriter:
 
     Attributes:
         source: The file name, for messages.
+        metadata: Entries for the file's metadata (formats that have a place for them:
+            MCAP's ``gaitfix`` record); may be completed until the writer closes.
         names: The column names, fixed by the first block (None before it).
         rows: Rows written so far.
     """
 
     def __init__(self, source: str):
         self.source = source
+        self.metadata: dict = {}
         self.names: tuple[str, ...] | None = None
         self.rows = 0
         self._closed = False
