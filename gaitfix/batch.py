@@ -137,16 +137,49 @@ def compensate_file(job: Job, robot):
 
     pattern = read_pattern(job.source, robot)
     try:
-        result = compensate(pattern, robot, **job.options)
+        if in_windows(job):
+            result = _compensate_in_windows(job, robot, pattern)
+        else:
+            result = compensate(pattern, robot, **job.options)
     except DivergenceError as error:
         _side_outputs(job, robot, getattr(error, "result", None), getattr(error, "summary", None))
         raise
-    Path(job.target).parent.mkdir(parents=True, exist_ok=True)
-    write_pattern(output_pattern(result, robot, joints=job.joints), job.target,
-                  metadata={"robot": robot.name, "options": result.options, "padded_s": result.padded_s})
+    if not in_windows(job):
+        Path(job.target).parent.mkdir(parents=True, exist_ok=True)
+        write_pattern(output_pattern(result, robot, joints=job.joints), job.target, metadata=_metadata(robot, result))
     if job.report:
         write_json(job.report, result.summary())
     _side_outputs(job, robot, result, None)
+    return result
+
+
+def in_windows(job: Job) -> bool:
+    """Whether the job runs window by window, writing its output as it goes (bounded memory, any length):
+    unless it refines (not causal) or draws plots or HTML (they need every sample)."""
+    return not (job.options.get("refine") or job.plots or job.html)
+
+
+def _metadata(robot, result) -> dict:
+    """The output's MCAP metadata entries."""
+    return {"robot": robot.name, "options": result.options, "padded_s": result.padded_s}
+
+
+def _compensate_in_windows(job: Job, robot, pattern):
+    """:func:`~gaitfix.compensation.windows.compensate_windows` of the job, its output rows written as they come."""
+    from gaitfix.compensation.pipeline import with_joint_columns
+    from gaitfix.compensation.windows import compensate_windows
+    from gaitfix.io import open_pattern_writer
+    from gaitfix.timing import section
+
+    options = {name: value for name, value in job.options.items() if name != "refine"}
+    Path(job.target).parent.mkdir(parents=True, exist_ok=True)
+    with open_pattern_writer(job.target) as writer:
+        def write(rows, dynamics) -> None:
+            with section("write"):
+                writer.write(with_joint_columns(rows, robot, dynamics.q) if job.joints else rows)
+
+        result = compensate_windows(pattern, robot, write, **options)
+        writer.metadata.update(_metadata(robot, result))
     return result
 
 

@@ -89,7 +89,8 @@ def test_an_internal_error_is_exit_4_and_named(walks, bad_input, tmp_path, monke
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr("gaitfix.compensation.pipeline.compensate", broken)  # in-process: --jobs 1
+    for run in ("gaitfix.compensation.pipeline.compensate", "gaitfix.compensation.windows.compensate_windows"):
+        monkeypatch.setattr(run, broken)  # in-process: --jobs 1
     result = invoke("compensate", walks[0], bad_input, *ROBOT, "--out-dir", tmp_path / "out")
     assert result.exit_code == 4
     first = result.stderr.splitlines()[0]

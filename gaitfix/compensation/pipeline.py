@@ -357,7 +357,8 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
             try:
                 candidate = _pass(name, variant, inputs, models, config, total, window, index)
             except DivergenceError as error:
-                if window is not None:  # the windows' runner reports it
+                if window is not None:  # the windows' runner reports it, with the stages done
+                    error.stages = stages
                     raise
                 error.result = _diverged(robot, pattern, models, stages, error)
                 error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,

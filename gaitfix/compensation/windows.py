@@ -106,6 +106,17 @@ def _rows(pattern: GaitPattern, start: int, stop: int) -> GaitPattern:
     return GaitPattern(MappingProxyType(columns), pattern.source, np.arange(start + 1, stop + 1))
 
 
+def _add(accumulators: dict, excursions: dict, robot, source: str, stages: dict, start: int, stop: int) -> None:
+    """Rows ``[start, stop)`` of each stage to its report (:class:`ReportAccumulator`) and model excursions."""
+    for name, stage in stages.items():
+        support = None if stage.support is None else stage.support[start:stop]
+        accumulator = accumulators.setdefault(name, ReportAccumulator(robot, source=source))
+        accumulator.add(stage.pattern.rows(start, stop), stage.dynamics.rows(start, stop), support)
+        motion = stage.modification.rows(start, stop)
+        reach = np.array([np.max(np.abs(motion.pendulum)), np.max(np.abs(motion.flywheel))])
+        excursions[name] = np.maximum(excursions.get(name, reach), reach)
+
+
 def _run_window(robot, pattern: GaitPattern, models, steps: tuple, low: int, start: int, stop: int,
                 snapshot: int, carried: list | None) -> tuple[dict, list]:
     """The stages on the rows ``[low, stop)`` of ``pattern`` and its rest, the loops from row ``start``
@@ -142,9 +153,9 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
     excursions: dict[str, np.ndarray] = {}
     carried, rest_kept = None, 0.0
     steps = (ff, fb, False, knee)
-    try:
-        for a, b in window_bounds(n, window):
-            lo = max(a - MARGIN, 0)
+    for a, b in window_bounds(n, window):
+        lo = max(a - MARGIN, 0)
+        try:
             if b < n:
                 stop = min(b + MARGIN, n)
                 stages, carried = _run_window(robot, pattern, models, steps, lo, a, stop, b, carried)
@@ -155,19 +166,15 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
 
                 stages, rest_kept = run_with_rest(run, n - lo, dt, robot)
                 keep = len(list(stages.values())[-1].pattern)
-            for name, stage in stages.items():
-                rows, dynamics = stage.pattern.rows(a - lo, keep), stage.dynamics.rows(a - lo, keep)
-                support = None if stage.support is None else stage.support[a - lo:keep]
-                accumulators.setdefault(name, ReportAccumulator(robot, source=pattern.source)).add(rows, dynamics,
-                                                                                                    support)
-                motion = stage.modification.rows(a - lo, keep)
-                reach = np.array([np.max(np.abs(motion.pendulum)), np.max(np.abs(motion.flywheel))])
-                excursions[name] = np.maximum(excursions.get(name, reach), reach)
-            final = list(stages.values())[-1]
-            on_rows(final.pattern.rows(a - lo, keep), final.dynamics.rows(a - lo, keep))
-    except DivergenceError as error:
-        error.summary = {"diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
-                                      "message": str(error)}}
-        raise
+        except DivergenceError as error:  # the report covers the stages done, up to this window's end
+            _add(accumulators, excursions, robot, pattern.source, error.stages, a - lo, b - lo)
+            done = {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
+            error.summary = {**Compensation.summary_of(done, 0.0, {"diverged": True}),
+                             "diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
+                                          "message": str(error)}}
+            raise
+        _add(accumulators, excursions, robot, pattern.source, stages, a - lo, keep)
+        final = list(stages.values())[-1]
+        on_rows(final.pattern.rows(a - lo, keep), final.dynamics.rows(a - lo, keep))
     summaries = {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
     return WindowedCompensation(summaries, rest_kept, options)
