@@ -11,13 +11,22 @@ the friction and the ZMP limits both bind.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 
-from gaitfix.compensation.feedforward import LoopInputs, LoopResult, run_loop
+from gaitfix.compensation import feedforward
+from gaitfix.compensation.feedforward import LoopInputs, LoopResult, LoopState, run_loop
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
-from gaitfix.compensation.models import Stabilizer
+from gaitfix.compensation.limiter import limit_force, limit_force_moment
+from gaitfix.compensation.limits import (
+    PreparedPolygon,
+    chord,
+    clamp_into,
+    friction_boxes,
+)
+from gaitfix.compensation.models import PlaneState, Stabilizer, pendulum_acceleration
 from gaitfix.errors import DivergenceError
 from gaitfix.robot.config import CompensationConfig
 from gaitfix.robot.support import signed_distance
@@ -367,3 +376,182 @@ def test_divergence_partial_last_row_complete():
     k = len(partial.moment) - 1
     np.testing.assert_array_equal(partial.moment, full.moment[: k + 1])
     np.testing.assert_array_equal(partial.force, full.force[: k + 1])
+
+
+# --- the loop's arithmetic, against the loop written with the model objects ------------------------
+
+
+def reference_limit_both(f, m, h, fz, mu_fz, zmp, polygon):
+    """FF-3's limiter of both planes without a fast path: friction boxes, chords and
+    limit_force_moment for every supported sample (lists [sagittal, lateral])."""
+    half = friction_boxes(f[0], f[1], mu_fz)
+    asked = clamp_into(polygon, 1, zmp[1] - m[1] / fz)
+    low, high = chord(polygon, 0, asked) or (zmp[0], zmp[0])
+    f_s, m_s = limit_force_moment(f[0], m[0], h[0], -half[0], half[0], (zmp[0] - high) * fz, (zmp[0] - low) * fz)
+    chosen = clamp_into(polygon, 0, zmp[0] - m_s / fz)
+    low, high = chord(polygon, 1, chosen) or (zmp[1], zmp[1])
+    f_l, m_l = limit_force_moment(f[1], m[1], h[1], -half[1], half[1], (zmp[1] - high) * fz, (zmp[1] - low) * fz)
+    return [f_s, f_l], [m_s, m_l]
+
+
+def reference_loop(inputs, models, config, variant, start=None):
+    """The module docstring's equations one plane at a time, with PlaneState, Stabilizer,
+    pendulum_acceleration and the generic limits (no divergence guard)."""
+    n, planes = len(inputs.t), [models.sagittal, models.lateral]
+    dt = float((inputs.t[-1] - inputs.t[0]) / (n - 1))
+    pid = Stabilizer(config.pendulum_frequency, config.pendulum_damping, config.pendulum_integral)
+    pd = Stabilizer(config.flywheel_frequency, config.flywheel_damping)
+    start = start or LoopState.at_rest()
+    pendulums = [dataclasses.replace(state) for state in start.pendulums]
+    flywheels = [dataclasses.replace(state) for state in start.flywheels]
+    out = {name: np.zeros((n, 2)) for name in ("pendulum", "flywheel", "moment", "force")}
+    for k in range(n):
+        fz = float(inputs.fz[k])
+        g = max(fz / inputs.mass, 0.0)
+        polygon = inputs.polygons[k]
+        supported = polygon is not None and fz > 0.0
+        bias, f, m = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        error, base = inputs.moment_error[k].tolist(), inputs.moment_base[k].tolist()
+        for j, (model, x, w) in enumerate(zip(planes, pendulums, flywheels)):
+            out["pendulum"][k, j], out["flywheel"][k, j] = x.current, w.current
+            stab = pid.pendulum_moment(x.current, x.rate(dt), x.integral, model.m_p, model.h, g)
+            wheel = pd.flywheel_moment(w.current, w.rate(dt), model.I) if variant == "ff3" else 0.0
+            bias[j] = float(inputs.force[k, j]) + (model.m_p * g * x.current - error[j]) / model.h  # Eq. 6
+            f[j] = stab / model.h + bias[j]  # Eq. 7
+            m[j] = base[j] + stab + wheel
+        if variant == "ff2":
+            half = friction_boxes(f[0], f[1], inputs.friction * fz) if supported else (0.0, 0.0)
+            f = [limit_force(f[j], -half[j], half[j]) for j in range(2)]
+        elif variant == "ff3":
+            f, m = (reference_limit_both(f, m, [model.h for model in planes], fz, inputs.friction * fz,
+                                         inputs.zmp[k].tolist(), polygon) if supported else ([0.0, 0.0], [0.0, 0.0]))
+        for j, (model, x, w) in enumerate(zip(planes, pendulums, flywheels)):
+            stab = model.h * (f[j] - bias[j])  # Eq. 8
+            wheel = m[j] - base[j] - stab if variant == "ff3" else 0.0  # Eq. 14
+            out["moment"][k, j], out["force"][k, j] = base[j] + stab + wheel, f[j]  # Eq. 13
+            x.advance(pendulum_acceleration(x.current, -error[j] + stab, model.m_p, model.h, g), dt)
+            w.advance(wheel / model.I, dt)
+    return out, LoopState((*pendulums,), (*flywheels,))
+
+
+def bits(array):
+    """Floats as bit patterns: equal bits, not just equal values (signed zeros told apart)."""
+    return np.ascontiguousarray(array, dtype=float).view(np.int64)
+
+
+def assert_same_bits(result, expected):
+    for name in ("pendulum", "flywheel", "moment", "force"):
+        np.testing.assert_array_equal(bits(getattr(result, name)), bits(expected[name]), err_msg=name)
+
+
+def loop_cases():
+    """Inputs where the limits bind (friction, square, diamond), with flight, off-centre ZMP and base moment."""
+    binding = scenario()
+    diamond = np.array([[0.06, 0.0], [0.0, 0.06], [-0.06, 0.0], [0.0, -0.06]])
+    flight, _ = flight_inputs(consistent=False)
+    free, _ = flight_inputs(consistent=True)
+    n = len(binding.t)
+    shifted = dataclasses.replace(binding, zmp=np.column_stack([0.01 * np.sin(binding.t), np.full(n, -0.005)]),
+                                  moment_base=0.2 * binding.moment_error[::-1],
+                                  polygons=[diamond if k % 50 < 25 else square(HALF) for k in range(n)])
+    return {"binding": binding, "flight": flight, "free-flight": free, "shifted": shifted}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("case", ["binding", "flight", "free-flight", "shifted"])
+def test_loop_is_the_per_object_loop_bit_for_bit(variant, case):
+    """The loop's local floats, precomputed g, m_p g, μ F_z and the limiter's fast path change no bit."""
+    inputs = loop_cases()[case]
+    expected, state = reference_loop(inputs, MODELS, CONFIG, variant)
+    result = run_loop(inputs, MODELS, CONFIG, variant, snapshot=len(inputs.t))
+    assert_same_bits(result, expected)
+    assert result.state == state
+
+
+def test_loop_with_numpy_scalar_models_and_a_moving_start():
+    """identify() gives h as a numpy scalar (the loop takes its float: the same bits); a start state not at rest."""
+    inputs = loop_cases()["shifted"]
+    plane = PlaneModel(m_p=np.float64(40.0), h=np.float64(0.7), I=2.0, C=-0.14)
+    models = CompensationModels(sagittal=plane, lateral=dataclasses.replace(plane, h=np.float64(0.66)), provenance={})
+    start = LoopState((PlaneState(0.001, 0.0012, 0.0003), PlaneState(-0.002, -0.0021, 0.0)),
+                      (PlaneState(0.01, 0.011, 0.002), PlaneState(0.0, -0.001, -0.0001)))
+    expected, _ = reference_loop(inputs, models, CONFIG, "ff3", start)
+    assert_same_bits(run_loop(inputs, models, CONFIG, "ff3", start=start), expected)
+    assert np.abs(expected["flywheel"]).max() > 0.01  # the flywheel moved: its terms count
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_loop_in_two_pieces_is_one_run(variant):
+    """run_loop to a snapshot, then on from its state (what the windows do), is the one run, bit for bit.
+
+    On a dyadic time grid: run_loop takes Δt = (t_last − t_0) / (N − 1) of the rows it is given,
+    which on a grid like k / 200 can differ by an ulp between a tail and the whole."""
+    inputs = loop_cases()["flight"]  # limits binding, and a flight phase (samples 200–259)
+    n = len(inputs.t)
+    inputs = dataclasses.replace(inputs, t=np.arange(n) / 256.0)
+    whole = run_loop(inputs, MODELS, CONFIG, variant, snapshot=n)
+    for cut in (1, 123, 230, 260, n - 2):
+        first = run_loop(inputs, MODELS, CONFIG, variant, snapshot=cut)
+        rest = run_loop(inputs.tail(cut), MODELS, CONFIG, variant, start=first.state, snapshot=n - cut)
+        for name in ("pendulum", "flywheel", "moment", "force"):
+            joined = np.concatenate([getattr(first, name)[:cut], getattr(rest, name)])
+            np.testing.assert_array_equal(bits(joined), bits(getattr(whole, name)), err_msg=f"{name} cut {cut}")
+        assert rest.state == whole.state
+        # the snapshot is the state before sample `cut`: its current and previous values are the outputs'
+        for j in range(2):
+            assert first.state.pendulums[j].current == whole.pendulum[cut, j]
+            assert first.state.pendulums[j].previous == whole.pendulum[cut - 1, j]
+            assert first.state.flywheels[j].current == whole.flywheel[cut, j]
+    assert run_loop(inputs, MODELS, CONFIG, variant, snapshot=0).state == LoopState.at_rest()
+    assert run_loop(inputs, MODELS, CONFIG, variant).state is None
+
+
+# --- FF-3's fast path: the limiter's answer where nothing needs limiting --------------------------------
+
+
+def limiter_cases(rng, count):
+    """(F, M, h, F_z, μF_z, ZMP, polygon) for FF-3's limiter: random, and on every boundary it tests.
+
+    Dyadic coordinates and F_z = 512 N make the boundary constructions exact: F on the friction disc's
+    edge, M at an end of its chord's moment interval, the asked ZMP through a vertex's coordinate."""
+    polygons = [square(HALF), np.array([[0.06, 0.0], [0.0, 0.06], [-0.06, 0.0], [0.0, -0.06]]),
+                np.array([[0.0, 0.0], [0.25, 0.0], [0.25, 0.125], [0.125, 0.25], [0.0, 0.125]]),
+                np.array([[0.0625, 0.03125]])]
+    for i in range(count):
+        polygon = polygons[i % len(polygons)] if i % 3 else (rng.normal(size=(6, 2)) * 0.1)[[0, 1, 2]]
+        dyadic = i % 2 == 0
+        fz = 512.0 if dyadic else float(rng.uniform(50.0, 1200.0))
+        mu_fz = fz * (0.5 if dyadic else float(rng.uniform(0.05, 1.0)))
+        zmp = (np.round(rng.normal(size=2) * 0.05 * 256) / 256).tolist()
+        h = [float(rng.choice([0.0, 0.25, 0.7])) if dyadic else float(rng.uniform(0.2, 1.2)) for _ in range(2)]
+        angle = float(rng.uniform(-np.pi, np.pi))
+        radius = mu_fz * float(rng.choice([0.0, 0.5, 1.0, 1.0 - 1e-16, 1.0 + 1e-16, 2.0]))
+        f = [radius * math.cos(angle), radius * math.sin(angle)]
+        if i % 7 == 0:
+            f = [float(rng.choice([mu_fz, -mu_fz])), 0.0]  # on the disc, along an axis
+        point = np.asarray(polygon)[int(rng.integers(len(polygon)))]
+        target = point + (rng.normal(size=2) * 0.02 if i % 5 else 0.0)  # a vertex, or near one
+        m = [(zmp[0] - float(target[0])) * fz, (zmp[1] - float(target[1])) * fz]
+        if i % 11 == 0:  # M at an end of the sagittal interval the limiter will compute
+            asked = clamp_into(polygon, 1, zmp[1] - m[1] / fz)
+            low, high = chord(polygon, 0, asked) or (zmp[0], zmp[0])
+            m[0] = (zmp[0] - (high if i % 2 else low)) * fz
+        yield f, m, h, fz, mu_fz, zmp, polygon
+
+
+def test_fast_path_is_the_full_limiter(monkeypatch):
+    """FF-3's _limit_both (fast path, tabulated chords) returns exactly what the full limiter returns."""
+    calls = []
+    monkeypatch.setattr(feedforward, "limit_force_moment", lambda *args: calls.append(args) or limit_force_moment(*args))
+    rng = np.random.default_rng(11)
+    fast = limited = 0
+    for f, m, h, fz, mu_fz, zmp, polygon in limiter_cases(rng, 6000):
+        before = len(calls)
+        got = feedforward._limit_both(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1],
+                                      PreparedPolygon(polygon))
+        expected_f, expected_m = reference_limit_both(f, m, h, fz, mu_fz, zmp, polygon)
+        expected = (expected_f[0], expected_m[0], expected_f[1], expected_m[1])
+        assert bits(got).tolist() == bits(expected).tolist(), (f, m, h, fz, mu_fz, zmp, polygon.tolist())
+        fast += 2 - (len(calls) - before)
+        limited += len(calls) - before
+    assert fast > 3000 and limited > 3000  # both ways taken, many times

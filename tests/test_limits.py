@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from gaitfix.compensation.limits import chord, clamp_into, friction_boxes, shrink_polygon
+from gaitfix.compensation.limits import PreparedPolygon, chord, clamp_into, friction_boxes, shrink_polygon
 from gaitfix.robot.support import signed_distance
 
 FAST = settings(max_examples=150, deadline=None)
@@ -268,3 +268,70 @@ def test_clamp_into():
     # the clamped coordinate always has a chord
     for value in (-1.0, 0.07, 1.0):
         assert chord(HEXAGON, 0, clamp_into(HEXAGON, 1, value)) is not None
+
+
+# --- PreparedPolygon: chord() tabulated ---------------------------------------------------------
+
+
+def bits(values) -> list:
+    """Floats as their bit patterns (signed zeros and NaN told apart); None stays None."""
+    return None if values is None else np.asarray(values, dtype=float).view(np.int64).tolist()
+
+
+def random_polygons(rng, count):
+    """Convex hulls, axis-aligned and turned rectangles, two-feet hulls, snapped (ties, collinear),
+    degenerate (a point, a segment, repeated vertices, zero coordinates), either orientation."""
+    out = []
+    for i in range(count):
+        kind = i % 6
+        if kind == 0:
+            points = rng.normal(size=(int(rng.integers(3, 12)), 2)) * rng.choice([0.01, 0.1, 1.0])
+            polygon = points[ConvexHull(points).vertices]
+        elif kind == 1:
+            x0, y0, width, depth = *rng.normal(size=2) * 0.3, *rng.uniform(0.02, 0.3, 2)
+            polygon = rectangle(x0, x0 + width, y0, y0 + depth)
+        elif kind == 2:
+            c, s = np.cos(rng.uniform(0, np.pi)), np.sin(rng.uniform(0, np.pi))
+            polygon = rectangle(-0.1, 0.15, -0.05, 0.05) @ np.array([[c, s], [-s, c]]) + rng.normal(size=2)
+        elif kind == 3:
+            a, b = rng.uniform(-0.2, 0.2, 2), rng.uniform(-0.2, 0.2, 2)
+            polygon = hull(rectangle(a[0], a[0] + 0.2, a[1], a[1] + 0.1), rectangle(b[0], b[0] + 0.2, b[1], b[1] + 0.1))
+        elif kind == 4:
+            points = np.round(rng.normal(size=(10, 2)) * 4) / 4
+            polygon = points[ConvexHull(points).vertices] if len(np.unique(points, axis=0)) > 3 else SQUARE
+        else:
+            polygon = rng.normal(size=(int(rng.integers(1, 6)), 2))
+            polygon[-1] = polygon[0] if len(polygon) > 2 else polygon[-1]
+            polygon[:, int(rng.integers(2))] *= float(rng.choice([1.0, 0.0, -0.0]))
+        out.append(polygon[::-1] if rng.random() < 0.5 else polygon)
+    return out
+
+
+def queries(rng, values):
+    """Heights to ask a chord at: inside and outside the range, at and next to every vertex, specials."""
+    lo, hi = float(np.min(values)), float(np.max(values))
+    spread = hi - lo + 1e-3
+    near = [np.nextafter(v, d) for v in values for d in (math.inf, -math.inf)]
+    return [*rng.uniform(lo - 0.1 * spread, hi + 0.1 * spread, 40), *values, *near,
+            0.0, -0.0, math.nan, math.inf, -math.inf]
+
+
+def test_prepared_chords_are_chord_bit_for_bit():
+    rng = np.random.default_rng(7)
+    tabulated = 0
+    for polygon in [SQUARE, TRIANGLE, DIAMOND, OCTAGON, HEXAGON, *random_polygons(rng, 600)]:
+        prepared = PreparedPolygon(polygon)
+        for axis, along in ((0, prepared.along_x), (1, prepared.along_y)):
+            for at in queries(rng, polygon[:, 1 - axis]):
+                at = float(at)
+                assert bits(along(at)) == bits(chord(polygon, axis, at)), (polygon.tolist(), axis, at)
+                tabulated += at not in polygon[:, 1 - axis]
+    assert tabulated > 50_000  # most answers came from the table, not from chord()
+
+
+def test_prepared_polygon_with_a_nan_vertex_asks_chord():
+    polygon = np.array([[0.0, 0.0], [1.0, np.nan], [0.0, 1.0]])
+    prepared = PreparedPolygon(polygon)
+    for at in (0.2, 0.5, 1.0, 2.0):
+        assert bits(prepared.along_x(at)) == bits(chord(polygon, 0, at))
+        assert bits(prepared.along_y(at)) == bits(chord(polygon, 1, at))

@@ -147,6 +147,21 @@ def test_flywheel_stabiliser_is_the_pd():
     assert s.flywheel_moment(0.0, 0.5, INERTIA) == pytest.approx(-INERTIA * 2 * 0.7 * 3.0 * 0.5, rel=1e-15)
 
 
+@pytest.mark.parametrize("w, zeta, a", [(3.0, 1.0, 1.5), (4.0, 0.5, 0.0), (2.5, 0.8, 0.3)])
+def test_stabiliser_gains_place_the_poles(w, zeta, a):
+    """(k_p, k_d, k_i) are the coefficients of (s + a)(s² + 2ζω s + ω²); the flywheel's (ω², 2ζω) of s² + 2ζω s + ω²."""
+    stabilizer = Stabilizer(w, zeta, a)
+    k_p, k_d, k_i = stabilizer.pendulum_gains()
+    np.testing.assert_allclose([1.0, k_d, k_p, k_i], np.polymul([1.0, a], [1.0, 2 * zeta * w, w * w]), rtol=1e-15)
+    np.testing.assert_allclose([1.0, *stabilizer.flywheel_gains()[::-1]], [1.0, 2 * zeta * w, w * w], rtol=1e-15)
+    # the moments are the gains' PID and PD: M = −m_p h (k_p x + k_d ẋ + k_i ∫x) − m_p g x, −I (ω² θ + 2ζω θ̇)
+    x, rate, integral = 0.013, -0.21, 0.004
+    expected = -M_P * H * (k_p * x + k_d * rate + k_i * integral) - M_P * G * x
+    assert stabilizer.pendulum_moment(x, rate, integral, M_P, H, G) == pytest.approx(expected, rel=1e-14)
+    assert stabilizer.flywheel_moment(x, rate, INERTIA) == pytest.approx(
+        -INERTIA * (w * w * x + 2 * zeta * w * rate), rel=1e-14)
+
+
 def closed_loop(stabilizer, dt, duration, x0, error=0.0):
     """Pendulum + stabiliser as in run_loop: M_pend = −M_err + M_stab(x_k, backward rate, Σ_{i<k} x_i dt)."""
     state = PlaneState(previous=x0, current=x0)  # at rest at x0, integral 0

@@ -26,19 +26,21 @@ previous one's).
 from __future__ import annotations
 
 import gc
+import math
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from gaitfix.compensation.limiter import limit_force, limit_force_moment
-from gaitfix.compensation.limits import chord, friction_boxes
-from gaitfix.compensation.models import PlaneState, Stabilizer, pendulum_acceleration
+from gaitfix.compensation.limiter import check_slope, limit_force, limit_force_moment
+from gaitfix.compensation.limits import PreparedPolygon, friction_boxes
+from gaitfix.compensation.models import PlaneState, Stabilizer
 from gaitfix.compensation.planes import PLANES
 from gaitfix.errors import DivergenceError
 from gaitfix.timing import timed
 
 VARIANTS = ("ff1", "ff2", "ff3")
+INF = math.inf
 
 
 @dataclass(frozen=True)
@@ -114,16 +116,18 @@ class LoopState:
         return cls(tuple(replace(s) for s in pendulums), tuple(replace(s) for s in flywheels))
 
 
-def _moment_interval(fz: float, point: float, span: tuple[float, float]) -> tuple[float, float]:
-    """Moments keeping ``p − M / F_z`` in ``span`` (heading coordinate ``point`` of p)."""
-    low, high = span
-    return (point - high) * fz, (point - low) * fz
-
-
 @timed("loop")
 def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: str = "ff",
              start: LoopState | None = None, snapshot: int | None = None) -> LoopResult:
     """Run the compensation loop over all samples (module docstring).
+
+    Both planes are written out (``_s`` sagittal, ``_l`` lateral) on local floats: the models'
+    state (previous, current, integral) of :class:`~gaitfix.compensation.models.PlaneState`,
+    stepped as its ``advance``; the stabilisers as
+    :class:`~gaitfix.compensation.models.Stabilizer`'s moments, the same floating-point
+    operations in the same order (tests compare with the per-object loop bit for bit).
+    What does not depend on the state is computed before the loop, in numpy:
+    ``g = max(F_z / m, 0)``, ``m_p g`` per plane and ``μ F_z``.
 
     Args:
         inputs: The per-sample inputs.
@@ -138,75 +142,165 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
 
     Raises:
         DivergenceError: a state beyond its bound (``max_pendulum``, ``max_flywheel``).
+        ValueError: an unknown variant; for FF-3 a pendulum height ``h`` that is negative,
+            infinite or NaN (:func:`~gaitfix.compensation.limiter.check_slope`).
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant {variant!r}; valid: {', '.join(VARIANTS)}")
+    ff2, ff3 = variant == "ff2", variant == "ff3"
     n = len(inputs.t)
     dt = float((inputs.t[-1] - inputs.t[0]) / (n - 1))
-    planes = [models.plane(name) for name in PLANES]
-    pendulum_stabilizer = Stabilizer(config.pendulum_frequency, config.pendulum_damping, config.pendulum_integral)
-    flywheel_stabilizer = Stabilizer(config.flywheel_frequency, config.flywheel_damping)
+    dt2 = dt * dt
+    # Python floats throughout (float() is exact): a numpy scalar (identify gives h as one) makes every
+    # product it enters several times slower
+    (m_p_s, h_s, inertia_s), (m_p_l, h_l, inertia_l) = (
+        (float(model.m_p), float(model.h), float(model.I)) for model in map(models.plane, PLANES))
+    if ff3:  # once here rather than per sample in limit_force_moment (the fast path below skips it)
+        check_slope(h_s)
+        check_slope(h_l)
+    k_p, k_d, k_i = map(float, Stabilizer(config.pendulum_frequency, config.pendulum_damping,
+                                          config.pendulum_integral).pendulum_gains())
+    k_theta, k_rate = map(float, Stabilizer(config.flywheel_frequency, config.flywheel_damping).flywheel_gains())
+    # M_pend_stab = −m_p h (k_p x + k_d ẋ + k_i ∫x) − m_p g x;  M_wheel_stab = −I (ω² θ + 2ζω θ̇)
+    neg_mph_s, neg_mph_l, neg_inertia_s, neg_inertia_l = -m_p_s * h_s, -m_p_l * h_l, -inertia_s, -inertia_l
+    max_pendulum, max_flywheel = float(config.max_pendulum), float(config.max_flywheel)
+
+    ratio = inputs.fz / inputs.mass
+    g = np.where(0.0 > ratio, 0.0, ratio)  # max(F_z / m, 0) as Python's max (NaN kept)
+    polygons = [polygon if polygon is not None and fz > 0.0 else None  # None: not supported, no limits
+                for polygon, fz in zip(_prepared(inputs.polygons), inputs.fz.tolist())]
+    samples = zip(inputs.fz.tolist(), g.tolist(), (m_p_s * g).tolist(), (m_p_l * g).tolist(),
+                  (inputs.friction * inputs.fz).tolist(), *inputs.moment_error.T.tolist(),
+                  *inputs.moment_base.T.tolist(), *inputs.force.T.tolist(), *inputs.zmp.T.tolist(), polygons)
+
     start = start or LoopState.at_rest()
-    pendulums, flywheels = [replace(s) for s in start.pendulums], [replace(s) for s in start.flywheels]
+    (pendulum_s, pendulum_l), (flywheel_s, flywheel_l) = start.pendulums, start.flywheels
+    xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l = (
+        float(getattr(model, name)) for model in (pendulum_s, pendulum_l, flywheel_s, flywheel_l)
+        for name in ("previous", "current", "integral"))
+    out = [[0.0] * n for _ in range(8)]
+    out_x_s, out_x_l, out_w_s, out_w_l, out_m_s, out_m_l, out_f_s, out_f_l = out
     state = None
-    out_pendulum, out_flywheel, out_moment, out_force = [], [], [], []
-    use_flywheel = variant == "ff3"
-    error, base, force, zmp = (a.tolist() for a in (inputs.moment_error, inputs.moment_base, inputs.force, inputs.zmp))
-    fzs, times = inputs.fz.tolist(), inputs.t.tolist()
-    polygons = _prepared(inputs.polygons)
-    bounds = [(config.max_pendulum, config.max_flywheel)] * 2
 
-    constants = [(model.m_p, model.h, model.I) for model in planes]
-    pendulum_moment, flywheel_moment = pendulum_stabilizer.pendulum_moment, flywheel_stabilizer.flywheel_moment
     with _without_gc():
-        for k in range(n):
+        for k, (fz, g_k, mg_s, mg_l, mu_fz, e_s, e_l, b_s, b_l, force_s, force_l, p_s, p_l, polygon) in \
+                enumerate(samples):
             if k == snapshot:
-                state = LoopState.of(pendulums, flywheels)
-            fz = fzs[k]
-            g = max(fz / inputs.mass, 0.0)
-            polygon = polygons[k]
-            supported = polygon is not None and fz > 0.0
-            bias, f_unltd, m_unltd, p_stab = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-            out_pendulum.append((pendulums[0].current, pendulums[1].current))
-            out_flywheel.append((flywheels[0].current, flywheels[1].current))
-            error_k, base_k, force_k = error[k], base[k], force[k]
-            for j, (m_p, h, inertia) in enumerate(constants):
-                x, w = pendulums[j], flywheels[j]
-                p_stab[j] = pendulum_moment(x.current, x.rate(dt), x.integral, m_p, h, g)
-                w_stab = flywheel_moment(w.current, w.rate(dt), inertia) if use_flywheel else 0.0
-                bias[j] = force_k[j] + (m_p * g * x.current - error_k[j]) / h
-                f_unltd[j] = p_stab[j] / h + bias[j]
-                m_unltd[j] = base_k[j] + p_stab[j] + w_stab
+                state = _state(xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l)
+            out_x_s[k], out_x_l[k], out_w_s[k], out_w_l[k] = x_s, x_l, w_s, w_l
 
-            f_ltd, m_ltd = f_unltd, m_unltd
-            if variant != "ff1":
-                half = friction_boxes(f_unltd[0], f_unltd[1], inputs.friction * fz) if supported else (0.0, 0.0)
-                if variant == "ff2":
-                    f_ltd = [limit_force(f_unltd[j], -half[j], half[j]) for j in range(2)]
+            # stabilisers, with backward rates
+            mgx_s, mgx_l = mg_s * x_s, mg_l * x_l  # m_p g x
+            stab_s = neg_mph_s * (k_p * x_s + k_d * ((x_s - xp_s) / dt) + k_i * xi_s) - mgx_s
+            stab_l = neg_mph_l * (k_p * x_l + k_d * ((x_l - xp_l) / dt) + k_i * xi_l) - mgx_l
+            if ff3:
+                wheel_s = neg_inertia_s * (k_theta * w_s + k_rate * ((w_s - wp_s) / dt))
+                wheel_l = neg_inertia_l * (k_theta * w_l + k_rate * ((w_l - wp_l) / dt))
+            else:
+                wheel_s = wheel_l = 0.0
+            bias_s = force_s + (mgx_s - e_s) / h_s  # Eq. 6
+            bias_l = force_l + (mgx_l - e_l) / h_l
+            f_s, f_l = stab_s / h_s + bias_s, stab_l / h_l + bias_l  # Eq. 7
+            m_s, m_l = b_s + stab_s + wheel_s, b_l + stab_l + wheel_l  # Fig. 9
+
+            if ff3:  # Fig. 10
+                if polygon is None:
+                    f_s = m_s = f_l = m_l = 0.0
                 else:
-                    f_ltd, m_ltd = _limit_both(f_unltd, m_unltd, half, planes, fz, zmp[k], polygon, supported)
+                    f_s, m_s, f_l, m_l = _limit_both(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon)
+            elif ff2:  # Eq. 8
+                half_s, half_l = friction_boxes(f_s, f_l, mu_fz) if polygon is not None else (0.0, 0.0)
+                f_s, f_l = limit_force(f_s, -half_s, half_s), limit_force(f_l, -half_l, half_l)
 
-            moments = []
-            for j, (m_p, h, inertia) in enumerate(constants):
-                p_stab_ltd = h * (f_ltd[j] - bias[j])
-                w_stab_ltd = m_ltd[j] - base_k[j] - p_stab_ltd if use_flywheel else 0.0
-                moments.append(base_k[j] + p_stab_ltd + w_stab_ltd)
-                x, w = pendulums[j], flywheels[j]
-                x.advance(pendulum_acceleration(x.current, -error_k[j] + p_stab_ltd, m_p, h, g), dt)
-                w.advance(w_stab_ltd / inertia, dt)
-            out_moment.append(moments)
-            out_force.append(f_ltd)
-            for j, (max_pendulum, max_flywheel) in enumerate(bounds):
-                if not (abs(pendulums[j].current) <= max_pendulum and abs(flywheels[j].current) <= max_flywheel):
-                    partial = LoopResult(*(np.array(a, dtype=float).reshape(-1, 2) for a in
-                                           (out_pendulum, out_flywheel, out_moment, out_force)))
-                    _diverged(pendulums[j].current, flywheels[j].current, config, times[min(k + 1, n - 1)], stage,
-                              PLANES[j], partial)
+            stab_s, stab_l = h_s * (f_s - bias_s), h_l * (f_l - bias_l)  # Eq. 8: M_pend_stab_ltd
+            if ff3:  # Eq. 14: M_wheel_stab_ltd
+                wheel_s, wheel_l = m_s - b_s - stab_s, m_l - b_l - stab_l
+            else:
+                wheel_s = wheel_l = 0.0
+            out_m_s[k], out_m_l[k] = b_s + stab_s + wheel_s, b_l + stab_l + wheel_l  # Eq. 13
+            out_f_s[k], out_f_l[k] = f_s, f_l
+
+            # Eq. 1, 4 (M_pend = M_pend_stab_ltd − M_err), stepped to k + 1 (PlaneState.advance)
+            x_next = 2.0 * x_s - xp_s + dt2 * ((g_k * x_s + (stab_s - e_s) / m_p_s) / h_s)
+            xi_s += x_s * dt
+            xp_s, x_s = x_s, x_next
+            x_next = 2.0 * x_l - xp_l + dt2 * ((g_k * x_l + (stab_l - e_l) / m_p_l) / h_l)
+            xi_l += x_l * dt
+            xp_l, x_l = x_l, x_next
+            w_next = 2.0 * w_s - wp_s + dt2 * (wheel_s / inertia_s)
+            wi_s += w_s * dt
+            wp_s, w_s = w_s, w_next
+            w_next = 2.0 * w_l - wp_l + dt2 * (wheel_l / inertia_l)
+            wi_l += w_l * dt
+            wp_l, w_l = w_l, w_next
+
+            # |x| ≤ bound as −bound ≤ x ≤ bound (the same test, NaN failing it; no calls)
+            if not (-max_pendulum <= x_s <= max_pendulum and -max_flywheel <= w_s <= max_flywheel
+                    and -max_pendulum <= x_l <= max_pendulum and -max_flywheel <= w_l <= max_flywheel):
+                sagittal_out = not (-max_pendulum <= x_s <= max_pendulum and -max_flywheel <= w_s <= max_flywheel)
+                _diverged(*((x_s, w_s, PLANES[0]) if sagittal_out else (x_l, w_l, PLANES[1])), config,
+                          inputs.t[min(k + 1, n - 1)].item(), stage, _result(out, k + 1))
 
     if snapshot == n:
-        state = LoopState.of(pendulums, flywheels)
-    return LoopResult(*(np.array(a, dtype=float).reshape(n, 2) for a in
-                        (out_pendulum, out_flywheel, out_moment, out_force)), state=state)
+        state = _state(xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l)
+    return _result(out, n, state)
+
+
+def _limit_both(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon):
+    """FF-3's limiter for both planes (supported sample): sagittal first, then lateral on the chord
+    through its result.
+
+    Args:
+        f_s, m_s, f_l, m_l: Unlimited sagittal and lateral force [N] and moment [N·m].
+        h_s, h_l: The planes' pendulum heights [m], already checked (``check_slope``).
+        fz: Vertical force [N], > 0.
+        mu_fz: ``μ F_z`` [N].
+        p_s, p_l: The desired ZMP the moments are about, heading frame [m].
+        polygon: The shrunk support polygon, :class:`~gaitfix.compensation.limits.PreparedPolygon`.
+
+    Returns:
+        ``(F_s, M_s, F_l, M_l)`` limited, each plane by
+        :func:`~gaitfix.compensation.limiter.limit_force_moment` in the rectangle
+        ``[−half, half] × [M_lo, M_hi]`` of the friction box and of the chord's moments
+        ``M_lo = (p − high) F_z``, ``M_hi = (p − low) F_z`` (the ZMP ``p − M / F_z`` on the chord).
+
+    The chords are the polygon's tables (:class:`~gaitfix.compensation.limits.ChordTable`), the
+    same floats as :func:`~gaitfix.compensation.limits.chord`.
+
+    Fast path: when ``(F, M)`` is already in a rectangle with finite bounds it is returned
+    without calling the limiter. That is exactly the limiter's answer: with the slope checked,
+    ``−half ≤ F ≤ half`` and ``M_lo ≤ M ≤ M_hi`` (finite bounds, so F and M finite) pass all of
+    ``limit_force_moment``'s checks, and its case 1 returns ``(float(F), float(M))``, the same
+    floats. Otherwise the limiter runs as it is.
+    """
+    half_s, half_l = friction_boxes(f_s, f_l, mu_fz)
+    # Sagittal: chord along heading x through the lateral coordinate asked for (clamped into the polygon).
+    low, high = polygon.low, polygon.high
+    asked = min(max(p_l - m_l / fz, low[1]), high[1])  # clamp_into
+    below, above = polygon.along_x(asked) or (p_s, p_s)
+    m_lo, m_hi = (p_s - above) * fz, (p_s - below) * fz
+    if not (-half_s <= f_s <= half_s < INF and -INF < m_lo <= m_s <= m_hi < INF):
+        f_s, m_s = limit_force_moment(f_s, m_s, h_s, -half_s, half_s, m_lo, m_hi)
+    # Lateral: chord along heading y through the sagittal coordinate just chosen.
+    chosen = min(max(p_s - m_s / fz, low[0]), high[0])
+    below, above = polygon.along_y(chosen) or (p_l, p_l)
+    m_lo, m_hi = (p_l - above) * fz, (p_l - below) * fz
+    if not (-half_l <= f_l <= half_l < INF and -INF < m_lo <= m_l <= m_hi < INF):
+        f_l, m_l = limit_force_moment(f_l, m_l, h_l, -half_l, half_l, m_lo, m_hi)
+    return f_s, m_s, f_l, m_l
+
+
+def _state(xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l) -> LoopState:
+    """The :class:`LoopState` of the loop's local floats (previous, current, integral per model)."""
+    return LoopState((PlaneState(xp_s, x_s, xi_s), PlaneState(xp_l, x_l, xi_l)),
+                     (PlaneState(wp_s, w_s, wi_s), PlaneState(wp_l, w_l, wi_l)))
+
+
+def _result(out: list, rows: int, state: LoopState | None = None) -> LoopResult:
+    """The :class:`LoopResult` of the first ``rows`` samples of the output lists (x_s, x_l, θ_s, θ_l,
+    M_s, M_l, F_s, F_l)."""
+    columns = [np.array(column[:rows] if rows < len(column) else column, dtype=float) for column in out]
+    return LoopResult(*(np.column_stack(columns[i:i + 2]) for i in range(0, 8, 2)), state=state)
 
 
 @contextmanager
@@ -223,49 +317,29 @@ def _without_gc():
 
 
 _PREPARED: list = [None, None]
-"""The last polygon list prepared and its :class:`_Polygon` s (FF and FB passes share one list)."""
+"""The last polygon list prepared and its :class:`PreparedPolygon` s (FF and FB passes share one list)."""
 
 
 def _prepared(polygons: list) -> list:
-    """:class:`_Polygon` per sample (None in flight), reused while the same list comes again."""
+    """:class:`PreparedPolygon` per sample (None in flight), reused while the same list comes again;
+    one per distinct polygon (a walk has a few dozen), found by object, then by value."""
     if _PREPARED[0] is not polygons:
-        _PREPARED[:] = polygons, [_Polygon(polygon) if polygon is not None else None for polygon in polygons]
+        by_object: dict = {}  # id() is safe: ``polygons`` holds every object meanwhile
+        by_value: dict = {}
+        prepared = []
+        for polygon in polygons:
+            if polygon is not None and id(polygon) not in by_object:
+                array = np.asarray(polygon, dtype=float)
+                key = (array.shape, array.tobytes())
+                if key not in by_value:
+                    by_value[key] = PreparedPolygon(array)
+                by_object[id(polygon)] = by_value[key]
+            prepared.append(None if polygon is None else by_object[id(polygon)])
+        _PREPARED[:] = polygons, prepared
     return _PREPARED[1]
 
 
-class _Polygon:
-    """A support polygon (M, 2) prepared for the per-sample limiter: vertices as Python floats, coordinate ranges."""
-
-    __slots__ = ("high", "low", "vertices")
-
-    def __init__(self, polygon: np.ndarray):
-        self.vertices = polygon.tolist()
-        xs, ys = zip(*self.vertices)
-        self.low, self.high = (min(xs), min(ys)), (max(xs), max(ys))
-
-    def clamp(self, axis: int, value: float) -> float:
-        """:func:`~gaitfix.compensation.limits.clamp_into` of ``value`` for coordinate ``axis``."""
-        return min(max(value, self.low[axis]), self.high[axis])
-
-
-def _limit_both(f_unltd, m_unltd, half, planes, fz, zmp, polygon, supported):
-    """FF-3's limiter for both planes: sagittal first, then lateral on the chord through its result."""
-    if not supported:
-        return [0.0, 0.0], [0.0, 0.0]
-    # Sagittal: chord along heading x through the lateral coordinate asked for.
-    asked_lateral = polygon.clamp(1, zmp[1] - m_unltd[1] / fz)
-    span = chord(polygon.vertices, 0, asked_lateral) or (zmp[0], zmp[0])
-    m_lo, m_hi = _moment_interval(fz, zmp[0], span)
-    f_s, m_s = limit_force_moment(f_unltd[0], m_unltd[0], planes[0].h, -half[0], half[0], m_lo, m_hi)
-    # Lateral: chord along heading y through the sagittal coordinate just chosen.
-    sagittal = polygon.clamp(0, zmp[0] - m_s / fz)
-    span = chord(polygon.vertices, 1, sagittal) or (zmp[1], zmp[1])
-    m_lo, m_hi = _moment_interval(fz, zmp[1], span)
-    f_l, m_l = limit_force_moment(f_unltd[1], m_unltd[1], planes[1].h, -half[1], half[1], m_lo, m_hi)
-    return [f_s, f_l], [m_s, m_l]
-
-
-def _diverged(pendulum: float, flywheel: float, config, t: float, stage: str, plane: str, partial: LoopResult):
+def _diverged(pendulum: float, flywheel: float, plane: str, config, t: float, stage: str, partial: LoopResult):
     """Raise the DivergenceError for the state beyond its bound (the pendulum's first), with ``partial`` attached."""
     pendulum_out = not (abs(pendulum) <= config.max_pendulum)
     value, bound = (pendulum, config.max_pendulum) if pendulum_out else (flywheel, config.max_flywheel)

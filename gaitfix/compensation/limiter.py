@@ -88,8 +88,7 @@ def limit_force_moment(
         raise ValueError(f"force range [{force_min}, {force_max}] is empty")
     if not moment_min <= moment_max:
         raise ValueError(f"moment range [{moment_min}, {moment_max}] is empty")
-    if not 0.0 <= slope < math.inf:
-        raise ValueError(f"slope must be finite and >= 0, got {slope}")
+    check_slope(slope)
     if not (math.isfinite(force) and math.isfinite(moment)):
         raise ValueError(f"force and moment must be finite, got ({force}, {moment})")
     force, moment = float(force), float(moment)
@@ -116,6 +115,12 @@ def limit_force_moment(
     if s_moment_min > s_force_max:
         return float(force_max), float(moment_min)
     return float(force_min), float(moment_max)
+
+
+def check_slope(slope: float) -> None:
+    """Raise ValueError unless the slope ``h`` [m] of :func:`limit_force_moment` is finite and ``≥ 0``."""
+    if not 0.0 <= slope < math.inf:
+        raise ValueError(f"slope must be finite and >= 0, got {slope}")
 
 
 def _clamp(value: float, low: float, high: float) -> float:

@@ -17,11 +17,16 @@ the horizontal force and one for the moment. The real limits are 2D:
   included.
 
 In flight (no foot in contact by the flags) both intervals are ``{0}``.
+
+The loop asks one polygon for a chord at every sample: :class:`PreparedPolygon`
+answers with the same floats as :func:`chord` from a table made once per polygon.
 """
 
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
+from functools import partial
 
 import numpy as np
 
@@ -95,3 +100,76 @@ def chord(polygon: np.ndarray, axis: int, at: float) -> tuple[float, float] | No
 def clamp_into(polygon: np.ndarray, axis: int, value: float) -> float:
     """``value`` clamped into the polygon's range of coordinate ``axis``."""
     return min(max(value, float(polygon[:, axis].min())), float(polygon[:, axis].max()))
+
+
+class PreparedPolygon:
+    """A support polygon (M, 2) prepared for the loop's per-sample limits: Python floats, coordinate
+    ranges, and its chords tabulated (:class:`ChordTable`; a polygon with a non-finite vertex is not
+    tabulated, its chords are :func:`chord`'s).
+
+    Attributes:
+        vertices: The vertices as a list of ``[x, y]`` floats [m].
+        low, high: ``(min x, min y)`` and ``(max x, max y)`` [m].
+        along_x: ``along_x(y)`` is ``chord(vertices, 0, y)``: the x interval [m] at height y (or None).
+        along_y: ``along_y(x)`` is ``chord(vertices, 1, x)``: the y interval [m] at abscissa x (or None).
+    """
+
+    __slots__ = ("along_x", "along_y", "high", "low", "vertices")
+
+    def __init__(self, polygon: np.ndarray):
+        self.vertices = np.asarray(polygon, dtype=float).reshape(-1, 2).tolist()
+        xs, ys = zip(*self.vertices) if self.vertices else ((math.nan,), (math.nan,))
+        self.low, self.high = (min(xs), min(ys)), (max(xs), max(ys))
+        if all(math.isfinite(c) for c in (*xs, *ys)):
+            self.along_x, self.along_y = ChordTable(self.vertices, 0).at, ChordTable(self.vertices, 1).at
+        else:
+            self.along_x, self.along_y = partial(chord, self.vertices, 0), partial(chord, self.vertices, 1)
+
+
+class ChordTable:
+    """:func:`chord` of one polygon (finite vertices) and axis, bit for bit, without a pass over the edges.
+
+    Let ``b_0 < … < b_r`` be the vertices' distinct ``other`` coordinates. :func:`chord`
+    collects, in edge order, a value from every edge whose ``other`` range holds ``at``.
+    For ``at`` strictly between ``b_i`` and ``b_{i+1}`` that set is fixed: the edges whose
+    range holds the whole interval (none parallel to the line), each giving
+    ``p_a + s (q_a − p_a)`` with ``s = (at − p_o) / (q_o − p_o)``. The table keeps them per
+    interval, with their differences, and :meth:`at` evaluates the same expression in the
+    same order. Where every such edge has ``q_a = p_a`` (a rectangle's sides) the values do
+    not depend on ``at``: there ``s ≥ +0`` (``at − p_o`` and ``q_o − p_o`` have one sign), so
+    ``s (q_a − p_a)`` is a zero and the value is ``p_a + 0.0``, stored. At ``at = b_i`` (the
+    line through a vertex) :meth:`at` calls :func:`chord` itself; outside ``[b_0, b_r]`` and
+    for NaN it is None, as :func:`chord`'s.
+    """
+
+    __slots__ = ("axis", "breaks", "constant", "crossed", "vertices")
+
+    def __init__(self, vertices: list, axis: int):
+        other = 1 - axis
+        self.vertices, self.axis = vertices, axis
+        self.breaks = sorted({vertex[other] for vertex in vertices})
+        edges = [(p, vertices[(i + 1) % len(vertices)]) for i, p in enumerate(vertices)]
+        self.crossed, self.constant = [], []
+        for below, above in zip(self.breaks, self.breaks[1:]):
+            crossed = [(p[other], q[other] - p[other], p[axis], q[axis] - p[axis]) for p, q in edges
+                       if min(p[other], q[other]) <= below and above <= max(p[other], q[other])]
+            self.crossed.append(crossed)
+            constant = None
+            if crossed and all(d_a == 0.0 for *_, d_a in crossed):
+                values = [p_a + 0.0 for _, _, p_a, _ in crossed]
+                constant = min(values), max(values)
+            self.constant.append(constant)
+
+    def at(self, value: float) -> tuple[float, float] | None:
+        """``chord(vertices, axis, value)``: the interval [m] of coordinate ``axis`` on the line ``other = value``."""
+        breaks = self.breaks
+        i = bisect_left(breaks, value)
+        if i < len(breaks) and breaks[i] == value:
+            return chord(self.vertices, self.axis, value)
+        if i == 0 or i == len(breaks):  # outside the polygon's range, or NaN (bisect_left gives 0)
+            return None
+        span = self.constant[i - 1]
+        if span is not None:
+            return span
+        values = [p_a + (value - p_o) / d_o * d_a for p_o, d_o, p_a, d_a in self.crossed[i - 1]]
+        return min(values), max(values)

@@ -83,13 +83,22 @@ class Stabilizer:
     damping: float
     integral: float = 0.0
 
+    def pendulum_gains(self) -> tuple[float, float, float]:
+        """The pendulum's ``(k_p, k_d, k_i)`` [1/s², 1/s, 1/s³]."""
+        w, a, zeta = self.frequency, self.integral, self.damping
+        return w * w + 2.0 * zeta * w * a, 2.0 * zeta * w + a, a * w * w
+
+    def flywheel_gains(self) -> tuple[float, float]:
+        """The flywheel's ``(ω², 2ζω)`` [1/s², 1/s]."""
+        w = self.frequency
+        return w * w, 2.0 * self.damping * w
+
     def pendulum_moment(self, x: float, rate: float, integral: float, m_p: float, h: float, g: float) -> float:
         """M_pend_stab [N·m] for displacement x [m], rate ẋ [m/s] and ∫x dt [m·s]."""
-        w, a, zeta = self.frequency, self.integral, self.damping
-        k_p, k_d, k_i = w * w + 2.0 * zeta * w * a, 2.0 * zeta * w + a, a * w * w
+        k_p, k_d, k_i = self.pendulum_gains()
         return -m_p * h * (k_p * x + k_d * rate + k_i * integral) - m_p * g * x
 
     def flywheel_moment(self, theta: float, rate: float, inertia: float) -> float:
         """M_wheel_stab [N·m] for inclination θ [rad] and rate θ̇ [rad/s]."""
-        w = self.frequency
-        return -inertia * (w * w * theta + 2.0 * self.damping * w * rate)
+        k_theta, k_rate = self.flywheel_gains()
+        return -inertia * (k_theta * theta + k_rate * rate)
