@@ -122,7 +122,7 @@ class GaitPattern:
 
     @classmethod
     def from_columns(cls, columns: Mapping[str, np.ndarray], source: str = "<pattern>",
-                     file_rows: np.ndarray | None = None) -> "GaitPattern":
+                     file_rows: np.ndarray | None = None, copy: bool = True) -> "GaitPattern":
         """Validate ``columns`` and wrap them in a pattern.
 
         Args:
@@ -130,10 +130,12 @@ class GaitPattern:
                 read-only float64 array of shape (N,).
             source: File name used in error messages.
             file_rows: The samples' rows in ``source`` if not 1 … N (see the attribute).
+            copy: Copy the values; False: float64 arrays are used as they are (made read-only),
+                for a reader handing over arrays nobody else holds (a long pattern is not held twice).
         """
         frozen = {}
         for name, values in columns.items():
-            array = np.array(values, dtype=np.float64).reshape(-1)
+            array = (np.array if copy else np.asarray)(values, dtype=np.float64).reshape(-1)
             array.setflags(write=False)
             frozen[name] = array
         pattern = cls(MappingProxyType(frozen), source, file_rows)

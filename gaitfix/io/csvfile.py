@@ -20,7 +20,7 @@ from gaitfix.errors import InputError, PatternError
 from gaitfix.io.writer import BlockWriter, format_cells, open_block_writer
 from gaitfix.pattern import GaitPattern
 
-BLOCK = 65536
+BLOCK = 8192
 """Rows parsed at a time: bounds the Python floats held reading a long pattern (writing: ``writer.ROWS``)."""
 
 
@@ -35,7 +35,7 @@ def to_pattern(columns: dict[str, np.ndarray], source: str) -> GaitPattern:
         PatternError: The first contract violation, naming ``source``.
     """
     try:
-        return GaitPattern.from_columns(columns, source=source)
+        return GaitPattern.from_columns(columns, source=source, copy=False)
     except PatternError as error:
         raise (error if error.source == source else error.with_source(source)) from None
 
@@ -90,7 +90,11 @@ def _parse(rows: Iterator[list[str]], source: str) -> dict[str, np.ndarray]:
         if row % BLOCK == 0:
             _flush(values, blocks)
     _flush(values, blocks)
-    return {name: np.concatenate(block) for name, block in zip(header, blocks)}
+    columns = {}
+    for name, block in zip(header, blocks):  # one column's blocks at a time: the whole is never held twice
+        columns[name] = np.concatenate(block)
+        block.clear()
+    return columns
 
 
 def _flush(values: list[list[float]], blocks: list[list[np.ndarray]]) -> None:

@@ -58,19 +58,25 @@ def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_HEIGHT_IN_
     The pattern itself checks the sole frame origin; this checks the whole
     rectangle, which catches a foot tilted while it supports.
     """
-    for side, prefix in FOOT_PREFIX.items():
-        height = np.max(np.abs(sole_corners_world(robot, pattern, side)[:, :, 2]), axis=1)
-        bad = np.flatnonzero(pattern.foot(side).contact & (height > tolerance))
-        if bad.size:
-            k = int(bad[0])
-            raise PatternError(
-                f"foot in contact but a corner of its sole is {height[k] * 1e3:.1f} mm off the ground "
-                f"(at most {tolerance * 1e3:g} mm; is the foot tilted?)",
-                pattern.source,
-                k + 1,
-                f"{prefix}_pitch",
-                float(pattern.t[k]),
-            )
+    for start in range(0, len(pattern), CHECK_ROWS):  # in blocks: (N, 4, 3) corners of a long pattern are large
+        rows = pattern.rows(start, start + CHECK_ROWS)
+        for side, prefix in FOOT_PREFIX.items():
+            height = np.max(np.abs(sole_corners_world(robot, rows, side)[:, :, 2]), axis=1)
+            bad = np.flatnonzero(rows.foot(side).contact & (height > tolerance))
+            if bad.size:
+                k = int(bad[0])
+                raise PatternError(
+                    f"foot in contact but a corner of its sole is {height[k] * 1e3:.1f} mm off the ground "
+                    f"(at most {tolerance * 1e3:g} mm; is the foot tilted?)",
+                    pattern.source,
+                    rows.row(k),
+                    f"{prefix}_pitch",
+                    float(rows.t[k]),
+                )
+
+
+CHECK_ROWS = 65536
+"""Samples :func:`check_soles_on_ground` checks at a time."""
 
 
 def support_polygons(robot, pattern) -> list[np.ndarray | None]:

@@ -49,12 +49,10 @@ def run_one(name: str, hour: bool) -> dict:
     import resource
 
     from gaitfix.cli import cli
-    from gaitfix.io import read_pattern
     from gaitfix.timing import Timer
 
     case = next(c for c in cases(hour) if c.name == name)
-    pattern = read_pattern(case.pattern)
-    _time_the_pipeline()
+    _time_the_pipeline()  # the pattern's length is read by the parent: not held twice here
     with tempfile.TemporaryDirectory() as folder:
         args = ["compensate", str(case.pattern), "--robot", str(case.robot), "-o", str(Path(folder) / "out.csv")]
         cpu = time.process_time()
@@ -62,8 +60,6 @@ def run_one(name: str, hour: bool) -> dict:
             cli.main(args, standalone_mode=False)
         cpu = time.process_time() - cpu
     return {
-        "samples": len(pattern),
-        "duration_s": pattern.duration,
         "wall_s": timer.total,
         "cpu_s": cpu,
         "pipeline_s": timer.inclusive["pipeline"] - timer.inclusive.get("write", 0.0),  # its output's writing apart
@@ -99,13 +95,19 @@ def spread(values: list[float]) -> dict:
 
 def measure(name: str, runs: int, hour: bool) -> dict:
     """``runs`` fresh processes of case ``name``, summarised."""
+    from gaitfix.io import read_pattern
+
+    case = next(c for c in cases(hour) if c.name == name)
+    pattern = read_pattern(case.pattern)
+    length = {"samples": len(pattern), "duration_s": pattern.duration}
+    del pattern
     results = []
     for _ in range(runs):
         command = [sys.executable, __file__, "--one", name] + (["--hour"] if hour else [])
         done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, check=False)
         if done.returncode != 0:
             raise SystemExit(f"case {name} failed:\n{done.stdout}{done.stderr}")
-        results.append(json.loads(done.stdout.strip().splitlines()[-1]))
+        results.append({**length, **json.loads(done.stdout.strip().splitlines()[-1])})
     first = results[0]
     wall = [r["wall_s"] for r in results]
     pipeline = [r["pipeline_s"] for r in results]
