@@ -79,8 +79,22 @@ def declared_zmp(pattern: GaitPattern, fz: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
+@dataclass(frozen=True)
+class HeightHold:
+    """Where :func:`hold_com_height` left each sample, to start the next stage's from.
+
+    Attributes:
+        lift: Body height moved [m] (N,): the held ``body_z`` minus the one asked for.
+        slope: Secant slope of the CoM height over the body height (N,).
+    """
+
+    lift: np.ndarray
+    slope: np.ndarray
+
+
 def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float = 1e-9,
-                    iterations: int = 8, guess: np.ndarray | None = None) -> tuple[GaitPattern, np.ndarray]:
+                    iterations: int = 8, guess: np.ndarray | None = None, start: HeightHold | None = None
+                    ) -> tuple[GaitPattern, np.ndarray, HeightHold]:
     """``pattern`` with ``body_z`` moved so that the detailed model's CoM height is ``target`` (N,) [m].
 
     The pendulum and flywheel are horizontal models: shifting and inclining the body with the
@@ -88,14 +102,19 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     flight phase, one that must be zero). Per sample a secant iteration on the body height,
     legs by IK (started from ``guess`` (N, nq) if given, then from the previous iterate), until
     the height is within ``tolerance`` [m]; each sample stops on its own (its result does not
-    depend on the other samples). Returns the pattern and its joint trajectory (N, nq).
+    depend on the other samples). It starts at the pattern's ``body_z`` with slope 1, or from
+    ``start``, a previous stage's lift and slopes (a stage moving the body a little more: its
+    first step then lands within a hair). Returns the pattern, its joint trajectory (N, nq) and
+    the :class:`HeightHold` reached.
     """
     from gaitfix.robot.trajectory import joint_trajectory
 
-    z = pattern.columns["body_z"].copy()
+    asked = pattern.columns["body_z"]
+    z = asked + start.lift if start is not None else asked.copy()
+    slope = start.slope.copy() if start is not None else np.ones(len(z))
+    pattern = pattern.replaced(body_z=z) if start is not None else pattern
     q = joint_trajectory(robot, pattern, guess)
     height = center_of_mass(robot, q)[:, 2]
-    slope = np.ones(len(z))
     for _ in range(iterations):
         error = height - target
         active = np.flatnonzero(np.abs(error) > tolerance)
@@ -109,13 +128,14 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
         slope[active[moved]] = (new_height[moved] - height[active[moved]]) / step[moved]
         z[active] += step
         height[active], q[active] = new_height, q_trial
-    return pattern.with_columns(body_z=z), q
+    return pattern.with_columns(body_z=z), q, HeightHold(z - asked, slope)
 
 
 def apply_modification(robot, pattern: GaitPattern, modification: Modification, models,
-                       com_height: np.ndarray | None = None, guess: np.ndarray | None = None
-                       ) -> tuple[GaitPattern, Dynamics]:
-    """The modified pattern and its detailed-model dynamics (about its own, modified, desired ZMP).
+                       com_height: np.ndarray | None = None, guess: np.ndarray | None = None,
+                       hold: HeightHold | None = None) -> tuple[GaitPattern, Dynamics, HeightHold | None]:
+    """The modified pattern, its detailed-model dynamics (about its own, modified, desired ZMP) and
+    where its CoM height hold ended (None without ``com_height``).
 
     Args:
         robot: The robot.
@@ -124,12 +144,13 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         models: The compensation models (for C).
         com_height: Detailed-model CoM height to keep [m] (N,), e.g. the input's; None: body_z unchanged.
         guess: Configurations (N, nq) to start the legs' IK from (e.g. those of ``pattern``).
+        hold: The previous stage's :class:`HeightHold` to start the height hold from.
     """
     yaw = pattern.body_rpy[:, 2]
     body = pattern.with_columns(**modified_body(pattern, modification, models))
     q = None
     if com_height is not None:
-        body, q = hold_com_height(robot, body, com_height, guess=guess)
+        body, q, hold = hold_com_height(robot, body, com_height, guess=guess, start=hold)
     dynamics = evaluate(robot, body, q)
     moment = planes_to_moments(modification.moment, yaw)
     force = heading_to_world(modification.force, yaw)
@@ -148,4 +169,4 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
     }
     declared = body.with_columns(**columns)
     modified = declared.with_columns(**declared_zmp(declared, dynamics.force[:, 2]))
-    return modified, dynamics.about(modified.zmp)
+    return modified, dynamics.about(modified.zmp), hold if com_height is not None else None

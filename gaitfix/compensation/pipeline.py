@@ -350,7 +350,7 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
         passes += [("fb", "ff3")] * FB_PASSES
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
-    refined = []
+    refined, hold = [], None
     for index, (name, variant) in enumerate(passes):
         with section(f"stage.{name}"):
             inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
@@ -364,8 +364,8 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
                 error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,
                                                                         "quantity": error.quantity, "message": str(error)}}
                 raise
-            modified, modified_dynamics = apply_modification(robot, pattern, candidate, models, base_height,
-                                                             guess=about_input.q)
+            modified, modified_dynamics, hold = apply_modification(robot, pattern, candidate, models, base_height,
+                                                                   guess=about_input.q, hold=hold)
             stage = Stage(modified, modified_dynamics, candidate, robot, support)
             if name == "refine":
                 if refined and stage.report.max_error_mm >= refined[-1].report.max_error_mm:
@@ -403,7 +403,7 @@ def _diverged(robot, pattern, models, stages: dict, error: DivergenceError) -> "
         before = list(stages.values())[-1].modification
         motion = Modification(before.pendulum[:k] + partial.pendulum, before.flywheel[:k] + partial.flywheel,
                               partial.moment, partial.force)
-        modified, dynamics = apply_modification(robot, head, motion, models)
+        modified, dynamics, _ = apply_modification(robot, head, motion, models)
         stages[error.stage] = Stage(modified, dynamics, motion, robot)
     return Compensation(stages, 0.0, {"diverged": True})
 
