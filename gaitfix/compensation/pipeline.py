@@ -138,22 +138,26 @@ def stage_summary(report_summary: dict, pendulum: float, flywheel: float) -> dic
 
 
 def _heading_polygons(robot, pattern: GaitPattern, margin: float, support: list) -> list:
-    """Per sample the support polygon (``support``) shrunk by ``margin`` [m], in heading coordinates (or None)."""
-    shrunk: dict[int, np.ndarray] = {}  # by polygon object: the support list holds them meanwhile
-    turned: dict[tuple[int, float], np.ndarray] = {}  # by polygon object and yaw
-    out = []
-    for polygon, yaw in zip(support, pattern.columns["body_yaw"].tolist()):
-        if polygon is None:
-            out.append(None)
-            continue
-        key = (id(polygon), yaw)
-        if key not in turned:
-            if id(polygon) not in shrunk:
-                small = shrink_polygon(polygon, margin)
-                shrunk[id(polygon)] = small if len(small) else polygon.mean(axis=0, keepdims=True)  # else its centre
-            small = shrunk[id(polygon)]
-            turned[key] = world_to_heading(small, np.full(len(small), yaw))
-        out.append(turned[key])
+    """Per sample the support polygon (``support``) shrunk by ``margin`` [m], in heading coordinates (or None).
+
+    Each polygon is shrunk once and turned once per distinct yaw, all the yaws of its samples
+    in one go (a turning walk has a yaw per sample).
+    """
+    yaw = pattern.columns["body_yaw"]
+    groups: dict[int, list[int]] = {}  # samples per polygon object (the support list holds them)
+    for k, polygon in enumerate(support):
+        if polygon is not None:
+            groups.setdefault(id(polygon), []).append(k)
+    out: list = [None] * len(support)
+    for samples in groups.values():
+        polygon = support[samples[0]]
+        small = shrink_polygon(polygon, margin)
+        small = small if len(small) else polygon.mean(axis=0, keepdims=True)  # narrower than 2 margins: its centre
+        angles, which = np.unique(yaw[samples], return_inverse=True)
+        corners = np.repeat(small[None], len(angles), axis=0).reshape(-1, 2)
+        turned = list(world_to_heading(corners, np.repeat(angles, len(small))).reshape(len(angles), len(small), 2))
+        for k, i in zip(samples, which.reshape(-1).tolist()):
+            out[k] = turned[i]
     return out
 
 
