@@ -57,7 +57,9 @@ def run_one(name: str, hour: bool) -> dict:
         args = ["compensate", str(case.pattern), "--robot", str(case.robot), "-o", str(Path(folder) / "out.csv")]
         cpu = time.process_time()
         with Timer() as timer:
-            cli.main(args, standalone_mode=False)
+            code = cli.main(args, standalone_mode=False)
+        if code:  # a known error (printed): no timing of a run that did not complete
+            raise SystemExit(f"gaitfix compensate exited with {code}")
         cpu = time.process_time() - cpu
     return {
         "wall_s": timer.total,

@@ -65,9 +65,10 @@ def _walk(robot_path: Path, name: str, speed_kmh: float, steps: int, turn_deg: f
 
 
 def _hour(name: str, lap: Path) -> Path:
-    """One hour at 200 Hz: laps of the walk ``lap`` end to end, each moved rigidly (about z, then
-    shifted) so that it starts where the previous one stopped, all centred on the origin."""
-    path = WORK / f"{name}.csv"
+    """One hour at 200 Hz: whole laps of the walk ``lap`` end to end, each moved rigidly (about z,
+    then shifted) so that it starts where the previous one stopped, all centred on the origin, then
+    standing to the hour's end (a walk cut mid-step would stop dead: no compensation keeps that)."""
+    path = WORK / f"{name}_at_rest.csv"
     if not path.exists():
         import numpy as np
         from robots import moved_pattern
@@ -78,13 +79,14 @@ def _hour(name: str, lap: Path) -> Path:
         total = round(3600.0 / walk.dt) + 1
         turn = walk.columns["body_yaw"][-1] - walk.columns["body_yaw"][0]
         laps, angle, end = [], 0.0, np.zeros(2)
-        while sum(len(a["t"]) for a in laps) < total:
+        while sum(len(a["t"]) for a in laps) + len(walk) - 1 <= total:
             moved = moved_pattern(walk, angle)
             start = np.array([moved.columns["body_x"][0], moved.columns["body_y"][0]])
             moved = moved_pattern(moved, 0.0, end - start)
             laps.append({k: v[1:] if laps else v for k, v in moved.columns.items()})
             angle, end = angle + turn, np.array([moved.columns["body_x"][-1], moved.columns["body_y"][-1]])
-        columns = {k: np.concatenate([a[k] for a in laps])[:total] for k in laps[0]}
+        standing = total - sum(len(a["t"]) for a in laps)
+        columns = {k: np.concatenate([a[k] for a in laps] + [np.full(standing, laps[-1][k][-1])]) for k in laps[0]}
         centre = [0.5 * (columns["body_" + a].min() + columns["body_" + a].max()) for a in "xy"]
         for prefix in ("zmp", "body", "lfoot", "rfoot"):
             for a, c in zip("xy", centre):
