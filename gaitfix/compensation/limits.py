@@ -121,7 +121,7 @@ class PreparedPolygon:
         self.vertices = np.asarray(polygon, dtype=float).reshape(-1, 2).tolist()
         xs, ys = zip(*self.vertices) if self.vertices else ((math.nan,), (math.nan,))
         self.low, self.high = (min(xs), min(ys)), (max(xs), max(ys))
-        if all(math.isfinite(c) for c in (*xs, *ys)):
+        if math.isfinite(sum(xs) + sum(ys)):  # every vertex finite (a sum that overflows only takes chord())
             self.along_x, self.along_y = _Chords(self.vertices, 0), _Chords(self.vertices, 1)
         else:
             self.along_x, self.along_y = partial(chord, self.vertices, 0), partial(chord, self.vertices, 1)
