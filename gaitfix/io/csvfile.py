@@ -60,8 +60,9 @@ def read_csv_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """The columns of a CSV file, in file order, before the contract checks (errors as :func:`read_csv`)."""
     source = str(path)
     try:
+        capacity = _line_count(path)
         with open(path, newline="", encoding="utf-8-sig") as stream:
-            columns = _parse(csv.reader(stream), source)
+            columns = _parse(csv.reader(stream), source, capacity)
     except UnicodeDecodeError as error:
         raise InputError(f"{source}: not a UTF-8 text file ({error.reason})") from None
     except OSError as error:
@@ -71,12 +72,21 @@ def read_csv_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return columns
 
 
-def _parse(rows: Iterator[list[str]], source: str) -> dict[str, np.ndarray]:
-    """Header and cells to float64 columns (no contract checks yet)."""
+def _line_count(path: str | os.PathLike) -> int:
+    """Lines in the file (at least the rows it can have): the columns are allocated once, never grown."""
+    count, last = 0, b"\n"
+    with open(path, "rb") as stream:
+        for chunk in iter(lambda: stream.read(1 << 20), b""):
+            count, last = count + chunk.count(b"\n"), chunk[-1:]
+    return count + (last != b"\n")
+
+
+def _parse(rows: Iterator[list[str]], source: str, capacity: int) -> dict[str, np.ndarray]:
+    """Header and cells to float64 columns (no contract checks yet), at most ``capacity`` rows."""
     header = _read_header(rows, source)
     values: list[list[float]] = [[] for _ in header]
-    blocks: list[list[np.ndarray]] = [[] for _ in header]  # Python floats turned into arrays every BLOCK rows
-    row = 0
+    columns = [np.empty(capacity) for _ in header]  # Python floats moved into them every BLOCK rows
+    row = filled = 0
     for cells in rows:
         if not cells:  # blank line
             continue
@@ -88,20 +98,18 @@ def _parse(rows: Iterator[list[str]], source: str) -> dict[str, np.ndarray]:
         for name, cell, column in zip(header, cells, values):
             column.append(_number(cell, source, row, name))
         if row % BLOCK == 0:
-            _flush(values, blocks)
-    _flush(values, blocks)
-    columns = {}
-    for name, block in zip(header, blocks):  # one column's blocks at a time: the whole is never held twice
-        columns[name] = np.concatenate(block)
-        block.clear()
-    return columns
+            filled = _flush(values, columns, filled)
+    filled = _flush(values, columns, filled)
+    return {name: column[:filled] for name, column in zip(header, columns)}
 
 
-def _flush(values: list[list[float]], blocks: list[list[np.ndarray]]) -> None:
-    """Move the parsed values of each column into a float64 array of its blocks."""
-    for column, block in zip(values, blocks):
-        block.append(np.array(column, dtype=np.float64))
+def _flush(values: list[list[float]], columns: list[np.ndarray], filled: int) -> int:
+    """Move the parsed values of each column into its array after its ``filled`` rows; the new row count."""
+    count = len(values[0])
+    for column, array in zip(values, columns):
+        array[filled:filled + count] = column
         column.clear()
+    return filled + count
 
 
 def _read_header(rows: Iterator[list[str]], source: str) -> list[str]:
