@@ -96,3 +96,27 @@ def test_schema_lists_the_contract_columns():
     assert schema["required"] == list(REQUIRED_COLUMNS)
     assert set(schema["properties"]) == set(REQUIRED_COLUMNS) | set(OPTIONAL_COLUMNS)
     assert all("description" in p for p in schema["properties"].values())
+
+
+def test_rows_and_take_keep_the_file_rows(pattern):
+    rows = pattern.rows(10, 20)
+    assert len(rows) == 10 and rows.row(0) == 11 and rows.row(9) == 20
+    picked = rows.take(np.array([1, 4]))
+    assert [picked.row(0), picked.row(1)] == [12, 15]
+    assert np.array_equal(picked.t, pattern.t[[11, 14]])
+    assert pattern.row(3) == 4  # a pattern as read: rows 1 … N
+
+
+def test_distinct_finds_the_samples_repeating_the_one_before(pattern):
+    """``first`` holds a row per run of equal samples (t aside); ``inverse`` maps every sample to its run."""
+    body_x = np.concatenate([np.zeros(10), np.linspace(0.0, 0.01, 30), np.full(10, 0.01)])
+    moving = pattern.with_columns(body_x=body_x)
+    first, inverse = moving.distinct()
+    assert list(first) == [0] + list(range(11, 40))  # 10 equal at the start, 10 at the end (row 39 starts them)
+    for name in moving.columns:
+        if name != "t":
+            assert np.array_equal(moving.columns[name][first][inverse], moving.columns[name])
+    extra = np.zeros((len(moving), 2))
+    extra[45] = 1.0  # another array can tell samples apart
+    first, _ = moving.distinct(extra)
+    assert 45 in first and 46 in first

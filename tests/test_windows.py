@@ -6,6 +6,7 @@ import pytest
 from gaitfix.compensation import pipeline
 from gaitfix.compensation.pipeline import compensate
 from gaitfix.compensation.windows import compensate_windows, window_bounds
+from gaitfix.errors import UnreachableError
 from gaitfix.io import read_pattern
 from robots import PATTERNS
 
@@ -69,3 +70,15 @@ def test_a_short_rest_gives_the_samples_of_the_long_one(biped130, walk_pattern, 
     assert long.padded_s == whole.padded_s
     assert max(largest_difference(dict(long.pattern.columns), whole.pattern).values()) == 0.0
 
+
+
+def test_an_error_in_a_later_window_names_the_file_row(biped130, walk_pattern):
+    """A foot out of reach at row 1501 (of 1787) is named as row 1501 when the walk runs in windows,
+    with the repeated samples solved once (the body raised over a stretch of equal rows)."""
+    body_z = walk_pattern.columns["body_z"].copy()
+    body_z[1500:1520] += 0.3  # far beyond the straight legs
+    raised = walk_pattern.with_columns(body_z=body_z)
+    with pytest.raises(UnreachableError) as info:
+        compensate_windows(raised, biped130, lambda rows, dynamics: None, window=400)
+    assert info.value.row == 1501 and "row 1501" in str(info.value)
+    assert info.value.t == pytest.approx(walk_pattern.t[1500])
