@@ -10,8 +10,10 @@ from gaitfix.robot.batch_kinematics import (
     BatchKinematics,
     ChainKinematics,
     UnsupportedModel,
-    cross,
+    cross_columns,
     for_robot,
+    times_columns,
+    transposed_times,
 )
 from gaitfix.robot.ik import LegIK
 
@@ -93,6 +95,9 @@ def test_chain_pose_and_local_jacobian_match_pinocchio(biped130, odd_model):
         chain = ChainKinematics(BatchKinematics(model), ids, frame, reference)
         angles = rng.uniform(-1.2, 1.2, size=(SAMPLES, len(ids)))
         rotation, origin, jacobian = chain.forward(angles)
+        vectors = rng.normal(size=(3, len(ids)))
+        pose = chain.pose(np.ascontiguousarray(angles.T), vectors=vectors)  # samples last
+        some = chain.pose(np.ascontiguousarray(angles.T), rotations=(len(ids) - 1,))
         idx_q = [model.idx_qs[j] for j in ids]
         idx_v = [model.idx_vs[j] for j in ids]
         for k in range(SAMPLES):
@@ -105,6 +110,16 @@ def test_chain_pose_and_local_jacobian_match_pinocchio(biped130, odd_model):
             np.testing.assert_allclose(rotation[k], data.oMf[frame].rotation, rtol=0, atol=1e-12)
             np.testing.assert_allclose(origin[k], data.oMf[frame].translation, rtol=0, atol=1e-12)
             np.testing.assert_allclose(jacobian[k], expected, rtol=0, atol=1e-12)
+            for i, j in enumerate(ids):
+                placement = data.oMi[j]
+                np.testing.assert_allclose(pose.rotations[:, :, i, k], placement.rotation, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(pose.origins[:, i, k], placement.translation, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(pose.vectors[:, i, k], placement.rotation @ vectors[:, i], rtol=0, atol=1e-12)
+                axis = pin.getJointJacobian(model, data, j, pin.WORLD)[:, model.idx_vs[j]]
+                np.testing.assert_allclose(pose.axes[:, i, k], axis[3:] if np.any(axis[3:]) else axis[:3],
+                                           rtol=0, atol=1e-12)
+            assert some.kept == (len(ids) - 1,)
+            np.testing.assert_array_equal(some.rotations[:, :, 0, k], pose.rotations[:, :, -1, k])
 
 
 def test_batched_ik_takes_the_same_newton_steps_as_one_sample_at_a_time(biped130):
@@ -135,10 +150,14 @@ def _with_leg(robot, leg, angles) -> np.ndarray:
     return q
 
 
-def test_cross_product():
+def test_products_samples_last():
+    """Cross products and rotations of vectors stored components first, samples last, against numpy's."""
     rng = np.random.default_rng(5)
-    a, b = rng.normal(size=(10, 3)), rng.normal(size=(10, 3))
-    np.testing.assert_allclose(cross(a, b), np.cross(a, b), rtol=0, atol=1e-15)
+    a, b, rotation = rng.normal(size=(3, 4, 10)), rng.normal(size=(3, 4, 10)), rng.normal(size=(3, 3, 10))
+    np.testing.assert_allclose(cross_columns(a, b), np.cross(a, b, axis=0), rtol=0, atol=1e-15)
+    expected = np.einsum("ijn,jkn->ikn", rotation, a)
+    np.testing.assert_allclose(times_columns(rotation, a), expected, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(transposed_times(rotation, a), np.einsum("jin,jkn->ikn", rotation, a), rtol=0, atol=1e-15)
 
 
 def test_models_with_other_joints_are_refused_and_supported_ones_cached(biped130):
@@ -150,3 +169,24 @@ def test_models_with_other_joints_are_refused_and_supported_ones_cached(biped130
     with pytest.raises(UnsupportedModel, match="free flyer"):
         BatchKinematics(pin.buildSampleModelManipulator())
     assert for_robot(biped130) is for_robot(biped130)
+
+
+def test_a_samples_result_does_not_depend_on_the_others(biped130, odd_model):
+    """Bit for bit, whatever the batch around a sample (the pipeline's windows rely on it)."""
+    rng = np.random.default_rng(6)
+    leg = biped130.legs["left"]
+    chain = LegIK(biped130, "left").chain()
+    angles = np.ascontiguousarray((biped130.standard.q[leg.idx_q] + rng.uniform(-0.3, 0.3, (997, 6))).T)
+    whole = chain.pose(angles)
+    for model in (biped130.model, odd_model):
+        batch = BatchKinematics(model)
+        q, v = random_states(model, rng, 97)
+        com, angular = batch.centroidal(q, v)
+        for part in (slice(0, 1), slice(3, 4), slice(5, 38), slice(90, 97)):
+            part_com, part_angular = batch.centroidal(q[part], v[part])
+            np.testing.assert_array_equal(part_com, com[part])
+            np.testing.assert_array_equal(part_angular, angular[part])
+    for part in (slice(0, 1), slice(7, 8), slice(1, 500), slice(990, 997)):
+        some = chain.pose(np.ascontiguousarray(angles[:, part]))
+        for name in ("rotations", "origins", "axes", "frame_rotation", "frame_origin", "jacobian"):
+            np.testing.assert_array_equal(getattr(some, name), getattr(whole, name)[..., part], err_msg=name)

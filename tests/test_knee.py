@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from robots import moved_pattern
 from scipy.optimize import least_squares
 
 from gaitfix.compensation import knee as knee_module
 from gaitfix.compensation.knee import KneeModel, compensate_knee
 from gaitfix.errors import InputError, PatternError, UnreachableError
 from gaitfix.pattern import GaitPattern
-from robots import moved_pattern
 
 BODY = knee_module.UNKNOWNS
 ROTATION = math.radians(30.0)
@@ -146,3 +146,154 @@ def test_each_sample_is_solved_on_its_own(biped130, walk_pattern, knee_walk, mon
         np.testing.assert_allclose(chunked.pattern.columns[name], knee_walk.pattern.columns[name], rtol=0, atol=1e-12)
     moved = knee_walk.iterations > 0
     assert np.max(np.abs(knee_walk.translational[moved])) < 1e-2 * knee_walk.tolerance * knee_walk.scale[0]
+
+
+# -- the equations against an independent evaluation, and their Jacobian --------------------------
+OFFSET = np.array([0.004, -0.003, 0.02, -0.015, 0.003])  # [m, m, rad, rad, m] away from the pattern's pose
+
+
+def _pinocchio_residual(robot, knee: KneeModel, pattern: GaitPattern, k: int, u: np.ndarray) -> np.ndarray:
+    """Eq. 15/16 and the vertical equation of sample ``k`` at ``u``, the detailed model by Pinocchio: the
+    legs by :meth:`LegIK.solve` (one sample, Pinocchio's kinematics), every joint by ``forwardKinematics``,
+    the groups by their joints' subtrees. The telescopic model and constants are the knee model's."""
+    import pinocchio as pin
+
+    from gaitfix.robot.ik import LegIK
+    from gaitfix.robot.trajectory import joint_templates
+
+    model, data, batch = robot.model, robot.model.createData(), knee.batch(pattern)
+    x, y, pitch, roll, z = u
+    yaw = pattern.columns["body_yaw"][k]
+    body = pin.SE3(pin.rpy.rpyToMatrix(roll, pitch, yaw), np.array([x, y, z]))
+    q = joint_templates(robot, pattern)[k]
+    q[:7] = pin.SE3ToXYZQUAT(body)
+    for side, leg in robot.legs.items():
+        foot = pattern.foot(side)
+        sole = pin.SE3(pin.rpy.rpyToMatrix(*foot.rpy[k]), foot.position[k])
+        q[leg.idx_q] = LegIK(robot, side).solve(body.actInv(sole), robot.standard.q[leg.idx_q]).angles
+    pin.forwardKinematics(model, data, q)
+
+    def carried(j):
+        return set(model.subtrees[j])
+
+    groups = []
+    for leg in robot.legs.values():
+        ids, kn = leg.joint_ids, leg.knee_index
+        groups += [carried(ids[0]) - carried(ids[kn]), carried(ids[kn]) - carried(ids[-1])]
+    groups.append(set(range(1, model.njoints)).difference(*(carried(leg.joint_ids[0]) for leg in robot.legs.values())))
+    first = [sum(model.inertias[j].mass * data.oMi[j].act(model.inertias[j].lever) for j in g) for g in groups]
+    heading = pin.rpy.rpyToMatrix(0.0, 0.0, yaw).T
+    delta = np.array([(heading @ (f - m * c))[:2] for f, m, c in zip(first, knee.mass, batch.c_t[:, :, k].T)])
+    theta = [pin.rpy.matrixToRpy(heading @ data.oMi[j].rotation @ r.T) for j, r in zip(knee.links, knee.rotation_std)]
+    theta = [np.array([a[1], -a[0]]) - batch.theta_t[:, g, k] for g, a in enumerate(theta)]
+    theta.append(np.array([pitch - pattern.columns["body_pitch"][k], -(roll - pattern.columns["body_roll"][k])]))
+    e16 = knee.height @ delta + (knee.inertia * np.array(theta)).sum(axis=0)
+    e15z = robot.mass * (pin.centerOfMass(model, data, q)[2] - pattern.columns["body_z"][k])
+    return np.concatenate([delta.sum(axis=0), e16, [e15z]]) - knee.constant
+
+
+def _check_equations(robot, pattern: GaitPattern, samples) -> None:
+    knee = KneeModel(robot)
+    unit = np.array([knee.scale[0]] * 2 + [knee.scale[1]] * 2 + [knee.scale[0]])
+    for s in knee.samples(pattern):
+        if s.k in samples:
+            u = _unknowns(pattern, s.k) + OFFSET
+            expected = _pinocchio_residual(robot, knee, pattern, s.k, u)
+            assert np.max(np.abs(expected) / unit) > 1e-4  # away from the solution: the terms are not small
+            # LegIK.solve stops within 1e-9 m / rad: that much difference in the legs' moments
+            np.testing.assert_allclose(knee.equations(s, u) / unit, expected / unit, rtol=0, atol=1e-8,
+                                       err_msg=f"sample {s.k}")
+
+
+def test_equations_are_those_of_the_whole_model(biped130, walk_pattern):
+    """The legs' poses in the root frame and the still bodies' moments give Pinocchio's whole-model terms."""
+    _check_equations(biped130, walk_pattern, {0, 333, 777, 1200})
+
+
+def test_a_branch_hanging_from_a_leg_moves_with_it(tmp_path, walk_pattern):
+    """A joint hanging from the left thigh (a rotated placement, its own angle per sample) is part of the
+    thigh group, carried by the hip's and knee's motions but held at the pattern's angle."""
+    import xml.etree.ElementTree as ET
+
+    from robots import copy_biped130
+
+    from gaitfix.robot import load_robot
+
+    def add_pad(tree):
+        root = tree.getroot()
+        link = ET.SubElement(root, "link", name="l_thigh_pad")
+        inertial = ET.SubElement(link, "inertial")
+        ET.SubElement(inertial, "origin", xyz="0.02 0.03 -0.05", rpy="0 0 0")
+        ET.SubElement(inertial, "mass", value="0.9")
+        ET.SubElement(inertial, "inertia", ixx="0.001", ixy="0", ixz="0", iyy="0.002", iyz="0", izz="0.0015")
+        joint = ET.SubElement(root, "joint", name="l_thigh_pad_joint", type="revolute")
+        ET.SubElement(joint, "parent", link="l_thigh")
+        ET.SubElement(joint, "child", link="l_thigh_pad")
+        ET.SubElement(joint, "origin", xyz="0.05 0.04 -0.12", rpy="0.3 -0.2 0.5")
+        ET.SubElement(joint, "axis", xyz="0 0.6 0.8")
+        ET.SubElement(joint, "limit", lower="-1", upper="1", effort="10", velocity="10")
+
+    robot = load_robot(copy_biped130(tmp_path, add_pad))
+    knee = KneeModel(robot)
+    left = robot.legs["left"]
+    assert knee.legs["left"].branches[left.knee_index - 1] == (robot.model.getJointId("l_thigh_pad_joint"),)
+    head = walk_pattern.head(400)
+    swing = head.with_columns(q_l_thigh_pad_joint=0.6 * np.sin(np.linspace(0.0, 6.0, len(head))))
+    _check_equations(robot, swing, {0, 150, 399})
+    result = compensate_knee(robot, swing)
+    assert np.max(np.abs(result.translational)) <= result.tolerance * result.scale[0]
+
+
+def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):
+    """Analytic Jacobian and the legs' rates against central differences (step 1e-6 m / rad)."""
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    knee = KneeModel(biped130)
+    batch = knee.batch(walk_pattern)
+    rows = np.arange(0, len(walk_pattern), 61)
+    legs = joint_trajectory(biped130, walk_pattern)[rows]
+    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
+
+    def evaluate(at, jacobian=False):
+        guesses = {side: legs[:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
+        return knee.equations_many(batch, rows, at, guesses, jacobian), guesses
+
+    evaluation, _ = evaluate(u, jacobian=True)
+    jacobian, leg_rates = evaluation.derivative()
+    h = 1e-6
+    for j in range(5):
+        (plus, legs_plus), (minus, legs_minus) = (evaluate(u + sign * h * np.eye(5)[j]) for sign in (1, -1))
+        difference = (plus.residual - minus.residual) / (2 * h)
+        scale = np.abs(difference).max(axis=0) + np.abs(jacobian[:, :, j]).max(axis=0)
+        np.testing.assert_allclose(jacobian[:, :, j] / scale, difference / scale, rtol=0, atol=1e-7, err_msg=f"u_{j}")
+        for side in biped130.legs:
+            rate = (legs_plus[side] - legs_minus[side]) / (2 * h)
+            np.testing.assert_allclose(leg_rates[side][:, j].T, rate, rtol=0, atol=1e-7 * np.abs(rate).max())
+    subset = np.array([1, 4, 7])
+    np.testing.assert_array_equal(evaluation.derivative(subset)[0], jacobian[subset])
+
+
+def test_a_samples_equations_do_not_depend_on_the_batch_around_it(biped130, walk_pattern):
+    """Bit for bit: a sample evaluated alone or among others (the pipeline's windows rely on it)."""
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    knee = KneeModel(biped130)
+    batch = knee.batch(walk_pattern)
+    rows = np.arange(100, 400, 3)
+    legs = joint_trajectory(biped130, walk_pattern)[rows]
+    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
+
+    def evaluate(part):
+        guesses = {side: legs[part][:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
+        evaluation = knee.equations_many(batch, rows[part], u[part], guesses, True)
+        jacobian, rates = evaluation.derivative()
+        return evaluation.residual, jacobian, guesses, rates
+
+    whole = evaluate(slice(None))
+    for part in (slice(0, 1), slice(7, 8), slice(10, 41), slice(99, 100)):
+        residual, jacobian, guesses, rates = evaluate(part)
+        np.testing.assert_array_equal(residual, whole[0][part])
+        np.testing.assert_array_equal(jacobian, whole[1][part])
+        for side in guesses:
+            np.testing.assert_array_equal(guesses[side], whole[2][side][part])
+            np.testing.assert_array_equal(rates[side], whole[3][side][..., part])

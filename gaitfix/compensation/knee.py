@@ -45,16 +45,20 @@ relative to the standard posture.
 ``K15, K16`` are both sides evaluated at the standard posture (non-zero: the
 detailed CoMs lie off the hip–ankle lines), so the standard posture is its own
 solution. Per sample the five equations are solved for ``(x, y, pitch, roll, z)``
-by Newton's method, all samples together (each on its own, so a sample's result
-does not depend on the others): started from the pattern's own pose, with a
-forward-difference Jacobian (step 1e-6 m / rad) per sample, updated by Broyden's
-rule ``J += (Δr − J Δu) Δuᵀ / |Δu|²`` and recomputed for the samples where a
-step shrinks the residual less than tenfold; a sample within the tolerance takes
-one more step (its residual, the one reported, is then far below it). Each
-evaluation is both legs' IK (:meth:`~gaitfix.robot.ik.LegIK.solve_many`,
-warm-started from the previous iterate's legs) and the links' CoMs
-(:class:`~gaitfix.robot.batch_kinematics.BatchKinematics`): a group's first
-moment is a difference of subtrees' (thigh = subtree(hip) − subtree(knee), …).
+by Newton's method (:mod:`gaitfix.compensation.newton`), all samples together
+(each on its own, so a sample's result does not depend on the others), started
+from the pattern's own pose; a sample within the tolerance takes one more step
+(its residual, the one reported, is then at rounding). Each evaluation is both
+legs' IK (:meth:`~gaitfix.robot.ik.LegIK.solve_many`, warm-started from the
+previous iterate's legs moved by their linearisation) and the legs' joint poses
+in the root frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`);
+the bodies that do not move in this stage (upper body, anything hanging from a
+leg joint other than the next one) are first moments computed once per sample.
+A group's first moment is a difference of what leg joints carry (thigh = hip's
+− knee's, …). The Jacobian is analytic (:meth:`KneeModel._jacobian`): with the
+soles held, a body motion moves the legs by the inverse of their sole Jacobians,
+and the groups' first moments and the links' angles follow from the joints'
+axes (``tests/test_knee.py`` checks it against finite differences).
 
 Convergence: ``|E15 − K15| ≤ tol · m L`` and ``|E16 − K16| ≤ tol · m L²`` per
 plane, ``m`` the total mass and ``L`` the standard CoM height (biped130 with
@@ -64,7 +68,7 @@ tol = 1e-9: 3.4e-8 kg·m and 2.3e-8 kg·m², which fixes the body pose to about
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import pinocchio as pin
@@ -72,21 +76,32 @@ import pinocchio as pin
 from gaitfix.compensation.newton import NewtonSettings, solve_all
 from gaitfix.errors import ConfigError, InputError
 from gaitfix.pattern import GaitPattern
-from gaitfix.robot.batch_kinematics import apply, for_robot, times
+from gaitfix.robot import batch_solve
+from gaitfix.robot.batch_kinematics import (
+    apply,
+    cross_columns,
+    for_robot,
+    times,
+    times_columns,
+    transposed_times,
+)
 from gaitfix.robot.ik import LegIK
-from gaitfix.robot.lie import matrix_quaternion, matrix_rpy, rpy_matrix
+from gaitfix.robot.lie import (
+    matrix_rpy_columns,
+    relative_columns,
+    rpy_matrix,
+    rpy_matrix_columns,
+)
 from gaitfix.robot.trajectory import joint_templates
 
 UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")
 """The pattern columns the compensation changes, in the order of the unknowns ``u``."""
 MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
-FD_STEP = 1e-6
-"""[m, rad] Forward-difference step of the Jacobian."""
-CONTRACTION = 0.1
-"""A step must shrink the residual at least this much, or the Jacobian is recomputed."""
 CHUNK = 4096
 """Samples solved together at most (each on its own: the chunks only bound the memory)."""
+BATCH_CHUNK = 4096
+"""Samples whose still bodies (:meth:`KneeModel.batch`) are computed together at most (memory)."""
 
 
 @dataclass(frozen=True)
@@ -131,28 +146,31 @@ def _line_angles(u: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Samples:
-    """A pattern's samples as the equations need them (see :meth:`KneeModel.batch`), N samples.
+    """A pattern's samples as the equations need them (see :meth:`KneeModel.batch`), N samples; the
+    arrays of vectors and rotations carry the samples last (components first).
 
     Attributes:
         t: Time [s], shape (N,).
-        q: Template configurations (non-leg joints set), shape (N, nq).
         body: The pattern's body ``(x, y, z, roll, pitch, yaw)``, shape (N, 6).
-        rotation: The pattern's body rotation, shape (N, 3, 3).
-        heading: ``Rz(ψ)ᵀ`` of the pattern's yaw, shape (N, 3, 3).
-        soles: Side to the sole's world rotation (N, 3, 3) and position (N, 3) [m].
-        c_t: Telescopic thigh/shin CoMs [m], shape (N, 4, 3), order left thigh, left shin, right thigh, right shin.
-        theta_t: Their plane angles [rad], shape (N, 4, 2).
+        heading: ``Rz(ψ)ᵀ`` of the pattern's yaw, shape (3, 3, N).
+        soles: Side to the sole's world rotation (3, 3, N) and position (3, N) [m].
+        c_t: Telescopic group CoMs [m], shape (3, 5, N), in the order of :attr:`KneeModel.mass` (left
+            thigh, left shin, right thigh, right shin, upper body).
+        theta_t: The thighs' and shins' plane angles [rad], shape (2, 4, N).
+        upper: The upper body's first moment in the root frame (about the root origin) [kg·m], shape (3, N).
+        leg_first: Side to the first moment of each leg joint's own bodies (with any branch hanging from
+            it, held at the pattern's angles) about the joint origin, in the joint frame [kg·m], shape (3, 6, N).
         source: The pattern's source, for messages.
     """
 
     t: np.ndarray
-    q: np.ndarray
     body: np.ndarray
-    rotation: np.ndarray
     heading: np.ndarray
     soles: dict
     c_t: np.ndarray
     theta_t: np.ndarray
+    upper: np.ndarray
+    leg_first: dict
     source: str
 
 
@@ -165,6 +183,49 @@ class Sample:
     samples: Samples
 
 
+@dataclass(frozen=True)
+class Evaluation:
+    """:meth:`KneeModel.equations_many` of n samples: the residual, and what its derivative needs.
+
+    Attributes:
+        residual: ``[E15_sag, E15_lat, E16_sag, E16_lat, E15_z] − K`` [kg·m, kg·m²], shape (n, 5).
+        model: The :class:`KneeModel`.
+        parts: The evaluation's intermediates (samples last), for :meth:`derivative`; None if the
+            evaluation was made without the Jacobian's parts.
+    """
+
+    residual: np.ndarray
+    model: object
+    parts: tuple | None
+
+    def derivative(self, where: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
+        """The Jacobian ``∂r/∂u`` of the samples ``where`` (mask or indices, k of them; all if None) by
+        ``u = (x, y, pitch, roll, z)`` [kg, kg·m, kg·m², kg·m per rad], shape (k, 5, 5), and the legs'
+        angle rates ``∂q/∂u`` with the soles held [rad per m, rad per rad], side to (6, 5, k) (samples last)."""
+        return self.model._jacobian(*(self.parts if where is None else _columns(self.parts, where)))
+
+
+@dataclass(frozen=True)
+class _Leg:
+    """One leg's chain as the equations use it.
+
+    Attributes:
+        chain: Its :class:`~gaitfix.robot.batch_kinematics.ChainKinematics` (joint poses in the root frame).
+        knee: The knee's index in the chain.
+        mass: Per chain joint, the mass of its own bodies and the branches hanging from it [kg], shape (6,).
+        subtree: Per chain joint, the mass of everything it carries (itself and the joints after it) [kg], (6,).
+        revolute: Per chain joint, whether it is revolute (else prismatic), shape (6,).
+        branches: Per chain joint, the other joints whose nearest chain ancestor it is.
+    """
+
+    chain: object
+    knee: int
+    mass: np.ndarray
+    subtree: np.ndarray
+    revolute: np.ndarray
+    branches: tuple
+
+
 class KneeModel:
     """Constants of the telescopic and detailed models of ``robot`` and the equations (Eq. 15/16)."""
 
@@ -173,56 +234,91 @@ class KneeModel:
 
         self.robot, self.source, model = robot, source, robot.model
         standard = robot.standard
+        self.kinematics = for_robot(robot)
+        if self.kinematics is None:
+            raise ConfigError(f"robot {robot.name}: the knee compensation needs a free-flying root and 1-DoF "
+                              "joints", str(robot.config.source), "robot.urdf")
         self.iks = {side: LegIK(robot, side) for side in robot.legs}
         self.guess = {side: standard.q[leg.idx_q].copy() for side, leg in robot.legs.items()}
         data = model.createData()
         pin.forwardKinematics(model, data, standard.q)
-        leg_bodies = {j for leg in robot.legs.values() for j in leg.joint_ids}
-        groups, lines, self.links, self.subtrees, self.hip, self.ankle = [], [], [], [], {}, {}
+        subtrees = {j: list(model.subtrees[j]) for j in range(1, model.njoints)}
+        leg_bodies = {j for leg in robot.legs.values() for j in subtrees[leg.joint_ids[0]]}
+        groups, lines, self.links, self.hip, self.ankle, self.legs = [], [], [], {}, {}, {}
         for side, leg in robot.legs.items():
             ids, kn = leg.joint_ids, leg.knee_index
-            groups += [ids[:kn], ids[kn:-1]]
+            groups += [[j for j in subtrees[ids[0]] if j not in subtrees[ids[kn]]],
+                       [j for j in subtrees[ids[kn]] if j not in subtrees[ids[-1]]]]
             self.links += [ids[kn - 1], ids[kn]]
-            self.subtrees.append((ids[0], ids[kn], ids[-1]))
             hip = hip_centre(robot, leg, data)
             lines.append((hip, data.oMi[ids[-1]].translation - hip))
             self.hip[side] = hip - standard.body_position  # in the root frame: the standard body is upright
             self.ankle[side] = model.frames[leg.sole_frame].placement.inverse().translation  # in the sole frame
-        groups.append([j for j in range(1, model.njoints) if j not in leg_bodies])
+            branches = tuple(tuple(j for j in subtrees[joint] if j not in ids and _nearest(model, j, ids) == joint)
+                             for joint in ids)
+            mass = np.array([sum(model.inertias[j].mass for j in (joint, *extra)) for joint, extra in zip(ids, branches)])
+            self.legs[side] = _Leg(self.iks[side].chain(), kn, mass, np.cumsum(mass[::-1])[::-1],
+                                   np.array([self.kinematics.revolute[j] for j in ids]), branches)
+        self.upper = [j for j in range(1, model.njoints) if j not in leg_bodies]
+        groups.append(self.upper)
         inertias = [sum((data.oMi[j].act(model.inertias[j]) for j in g), pin.Inertia.Zero()) for g in groups]
         self.mass = np.array([i.mass for i in inertias])
         self.height = np.array([i.lever[2] for i in inertias])
         self.inertia = np.array([[i.inertia[1, 1], i.inertia[0, 0]] for i in inertias])
-        self.rotation_std = [data.oMi[j].rotation.copy() for j in self.links]
-        self.subtree_roots = [j for roots in self.subtrees for j in roots]
+        self.rotation_std = np.array([data.oMi[j].rotation for j in self.links])
         self.fraction = [float((inertias[g].lever - hip) @ line / (line @ line))
                          for g, (hip, line) in zip(range(4), [lines[0], lines[0], lines[1], lines[1]])]
         self.line_std = np.array([_line_angles(line) for _, line in lines])
         self.length = float(standard.com[2])
         self.scale = (robot.mass * self.length, robot.mass * self.length**2)
         self.constant = np.zeros(5)
-        self.kinematics = for_robot(robot)
-        if self.kinematics is None:
-            raise ConfigError(f"robot {robot.name}: the knee compensation needs a free-flying root and 1-DoF "
-                              "joints", str(robot.config.source), "robot.urdf")
-        self.members = {j: list(model.subtrees[j]) for j in self.subtree_roots}
         rest = next(self.samples(_standing(robot)))
         self.constant = self.equations(rest, rest.samples.body[0, [0, 1, 4, 3, 2]])
 
     def batch(self, pattern: GaitPattern) -> Samples:
-        """The samples of ``pattern``: template configurations and the telescopic model."""
+        """The samples of ``pattern``: the telescopic model, and the detailed model's bodies that do not
+        move in the knee stage (upper body, branches of the legs) as first moments in their frames."""
         body = np.hstack([pattern.body_position, pattern.body_rpy])
         rotation, heading = rpy_matrix(pattern.body_rpy), np.swapaxes(_rz(body[:, 5]), 1, 2)
+        upper, leg_first = self._still_bodies(joint_templates(self.robot, pattern))
         soles, c_t, theta_t = {}, [], []
         for i, side in enumerate(self.robot.legs):
             foot = pattern.foot(side)
-            soles[side] = (rpy_matrix(foot.rpy), foot.position)
+            sole_rotation = rpy_matrix(foot.rpy)
+            soles[side] = (np.ascontiguousarray(np.moveaxis(sole_rotation, 0, -1)), np.ascontiguousarray(foot.position.T))
             hip = body[:, :3] + rotation @ self.hip[side]
-            ankle = foot.position + soles[side][0] @ self.ankle[side]
+            ankle = foot.position + sole_rotation @ self.ankle[side]
             c_t += [hip + self.fraction[2 * i + d] * (ankle - hip) for d in (0, 1)]
             theta_t += [_line_angles(apply(heading, ankle - hip)) - self.line_std[i]] * 2
-        return Samples(pattern.t, joint_templates(self.robot, pattern), body, rotation, heading, soles,
-                       np.stack(c_t, axis=1), np.stack(theta_t, axis=1), pattern.source)
+        c_t.append(body[:, :3] + apply(rotation, upper.T / self.mass[-1]))  # the upper body rides on the body
+        return Samples(pattern.t, body, np.ascontiguousarray(np.moveaxis(heading, 0, -1)), soles,
+                       np.ascontiguousarray(np.stack(c_t).transpose(2, 0, 1)),
+                       np.ascontiguousarray(np.stack(theta_t).transpose(2, 0, 1)), upper, leg_first, pattern.source)
+
+    def _still_bodies(self, q: np.ndarray) -> tuple[np.ndarray, dict]:
+        """:attr:`Samples.upper` and :attr:`Samples.leg_first` of template configurations ``q`` (N, nq),
+        computed once for each run of equal rows."""
+        new = np.concatenate([[True], np.any(q[1:] != q[:-1], axis=1)])
+        upper, leg_first = self._still_bodies_of(q[new])
+        index = np.cumsum(new) - 1
+        return upper[:, index], {side: first[..., index] for side, first in leg_first.items()}
+
+    def _still_bodies_of(self, q: np.ndarray) -> tuple[np.ndarray, dict]:
+        kinematics = self.kinematics
+        upper, leg_first = np.empty((3, len(q))), {side: np.empty((3, 6, len(q))) for side in self.legs}
+        for rows in np.array_split(np.arange(len(q)), max(1, -(-len(q) // BATCH_CHUNK))):
+            at = q[rows]
+            at[:, :7] = (0, 0, 0, 0, 0, 0, 1)  # the root frame
+            rotations, origins = kinematics.placements(at)
+            moments = [None] + [kinematics.mass[j] * (origins[j] + times(rotations[j], kinematics.lever[j]))
+                                for j in range(1, kinematics.njoints)]
+            upper[:, rows] = sum(moments[j] for j in self.upper).T
+            for side, leg in self.legs.items():
+                for k, (joint, extra) in enumerate(zip(self.robot.legs[side].joint_ids, leg.branches)):
+                    about = sum((moments[j] - kinematics.mass[j] * origins[joint] for j in extra), np.zeros(3))
+                    leg_first[side][:, k, rows] = (kinematics.mass[joint] * kinematics.lever[joint] + apply(
+                        np.swapaxes(rotations[joint], 1, 2), about + np.zeros((len(rows), 3)))).T
+        return upper, leg_first
 
     def samples(self, pattern: GaitPattern):
         """Per sample of ``pattern``, a :class:`Sample` (for :meth:`equations`)."""
@@ -236,55 +332,126 @@ class KneeModel:
         One sample of :meth:`equations_many`, the legs' IK warm-started from the previous call's.
         """
         guesses = {side: guess[None] for side, guess in self.guess.items()}
-        residual = self.equations_many(s.samples, np.array([s.k]), u[None], guesses)[0]
+        residual = self.equations_many(s.samples, np.array([s.k]), u[None], guesses).residual[0]
         self.guess = {side: guess[0] for side, guess in guesses.items()}
         return residual
 
-    def equations_many(self, batch: Samples, rows: np.ndarray, u: np.ndarray, guesses: dict) -> np.ndarray:
-        """:meth:`equations` of the samples ``rows`` (n,) of ``batch`` at unknowns ``u`` (n, 5), shape (n, 5).
+    def equations_many(self, batch: Samples, rows: np.ndarray, u: np.ndarray, guesses: dict,
+                       jacobian: bool = False) -> Evaluation:
+        """:meth:`equations` of the samples ``rows`` (n,) of ``batch`` at unknowns ``u`` (n, 5), and with
+        ``jacobian`` what its derivative needs (:class:`Evaluation`).
 
         ``guesses`` maps each side to the legs' starting angles (n, 6); they are replaced by the solutions.
+        Only the legs move in this stage: their joints' poses in the root frame give each group's first
+        moment there (the upper body's and the branches' are :class:`Samples`' constants), and
+
+            first moment of a group (world) = R Fᵇ + m p,     Fᵇ = Σ_j m_j o_j + R_j f_j  (root frame)
+
+        with ``(R, p)`` the body pose, ``o_j, R_j`` the leg joints' poses in the root frame and ``f_j`` their
+        bodies' first moments in their own frames. The Jacobian: see :meth:`_jacobian`. (Inside, arrays
+        carry the samples last.)
 
         Raises:
             UnreachableError: a sole is out of its leg's reach, naming its time and row.
         """
-        robot, batch_kinematics = self.robot, self.kinematics
-        body = batch.body[rows]
-        rotation = rpy_matrix(np.stack([u[:, 3], u[:, 2], body[:, 5]], axis=1))
-        position = np.stack([u[:, 0], u[:, 1], u[:, 4]], axis=1)
-        transposed = np.swapaxes(rotation, 1, 2)
-        q = batch.q[rows]
-        q[:, :3], q[:, 3:7] = position, matrix_quaternion(rotation)
-        for side in self.iks:
-            sole_rotation, sole_position = (a[rows] for a in batch.soles[side])
-            guesses[side] = self._legs(batch, rows, side, transposed @ sole_rotation,
-                                       apply(transposed, sole_position - position), guesses[side])
-            q[:, robot.legs[side].idx_q] = guesses[side]
-        rotations, origins = batch_kinematics.placements(q)
-        moments = [None] + [batch_kinematics.mass[j] * (origins[j] + times(rotations[j], batch_kinematics.lever[j]))
-                            for j in range(1, batch_kinematics.njoints)]
-        total = sum(moments[1:])
-        subtree = {j: sum(moments[i] for i in self.members[j]) for j in self.subtree_roots}
-        first = []  # m_i x_i^c per group, in the order of self.mass
-        for hip, knee, last in self.subtrees:
-            first += [subtree[hip] - subtree[knee], subtree[knee] - subtree[last]]
-        first.append(total - sum(subtree[hip] for hip, _, _ in self.subtrees))
-        first = np.stack(first, axis=1)
-        upper_local = apply(transposed, first[:, -1] / self.mass[-1] - position)
-        c_t = np.concatenate([batch.c_t[rows], (body[:, :3] + apply(batch.rotation[rows], upper_local))[:, None]],
-                             axis=1)
-        heading = batch.heading[rows]
-        delta = np.einsum("nij,ngj->ngi", heading, first - self.mass[:, None] * c_t)[:, :, :2]  # heading frame
-        theta = []
-        for i, (j, r_std) in enumerate(zip(self.links, self.rotation_std)):
-            rpy = matrix_rpy(heading @ rotations[j] @ r_std.T)
-            theta.append(np.stack([rpy[:, 1], -rpy[:, 0]], axis=1) - batch.theta_t[rows, i])
-        theta.append(np.stack([u[:, 2] - body[:, 4], -(u[:, 3] - body[:, 3])], axis=1))
-        theta = np.stack(theta, axis=1)
+        body, at = batch.body[rows], u.T
+        rotation = rpy_matrix_columns(np.stack([at[3], at[2], body[:, 5]]))
+        position = np.stack([at[0], at[1], at[4]])
+        poses, moments, first = {}, {}, []  # first: the groups' first moments in the root frame
+        for side, leg in self.legs.items():
+            sole_rotation, sole_position = (a[..., rows] for a in batch.soles[side])
+            target_rotation, target_position = relative_columns(rotation, position, sole_rotation, sole_position)
+            guesses[side] = self._legs(batch, rows, side, np.moveaxis(target_rotation, -1, 0), target_position.T,
+                                       guesses[side])
+            pose = poses[side] = leg.chain.pose(np.ascontiguousarray(guesses[side].T), jacobian,
+                                                (leg.knee - 1, leg.knee), batch.leg_first[side][..., rows])
+            own = leg.mass[:, None] * pose.origins + pose.vectors
+            carried = moments[side] = np.empty_like(own)  # F_k: what joint k carries
+            carried[:, -1] = own[:, -1]
+            for k in range(own.shape[1] - 2, -1, -1):
+                np.add(carried[:, k + 1], own[:, k], out=carried[:, k])
+            first += [carried[:, 0] - carried[:, leg.knee], carried[:, leg.knee] - carried[:, -1]]
+        first.append(batch.upper[:, rows])
+        first = np.stack(first, axis=1)  # (3, 5, n)
+        mass = self.mass[:, None]
+        world = times_columns(rotation, first) + mass * position[:, None]
+        heading = batch.heading[..., rows]
+        local = times_columns(heading, rotation)  # the heading frame's axes from the root frame's
+        delta = times_columns(heading, world - mass * batch.c_t[..., rows])[:2]  # (2, 5, n)
+        links = times_columns(local, np.concatenate([poses[side].rotations for side in self.legs], axis=2))
+        standard = self.rotation_std  # M = H R R_link R_stdᵀ, (3, 3, 4, n)
+        links = sum(links[:, c, None] * standard[:, :, c].T[None, :, :, None] for c in range(3))
+        rpy = matrix_rpy_columns(links)  # (3, 4, n)
+        theta = np.concatenate([np.stack([rpy[1], -rpy[0]]) - batch.theta_t[..., rows],
+                                np.stack([at[2] - body[:, 4], -(at[3] - body[:, 3])])[:, None]], axis=1)
+        total = batch.upper[:, rows] + sum(moments[side][:, 0] for side in self.legs)  # root frame
+        total_mass = self.kinematics.total_mass
         e15 = delta.sum(axis=1)
-        e16 = (self.height[:, None] * delta).sum(axis=1) + (self.inertia * theta).sum(axis=1)
-        e15z = robot.mass * (total[:, 2] / batch_kinematics.total_mass - body[:, 2])  # CoM height follows the body's
-        return np.concatenate([e15, e16, e15z[:, None]], axis=1) - self.constant
+        e16 = (self.height[:, None] * delta).sum(axis=1) + (self.inertia.T[:, :, None] * theta).sum(axis=1)
+        e15z = self.robot.mass * ((rotation[2] * total).sum(axis=0) / total_mass + position[2] - body[:, 2])
+        residual = np.concatenate([e15, e16, e15z[None]]).T - self.constant
+        parts = (rotation, at, local, rpy, first, total, poses, moments) if jacobian else None
+        return Evaluation(residual, self, parts)
+
+    def _jacobian(self, rotation, at, local, rpy, first, total, poses, moments) -> tuple[np.ndarray, dict]:
+        """The Jacobian of :meth:`equations_many`, analytic (the arguments are its intermediates, samples last).
+
+        A body motion (``δp``, ``δω`` in the root frame; per unknown: the rows of ``R`` for x, y, z,
+        ``Rxᵀ e_y`` for pitch, ``e_x`` for roll) with the soles held moves each leg's sole target in the
+        root frame by the twist ``−(δp + δω × p_s, δω)``, so its joints by ``δq = J⁻¹ T``, ``J`` the sole's
+        LOCAL Jacobian and ``T`` that twist in the sole frame. A group's first moment (root frame) changes by
+
+            m δp + δω × Fᵇ + Σ_k δq_k a_k × (F_k^in − M_k^in o_k)
+
+        where joint k (axis ``a_k`` through ``o_k``) turns the part of the group it carries (first moment
+        ``F^in``, mass ``M^in``; a prismatic joint shifts it by ``M^in a_k``); a link's rotation by
+        ``δω + Σ_{k ≤ link} a_k δq_k``, whose plane angles (pitch, −roll) change at the rates of its
+        roll-pitch-yaw ``(r, p, y)`` under a rotation ``w`` (heading frame): ``ṗ = −s_y w_x + c_y w_y``,
+        ``ṙ = (c_y w_x + s_y w_y) / c_p``. So each leg adds ``L δq``, ``L`` (5, 6) the five equations'
+        rates by its joints' angles.
+        """
+        n, mass, ratio = at.shape[1], self.mass, self.robot.mass / self.kinematics.total_mass
+        spin = np.zeros((3, 2, n))  # δω of the unknowns pitch, roll (root frame)
+        spin[1, 0], spin[2, 0], spin[0, 1] = np.cos(at[3]), -np.sin(at[3]), 1.0
+        jacobian = np.zeros((5, 5, n))
+        # the body moving rigidly: δp moves a first moment by m δp (world: H e_u in the heading frame)
+        shifted = (0, 1, 4)
+        heading = times_columns(local, rotation.transpose(1, 0, 2))  # H = (H R) Rᵀ
+        jacobian[0:2, shifted] = mass.sum() * heading[:2]
+        jacobian[2:4, shifted] = (self.height @ mass) * heading[:2]
+        jacobian[4, 4] = ratio * self.kinematics.total_mass
+        jacobian[0:2, 2:4] = times_columns(local, cross_columns(spin, first.sum(axis=1)[:, None]))[:2]
+        jacobian[2:4, 2:4] = times_columns(local, cross_columns(spin, (self.height[:, None] * first).sum(axis=1)[:, None]))[:2]
+        jacobian[4, 2:4] = ratio * (rotation[2, :, None] * cross_columns(spin, total[:, None])).sum(axis=0)
+        # the links' plane-angle rates as row vectors (heading frame), weighted by their inertias
+        sy, cy = np.sin(rpy[2]), np.cos(rpy[2])
+        rows = np.stack([self.inertia[:4, 0, None] * (-sy * local[0, :, None] + cy * local[1, :, None]),
+                         -self.inertia[:4, 1, None] * (cy * local[0, :, None] + sy * local[1, :, None]) / np.cos(rpy[1])],
+                        axis=1)  # (3, 2, 4, n): component (root frame), plane, link
+        jacobian[2:4, 2:4] += (rows.sum(axis=2)[:, :, None] * spin[:, None]).sum(axis=0)
+        jacobian[2, 2] += self.inertia[4, 0]  # the upper body turns with the body
+        jacobian[3, 3] -= self.inertia[4, 1]
+        rates = {}
+        for i, (side, leg) in enumerate(self.legs.items()):
+            pose, carried = poses[side], moments[side]
+            twist = np.zeros((6, 5, n))  # the sole target's motion in the sole frame, per unknown
+            twist[:3, shifted] = -times_columns(rotation, pose.frame_rotation).transpose(1, 0, 2)  # −(R R_s)ᵀ e_u
+            twist[:3, 2:4] = -transposed_times(pose.frame_rotation, cross_columns(spin, pose.frame_origin[:, None]))
+            twist[3:, 2:4] = -transposed_times(pose.frame_rotation, spin)
+            dq = rates[side] = batch_solve.solve(pose.jacobian, twist, self.iks[side].pivots)  # (6, 5, n)
+            hip, knee, foot = _carried_rates(leg, pose, carried)
+            height_thigh, height_shin = self.height[2 * i], self.height[2 * i + 1]
+            weighted = height_thigh * (hip - knee) + height_shin * (knee - foot)
+            axes = pose.axes * leg.revolute[:, None]  # (3, 6, n)
+            turns = np.zeros((2, len(leg.mass), n))  # the thigh turns with the joints before the knee, the shin also with it
+            thigh, shin = rows[:, :, 2 * i], rows[:, :, 2 * i + 1]
+            turns[:, :leg.knee] = ((thigh + shin)[:, :, None] * axes[:, None, :leg.knee]).sum(axis=0)
+            turns[:, leg.knee] = (shin * axes[:, None, leg.knee]).sum(axis=0)
+            functional = np.concatenate([times_columns(local, hip - foot)[:2],
+                                         times_columns(local, weighted)[:2] + turns,
+                                         ratio * (rotation[2, :, None] * hip).sum(axis=0)[None]])  # L (5, 6, n)
+            jacobian += np.einsum("akn,kun->aun", functional, dq)
+        return jacobian.transpose(2, 0, 1), rates
 
     def _legs(self, batch: Samples, rows, side: str, rotation, translation, guess) -> np.ndarray:
         """Leg angles (n, 6) reaching the sole poses in the body, from ``guess``; UnreachableError if none."""
@@ -300,7 +467,8 @@ class KneeModel:
 
     def solve_many(self, batch: Samples, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None):
         """The samples ``rows`` (n,) solved from the pattern's pose (module docstring); the legs' IK starts
-        from ``legs`` (n, nq) if given (e.g. the pattern's joint trajectory), else from the standard posture.
+        from ``legs`` (n, nq) if given (e.g. the pattern's joint trajectory), else from the standard posture,
+        and then from the previous iterate's legs moved by their linearisation, ``q + (∂q/∂u) Δu``.
 
         Returns ``(u (n, 5), residual (n, 5) [kg·m, kg·m²], steps (n,))``.
 
@@ -310,23 +478,71 @@ class KneeModel:
         norm = np.array([self.scale[0]] * 2 + [self.scale[1]] * 2 + [self.scale[0]])
         guesses = {side: np.tile(self.robot.standard.q[leg.idx_q], (len(rows), 1)) if legs is None
                    else legs[:, leg.idx_q] for side, leg in self.robot.legs.items()}
+        rates = {side: np.zeros((6, 5, len(rows))) for side in guesses}
+        last = batch.body[rows][:, [0, 1, 4, 3, 2]]
 
-        def residual(local: np.ndarray, at: np.ndarray, trial: bool) -> np.ndarray:
-            start = {side: guess[local] for side, guess in guesses.items()}
-            r = self.equations_many(batch, rows[local], at, start) / norm
-            if not trial:  # the legs of the last iterate start the next one
-                for side, legs_of_side in start.items():
-                    guesses[side][local] = legs_of_side
-            return r
+        def evaluate(local: np.ndarray, at: np.ndarray, threshold: float | None):
+            step = (at - last[local]).T
+            start = {side: guess[local] + (rates[side][..., local] * step).sum(axis=1).T
+                     for side, guess in guesses.items()}
+            evaluation = self.equations_many(batch, rows[local], at, start, threshold is not None)
+            last[local] = at
+            for side, legs_of_side in start.items():
+                guesses[side][local] = legs_of_side
+            r = evaluation.residual / norm
+            if threshold is None:
+                return r, None
+            jacobian, wanted = np.zeros((len(local), 5, 5)), np.abs(r).max(axis=1) > threshold
+            if wanted.any():
+                jacobian[wanted], leg_rates = evaluation.derivative(None if wanted.all() else wanted)
+                for side, rate in leg_rates.items():
+                    rates[side][..., local[wanted]] = rate
+            return r, jacobian / norm[:, None]
 
         def stuck(i: int, r: np.ndarray, steps: int) -> None:
             k = int(rows[i])
             raise InputError(f"{batch.source}: row {k + 1} (t={batch.t[k]:.6g} s): knee compensation did not "
                              f"converge (relative residual {np.max(np.abs(r)):.3g} after {steps} Newton steps)")
 
-        settings = NewtonSettings(tolerance, FD_STEP, CONTRACTION, MAX_ITERATIONS)
-        u, r, steps = solve_all(residual, batch.body[rows][:, [0, 1, 4, 3, 2]], settings, stuck)
+        u, r, steps = solve_all(evaluate, last.copy(), NewtonSettings(tolerance, MAX_ITERATIONS), stuck)
         return u, r * norm, steps
+
+
+def _nearest(model, joint: int, chain) -> int:
+    """The nearest ancestor of ``joint`` (itself included) among the joints ``chain``."""
+    while joint not in chain:
+        joint = int(model.parents[joint])
+    return joint
+
+
+def _columns(value, where):
+    """``value``'s samples ``where``: the last axis of its arrays, through tuples, dicts and the arrays of
+    dataclasses (:class:`~gaitfix.robot.batch_kinematics.ChainPose`)."""
+    if isinstance(value, np.ndarray):
+        return value[..., where]
+    if isinstance(value, tuple):
+        return tuple(_columns(v, where) for v in value)
+    if isinstance(value, dict):
+        return {k: _columns(v, where) for k, v in value.items()}
+    return replace(value, **{f.name: getattr(value, f.name)[..., where] for f in fields(value)
+                             if isinstance(getattr(value, f.name), np.ndarray)})
+
+
+def _carried_rates(leg: _Leg, pose, carried: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``∂F_i/∂q_k`` (3, 6, n) [kg·m per rad or per m] for i = the hip, the knee, the last joint: how each
+    chain joint k moves the first moment ``F_i`` of what joint i carries (root frame; ``carried``
+    (3, 6, n) holds every ``F``). A revolute k turns all of it when k ≤ i, ``a_k × (F_i − M_i o_k)``,
+    else only what k carries, ``a_k × (F_k − M_k o_k)``; a prismatic k shifts ``M_i a_k`` or ``M_k a_k``."""
+    axes, revolute, mass = pose.axes, leg.revolute[:, None], leg.subtree[:, None]
+    about = cross_columns(axes, pose.origins)  # a_k × o_k
+    own = np.where(revolute, cross_columns(axes, carried) - mass * about, mass * axes)  # what k carries: ∂F_0
+    out = [own]
+    for i in (leg.knee, len(leg.mass) - 1):
+        rates = own.copy()
+        turned = cross_columns(axes[:, :i + 1], carried[:, i, None]) - leg.subtree[i] * about[:, :i + 1]
+        rates[:, :i + 1] = np.where(revolute[:i + 1], turned, leg.subtree[i] * axes[:, :i + 1])
+        out.append(rates)
+    return tuple(out)
 
 
 def _standing(robot) -> GaitPattern:
@@ -368,7 +584,7 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
     delta = solution - batch.body[:, [0, 1, 4, 3, 2]]
     shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, :2])  # into the heading frame
     correction = np.concatenate([shift, delta[:, 2:3], -delta[:, 3:4], delta[:, 4:5]], axis=1)
-    out = pattern.with_columns(**{name: solution[:, i] for i, name in enumerate(UNKNOWNS)})
+    out = pattern.replaced(**{name: solution[:, i] for i, name in enumerate(UNKNOWNS)})  # computed: no checks
     return KneeResult(
         pattern=out,
         translational=residual[:, :2],

@@ -24,16 +24,23 @@ free flyer (``[x, y, z, qx, qy, qz, qw]``, velocity ``(v, ω)`` in its own
 frame) and every other joint 1-DoF revolute (bounded or continuous) or prismatic; otherwise
 :class:`UnsupportedModel` is raised and callers use Pinocchio per sample.
 Long patterns are processed in chunks of :data:`CHUNK` samples.
+
+Inside, arrays carry the samples last (rotations (3, 3, N), vectors (3, N), the
+``*_columns`` functions and methods): numpy's operations on rows of 3 values are
+several times slower than on contiguous rows of N. Products are written term by
+term (no BLAS, no pairwise sums over joints), so that a sample's result does not
+depend, even in its last bit, on the other samples in the batch.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.robot.lie import quaternion_matrix, skew
+from gaitfix.robot.lie import quaternion_matrix_columns, skew
 
 CHUNK = 4096
 """Samples per chunk: bounds the memory of the per-joint arrays (N, 3, 3)."""
@@ -53,15 +60,6 @@ def _axis(model: pin.Model, joint_id: int) -> tuple[np.ndarray, bool]:
     return joint_axis(model, joint_id), bool(np.linalg.norm(jac[3:]) > 1e-9)
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a × b`` of vectors (N, 3) (``np.cross`` without its axis handling)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
 def times(rotation: np.ndarray, constant: np.ndarray) -> np.ndarray:
     """``R C`` for rotations (N, 3, 3) and one matrix (3, 3) → (N, 3, 3), or one vector (3,) → (N, 3)."""
     n = len(rotation)
@@ -72,11 +70,6 @@ def times(rotation: np.ndarray, constant: np.ndarray) -> np.ndarray:
 def apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """``R_k v_k`` per sample: rotations (N, 3, 3), vectors (N, 3)."""
     return np.einsum("nij,nj->ni", rotation, vector)
-
-
-def apply_transposed(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """``R_kᵀ v_k`` per sample: rotations (N, 3, 3), vectors (N, 3)."""
-    return np.einsum("nji,nj->ni", rotation, vector)
 
 
 class BatchKinematics:
@@ -120,36 +113,41 @@ class BatchKinematics:
         self.inertia = [np.array(inertias[j].inertia) for j in range(model.njoints)]
         self.total_mass = float(self.mass[1:].sum())
 
-    def child_pose(self, j: int, rotation: np.ndarray, origin: np.ndarray, angle: np.ndarray):
-        """World rotation (N, 3, 3) and origin (N, 3) of joint ``j`` at angles (N,), its parent at ``(rotation, origin)``."""
-        origin = origin + times(rotation, self.translation[j])
+    def child_columns(self, j: int, rotation: np.ndarray, origin: np.ndarray, angle: np.ndarray,
+                      out: tuple[np.ndarray, np.ndarray]):
+        """World rotation and origin of joint ``j`` at angles (N,), its parent's rotation (3, 3, N) and origin
+        (3, N) given (samples last); written to ``out`` (rotation, origin) and returned."""
+        child, child_origin = out
+        np.add(origin, rotated(rotation, self.translation[j]), out=child_origin)
         if not self.revolute[j]:
-            rotation = times(rotation, self.rotation[j])
-            return rotation, origin + times(rotation, self.axis[j]) * angle[:, None]
+            right_times(rotation, self.rotation[j], out=child)
+            child_origin += rotated(child, self.axis[j]) * angle
+            return child, child_origin
+        s, c = np.sin(angle), np.cos(angle)
         if j in self.aligned:
-            return self._aligned_child(j, rotation, angle), origin
-        s, c = np.sin(angle)[:, None, None], (1.0 - np.cos(angle))[:, None, None]
-        flat = rotation.reshape(-1, 3)
-        child = (flat @ self.rotation[j]).reshape(rotation.shape)
-        child += s * (flat @ self.sin_term[j]).reshape(rotation.shape)
-        child += c * (flat @ self.cos_term[j]).reshape(rotation.shape)
-        return child, origin
+            axis, sign, plain = self.aligned[j]
+            if not plain:
+                rotation = right_times(rotation, self.rotation[j])
+            a, b = (axis + 1) % 3, (axis + 2) % 3
+            s *= sign
+            child[:, axis] = rotation[:, axis]
+            np.multiply(rotation[:, a], c, out=child[:, a])
+            child[:, a] += rotation[:, b] * s
+            np.multiply(rotation[:, b], c, out=child[:, b])
+            child[:, b] -= rotation[:, a] * s
+            return child, child_origin
+        right_times(rotation, self.rotation[j], out=child)
+        child += right_times(rotation, self.sin_term[j]) * s
+        child += right_times(rotation, self.cos_term[j]) * (1.0 - c)
+        return child, child_origin
 
-    def _aligned_child(self, j: int, rotation: np.ndarray, angle: np.ndarray) -> np.ndarray:
-        """``R X_j(θ)`` for a joint about a coordinate axis ``σ e_i``: columns i+1, i+2 turn by σθ."""
-        axis, sign, plain = self.aligned[j]
-        if not plain:
-            rotation = times(rotation, self.rotation[j])
-        s, c = (sign * np.sin(angle))[:, None], np.cos(angle)[:, None]
-        a, b = (axis + 1) % 3, (axis + 2) % 3
-        column_a, column_b = rotation[:, :, a], rotation[:, :, b]
-        child = np.empty((len(angle), 3, 3))
-        child[:, :, axis] = rotation[:, :, axis]
-        np.multiply(c, column_a, out=child[:, :, a])
-        child[:, :, a] += s * column_b
-        np.multiply(c, column_b, out=child[:, :, b])
-        child[:, :, b] -= s * column_a
-        return child
+    def axis_columns(self, j: int, rotation: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Joint ``j``'s axis (3, N) in the frame its rotation (3, 3, N) is relative to, written to ``out``."""
+        if j in self.aligned and self.revolute[j]:
+            axis, sign, _ = self.aligned[j]
+            return np.multiply(rotation[:, axis], sign, out=out)
+        out[...] = rotated(rotation, self.axis[j])
+        return out
 
     def angle(self, q: np.ndarray, j: int) -> np.ndarray:
         """Joint ``j``'s angle [rad] (or position [m]) in configurations q (N, nq), shape (N,)."""
@@ -157,16 +155,25 @@ class BatchKinematics:
         return np.arctan2(q[:, i + 1], q[:, i]) if j in self.unbounded else q[:, i]
 
     def placements(self, q: np.ndarray) -> tuple[list, list]:
-        """World rotations (N, 3, 3) and origins (N, 3) of every joint (index 0: the universe) for q (N, nq)."""
+        """World rotations (N, 3, 3) and origins (N, 3) of every joint (index 0: the universe) for q (N, nq)
+        (views of :meth:`placements_columns`)."""
+        rotations, origins = self.placements_columns(q)
+        return ([np.moveaxis(rotations[:, :, j], -1, 0) for j in range(self.njoints)],
+                [origins[:, j].T for j in range(self.njoints)])
+
+    def placements_columns(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations (3, 3, J, N) and origins (3, J, N) of every joint (index 0: the universe) for
+        q (N, nq), samples last."""
         n = len(q)
-        rotations, origins = [np.broadcast_to(np.eye(3), (n, 3, 3))], [np.zeros((n, 3))]
-        rotations.append(self.rotation[1] @ quaternion_matrix(q[:, 3:7]))
-        origins.append(self.translation[1] + q[:, :3] @ self.rotation[1].T)
+        rotations, origins = np.empty((3, 3, self.njoints, n)), np.empty((3, self.njoints, n))
+        rotations[:, :, 0], origins[:, 0] = np.eye(3)[:, :, None], 0.0
+        root = quaternion_matrix_columns(q[:, 3:7].T)
+        rotations[:, :, 1] = times_columns(self.rotation[1][:, :, None], root)
+        origins[:, 1] = self.translation[1][:, None] + times_columns(self.rotation[1][:, :, None], q[:, :3].T)
         for j in range(2, self.njoints):
             parent = self.parents[j]
-            rotation, origin = self.child_pose(j, rotations[parent], origins[parent], self.angle(q, j))
-            rotations.append(rotation)
-            origins.append(origin)
+            self.child_columns(j, rotations[:, :, parent], origins[:, parent], self.angle(q, j),
+                               (rotations[:, :, j], origins[:, j]))
         return rotations, origins
 
     def frame_placement(self, rotations: list, origins: list, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
@@ -181,9 +188,14 @@ class BatchKinematics:
         return np.concatenate([self._com(q[i:i + CHUNK]) for i in range(0, len(q), CHUNK)])
 
     def _com(self, q: np.ndarray) -> np.ndarray:
-        rotations, origins = self.placements(q)
-        first = sum(self.mass[j] * (origins[j] + times(rotations[j], self.lever[j])) for j in range(1, self.njoints))
-        return first / self.total_mass
+        rotations, origins = self.placements_columns(q)
+        return self._centres(rotations, origins)[1].T
+
+    def _centres(self, rotations: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The bodies' CoMs ``c_j`` (3, J − 1, N) of joints 1… and the whole CoM (3, N), samples last."""
+        levers = np.array(self.lever[1:]).T[:, :, None]  # (3, J − 1, 1)
+        centres = origins[:, 1:] + times_columns(rotations[:, :, 1:], levers)
+        return centres, _in_order(self.mass[1:, None] * centres) / self.total_mass
 
     def centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """CoM [m] and centroidal angular momentum [kg·m²/s], each (N, 3), for q (N, nq) and v (N, nv)."""
@@ -191,32 +203,31 @@ class BatchKinematics:
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def _centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        rotations, origins = self.placements(q)
-        n = len(q)
-        omega, velocity = [np.zeros((n, 3))], [np.zeros((n, 3))]
-        omega.append(apply(rotations[1], v[:, 3:6]))
-        velocity.append(apply(rotations[1], v[:, :3]))
-        for j in range(2, self.njoints):
-            parent, rate = self.parents[j], v[:, self.idx_v[j], None]
-            axis = times(rotations[j], self.axis[j])
-            w = omega[parent]
-            lin = velocity[parent] + cross(w, origins[j] - origins[parent])
+        rotations, origins = self.placements_columns(q)
+        n, count = len(q), self.njoints
+        omega, velocity = np.zeros((3, count, n)), np.zeros((3, count, n))  # ω_j and v_j (world)
+        omega[:, 1] = times_columns(rotations[:, :, 1], v[:, 3:6].T)
+        velocity[:, 1] = times_columns(rotations[:, :, 1], v[:, :3].T)
+        axis = np.empty((3, n))
+        for j in range(2, count):
+            parent, rate = self.parents[j], v[:, self.idx_v[j]]
+            self.axis_columns(j, rotations[:, :, j], axis)
+            w = omega[:, parent]
+            velocity[:, j] = velocity[:, parent] + cross_columns(w, origins[:, j] - origins[:, parent])
             if self.revolute[j]:
-                w = w + axis * rate
+                omega[:, j] = w + axis * rate
             else:
-                lin = lin + axis * rate
-            omega.append(w)
-            velocity.append(lin)
-        bodies = range(1, self.njoints)
-        centres = {j: origins[j] + times(rotations[j], self.lever[j]) for j in bodies}
-        com = sum(self.mass[j] * centres[j] for j in bodies) / self.total_mass
-        angular = np.zeros((n, 3))
-        for j in bodies:
-            r = rotations[j]
-            angular += apply(r, apply_transposed(r, omega[j]) @ self.inertia[j])
-            com_velocity = velocity[j] + cross(omega[j], centres[j] - origins[j])
-            angular += self.mass[j] * cross(centres[j] - com, com_velocity)
-        return com, angular
+                omega[:, j] = w
+                velocity[:, j] += axis * rate
+        centres, com = self._centres(rotations, origins)
+        rotations, omega, velocity = rotations[:, :, 1:], omega[:, 1:], velocity[:, 1:]
+        local = transposed_times(rotations, omega)  # R_jᵀ ω_j, (3, J − 1, N)
+        inertias = np.array(self.inertia[1:])  # (J − 1, 3, 3)
+        spun = sum(inertias[:, :, k].T[:, :, None] * local[k] for k in range(3))  # I_j R_jᵀ ω_j
+        angular = times_columns(rotations, spun)
+        moving = velocity + cross_columns(omega, centres - origins[:, 1:])  # ċ_j
+        angular += self.mass[1:, None] * cross_columns(centres - com[:, None], moving)
+        return com.T, _in_order(angular).T
 
 
 class ChainKinematics:
@@ -247,6 +258,7 @@ class ChainKinematics:
         self.base_rotation, self.base_translation = np.array(base.rotation), np.array(base.translation)
         placement = model.frames[frame_id].placement
         self.frame_rotation, self.frame_translation = np.array(placement.rotation), np.array(placement.translation)
+        self.revolute = np.array([batch.revolute[j] for j in self.joint_ids])
 
     def forward(self, angles: np.ndarray, jacobian: bool = True):
         """Frame rotation (N, 3, 3), origin (N, 3) in the root frame, and its LOCAL Jacobian (N, 6, 6) or None.
@@ -254,28 +266,140 @@ class ChainKinematics:
         Args:
             angles: The chain's joint angles [rad] (or positions [m]), shape (N, len(joint_ids)).
         """
-        n, batch = len(angles), self.batch
-        rotation = np.broadcast_to(self.base_rotation, (n, 3, 3))
-        origin = np.broadcast_to(self.base_translation, (n, 3))
-        axes, origins = [], []
+        pose = self.pose(np.ascontiguousarray(angles.T), jacobian)
+        return (pose.frame_rotation.transpose(2, 0, 1), pose.frame_origin.T,
+                None if pose.jacobian is None else pose.jacobian.transpose(2, 0, 1))
+
+    def pose(self, angles: np.ndarray, jacobian: bool = True, rotations=None, vectors: np.ndarray | None = None
+             ) -> ChainPose:
+        """Every chain joint's pose, the end frame's pose and its LOCAL Jacobian, relative to the root link,
+        samples last (:class:`ChainPose`).
+
+        Args:
+            angles: The chain's joint angles [rad] (or positions [m]), samples last: shape (len(joint_ids), N).
+            jacobian: Whether to compute the Jacobian.
+            rotations: The chain indices of the joints whose rotations to keep (None: all).
+            vectors: Per joint a vector in its own frame, shape (3, m) or (3, m, N), to express in the root frame.
+        """
+        batch, (m, n) = self.batch, angles.shape
+        kept = tuple(range(m)) if rotations is None else tuple(rotations)
+        origins, axes, kept_rotations = np.empty((3, m, n)), np.empty((3, m, n)), np.empty((3, 3, len(kept), n))
+        turned = None if vectors is None else np.empty((3, m, n))
+        turning = (np.empty((3, 3, n)), np.empty((3, 3, n)))  # a joint's rotation, from its parent's (the other)
+        rotation = np.broadcast_to(self.base_rotation[:, :, None], (3, 3, n))
+        origin = np.broadcast_to(self.base_translation[:, None], (3, n))
         for i, j in enumerate(self.joint_ids):
-            rotation, origin = batch.child_pose(j, rotation, origin, angles[:, i])
-            axes.append(times(rotation, batch.axis[j]))
-            origins.append(origin)
-        frame_origin = origin + times(rotation, self.frame_translation)
-        frame_rotation = times(rotation, self.frame_rotation)
-        if not jacobian:
-            return frame_rotation, frame_origin, None
-        m = len(self.joint_ids)
-        world = np.zeros((n, 3, 2 * m))  # columns: linear parts, then angular parts
-        for i, j in enumerate(self.joint_ids):
-            if batch.revolute[j]:
-                world[:, :, i] = cross(axes[i], frame_origin - origins[i])
-                world[:, :, m + i] = axes[i]
-            else:
-                world[:, :, i] = axes[i]
-        local = np.einsum("nji,njk->nik", frame_rotation, world)
-        return frame_rotation, frame_origin, np.concatenate([local[:, :, :m], local[:, :, m:]], axis=1)
+            child = kept_rotations[:, :, kept.index(i)] if i in kept else turning[i % 2]
+            rotation, origin = batch.child_columns(j, rotation, origin, angles[i], (child, origins[:, i]))
+            batch.axis_columns(j, rotation, axes[:, i])
+            if vectors is not None:
+                times_columns(rotation, vectors[:, i], out=turned[:, i])
+        frame_origin = origin + rotated(rotation, self.frame_translation)
+        frame_rotation = right_times(rotation, self.frame_rotation)
+        local = None
+        if jacobian:  # in the frame's axes: b_i = Rᵀ a_i, and b_i × Rᵀ (p − p_i) = Rᵀ (a_i × (p − p_i))
+            local = np.empty((6, m, n))
+            transposed_times(frame_rotation, axes, out=local[3:])
+            offset = transposed_times(frame_rotation, frame_origin[:, None] - origins)
+            cross_columns(local[3:], offset, out=local[:3])
+            if not self.revolute.all():  # a prismatic joint: [Rᵀ a_i; 0]
+                local[:3, ~self.revolute] = local[3:, ~self.revolute]
+                local[3:, ~self.revolute] = 0.0
+        return ChainPose(kept_rotations, kept, origins, axes, turned, frame_rotation, frame_origin, local)
+
+
+@dataclass(frozen=True)
+class ChainPose:
+    """:meth:`ChainKinematics.pose` of N samples of a chain of m joints, relative to the root link, samples
+    last (each entry a contiguous row of N values, numpy's fast case).
+
+    Attributes:
+        rotations: The kept joints' rotations, shape (3, 3, k, N).
+        kept: Their indices in the chain (k,).
+        origins: Joint origins [m], shape (3, m, N).
+        axes: Joint axes (unit), shape (3, m, N).
+        vectors: The vectors asked for, in the root frame, shape (3, m, N) (or None).
+        frame_rotation: End frame's rotation, shape (3, 3, N).
+        frame_origin: End frame's origin [m], shape (3, N).
+        jacobian: End frame's LOCAL Jacobian ``[linear; angular]`` (6, m, N), or None if not asked for.
+    """
+
+    rotations: np.ndarray
+    kept: tuple
+    origins: np.ndarray
+    axes: np.ndarray
+    vectors: np.ndarray | None
+    frame_rotation: np.ndarray
+    frame_origin: np.ndarray
+    jacobian: np.ndarray | None
+
+
+def cross_columns(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``a × b`` of vectors stored components first, samples last: shapes (3, …) (broadcast)."""
+    shape = np.broadcast_shapes(a.shape[1:], b.shape[1:])
+    out = np.empty((3,) + shape) if out is None else out
+    term = np.empty(shape)
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        np.multiply(a[j], b[k], out=out[i])
+        out[i] -= np.multiply(a[k], b[j], out=term)
+    return out
+
+
+def times_columns(rotation: np.ndarray, vector: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``R v`` of rotations (3, 3, N) (or (3, 3, …, N)) and vectors (3, …, N), components first."""
+    return _combine(_spread(rotation, vector), vector, out, transposed=False)
+
+
+def transposed_times(rotation: np.ndarray, vector: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``Rᵀ v`` of rotations (3, 3, N) (or (3, 3, …, N)) and vectors (3, …, N), components first."""
+    return _combine(_spread(rotation, vector), vector, out, transposed=True)
+
+
+def _combine(rotation: np.ndarray, vector: np.ndarray, out, transposed: bool) -> np.ndarray:
+    """``Σ_k R[:, k] v[k]`` (or ``Σ_k R[k] v[k]``) component by component, without large temporaries."""
+    shape = np.broadcast_shapes(rotation.shape[2:], vector.shape[1:])
+    out = np.empty((3,) + shape) if out is None else out
+    term = np.empty(shape)
+    matrix = rotation.swapaxes(0, 1) if transposed else rotation
+    for i in range(3):
+        np.multiply(matrix[i, 0], vector[0], out=out[i])
+        for k in (1, 2):
+            np.multiply(matrix[i, k], vector[k], out=term)
+            out[i] += term
+    return out
+
+
+def rotated(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``R v`` of rotations (3, 3, …) and one vector (3,), components first: ``Σ_k R[:, k] v_k``, term by term
+    (BLAS would round a sample differently with the size of the batch around it)."""
+    out = np.zeros(rotation.shape[:1] + rotation.shape[2:])
+    for k in np.flatnonzero(vector):
+        out += rotation[:, k] * vector[k]
+    return out
+
+
+def right_times(rotation: np.ndarray, constant: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``R X`` of rotations (3, 3, …) and one matrix X (3, 3), components first, term by term."""
+    out = np.empty(rotation.shape) if out is None else out
+    for k in range(3):
+        out[:, k] = rotated(rotation, constant[:, k])
+    return out
+
+
+def _in_order(values: np.ndarray) -> np.ndarray:
+    """``Σ_j values[:, j]`` of an array (3, J, …), added one j after the other: numpy's ``sum`` adds a long
+    axis pairwise when it is contiguous (a batch of one sample), which rounds differently."""
+    out = values[:, 0].copy()
+    for j in range(1, values.shape[1]):
+        out += values[:, j]
+    return out
+
+
+def _spread(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``rotation`` with axes of length 1 inserted before its last so that it broadcasts against ``vector``."""
+    extra = vector.ndim + 1 - rotation.ndim
+    return rotation.reshape(rotation.shape[:-1] + (1,) * extra + rotation.shape[-1:]) if extra > 0 else rotation
 
 
 @lru_cache(maxsize=16)

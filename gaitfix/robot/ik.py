@@ -10,6 +10,10 @@ where ``J`` is the sole frame's 6×6 Jacobian in its own (LOCAL) frame
 restricted to the leg's joints. Near the solution ``log6`` is linear, so
 the iteration converges quadratically; warm-started from the previous
 sample it needs one or two steps. The axes of the joints may be anything.
+:meth:`LegIK.solve_many` takes the same steps for N targets at once, samples
+last (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`,
+:func:`~gaitfix.robot.lie.log6_columns`, :func:`~gaitfix.robot.batch_solve.solve`
+in the pivot order of a bent-knee posture's Jacobian).
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.errors import UnreachableError
-from gaitfix.robot.lie import log6, relative
+from gaitfix.robot import batch_solve
+from gaitfix.robot.lie import log6_columns, relative_columns
 from gaitfix.timing import timed
 
 TOLERANCE = 1e-9
@@ -86,7 +91,7 @@ class LegIK:
         self.data = robot.model.createData()
         self.q = robot.nominal_q.copy()
         self.q[:7] = (0, 0, 0, 0, 0, 0, 1)
-        self._chain = None
+        self._chain, self._order = None, None
 
     def solve(self, target_in_body: pin.SE3, guess: np.ndarray) -> LegSolution:
         """Leg angles putting the sole frame at ``target_in_body`` (pose in the root frame).
@@ -135,25 +140,43 @@ class LegIK:
                      for i in range(0, len(guess), CHUNK)]
             return LegSolutions(*(np.concatenate([getattr(p, f) for p in parts])
                                   for f in ("angles", "residual", "iterations")))
-        chain = self.chain()
-        angles = np.array(guess, dtype=float)
-        residual, iterations = np.full(len(angles), np.inf), np.zeros(len(angles), dtype=int)
-        active = np.arange(len(angles))
+        chain, order = self.chain(), self.pivots
+        n = len(guess)
+        target_rotation = np.ascontiguousarray(np.moveaxis(rotation, 0, -1))  # samples last (3, 3, N)
+        target_translation = np.ascontiguousarray(translation.T)
+        angles = np.array(guess, dtype=float).T.copy()  # (6, N)
+        residual, iterations = np.full(n, np.inf), np.zeros(n, dtype=int)
+        active = np.arange(n)
         for iteration in range(MAX_ITERATIONS + 1):
-            sole_rotation, sole_origin, jacobian = chain.forward(angles[active])
-            error = log6(*relative(sole_rotation, sole_origin, rotation[active], translation[active]))
-            residual[active] = np.abs(error).max(axis=1)
+            every = len(active) == n
+            pose = chain.pose(angles if every else angles[:, active], rotations=())
+            target = ((target_rotation, target_translation) if every
+                      else (target_rotation[:, :, active], target_translation[:, active]))
+            error = log6_columns(*relative_columns(pose.frame_rotation, pose.frame_origin, *target))
+            residual[active] = np.abs(error).max(axis=0)
             iterations[active] = iteration
             going = residual[active] > TOLERANCE
             if iteration == MAX_ITERATIONS:
                 break
+            jacobian = pose.jacobian
             if not polish:
-                active, jacobian, error = active[going], jacobian[going], error[going]
-            angles[active] += _limit_steps(_solve_many(jacobian, error))
+                active, jacobian, error = active[going], jacobian[:, :, going], error[:, going]
+            step = _limit_steps(batch_solve.solve(jacobian, error, order))
+            if len(active) == n:
+                angles += step
+            else:
+                angles[:, active] += step
             active = active[going] if polish else active
             if not len(active):
                 break
-        return LegSolutions(angles, residual, iterations)
+        return LegSolutions(angles.T.copy(), residual, iterations)
+
+    @property
+    def pivots(self) -> np.ndarray:
+        """Pivot order (6,) of the sole Jacobian for :func:`~gaitfix.robot.batch_solve.solve` (UnsupportedModel
+        if the model has no batched kinematics)."""
+        self.chain()
+        return self._order
 
     def chain(self):
         """The leg's :class:`~gaitfix.robot.batch_kinematics.ChainKinematics` (UnsupportedModel if none)."""
@@ -168,6 +191,8 @@ class LegIK:
             if batch is None:
                 raise UnsupportedModel(f"robot {self.robot.name}: no batched kinematics")
             self._chain = ChainKinematics(batch, self.leg.joint_ids, self.leg.sole_frame, self.robot.nominal_q)
+            bent = knee_bent_guess(self.robot, self.leg.side)[:, None]  # a non-singular posture
+            self._order = batch_solve.pivot_order(self._chain.pose(bent).jacobian[:, :, 0])
         return self._chain
 
     def solve_bent(self, target_in_body: pin.SE3, guess: np.ndarray, source: str, t: float, row: int) -> np.ndarray:
@@ -210,23 +235,9 @@ def _limit_step(step: np.ndarray, max_step: float = 0.5) -> np.ndarray:
 
 
 def _limit_steps(steps: np.ndarray, max_step: float = 0.5) -> np.ndarray:
-    """:func:`_limit_step` of each row of ``steps`` (N, 6)."""
-    largest = np.abs(steps).max(axis=1)
-    return steps * np.where(largest <= max_step, 1.0, max_step / np.maximum(largest, max_step))[:, None]
-
-
-def _solve_many(jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
-    """Newton steps (N, 6) solving ``J Δθ = e`` per sample; least squares where ``J`` is singular."""
-    try:
-        return np.linalg.solve(jacobian, error[:, :, None])[:, :, 0]
-    except np.linalg.LinAlgError:
-        steps = np.empty_like(error)
-        for k, (j, e) in enumerate(zip(jacobian, error)):
-            try:
-                steps[k] = np.linalg.solve(j, e)
-            except np.linalg.LinAlgError:
-                steps[k] = np.linalg.lstsq(j, e, rcond=1e-10)[0]
-        return steps
+    """:func:`_limit_step` of each column of ``steps`` (6, N)."""
+    largest = np.abs(steps).max(axis=0)
+    return steps * np.where(largest <= max_step, 1.0, max_step / np.maximum(largest, max_step))
 
 
 def knee_bent_guess(robot, side: str) -> np.ndarray:

@@ -1,7 +1,10 @@
 """Rotations and rigid motions of N samples at once, as Pinocchio computes them one at a time.
 
 Arrays carry the samples first: rotations (N, 3, 3), vectors (N, 3),
-quaternions (N, 4) in Pinocchio's order ``(x, y, z, w)``. The formulas are
+quaternions (N, 4) in Pinocchio's order ``(x, y, z, w)``; the ``*_columns``
+functions carry them last (rotations (3, 3, N), vectors (3, N): each entry a
+contiguous row of N values, which numpy processes several times faster than
+rows of 3), and the others call them on views. The formulas are
 Pinocchio's (``pin.log3``, ``pin.log6``, ``Quaternion.toRotationMatrix``,
 ``pin.difference`` of a free flyer), so results agree to rounding
 (``tests/test_batch_kinematics.py``).
@@ -31,15 +34,20 @@ def skew(axis: np.ndarray) -> np.ndarray:
 
 def quaternion_matrix(quaternion: np.ndarray) -> np.ndarray:
     """Rotation matrices (N, 3, 3) of quaternions (N, 4) ``(x, y, z, w)`` (Eigen's formula, not normalised)."""
-    x, y, z, w = quaternion.T
+    return np.moveaxis(quaternion_matrix_columns(quaternion.T), -1, 0)
+
+
+def quaternion_matrix_columns(quaternion: np.ndarray) -> np.ndarray:
+    """:func:`quaternion_matrix` samples last: rotations (3, 3, N) of quaternions (4, N)."""
+    x, y, z, w = quaternion
     tx, ty, tz = 2 * x, 2 * y, 2 * z
     twx, twy, twz = tx * w, ty * w, tz * w
     txx, txy, txz = tx * x, ty * x, tz * x
     tyy, tyz, tzz = ty * y, tz * y, tz * z
-    out = np.empty((len(quaternion), 3, 3))
-    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = 1 - (tyy + tzz), txy - twz, txz + twy
-    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = txy + twz, 1 - (txx + tzz), tyz - twx
-    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = txz - twy, tyz + twx, 1 - (txx + tyy)
+    out = np.empty((3, 3) + x.shape)
+    out[0, 0], out[0, 1], out[0, 2] = 1 - (tyy + tzz), txy - twz, txz + twy
+    out[1, 0], out[1, 1], out[1, 2] = txy + twz, 1 - (txx + tzz), tyz - twx
+    out[2, 0], out[2, 1], out[2, 2] = txz - twy, tyz + twx, 1 - (txx + tyy)
     return out
 
 
@@ -48,35 +56,58 @@ def log3(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Accurate for θ up to π − :data:`NEAR_PI`; callers check ``θ`` for the rest.
     """
-    s = 0.5 * np.stack([rotation[:, 2, 1] - rotation[:, 1, 2], rotation[:, 0, 2] - rotation[:, 2, 0],
-                        rotation[:, 1, 0] - rotation[:, 0, 1]], axis=1)
-    sine = np.sqrt(np.einsum("ni,ni->n", s, s))
-    cosine = 0.5 * (np.trace(rotation, axis1=1, axis2=2) - 1.0)
+    omega, theta = log3_columns(np.moveaxis(rotation, 0, -1))
+    return omega.T, theta
+
+
+def log3_columns(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`log3` samples last: ω (3, N) and θ (N,) of rotations (3, 3, N)."""
+    s = 0.5 * np.stack([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
+                        rotation[1, 0] - rotation[0, 1]])
+    sine = np.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    cosine = 0.5 * (rotation[0, 0] + rotation[1, 1] + rotation[2, 2] - 1.0)
     theta = np.arctan2(sine, cosine)
     safe = np.where(sine > 0.0, sine, 1.0)
     factor = np.where(theta > TAYLOR, theta / safe, 1.0 + theta * theta / 6.0)
-    return factor[:, None] * s, theta
+    return factor * s, theta
 
 
 def log6(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     """Twists ``(v, ω)`` (N, 6) of rigid motions (R (N, 3, 3), p (N, 3)), as ``pin.log6(M).vector``."""
-    omega, theta = log3(rotation)
+    return log6_columns(np.moveaxis(rotation, 0, -1), translation.T).T
+
+
+def log6_columns(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """:func:`log6` samples last: twists (6, N) of rigid motions (R (3, 3, N), p (3, N))."""
+    omega, theta = log3_columns(rotation)
     t2 = theta * theta
     large = theta >= TAYLOR
     half = np.where(large, 0.5 * theta, 1.0)
     exact = half / np.tan(half)  # θ sin θ / (2 (1 − cos θ)) without the cancellation in 1 − cos θ
     alpha = np.where(large, exact, 1.0 - t2 / 12.0 - t2 * t2 / 720.0)
     beta = np.where(large, (1.0 - exact) / np.where(large, t2, 1.0), 1.0 / 12.0 + t2 / 720.0)
-    p = translation
-    v = (alpha[:, None] * p - 0.5 * np.cross(omega, p)
-         + (beta * np.einsum("ni,ni->n", omega, p))[:, None] * omega)
-    return np.concatenate([v, omega], axis=1)
+    p, w = translation, omega
+    dot = beta * (w[0] * p[0] + w[1] * p[1] + w[2] * p[2])
+    out = np.empty((6,) + theta.shape)
+    out[0] = alpha * p[0] - 0.5 * (w[1] * p[2] - w[2] * p[1]) + dot * w[0]
+    out[1] = alpha * p[1] - 0.5 * (w[2] * p[0] - w[0] * p[2]) + dot * w[1]
+    out[2] = alpha * p[2] - 0.5 * (w[0] * p[1] - w[1] * p[0]) + dot * w[2]
+    out[3:] = omega
+    return out
 
 
 def relative(rotation0, translation0, rotation1, translation1) -> tuple[np.ndarray, np.ndarray]:
     """``M0⁻¹ M1`` of two batches of rigid motions: rotation (N, 3, 3) and translation (N, 3)."""
-    r0t = np.swapaxes(rotation0, 1, 2)
-    return r0t @ rotation1, np.einsum("nij,nj->ni", r0t, translation1 - translation0)
+    rotation, translation = relative_columns(np.moveaxis(rotation0, 0, -1), translation0.T,
+                                             np.moveaxis(rotation1, 0, -1), translation1.T)
+    return np.moveaxis(rotation, -1, 0), translation.T
+
+
+def relative_columns(rotation0, translation0, rotation1, translation1) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`relative` samples last: rotations (3, 3, N), translations (3, N)."""
+    r0, d = rotation0, translation1 - translation0
+    rotation = r0[0, :, None] * rotation1[0, None] + r0[1, :, None] * rotation1[1, None] + r0[2, :, None] * rotation1[2, None]
+    return rotation, r0[0] * d[0] + r0[1] * d[1] + r0[2] * d[2]
 
 
 def free_flyer_difference(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
@@ -87,12 +118,20 @@ def free_flyer_difference(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
 
 def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
     """``Rz(yaw) Ry(pitch) Rx(roll)`` (N, 3, 3) of roll-pitch-yaw angles (N, 3) [rad], as ``pin.rpy.rpyToMatrix``."""
-    (sr, sp, sy), (cr, cp, cy) = np.sin(rpy.T), np.cos(rpy.T)
-    out = np.empty((len(rpy), 3, 3))
-    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = -sp, cp * sr, cp * cr
-    return out
+    return np.stack(_rpy_entries(rpy.T), axis=-1).reshape(len(rpy), 3, 3)
+
+
+def rpy_matrix_columns(rpy: np.ndarray) -> np.ndarray:
+    """:func:`rpy_matrix` samples last: rotations (3, 3, N) of angles (3, N)."""
+    return np.stack(_rpy_entries(rpy)).reshape((3, 3) + rpy.shape[1:])
+
+
+def _rpy_entries(rpy: np.ndarray) -> list:
+    """The nine entries (row by row) of ``Rz Ry Rx`` of angles (3, N), each (N,)."""
+    (sr, sp, sy), (cr, cp, cy) = np.sin(rpy), np.cos(rpy)
+    return [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+            sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+            -sp, cp * sr, cp * cr]
 
 
 def matrix_quaternion(rotation: np.ndarray) -> np.ndarray:
@@ -121,7 +160,17 @@ def matrix_quaternion(rotation: np.ndarray) -> np.ndarray:
 def matrix_rpy(rotation: np.ndarray) -> np.ndarray:
     """Roll-pitch-yaw (N, 3) [rad] of rotations (N, 3, 3), pitch in [−π/2, π/2] (``pin.rpy.matrixToRpy``
     away from pitch = ±π/2, where roll and yaw are not defined apart)."""
-    pitch = np.arctan2(-rotation[:, 2, 0], np.hypot(rotation[:, 2, 1], rotation[:, 2, 2]))
-    roll = np.arctan2(rotation[:, 2, 1], rotation[:, 2, 2])
-    yaw = np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])
-    return np.stack([roll, pitch, yaw], axis=1)
+    return np.stack(_rpy_angles(np.moveaxis(rotation, 0, -1)), axis=-1)
+
+
+def matrix_rpy_columns(rotation: np.ndarray) -> np.ndarray:
+    """:func:`matrix_rpy` samples last: angles (3, …) of rotations (3, 3, …)."""
+    return np.stack(_rpy_angles(rotation))
+
+
+def _rpy_angles(rotation: np.ndarray) -> tuple:
+    """Roll, pitch, yaw of rotations (3, 3, …), each (…)."""
+    pitch = np.arctan2(-rotation[2, 0], np.hypot(rotation[2, 1], rotation[2, 2]))
+    roll = np.arctan2(rotation[2, 1], rotation[2, 2])
+    yaw = np.arctan2(rotation[1, 0], rotation[0, 0])
+    return roll, pitch, yaw
