@@ -114,22 +114,25 @@ class BatchKinematics:
         self.total_mass = float(self.mass[1:].sum())
 
     def child_columns(self, j: int, rotation: np.ndarray, origin: np.ndarray, angle: np.ndarray,
-                      out: tuple[np.ndarray, np.ndarray]):
+                      out: tuple[np.ndarray, np.ndarray], sines: tuple | None = None):
         """World rotation and origin of joint ``j`` at angles (N,), its parent's rotation (3, 3, N) and origin
-        (3, N) given (samples last); written to ``out`` (rotation, origin) and returned."""
+        (3, N) given (samples last); written to ``out`` (rotation, origin) and returned. ``sines``: the
+        angles' ``(sin, cos)`` if already computed."""
         child, child_origin = out
-        np.add(origin, rotated(rotation, self.translation[j]), out=child_origin)
+        np.copyto(child_origin, origin)
+        for k in np.flatnonzero(self.translation[j]):  # + R t, term by term
+            child_origin += rotation[:, k] * self.translation[j][k]
         if not self.revolute[j]:
             right_times(rotation, self.rotation[j], out=child)
             child_origin += rotated(child, self.axis[j]) * angle
             return child, child_origin
-        s, c = np.sin(angle), np.cos(angle)
+        s, c = (np.sin(angle), np.cos(angle)) if sines is None else sines
         if j in self.aligned:
             axis, sign, plain = self.aligned[j]
             if not plain:
                 rotation = right_times(rotation, self.rotation[j])
             a, b = (axis + 1) % 3, (axis + 2) % 3
-            s *= sign
+            s = s if sign > 0 else -s
             child[:, axis] = rotation[:, axis]
             np.multiply(rotation[:, a], c, out=child[:, a])
             child[:, a] += rotation[:, b] * s
@@ -170,10 +173,12 @@ class BatchKinematics:
         root = quaternion_matrix_columns(q[:, 3:7].T)
         rotations[:, :, 1] = times_columns(self.rotation[1][:, :, None], root)
         origins[:, 1] = self.translation[1][:, None] + times_columns(self.rotation[1][:, :, None], q[:, :3].T)
+        angles = np.array([self.angle(q, j) for j in range(2, self.njoints)])
+        sines, cosines = np.sin(angles), np.cos(angles)
         for j in range(2, self.njoints):
             parent = self.parents[j]
-            self.child_columns(j, rotations[:, :, parent], origins[:, parent], self.angle(q, j),
-                               (rotations[:, :, j], origins[:, j]))
+            self.child_columns(j, rotations[:, :, parent], origins[:, parent], angles[j - 2],
+                               (rotations[:, :, j], origins[:, j]), (sines[j - 2], cosines[j - 2]))
         return rotations, origins
 
     def frame_placement(self, rotations: list, origins: list, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
@@ -288,9 +293,11 @@ class ChainKinematics:
         turning = (np.empty((3, 3, n)), np.empty((3, 3, n)))  # a joint's rotation, from its parent's (the other)
         rotation = np.broadcast_to(self.base_rotation[:, :, None], (3, 3, n))
         origin = np.broadcast_to(self.base_translation[:, None], (3, n))
+        sines, cosines = np.sin(angles), np.cos(angles)
         for i, j in enumerate(self.joint_ids):
             child = kept_rotations[:, :, kept.index(i)] if i in kept else turning[i % 2]
-            rotation, origin = batch.child_columns(j, rotation, origin, angles[i], (child, origins[:, i]))
+            rotation, origin = batch.child_columns(j, rotation, origin, angles[i], (child, origins[:, i]),
+                                                   (sines[i], cosines[i]))
             batch.axis_columns(j, rotation, axes[:, i])
             if vectors is not None:
                 times_columns(rotation, vectors[:, i], out=turned[:, i])
@@ -373,8 +380,11 @@ def _combine(rotation: np.ndarray, vector: np.ndarray, out, transposed: bool) ->
 def rotated(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """``R v`` of rotations (3, 3, …) and one vector (3,), components first: ``Σ_k R[:, k] v_k``, term by term
     (BLAS would round a sample differently with the size of the batch around it)."""
-    out = np.zeros(rotation.shape[:1] + rotation.shape[2:])
-    for k in np.flatnonzero(vector):
+    terms = np.flatnonzero(vector)
+    if not len(terms):
+        return np.zeros(rotation.shape[:1] + rotation.shape[2:])
+    out = rotation[:, terms[0]] * vector[terms[0]]
+    for k in terms[1:]:
         out += rotation[:, k] * vector[k]
     return out
 
