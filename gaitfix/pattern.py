@@ -218,6 +218,10 @@ class GaitPattern:
         """The 1-based data row in ``source`` of sample ``k``, for messages."""
         return int(self.file_rows[k]) if self.file_rows is not None else k + 1
 
+    def row_numbers(self) -> np.ndarray:
+        """The 1-based data rows in ``source`` of all samples, shape (N,) (:meth:`row` of each)."""
+        return self._file_rows(slice(None))
+
     def _file_rows(self, index) -> np.ndarray:
         return (self.file_rows if self.file_rows is not None else np.arange(1, len(self) + 1))[index]
 

@@ -161,6 +161,7 @@ class Samples:
         leg_first: Side to the first moment of each leg joint's own bodies (with any branch hanging from
             it, held at the pattern's angles) about the joint origin, in the joint frame [kg·m], shape (3, 6, N).
         source: The pattern's source, for messages.
+        rows: The samples' 1-based rows in ``source`` (:meth:`GaitPattern.row`), shape (N,), for messages.
     """
 
     t: np.ndarray
@@ -172,6 +173,7 @@ class Samples:
     upper: np.ndarray
     leg_first: dict
     source: str
+    rows: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -293,7 +295,8 @@ class KneeModel:
         c_t.append(body[:, :3] + apply(rotation, upper.T / self.mass[-1]))  # the upper body rides on the body
         return Samples(pattern.t, body, np.ascontiguousarray(np.moveaxis(heading, 0, -1)), soles,
                        np.ascontiguousarray(np.stack(c_t).transpose(2, 0, 1)),
-                       np.ascontiguousarray(np.stack(theta_t).transpose(2, 0, 1)), upper, leg_first, pattern.source)
+                       np.ascontiguousarray(np.stack(theta_t).transpose(2, 0, 1)), upper, leg_first, pattern.source,
+                       pattern.row_numbers())
 
     def _still_bodies(self, q: np.ndarray) -> tuple[np.ndarray, dict]:
         """:attr:`Samples.upper` and :attr:`Samples.leg_first` of template configurations ``q`` (N, nq),
@@ -462,7 +465,7 @@ class KneeModel:
         for i in np.flatnonzero(~(solution.converged & bent)):  # alone, as the trajectory does
             k = int(rows[i])
             angles[i] = ik.solve_bent(pin.SE3(rotation[i], translation[i]), guess[i], batch.source,
-                                      float(batch.t[k]), k + 1)
+                                      float(batch.t[k]), int(batch.rows[k]))
         return angles
 
     def solve_many(self, batch: Samples, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None):
@@ -501,7 +504,7 @@ class KneeModel:
 
         def stuck(i: int, r: np.ndarray, steps: int) -> None:
             k = int(rows[i])
-            raise InputError(f"{batch.source}: row {k + 1} (t={batch.t[k]:.6g} s): knee compensation did not "
+            raise InputError(f"{batch.source}: row {batch.rows[k]} (t={batch.t[k]:.6g} s): knee compensation did not "
                              f"converge (relative residual {np.max(np.abs(r)):.3g} after {steps} Newton steps)")
 
         u, r, steps = solve_all(evaluate, last.copy(), NewtonSettings(tolerance, MAX_ITERATIONS), stuck)
