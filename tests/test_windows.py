@@ -82,3 +82,37 @@ def test_an_error_in_a_later_window_names_the_file_row(biped130, walk_pattern):
         compensate_windows(raised, biped130, lambda rows, dynamics: None, window=400)
     assert info.value.row == 1501 and "row 1501" in str(info.value)
     assert info.value.t == pytest.approx(walk_pattern.t[1500])
+
+
+def laps(walk, count: int):
+    """``count`` copies of the straight walk end to end (it starts and ends standing), centred on the origin."""
+    from gaitfix.pattern import GaitPattern
+
+    names = [f"{prefix}_x" for prefix in ("zmp", "body", "lfoot", "rfoot")]
+    length = walk.columns["body_x"][-1] - walk.columns["body_x"][0]
+    parts = [{k: (v + lap * length if k in names else v)[1 if lap else 0:] for k, v in walk.columns.items()}
+             for lap in range(count)]
+    columns = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    centre = 0.5 * (columns["body_x"].min() + columns["body_x"].max())
+    for name in names:
+        columns[name] = columns[name] - centre
+    columns["t"] = np.arange(len(columns["t"])) * walk.dt
+    return GaitPattern.from_columns(columns, "laps")
+
+
+def traced_peak(pattern, robot) -> float:
+    """Peak of the memory numpy and Python allocate [MB] while the pattern runs in 600-row windows."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        compensate_windows(pattern, robot, lambda rows, dynamics: None, window=600)
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+
+
+def test_memory_does_not_grow_with_the_length(biped130, walk_pattern):
+    """Windows bound the memory: three walks need no more working memory than one (the input aside)."""
+    one, three = traced_peak(walk_pattern, biped130), traced_peak(laps(walk_pattern, 3), biped130)
+    assert three < 1.25 * one, (one, three)
