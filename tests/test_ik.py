@@ -66,3 +66,23 @@ def test_unreachable_foot_names_time_foot_and_distance(biped130, standing_patter
     expected = biped130.standard.body_position[2] + 0.15 - reach
     assert error.excess == pytest.approx(expected, abs=2e-3)
     assert "out of the leg's reach" in str(error) and f"row {n // 2 + 1}" in str(error)
+
+
+def test_the_leg_ik_is_built_once_per_leg_and_solves_as_a_new_one(biped130, walk_pattern):
+    """joint_trajectory uses the cached leg_ik (its chain and pivots built once); it solves bit for bit as a
+    LegIK built afresh."""
+    from gaitfix.robot.ik import leg_ik
+
+    assert leg_ik(biped130, "left") is leg_ik(biped130, "left")
+    assert leg_ik(biped130, "left") is not leg_ik(biped130, "right")
+    pattern = walk_pattern.head(300)
+    q = joint_trajectory(biped130, pattern)
+    for side, leg in biped130.legs.items():
+        targets = [biped130.sole_in_body(qk, side) for qk in q]
+        rotation = np.array([t.rotation for t in targets])
+        translation = np.array([t.translation for t in targets])
+        guess = np.tile(biped130.standard.q[leg.idx_q], (len(q), 1))
+        cached = leg_ik(biped130, side).solve_many(rotation, translation, guess)
+        fresh = LegIK(biped130, side).solve_many(rotation, translation, guess)
+        np.testing.assert_array_equal(cached.angles, fresh.angles)
+        np.testing.assert_array_equal(cached.iterations, fresh.iterations)

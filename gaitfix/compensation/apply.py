@@ -9,7 +9,8 @@ The inclination is about the heading frame's axes:
 ``R_body' = Rz(ψ) Ry(θ_s) Rx(−θ_l) Rz(−ψ) R_body``. The desired ZMP becomes
 the modified one, ``p' = p − M_mdfd / F_z`` per plane, with ``F_z`` the
 modified pattern's own detailed-model vertical force; the input's is kept in
-``zmp0_x, zmp0_y``.
+``zmp0_x, zmp0_y``. The body height is moved so that the detailed model's CoM height stays the
+one asked for (:func:`hold_com_height`).
 """
 
 from __future__ import annotations
@@ -20,8 +21,14 @@ import numpy as np
 
 from gaitfix.compensation.planes import heading_to_world, planes_to_moments
 from gaitfix.pattern import GaitPattern
+from gaitfix.robot.batch_kinematics import (
+    UnsupportedModel,
+    times_columns,
+    transposed_times,
+)
 from gaitfix.robot.dynamics import Dynamics, center_of_mass, evaluate
-from gaitfix.robot.lie import matrix_rpy, rpy_matrix
+from gaitfix.robot.height_hold import DIRECTIONS, hold_height
+from gaitfix.robot.lie import matrix_rpy_columns, rpy_matrix_columns
 
 
 @dataclass(frozen=True)
@@ -40,11 +47,11 @@ class Modification:
     moment: np.ndarray
     force: np.ndarray
 
-    def rows(self, start: int, stop: int | None = None) -> "Modification":
+    def rows(self, start: int, stop: int | None = None) -> Modification:
         """Rows ``start`` … ``stop − 1`` (copies)."""
         return Modification(*(a[start:stop].copy() for a in self._arrays()))
 
-    def then(self, following: "Modification") -> "Modification":
+    def then(self, following: Modification) -> Modification:
         """These rows followed by ``following``'s."""
         return Modification(*(np.concatenate([a, b]) for a, b in zip(self._arrays(), following._arrays())))
 
@@ -59,12 +66,13 @@ def modified_body(pattern: GaitPattern, modification: Modification, models) -> d
     position = pattern.body_position.copy()
     position[:, :2] += heading_to_world(shift, yaw)
     zero = np.zeros(len(yaw))
-    heading = rpy_matrix(np.stack([zero, zero, yaw], axis=1))
-    incline = rpy_matrix(np.stack([-modification.flywheel[:, 1], modification.flywheel[:, 0], zero], axis=1))
-    rpy = matrix_rpy(heading @ incline @ np.swapaxes(heading, 1, 2) @ rpy_matrix(pattern.body_rpy))
-    rpy[:, 2] = yaw + np.angle(np.exp(1j * (rpy[:, 2] - yaw)))  # keep the input's yaw unwrapped
+    heading = rpy_matrix_columns(np.stack([zero, zero, yaw]))  # samples last (3, 3, N), products term by term
+    incline = rpy_matrix_columns(np.stack([-modification.flywheel[:, 1], modification.flywheel[:, 0], zero]))
+    turned = transposed_times(heading, rpy_matrix_columns(np.ascontiguousarray(pattern.body_rpy.T)))
+    roll, pitch, turned_yaw = matrix_rpy_columns(times_columns(heading, times_columns(incline, turned)))
+    unwrapped = yaw + np.angle(np.exp(1j * (turned_yaw - yaw)))  # keep the input's yaw unwrapped
     names = [f"body_{a}" for a in ("x", "y", "z", "roll", "pitch", "yaw")]
-    return dict(zip(names, np.concatenate([position, rpy], axis=1).T))
+    return dict(zip(names, (*position.T, roll, pitch, unwrapped)))
 
 
 def declared_zmp(pattern: GaitPattern, fz: np.ndarray) -> dict[str, np.ndarray]:
@@ -81,15 +89,21 @@ def declared_zmp(pattern: GaitPattern, fz: np.ndarray) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class HeightHold:
-    """Where :func:`hold_com_height` left each sample, to start the next stage's from.
+    """Where :func:`hold_com_height` left each sample, for the next stage's to start from.
 
     Attributes:
         lift: Body height moved [m] (N,): the held ``body_z`` minus the one asked for.
-        slope: Secant slope of the CoM height over the body height (N,).
+        body: The body's ``x, y`` [m], ``roll, pitch`` [rad] it was held at (4, N)
+            (:data:`~gaitfix.robot.height_hold.DIRECTIONS`).
+        legs: Side to the held legs' angles [rad] (N, 6).
+        rates: The held solution's derivatives by ``body`` (13, 4, N)
+            (:attr:`~gaitfix.robot.height_hold.HeldPose.rates`; zero for a sample held by the fallback).
     """
 
     lift: np.ndarray
-    slope: np.ndarray
+    body: np.ndarray
+    legs: dict
+    rates: np.ndarray
 
 
 def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float = 1e-9,
@@ -99,20 +113,89 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
 
     The pendulum and flywheel are horizontal models: shifting and inclining the body with the
     feet fixed also moves the CoM a little vertically, which would add a vertical force (in a
-    flight phase, one that must be zero). Per sample a secant iteration on the body height,
-    legs by IK (started from ``guess`` (N, nq) if given, then from the previous iterate), until
-    the height is within ``tolerance`` [m]; each sample stops on its own (its result does not
-    depend on the other samples). It starts at the pattern's ``body_z`` with slope 1, or from
-    ``start``, a previous stage's lift and slopes (a stage moving the body a little more: its
-    first step then lands within a hair). Returns the pattern, its joint trajectory (N, nq) and
-    the :class:`HeightHold` reached.
+    flight phase, one that must be zero). Per sample the body height and both legs are solved
+    together (:func:`~gaitfix.robot.height_hold.hold_height`: Newton's method, the soles on their
+    targets and the CoM height within ``tolerance`` [m], then one more step: exact to rounding),
+    each sample on its own (its result does not depend on the other samples). It starts at the
+    pattern's ``body_z`` with the legs at ``guess`` (N, nq) if given, or from ``start``, a
+    previous stage's hold: its solution moved by its derivatives by the body's change, ``s + (∂s/∂u) δu``
+    (a stage moving the body a little more then starts within O(δu²)). A sample that does not
+    converge with the knees bent to the standard posture's side (or a model the batched
+    kinematics does not handle) is held by :func:`_secant_hold` (at most ``iterations`` steps).
+    Returns the pattern, its joint trajectory (N, nq) and the :class:`HeightHold` reached.
     """
-    from gaitfix.robot.trajectory import joint_trajectory
+    from gaitfix.robot.trajectory import configurations, joint_templates
+
+    n, asked, sides = len(pattern), pattern.columns["body_z"], tuple(robot.legs)
+    rpy = pattern.body_rpy
+    body = np.stack([pattern.columns["body_x"], pattern.columns["body_y"], rpy[:, 0], rpy[:, 1]])
+    z, legs = _start(robot, pattern, body, guess, start)
+    templates = joint_templates(robot, pattern)
+    position = pattern.body_position
+    position[:, 2] = z
+    soles = {side: (pattern.foot(side).position, pattern.foot(side).rpy) for side in sides}
+    try:
+        held = hold_height(robot, position, rpy, soles, templates, target, legs, tolerance, rates=True)
+    except UnsupportedModel:
+        held = None
+    good, rates = np.zeros(n, dtype=bool), np.zeros((1 + 6 * len(sides), len(DIRECTIONS), n))
+    if held is not None:
+        good = held.converged(tolerance)
+        for side, leg in robot.legs.items():
+            good &= held.legs[side][:, leg.knee_index] * robot.standard.knee_sign[side] >= 0.0
+        z = np.where(good, held.z, z)
+        legs = {side: np.where(good[:, None], held.legs[side], legs[side]) for side in sides}
+        rates[..., good] = held.rates[..., good]
+    out = pattern.replaced(body_z=z)
+    q = configurations(robot, out, legs, templates)
+    bad = np.flatnonzero(~good)
+    if len(bad):
+        z[bad], q[bad] = _secant_hold(robot, out.take(bad), target[bad], tolerance, iterations,
+                                      None if guess is None and start is None else q[bad])
+        for side, leg in robot.legs.items():
+            legs[side][bad] = q[np.ix_(bad, leg.idx_q)]
+        out = pattern.replaced(body_z=z)
+    return out, q, HeightHold(z - asked, body, legs, rates)
+
+
+def _start(robot, pattern: GaitPattern, body: np.ndarray, guess: np.ndarray | None, start: HeightHold | None
+           ) -> tuple[np.ndarray, dict]:
+    """Where :func:`hold_com_height` starts: body heights [m] (N,) and side to leg angles [rad] (N, 6).
+
+    From ``start``: its solution moved by its rates for the body's change ``δu`` (body (4, N) is the
+    new one); else the pattern's ``body_z`` and the legs of ``guess`` (N, nq), or of the pattern's
+    ``q_<joint>`` columns and the standard posture.
+    """
+    from gaitfix.robot.trajectory import leg_guess
 
     asked = pattern.columns["body_z"]
-    z = asked + start.lift if start is not None else asked.copy()
-    slope = start.slope.copy() if start is not None else np.ones(len(z))
-    pattern = pattern.replaced(body_z=z) if start is not None else pattern
+    if start is None:
+        return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None else leg_guess(robot, pattern, leg)
+                              for side, leg in robot.legs.items()}
+    moved = body - start.body
+    legs = {side: start.legs[side] + np.stack([_moved(start.rates[1 + 6 * i + k], moved) for k in range(6)], axis=1)
+            for i, side in enumerate(robot.legs)}
+    return asked + start.lift + _moved(start.rates[0], moved), legs
+
+
+def _moved(rates: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """``Σ_j rates_j moved_j`` (N,) of rates (4, N) and body changes (4, N), one term after the other."""
+    out = rates[0] * moved[0]
+    for j in range(1, len(moved)):
+        out += rates[j] * moved[j]
+    return out
+
+
+def _secant_hold(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float, iterations: int,
+                 guess: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`hold_com_height` by a secant iteration on the body height, legs by :func:`joint_trajectory`
+    (which solves a difficult sample alone): from the pattern's ``body_z`` with slope 1, the legs from
+    ``guess`` (N, nq) if given, then from the previous iterate; each sample stops on its own within
+    ``tolerance`` [m]. Returns the body heights (N,) and configurations (N, nq)."""
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    z = pattern.columns["body_z"].copy()
+    slope = np.ones(len(z))
     q = joint_trajectory(robot, pattern, guess)
     height = center_of_mass(robot, q)[:, 2]
     for _ in range(iterations):
@@ -128,7 +211,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
         slope[active[moved]] = (new_height[moved] - height[active[moved]]) / step[moved]
         z[active] += step
         height[active], q[active] = new_height, q_trial
-    return pattern.with_columns(body_z=z), q, HeightHold(z - asked, slope)
+    return z, q
 
 
 def apply_modification(robot, pattern: GaitPattern, modification: Modification, models,
@@ -147,7 +230,7 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         hold: The previous stage's :class:`HeightHold` to start the height hold from.
     """
     yaw = pattern.body_rpy[:, 2]
-    body = pattern.with_columns(**modified_body(pattern, modification, models))
+    body = pattern.replaced(**modified_body(pattern, modification, models))  # computed columns: no checks
     q = None
     if com_height is not None:
         body, q, hold = hold_com_height(robot, body, com_height, guess=guess, start=hold)
@@ -167,6 +250,6 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         "wheel_pitch": modification.flywheel[:, 0],
         "wheel_roll": -modification.flywheel[:, 1],
     }
-    declared = body.with_columns(**columns)
-    modified = declared.with_columns(**declared_zmp(declared, dynamics.force[:, 2]))
+    declared = body.replaced(**columns)
+    modified = declared.replaced(**declared_zmp(declared, dynamics.force[:, 2]))
     return modified, dynamics.about(modified.zmp), hold if com_height is not None else None

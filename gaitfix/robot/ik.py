@@ -19,6 +19,7 @@ in the pivot order of a bent-knee posture's Jacobian).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -226,6 +227,13 @@ class LegIK:
         ankle_in_sole = sole.actInv(ankle)
         target_ankle = target_in_body.act(ankle_in_sole)
         return float(np.linalg.norm(target_ankle - hip) - np.linalg.norm(ankle - hip))
+
+
+@lru_cache(maxsize=16)
+def leg_ik(robot, side: str) -> LegIK:
+    """The (cached) :class:`LegIK` of a robot's leg: its chain kinematics and pivot order are built once
+    (~1 ms), not per call."""
+    return LegIK(robot, side)
 
 
 def _limit_step(step: np.ndarray, max_step: float = 0.5) -> np.ndarray:

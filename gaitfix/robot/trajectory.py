@@ -15,7 +15,7 @@ import pinocchio as pin
 from gaitfix.errors import PatternError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import UnsupportedModel
-from gaitfix.robot.ik import LegIK
+from gaitfix.robot.ik import leg_ik
 from gaitfix.robot.lie import matrix_quaternion, rpy_matrix
 from gaitfix.timing import timed
 
@@ -72,19 +72,30 @@ def joint_trajectory(robot, pattern: GaitPattern, guess: np.ndarray | None = Non
     return _solve(robot, pattern, guess)
 
 
+def configurations(robot, pattern: GaitPattern, legs: dict | None = None, templates: np.ndarray | None = None
+                   ) -> np.ndarray:
+    """Configurations (N, nq): the root at the pattern's body pose, the non-leg joints as
+    :func:`joint_templates` (or ``templates`` (N, nq) if given), the legs at ``legs`` (side to (N, 6)
+    [rad]) if given."""
+    q = joint_templates(robot, pattern) if templates is None else templates.copy()
+    q[:, :7] = base_configuration(pattern.body_position, pattern.body_rpy)
+    for side, angles in (legs or {}).items():
+        q[:, robot.legs[side].idx_q] = angles
+    return q
+
+
 def _solve(robot, pattern: GaitPattern, guess: np.ndarray | None) -> np.ndarray:
     """:func:`joint_trajectory` of every sample."""
     n = len(pattern)
-    q = joint_templates(robot, pattern)
-    q[:, :7] = base_configuration(pattern.body_position, pattern.body_rpy)
+    q = configurations(robot, pattern)
     body_rotation = rpy_matrix(pattern.body_rpy)
     body_transposed = np.swapaxes(body_rotation, 1, 2)
     for side, leg in robot.legs.items():
         foot = pattern.foot(side)
         rotation = body_transposed @ rpy_matrix(foot.rpy)
         translation = np.einsum("nij,nj->ni", body_transposed, foot.position - pattern.body_position)
-        start = guess[:, leg.idx_q] if guess is not None else _leg_guess(robot, pattern, leg)
-        ik = LegIK(robot, side)
+        start = guess[:, leg.idx_q] if guess is not None else leg_guess(robot, pattern, leg)
+        ik = leg_ik(robot, side)
         try:
             solution = ik.solve_many(rotation, translation, start)
         except UnsupportedModel:
@@ -101,7 +112,7 @@ def _solve(robot, pattern: GaitPattern, guess: np.ndarray | None) -> np.ndarray:
     return q
 
 
-def _leg_guess(robot, pattern: GaitPattern, leg) -> np.ndarray:
+def leg_guess(robot, pattern: GaitPattern, leg) -> np.ndarray:
     """Starting leg angles (N, 6): the pattern's ``q_<joint>`` columns of the leg, else the standard posture's."""
     start = np.tile(robot.standard.q[leg.idx_q], (len(pattern), 1))
     columns = pattern.joint_columns

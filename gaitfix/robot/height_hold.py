@@ -1,0 +1,275 @@
+"""Body height and legs that put the soles on their targets and the CoM at a height, solved together.
+
+Per sample the body's x, y, roll, pitch and yaw are given, and the soles' world poses; the
+unknowns are the body height ``z`` and both legs' angles ``q_s`` (6 each), the equations
+
+    e_s = log6(T_s(q_s)⁻¹ T*_s(z)) = 0        each sole on its target (as :class:`~gaitfix.robot.ik.LegIK`),
+    h   = c_z(q, z) − c* = 0                  the detailed model's CoM at the height ``c*`` [m],
+
+with ``T*_s(z)`` the sole's target in the root frame — rotation ``Rᵀ R_s*``, translation
+``Rᵀ (f_s − p) = t_s − n z``, ``n = Rᵀ e_z`` the world's vertical in the root frame — and
+``c_z = z + n · F(q) / m`` (:mod:`gaitfix.robot.leg_masses`). Newton's method on all 13 together,
+each iteration one chain pass per leg (pose, LOCAL Jacobian ``J_s``, first moments). Linearised,
+
+    J_s δq_s = e_s + τ_s δz,        τ_s = (−R_sᵀ n, 0)  the target's motion per unit z, sole frame,
+    h + δz + Σ_s g_s · δq_s = 0,    g_s = n · ∂F/∂q_s / m,
+
+so ``δq_s = a_s + b_s δz`` with ``J_s [a_s b_s] = [e_s τ_s]`` (:func:`~gaitfix.robot.batch_solve.solve`)
+and ``δz = −(h + Σ_s g_s · a_s) / (1 + Σ_s g_s · b_s)``: quadratic convergence. A sample within
+the tolerance (every ``|e_s|`` and ``|h|`` ≤ ``tol``) takes one more step, which squares its
+residual (the solution is exact to rounding, whatever the start), and stops on its own: a
+sample's result does not depend on the other samples (products term by term, no BLAS).
+
+With ``rates``, each sample's solution also comes with its derivatives by the body's world
+``x, y`` and its ``roll, pitch`` (:data:`DIRECTIONS`), for a next solve to start from the solution
+moved by them (a body moved by δu then starts within O(δu²)). A body motion ``(δp, δω)`` (root
+frame: the rows of ``R`` for x, y; ``e_x`` for roll, ``Rx(roll)ᵀ e_y`` for pitch) with the soles
+held moves a target by the twist ``−(R_sᵀ (δp + δω × t_s), R_sᵀ δω)`` and the CoM height by
+``d = n · (δω × F) / m``; the solution moves by ``δq_s = x_s + b_s δz``, ``J_s x_s`` = the twist,
+``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitfix.robot import batch_solve
+from gaitfix.robot.batch_kinematics import cross_columns, transposed_times
+from gaitfix.robot.ik import TOLERANCE, leg_ik
+from gaitfix.robot.leg_masses import leg_masses, normal_rates
+from gaitfix.robot.lie import log6_columns, relative_columns, rpy_matrix_columns
+from gaitfix.timing import timed
+
+DIRECTIONS = ("body_x", "body_y", "body_roll", "body_pitch")
+"""The body coordinates :attr:`HeldPose.rates` are derivatives by, in order."""
+MAX_ITERATIONS = 30
+"""Newton steps per sample before it counts as not converged."""
+MAX_STEP = 0.5
+"""[rad] A step moving a leg joint more than this is scaled down (with its δz)."""
+CHUNK = 8192
+"""Samples solved together at most (memory)."""
+
+
+@dataclass(frozen=True)
+class HeldPose:
+    """Result of :func:`hold_height` for N samples.
+
+    Attributes:
+        z: Body height [m], shape (N,).
+        legs: Side to the leg's joint angles [rad], shape (N, 6).
+        residual: Largest of the soles' pose errors [m, rad] and the CoM height error [m] before the
+            last step, shape (N,).
+        iterations: Newton steps before the last one, shape (N,).
+        rates: ``∂(z, q_left, q_right)/∂u`` of ``u`` = :data:`DIRECTIONS` [m or rad per m or rad],
+            shape (13, 4, N) (samples last, legs in ``robot.legs`` order), or None if not asked for.
+    """
+
+    z: np.ndarray
+    legs: dict
+    residual: np.ndarray
+    iterations: np.ndarray
+    rates: np.ndarray | None
+
+    def converged(self, tolerance: float = TOLERANCE) -> np.ndarray:
+        """Per sample, whether the residual is within ``tolerance``, shape (N,)."""
+        return self.residual <= tolerance
+
+
+@timed("ik")
+def hold_height(robot, position: np.ndarray, rpy: np.ndarray, soles: dict, templates: np.ndarray,
+                target: np.ndarray, legs: dict, tolerance: float = TOLERANCE, rates: bool = False) -> HeldPose:
+    """Body heights and legs (module docstring) for N samples.
+
+    Args:
+        robot: The :class:`~gaitfix.robot.model.Robot` (its model batched: else UnsupportedModel).
+        position: Body positions [m] (N, 3); their z is where each sample's height starts.
+        rpy: Body roll, pitch, yaw [rad] (N, 3).
+        soles: Side to the sole's world position [m] (N, 3) and roll-pitch-yaw [rad] (N, 3).
+        templates: Configurations (N, nq) giving the non-leg joints.
+        target: CoM height to reach [m] (N,).
+        legs: Side to the leg angles to start from [rad] (N, 6).
+        tolerance: Largest pose error [m, rad] and height error [m] at convergence.
+        rates: Also compute :attr:`HeldPose.rates`.
+
+    Raises:
+        UnsupportedModel: the model is not one :mod:`gaitfix.robot.batch_kinematics` handles.
+    """
+    n = len(target)
+    if n > CHUNK:
+        parts = [hold_height(robot, position[i:i + CHUNK], rpy[i:i + CHUNK],
+                             {s: (p[i:i + CHUNK], r[i:i + CHUNK]) for s, (p, r) in soles.items()},
+                             templates[i:i + CHUNK], target[i:i + CHUNK],
+                             {s: q[i:i + CHUNK] for s, q in legs.items()}, tolerance, rates)
+                 for i in range(0, n, CHUNK)]
+        return HeldPose(np.concatenate([p.z for p in parts]),
+                        {s: np.concatenate([p.legs[s] for p in parts]) for s in legs},
+                        np.concatenate([p.residual for p in parts]), np.concatenate([p.iterations for p in parts]),
+                        np.concatenate([p.rates for p in parts], axis=-1) if rates else None)
+    return _Solver(robot, position, rpy, soles, templates, target, tolerance).solve(legs, rates)
+
+
+class _Solver:
+    """:func:`hold_height` of one chunk: the samples' constants, samples last."""
+
+    def __init__(self, robot, position, rpy, soles, templates, target, tolerance):
+        self.robot, self.tolerance = robot, tolerance
+        self.masses = leg_masses(robot)
+        self.iks = {side: leg_ik(robot, side) for side in robot.legs}
+        rotation = rpy_matrix_columns(np.ascontiguousarray(rpy.T))  # (3, 3, N)
+        self.rotation, self.roll = rotation, np.ascontiguousarray(rpy[:, 0])
+        self.normal = np.ascontiguousarray(rotation[2])  # Rᵀ e_z, (3, N)
+        level = np.array(position.T, order="C")  # a copy: its z is cleared
+        level[2] = 0.0
+        self.targets = {}
+        for side, (sole_position, sole_rpy) in soles.items():
+            sole_rotation = rpy_matrix_columns(np.ascontiguousarray(sole_rpy.T))
+            self.targets[side] = relative_columns(rotation, level, sole_rotation, np.ascontiguousarray(sole_position.T))
+        still = self.masses.still_bodies(templates)
+        self.upper, self.first = still.upper, still.first
+        self.start = np.array(position[:, 2], dtype=float)
+        self.target = np.asarray(target, dtype=float)
+
+    def solve(self, legs: dict, rates: bool) -> HeldPose:
+        n, sides = len(self.target), tuple(self.robot.legs)
+        z = self.start.copy()
+        angles = {side: np.array(legs[side], dtype=float).T.copy() for side in sides}  # (6, N)
+        residual, iterations = np.full(n, np.inf), np.zeros(n, dtype=int)
+        out_rates = np.zeros((1 + 6 * len(sides), len(DIRECTIONS), n)) if rates else None
+        active = np.arange(n)
+        for iteration in range(MAX_ITERATIONS + 1):
+            every = len(active) == n
+            pick = (lambda a: a) if every else (lambda a, rows=active: a[..., rows])
+            at = self._evaluate(pick, {side: pick(angles[side]) for side in sides}, pick(z))
+            residual[active], iterations[active] = at.residual, iteration
+            going = at.residual > self.tolerance
+            if iteration == MAX_ITERATIONS:
+                break
+            steps, dz, slopes = self._step(at)
+            if rates and not going.all():
+                done = None if not going.any() else ~going
+                out_rates[..., active if done is None else active[done]] = self._rates(at, slopes, done)
+            if every:
+                z += dz
+                for side in sides:
+                    angles[side] += steps[side]
+            else:
+                z[active] += dz
+                for side in sides:
+                    angles[side][:, active] += steps[side]
+            active = active[going]
+            if not len(active):
+                break
+        return HeldPose(z, {side: angles[side].T.copy() for side in sides}, residual, iterations, out_rates)
+
+    def _evaluate(self, pick, angles: dict, z: np.ndarray) -> _Point:
+        """Poses, errors, height error and their rates at the samples ``pick`` selects."""
+        normal, masses = pick(self.normal), self.masses
+        moment = pick(self.upper).copy()  # F, root frame
+        legs, worst = {}, None
+        for side, leg_angles in angles.items():
+            pose = self.iks[side].chain().pose(leg_angles)
+            rotation, level = self.targets[side]
+            error = log6_columns(*relative_columns(pose.frame_rotation, pose.frame_origin, pick(rotation),
+                                                   pick(level) - normal * z))
+            carried = masses.carried(side, pose, pick(self.first[side]))
+            moment += carried[:, 0]
+            gradient = normal_rates(normal, masses.rates(side, pose, carried)) / masses.total_mass
+            largest = np.abs(error).max(axis=0)
+            worst = largest if worst is None else np.maximum(worst, largest)
+            legs[side] = (_Sole(pose.jacobian, pose.frame_rotation, pose.frame_origin), error, gradient)
+        height = z + _dot(normal, moment) / masses.total_mass
+        height -= pick(self.target)
+        return _Point(legs, moment, normal, height, np.maximum(worst, np.abs(height)), pick)
+
+    def _step(self, at: _Point) -> tuple[dict, np.ndarray, tuple]:
+        """The Newton step ``(δq_s (6, n) per side, δz (n,))`` at ``at``, scaled to :data:`MAX_STEP`, and
+        the slopes ``(b_s (6, n) per side, 1 + Σ_s g_s · b_s (n,))`` for :meth:`_rates`."""
+        n = len(at.height)
+        numerator, denominator, solved = at.height.copy(), np.ones(n), {}
+        for side, (pose, error, gradient) in at.legs.items():
+            rhs = np.empty((6, 2, n))  # [e, τ]
+            rhs[:, 0] = error
+            rhs[3:, 1] = 0.0
+            transposed_times(pose.frame_rotation, at.normal, out=rhs[:3, 1])
+            np.negative(rhs[:3, 1], out=rhs[:3, 1])
+            x = solved[side] = batch_solve.solve(pose.jacobian, rhs, self.iks[side].pivots)
+            numerator += _dot(gradient, x[:, 0])
+            denominator += _dot(gradient, x[:, 1])
+        dz = -numerator / denominator
+        steps = {side: x[:, 0] + x[:, 1] * dz for side, x in solved.items()}
+        largest = np.max([np.abs(step).max(axis=0) for step in steps.values()], axis=0)
+        scale = np.where(largest <= MAX_STEP, 1.0, MAX_STEP / np.maximum(largest, MAX_STEP))
+        slopes = ({side: x[:, 1] for side, x in solved.items()}, denominator)
+        return {side: step * scale for side, step in steps.items()}, dz * scale, slopes
+
+    def _rates(self, at: _Point, slopes: tuple, done: np.ndarray | None) -> np.ndarray:
+        """:attr:`HeldPose.rates` (13, 4, k) at the samples ``done`` of ``at`` (a mask; None: all of them),
+        with the :meth:`_step`'s ``slopes`` there: ``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``,
+        ``δq_s = x_s + b_s δz``."""
+        sub = (lambda a: a) if done is None else (lambda a: a[..., done])
+        normal, moment, rotation = sub(at.normal), sub(at.moment), sub(at.pick(self.rotation))
+        spin = self._spin(sub(at.pick(self.roll)))
+        k, count = len(spin[0, 0]), len(DIRECTIONS)
+        numerator = np.zeros((count, k))  # −d: x, y do not move the CoM height, roll and pitch turn F
+        numerator[2:] = _dot(normal[:, None], cross_columns(spin, moment[:, None]))
+        numerator[2:] /= -self.masses.total_mass
+        moves = {}
+        for side, (pose, _, gradient) in at.legs.items():
+            frame, gradient = sub(pose.frame_rotation), sub(gradient)
+            twist = np.empty((6, count, k))  # −(R_sᵀ (δp + δω × t_s), R_sᵀ δω)
+            transposed_times(frame, rotation[0], out=twist[:3, 0])
+            transposed_times(frame, rotation[1], out=twist[:3, 1])
+            twist[3:, :2] = 0.0
+            transposed_times(frame, cross_columns(spin, sub(pose.frame_origin)[:, None]), out=twist[:3, 2:])
+            transposed_times(frame, spin, out=twist[3:, 2:])
+            np.negative(twist, out=twist)
+            x = moves[side] = batch_solve.solve(sub(pose.jacobian), twist, self.iks[side].pivots)
+            for d in range(count):
+                numerator[d] -= _dot(gradient, x[:, d])
+        out = np.empty((1 + 6 * len(moves), count, k))
+        out[0] = numerator / sub(slopes[1])
+        for i, (side, x) in enumerate(moves.items()):
+            out[1 + 6 * i:7 + 6 * i] = x + sub(slopes[0][side])[:, None] * out[0]
+        return out
+
+    @staticmethod
+    def _spin(roll: np.ndarray) -> np.ndarray:
+        """The body's angular velocity (root frame) per unit roll and pitch, shape (3, 2, n)."""
+        spin = np.zeros((3, 2, len(roll)))
+        spin[0, 0] = 1.0
+        spin[1, 1], spin[2, 1] = np.cos(roll), -np.sin(roll)
+        return spin
+
+
+@dataclass(frozen=True)
+class _Sole:
+    """What a step needs of a leg's chain pose at n samples: the sole's LOCAL Jacobian (6, 6, n), rotation
+    (3, 3, n) and position (3, n) in the root frame (the joints' poses are let go)."""
+
+    jacobian: np.ndarray
+    frame_rotation: np.ndarray
+    frame_origin: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Point:
+    """An iterate of :class:`_Solver` at n samples: per side ``(sole (_Sole), error (6, n), gradient (6, n))``, the
+    first moment ``F`` (3, n), ``n`` (3, n), the height error (n,), the residual (n,), and the selection
+    of the chunk's samples it is at."""
+
+    legs: dict
+    moment: np.ndarray
+    normal: np.ndarray
+    height: np.ndarray
+    residual: np.ndarray
+    pick: object
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``Σ_k a_k b_k`` (…) of two arrays (m, …) (broadcast), one term after the other."""
+    out = a[0] * b[0]
+    for k in range(1, len(a)):
+        out += a[k] * b[k]
+    return out
