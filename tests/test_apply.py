@@ -148,3 +148,17 @@ def test_a_samples_hold_does_not_depend_on_the_window_around_it(biped130, walk, 
         np.testing.assert_array_equal(body.columns["body_z"], whole.columns["body_z"][rows])
         np.testing.assert_array_equal(q_part, q_whole[rows])
         np.testing.assert_array_equal(hold_part.rates, hold_whole.rates[..., rows])
+
+
+def test_the_last_stage_skips_the_rates_and_holds_the_same(biped130, walk, models):
+    """follow=False: no rates for a next stage (zero), the same pattern and dynamics bit for bit."""
+    pattern, q, height = walk
+    modification = _modification(len(pattern))
+    followed, dynamics, hold = apply_modification(biped130, pattern, modification, models, height, guess=q)
+    last, last_dynamics, last_hold = apply_modification(biped130, pattern, modification, models, height, guess=q,
+                                                        follow=False)
+    assert np.any(hold.rates != 0.0) and np.all(last_hold.rates == 0.0)
+    for name, values in followed.columns.items():
+        np.testing.assert_array_equal(last.columns[name], values, err_msg=name)
+    np.testing.assert_array_equal(last_dynamics.q, dynamics.q)
+    np.testing.assert_array_equal(last_dynamics.force, dynamics.force)

@@ -107,8 +107,8 @@ class HeightHold:
 
 
 def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float = 1e-9,
-                    iterations: int = 8, guess: np.ndarray | None = None, start: HeightHold | None = None
-                    ) -> tuple[GaitPattern, np.ndarray, HeightHold]:
+                    iterations: int = 8, guess: np.ndarray | None = None, start: HeightHold | None = None,
+                    rates: bool = True) -> tuple[GaitPattern, np.ndarray, HeightHold]:
     """``pattern`` with ``body_z`` moved so that the detailed model's CoM height is ``target`` (N,) [m].
 
     The pendulum and flywheel are horizontal models: shifting and inclining the body with the
@@ -122,6 +122,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     (a stage moving the body a little more then starts within O(δu²)). A sample that does not
     converge with the knees bent to the standard posture's side (or a model the batched
     kinematics does not handle) is held by :func:`_secant_hold` (at most ``iterations`` steps).
+    Without ``rates`` (no stage follows) the hold's rates are not computed (zero).
     Returns the pattern, its joint trajectory (N, nq) and the :class:`HeightHold` reached.
     """
     from gaitfix.robot.trajectory import configurations, joint_templates
@@ -135,17 +136,18 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     position[:, 2] = z
     soles = {side: (pattern.foot(side).position, pattern.foot(side).rpy) for side in sides}
     try:
-        held = hold_height(robot, position, rpy, soles, templates, target, legs, tolerance, rates=True)
+        held = hold_height(robot, position, rpy, soles, templates, target, legs, tolerance, rates)
     except UnsupportedModel:
         held = None
-    good, rates = np.zeros(n, dtype=bool), np.zeros((1 + 6 * len(sides), len(DIRECTIONS), n))
-    if held is not None:
+    good, derivatives = np.zeros(n, dtype=bool), np.zeros((1 + 6 * len(sides), len(DIRECTIONS), n))
+    if held is not None:  # a sample not held (or with a knee bent the other way) goes to the secant
         good = held.converged(tolerance)
         for side, leg in robot.legs.items():
             good &= held.legs[side][:, leg.knee_index] * robot.standard.knee_sign[side] >= 0.0
         z = np.where(good, held.z, z)
         legs = {side: np.where(good[:, None], held.legs[side], legs[side]) for side in sides}
-        rates[..., good] = held.rates[..., good]
+        if rates:
+            derivatives = np.where(good, held.rates, 0.0)
     out = pattern.replaced(body_z=z)
     q = configurations(robot, out, legs, templates)
     bad = np.flatnonzero(~good)
@@ -155,7 +157,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
         for side, leg in robot.legs.items():
             legs[side][bad] = q[np.ix_(bad, leg.idx_q)]
         out = pattern.replaced(body_z=z)
-    return out, q, HeightHold(z - asked, body, legs, rates)
+    return out, q, HeightHold(z - asked, body, legs, derivatives)
 
 
 def _start(robot, pattern: GaitPattern, body: np.ndarray, guess: np.ndarray | None, start: HeightHold | None
@@ -216,7 +218,8 @@ def _secant_hold(robot, pattern: GaitPattern, target: np.ndarray, tolerance: flo
 
 def apply_modification(robot, pattern: GaitPattern, modification: Modification, models,
                        com_height: np.ndarray | None = None, guess: np.ndarray | None = None,
-                       hold: HeightHold | None = None) -> tuple[GaitPattern, Dynamics, HeightHold | None]:
+                       hold: HeightHold | None = None, follow: bool = True
+                       ) -> tuple[GaitPattern, Dynamics, HeightHold | None]:
     """The modified pattern, its detailed-model dynamics (about its own, modified, desired ZMP) and
     where its CoM height hold ended (None without ``com_height``).
 
@@ -228,12 +231,14 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         com_height: Detailed-model CoM height to keep [m] (N,), e.g. the input's; None: body_z unchanged.
         guess: Configurations (N, nq) to start the legs' IK from (e.g. those of ``pattern``).
         hold: The previous stage's :class:`HeightHold` to start the height hold from.
+        follow: Whether a stage follows that starts from this one's hold (False: its rates, ~3 ms on
+            the 2487-sample walk, are not computed).
     """
     yaw = pattern.body_rpy[:, 2]
     body = pattern.replaced(**modified_body(pattern, modification, models))  # computed columns: no checks
     q = None
     if com_height is not None:
-        body, q, hold = hold_com_height(robot, body, com_height, guess=guess, start=hold)
+        body, q, hold = hold_com_height(robot, body, com_height, guess=guess, start=hold, rates=follow)
     dynamics = evaluate(robot, body, q)
     moment = planes_to_moments(modification.moment, yaw)
     force = heading_to_world(modification.force, yaw)
