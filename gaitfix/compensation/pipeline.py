@@ -369,7 +369,8 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
                                                                         "quantity": error.quantity, "message": str(error)}}
                 raise
             modified, modified_dynamics, hold = apply_modification(robot, pattern, candidate, models, base_height,
-                                                                   guess=about_input.q, hold=hold)
+                                                                   guess=about_input.q, hold=hold,
+                                                                   follow=index + 1 < len(passes))
             stage = Stage(modified, modified_dynamics, candidate, robot, support)
             if name == "refine":
                 if refined and stage.report.max_error_mm >= refined[-1].report.max_error_mm:
