@@ -53,6 +53,23 @@ def scale_leg_masses(factor: float):
     return edit
 
 
+def add_thigh_pad(tree) -> None:
+    """A URDF edit: a 0.9 kg pad on a revolute joint of its own (skewed axis) hanging from the left thigh,
+    a branch of the leg chain."""
+    root = tree.getroot()
+    link = ET.SubElement(root, "link", name="l_thigh_pad")
+    inertial = ET.SubElement(link, "inertial")
+    ET.SubElement(inertial, "origin", xyz="0.02 0.03 -0.05", rpy="0 0 0")
+    ET.SubElement(inertial, "mass", value="0.9")
+    ET.SubElement(inertial, "inertia", ixx="0.001", ixy="0", ixz="0", iyy="0.002", iyz="0", izz="0.0015")
+    joint = ET.SubElement(root, "joint", name="l_thigh_pad_joint", type="revolute")
+    ET.SubElement(joint, "parent", link="l_thigh")
+    ET.SubElement(joint, "child", link="l_thigh_pad")
+    ET.SubElement(joint, "origin", xyz="0.05 0.04 -0.12", rpy="0.3 -0.2 0.5")
+    ET.SubElement(joint, "axis", xyz="0 0.6 0.8")
+    ET.SubElement(joint, "limit", lower="-1", upper="1", effort="10", velocity="10")
+
+
 def moved_pattern(pattern, angle: float, shift=(0.0, 0.0)):
     """The whole pattern rotated by ``angle`` [rad] about z through the origin, then shifted by ``shift`` (2,) [m].
 

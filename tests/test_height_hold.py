@@ -14,27 +14,11 @@ from gaitfix.robot.trajectory import joint_templates, joint_trajectory
 @pytest.fixture(scope="module")
 def padded_robot(tmp_path_factory):
     """biped130 with a 0.9 kg pad on a joint of its own hanging from the left thigh (a branch of the leg)."""
-    import xml.etree.ElementTree as ET
-
-    from robots import copy_biped130
+    from robots import add_thigh_pad, copy_biped130
 
     from gaitfix.robot import load_robot
 
-    def add_pad(tree):
-        root = tree.getroot()
-        link = ET.SubElement(root, "link", name="l_thigh_pad")
-        inertial = ET.SubElement(link, "inertial")
-        ET.SubElement(inertial, "origin", xyz="0.02 0.03 -0.05", rpy="0 0 0")
-        ET.SubElement(inertial, "mass", value="0.9")
-        ET.SubElement(inertial, "inertia", ixx="0.001", ixy="0", ixz="0", iyy="0.002", iyz="0", izz="0.0015")
-        joint = ET.SubElement(root, "joint", name="l_thigh_pad_joint", type="revolute")
-        ET.SubElement(joint, "parent", link="l_thigh")
-        ET.SubElement(joint, "child", link="l_thigh_pad")
-        ET.SubElement(joint, "origin", xyz="0.05 0.04 -0.12", rpy="0.3 -0.2 0.5")
-        ET.SubElement(joint, "axis", xyz="0 0.6 0.8")
-        ET.SubElement(joint, "limit", lower="-1", upper="1", effort="10", velocity="10")
-
-    return load_robot(copy_biped130(tmp_path_factory.mktemp("pad"), add_pad))
+    return load_robot(copy_biped130(tmp_path_factory.mktemp("pad"), add_thigh_pad))
 
 
 def _swinging_pad(robot, pattern):

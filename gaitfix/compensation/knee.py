@@ -86,6 +86,7 @@ from gaitfix.robot.batch_kinematics import (
     transposed_times,
 )
 from gaitfix.robot.ik import LegIK
+from gaitfix.robot.leg_masses import nearest_in_chain
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
     relative_columns,
@@ -256,7 +257,7 @@ class KneeModel:
             lines.append((hip, data.oMi[ids[-1]].translation - hip))
             self.hip[side] = hip - standard.body_position  # in the root frame: the standard body is upright
             self.ankle[side] = model.frames[leg.sole_frame].placement.inverse().translation  # in the sole frame
-            branches = tuple(tuple(j for j in subtrees[joint] if j not in ids and _nearest(model, j, ids) == joint)
+            branches = tuple(tuple(j for j in subtrees[joint] if j not in ids and nearest_in_chain(model, j, ids) == joint)
                              for joint in ids)
             mass = np.array([sum(model.inertias[j].mass for j in (joint, *extra)) for joint, extra in zip(ids, branches)])
             self.legs[side] = _Leg(self.iks[side].chain(), kn, mass, np.cumsum(mass[::-1])[::-1],
@@ -509,13 +510,6 @@ class KneeModel:
 
         u, r, steps = solve_all(evaluate, last.copy(), NewtonSettings(tolerance, MAX_ITERATIONS), stuck)
         return u, r * norm, steps
-
-
-def _nearest(model, joint: int, chain) -> int:
-    """The nearest ancestor of ``joint`` (itself included) among the joints ``chain``."""
-    while joint not in chain:
-        joint = int(model.parents[joint])
-    return joint
 
 
 def _columns(value, where):

@@ -76,7 +76,7 @@ class LegMasses:
         for side, leg in robot.legs.items():
             ids = leg.joint_ids
             branches = tuple(tuple(j for j in sorted(subtrees[joint])
-                                   if j not in ids and _nearest(model, j, ids) == joint) for joint in ids)
+                                   if j not in ids and nearest_in_chain(model, j, ids) == joint) for joint in ids)
             mass = np.array([sum((kinematics.mass[j] for j in (joint, *extra)), 0.0)
                              for joint, extra in zip(ids, branches)])
             carried = mass.copy()
@@ -179,7 +179,7 @@ def leg_masses(robot) -> LegMasses:
     return LegMasses(robot)
 
 
-def _nearest(model, joint: int, chain) -> int:
+def nearest_in_chain(model, joint: int, chain) -> int:
     """The nearest ancestor of ``joint`` (itself included) among the joints ``chain``."""
     while joint not in chain:
         joint = int(model.parents[joint])
