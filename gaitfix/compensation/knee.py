@@ -68,7 +68,7 @@ tol = 1e-9: 3.4e-8 kg·m and 2.3e-8 kg·m², which fixes the body pose to about
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import pinocchio as pin
@@ -119,6 +119,8 @@ class KneeResult:
         tilt: Body correction of the plane angles (Δpitch, −Δroll) [rad], shape (N, 2).
         lift: Body height correction [m], shape (N,).
         scale: ``(m L, m L²)``, the residual units the tolerance is relative to.
+        legs: Per side the leg angles (N, 6) predicted at the solution by the last linearisation
+            (within rounding of the IK's: a start for the IK of :attr:`pattern`).
         tolerance: The relative tolerance used.
     """
 
@@ -132,6 +134,7 @@ class KneeResult:
     lift: np.ndarray
     scale: tuple[float, float]
     tolerance: float
+    legs: dict = field(default_factory=dict, repr=False)
 
 
 def _rz(yaw: np.ndarray) -> np.ndarray:
@@ -474,7 +477,8 @@ class KneeModel:
         from ``legs`` (n, nq) if given (e.g. the pattern's joint trajectory), else from the standard posture,
         and then from the previous iterate's legs moved by their linearisation, ``q + (∂q/∂u) Δu``.
 
-        Returns ``(u (n, 5), residual (n, 5) [kg·m, kg·m²], steps (n,))``.
+        Returns ``(u (n, 5), residual (n, 5) [kg·m, kg·m²], steps (n,), legs)``, ``legs`` per side the
+        angles (n, 6) the linearisation predicts at ``u`` (a start for the IK of the solved pattern).
 
         Raises:
             InputError: a sample not within ``tolerance`` after :data:`MAX_ITERATIONS` steps (naming the first).
@@ -509,7 +513,9 @@ class KneeModel:
                              f"converge (relative residual {np.max(np.abs(r)):.3g} after {steps} Newton steps)")
 
         u, r, steps = solve_all(evaluate, last.copy(), NewtonSettings(tolerance, MAX_ITERATIONS), stuck)
-        return u, r * norm, steps
+        step = (u - last).T
+        predicted = {side: guess + (rates[side] * step).sum(axis=1).T for side, guess in guesses.items()}
+        return u, r * norm, steps, predicted
 
 
 def _columns(value, where):
@@ -576,7 +582,8 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
     batch = knee.batch(pattern)
     parts = [knee.solve_many(batch, rows, tolerance, None if legs is None else legs[rows])
              for rows in np.array_split(np.arange(len(pattern)), -(-len(pattern) // CHUNK))]  # samples apart
-    solution, residual, iterations = (np.concatenate(arrays) for arrays in zip(*parts))
+    solution, residual, iterations = (np.concatenate(arrays) for arrays in list(zip(*parts))[:3])
+    predicted = {side: np.concatenate([part[3][side] for part in parts]) for side in robot.legs}
     rz = _rz(batch.body[:, 5])
     delta = solution - batch.body[:, [0, 1, 4, 3, 2]]
     shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, :2])  # into the heading frame
@@ -593,4 +600,5 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
         lift=correction[:, 4],
         scale=knee.scale,
         tolerance=tolerance,
+        legs=predicted,
     )

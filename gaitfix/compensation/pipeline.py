@@ -345,8 +345,8 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
     if knee:  # FF and FB then work on the knee-compensated pattern
         with section("stage.knee"):
             with section("knee"):
-                pattern = _knee_compensated(robot, pattern, dynamics.q)
-            dynamics = evaluate(robot, pattern, guess=dynamics.q)
+                pattern, legs = _knee_compensated(robot, pattern, dynamics.q)
+            dynamics = evaluate(robot, pattern, guess=legs)
             stages["knee"] = Stage(pattern, dynamics, total, robot, support)
     about_input, base_height = dynamics, dynamics.com[:, 2]
     passes = [("ff", ff)] if ff != "off" else []
@@ -390,12 +390,19 @@ def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, 
     return stages
 
 
-def _knee_compensated(robot, pattern: GaitPattern, legs: np.ndarray) -> GaitPattern:
+def _knee_compensated(robot, pattern: GaitPattern, legs: np.ndarray) -> tuple[GaitPattern, np.ndarray]:
     """:func:`~gaitfix.compensation.knee.compensate_knee` of ``pattern`` (IK started from ``legs`` (N, nq)),
-    solved once for samples repeating the one before (the rest at the end: a third of the samples)."""
+    solved once for samples repeating the one before (the rest at the end: a third of the samples).
+
+    Returns the pattern and ``legs`` with the knee solution's predicted leg angles (a start for its IK).
+    """
     first, inverse = pattern.distinct(legs)
-    solved = compensate_knee(robot, pattern.take(first), legs=legs[first]).pattern
-    return pattern.with_columns(**{name: solved.columns[name][inverse] for name in KNEE_UNKNOWNS})
+    solved = compensate_knee(robot, pattern.take(first), legs=legs[first])
+    start = legs.copy()
+    for side, leg in robot.legs.items():
+        start[:, leg.idx_q] = solved.legs[side][inverse]
+    columns = {name: solved.pattern.columns[name][inverse] for name in KNEE_UNKNOWNS}
+    return pattern.with_columns(**columns), start
 
 
 def _diverged(robot, pattern, models, stages: dict, error: DivergenceError) -> "Compensation":
