@@ -29,6 +29,7 @@ from gaitfix.robot.batch_kinematics import (
 from gaitfix.robot.dynamics import Dynamics, center_of_mass, evaluate
 from gaitfix.robot.height_hold import DIRECTIONS, hold_height
 from gaitfix.robot.lie import matrix_rpy_columns, rpy_matrix_columns
+from gaitfix.timing import timed
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,7 @@ class HeightHold:
     rates: np.ndarray
 
 
+@timed("hold")
 def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float = 1e-9,
                     iterations: int = 8, guess: np.ndarray | None = None, start: HeightHold | None = None,
                     rates: bool = True) -> tuple[GaitPattern, np.ndarray, HeightHold]:

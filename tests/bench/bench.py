@@ -6,7 +6,7 @@ Each run of a case is a fresh process (``--one CASE``) that runs the ``gaitfix c
 command in-process under a :class:`gaitfix.timing.Timer` and prints one JSON line: wall and CPU
 time of the command (robot loading, reading and writing the pattern included), its stages
 (``stage.*``, inclusive) and how the time splits between the kinds of work (``ik``,
-``dynamics``, ``loop``, ``knee``, ``report``, ``other``; exclusive), and the process's peak
+``dynamics``, ``hold`` (the CoM height hold of FF and FB), ``loop``, ``knee``, ``report``, ``other``; exclusive), and the process's peak
 resident memory. Per case the median and the spread (min, max) over the runs give
 
 - samples per second and the real-time factor, pattern duration / wall time of the pipeline
