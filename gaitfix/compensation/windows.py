@@ -8,8 +8,7 @@ pattern and dynamics of all of them takes gigabytes. No stage needs them all:
 - the FF and FB loops are causal: sample k needs the models' state before it
   and the inputs at k.
 
-So the padded pattern (input, then :data:`~gaitfix.compensation.pipeline.MAX_PAD`
-of rest) is cut into windows of :data:`WINDOW` rows ``[a, b)``, each run by the
+So the input is cut into windows of :data:`WINDOW` rows ``[a, b)``, each run by the
 same stages on the rows ``[a − MARGIN, b + MARGIN)``. There, each loop starts
 at row ``a`` from the state the previous window reached there, and the rows
 before ``a`` of each pass's modification are the previous window's (carried):
@@ -17,11 +16,17 @@ every row of ``[a − MARGIN, b]`` is then what the whole-pattern run computes.
 Rows near the right edge are not (their derivatives see the window's end), but
 each pass spoils only the two rows next to the edge, far fewer than
 :data:`MARGIN`. Each window's rows ``[a, b)`` go to the reports (merged) and to
-the output as soon as the window is done. The last window holds the whole rest,
-so the rest is cut as :func:`~gaitfix.compensation.pipeline.compensate` cuts it.
+the output as soon as the window is done. The last window is followed by the
+rest, tried as :func:`~gaitfix.compensation.pipeline.run_with_rest` tries it (a
+first rest, then a longer one if the models are not at rest within it), and
+cut where the models are at rest, as :func:`~gaitfix.compensation.pipeline.compensate`
+cuts it.
 
-The result equals :func:`~gaitfix.compensation.pipeline.compensate`'s up to
-rounding (tested); ``--refine`` is non-causal and needs the whole pattern.
+The result equals :func:`~gaitfix.compensation.pipeline.compensate`'s, bit for bit
+on the sample walk and within rounding elsewhere (tested: the time step of a window
+can differ from the whole's in its last bit); ``--refine`` is non-causal and needs
+the whole pattern. A divergence reports the stages done up to the end of its window;
+one in the rest only (the whole run then reports the input alone) is raised as it is.
 """
 
 from __future__ import annotations
