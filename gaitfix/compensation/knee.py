@@ -69,6 +69,7 @@ tol = 1e-9: 3.4e-8 kg·m and 2.3e-8 kg·m², which fixes the body pose to about
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -564,6 +565,13 @@ def _standing(robot) -> GaitPattern:
     return GaitPattern.from_columns(cols, "standard posture")
 
 
+@lru_cache(maxsize=8)
+def knee_model(robot) -> KneeModel:
+    """The (cached) :class:`KneeModel` of a robot: ~10 ms to build, and a long pattern's windows each
+    compensate their knees."""
+    return KneeModel(robot)
+
+
 def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: np.ndarray | None = None
                     ) -> KneeResult:
     """The knee-compensated pattern (Takenaka 2009, Eq. 15/16; see the module docstring).
@@ -578,7 +586,7 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
         UnreachableError: a sole is out of its leg's reach for a body pose tried, naming time and foot.
         InputError: Newton's method did not converge at a sample (naming its time).
     """
-    knee = KneeModel(robot, pattern.source)
+    knee = knee_model(robot)
     batch = knee.batch(pattern)
     parts = [knee.solve_many(batch, rows, tolerance, None if legs is None else legs[rows])
              for rows in np.array_split(np.arange(len(pattern)), -(-len(pattern) // CHUNK))]  # samples apart
