@@ -17,10 +17,12 @@ the effect of the FB's own motion is predicted by the pendulum and flywheel
 models, integrated on the same central-difference grid. ``refine`` repeats
 the FB pass on the new residual.
 
-The output starts and ends at rest: the pipeline runs once on the input
-followed by 6 s of rest (copies of its last sample), and the output keeps the
-rest after which every model state and rate is back near zero (none if they
-already are at the input's end); :attr:`Compensation.padded_s` says how much.
+The output starts and ends at rest: the pipeline runs on the input followed
+by rest (copies of its last sample; 3.5 s, or 6 s if the models are not back at
+rest within that: :data:`REST_TRIES`), and the output keeps the rest after which
+every model state and rate is back near zero (none if they already are at the
+input's end); :attr:`Compensation.padded_s` says how much. Long patterns run
+window by window through the same stages (:mod:`gaitfix.compensation.windows`).
 """
 
 from __future__ import annotations
@@ -219,13 +221,13 @@ def compensate(
     tries = (MAX_PAD,) if refine else REST_TRIES  # refine is not causal: its rest is always MAX_PAD
 
     def run(rest: int) -> dict:
-        return _run(robot, pattern.padded(rest * pattern.dt), models, *steps, require_rest=False)
+        return run_stages(robot, pattern.padded(rest * pattern.dt), models, *steps, require_rest=False)
 
     try:
         result, padded = run_with_rest(run, len(pattern), pattern.dt, robot, tries)
     except DivergenceError:
         # report the divergence on the input as given (its reports then cover the input, not the rest)
-        short = _run(robot, pattern, models, *steps)
+        short = run_stages(robot, pattern, models, *steps)
         if short is not None:
             return Compensation(short, 0.0, options)
         raise
@@ -324,7 +326,8 @@ def _rest_needed(modification: Modification, dt: float, original: int, rest: flo
     return None
 
 
-def _run(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True, window: "Window | None" = None):
+def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=True,
+               window: "Window | None" = None):
     """One run of the stages: name to :class:`Stage`, or None when the models do not end at rest.
 
     With a :class:`Window`, ``pattern`` is a window of a longer pattern (:mod:`gaitfix.compensation.windows`).

@@ -37,7 +37,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from gaitfix.compensation.pipeline import Compensation, _run, run_with_rest, stage_summary
+from gaitfix.compensation.pipeline import Compensation, run_stages, run_with_rest, stage_summary
 from gaitfix.errors import DivergenceError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import ReportAccumulator
@@ -52,7 +52,8 @@ MARGIN = 16
 
 @dataclass
 class Window:
-    """Where a window's rows are, and what it takes from and gives to its neighbours (pipeline ``_run``).
+    """Where a window's rows are, and what it takes from and gives to its neighbours
+    (:func:`~gaitfix.compensation.pipeline.run_stages`).
 
     Attributes:
         start: The window's first own row (row ``a``), in window coordinates: its loops start there.
@@ -127,7 +128,7 @@ def _run_window(robot, pattern: GaitPattern, models, steps: tuple, low: int, sta
     """The stages on the rows ``[low, stop)`` of ``pattern`` and its rest, the loops from row ``start``
     on, from ``carried``; returns the stages and what the window from row ``snapshot`` takes."""
     frame = Window(start - low, snapshot - low, MARGIN, carried)
-    stages = _run(robot, _rows(pattern, low, stop), models, *steps, require_rest=False, window=frame)
+    stages = run_stages(robot, _rows(pattern, low, stop), models, *steps, require_rest=False, window=frame)
     return stages, frame.carry
 
 
