@@ -35,7 +35,7 @@ def whole(biped130, walk_pattern):
     return compensate(walk_pattern, biped130)
 
 
-@pytest.mark.parametrize("window", [300, 1024])
+@pytest.mark.parametrize("window", [300, 1024, 1786])  # 1786: a last window of one row
 def test_windowed_walk_is_the_whole_walk(biped130, walk_pattern, whole, window):
     """Windows much shorter than the walk (several steps cut mid-stance) give the whole run's output:
     every column within rounding, the same rest kept, the same stage reports."""

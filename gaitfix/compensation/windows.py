@@ -163,7 +163,7 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
         lo = max(a - MARGIN, 0)
         try:
             if b < n:
-                stop = min(b + MARGIN, n)
+                stop = b + MARGIN  # beyond the input: its rest, as the whole run has it
                 stages, carried = _run_window(robot, pattern, models, steps, lo, a, stop, b, carried)
                 keep = b - lo
             else:  # the last window holds the rest, as long as the models need (as compensate keeps it)
