@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import tempfile
+import tracemalloc
 from pathlib import Path
 
 import jsonschema
@@ -13,12 +14,13 @@ from conftest import N_SAMPLES, assert_identical, assert_names, rows_of, standin
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
+from mcap.writer import Writer
 from scipy.spatial.transform import Rotation
 
 import gaitfix
 from gaitfix.errors import InputError, PatternError
-from gaitfix.io import read_metadata, read_pattern, write_pattern
-from gaitfix.io.mcapfile import FRAME_TRANSFORMS_SCHEMA, rpy_to_quaternion
+from gaitfix.io import mcapfile, read_metadata, read_pattern, write_pattern
+from gaitfix.io.mcapfile import FRAME_TRANSFORMS_SCHEMA, read_mcap_columns, rpy_to_quaternion
 from gaitfix.io.schema import load_schema, validate
 from gaitfix.pattern import GaitPattern
 
@@ -253,3 +255,117 @@ def test_damaged_files_raise_only_pattern_errors(cut, flips):
                 read(path)
             except PatternError as error:
                 assert str(error).startswith(str(path))
+
+
+# -- reading in bounded memory, in log-time order ----------------------------------------------
+def _write_samples(path: Path, samples: list[tuple[int, dict | bytes]], statistics: bool = True) -> Path:
+    """One /gait/pattern message per (log time [ns], sample) in list order, a /tf message after each."""
+    with open(path, "wb") as stream:
+        writer = Writer(stream, use_statistics=statistics)
+        writer.start()
+        schema = writer.register_schema("raw", "jsonschema", b"{}")
+        pattern = writer.register_channel("/gait/pattern", "json", schema)
+        tf = writer.register_channel("/tf", "json", schema)
+        for i, (ns, sample) in enumerate(samples):
+            data = sample if isinstance(sample, bytes) else json.dumps(sample).encode()
+            writer.add_message(pattern, ns, data, ns, i)
+            writer.add_message(tf, ns, b'{"transforms":[]}', ns, i)
+        writer.finish()
+    return path
+
+
+def _expected(samples: list[dict], order: list[int]) -> dict[str, np.ndarray]:
+    """Columns of ``samples`` taken in ``order``, fields in the first taken one's order."""
+    names = list(samples[order[0]])
+    return {name: np.array([float(samples[i][name]) for i in order]) for name in names}
+
+
+def _assert_same_columns(got: dict[str, np.ndarray], expected: dict[str, np.ndarray]) -> None:
+    assert list(got) == list(expected)
+    for name, values in expected.items():
+        assert got[name].dtype == np.float64 and got[name].tobytes() == values.tobytes(), name
+
+
+def test_messages_are_rows_in_log_time_order_stable(tmp_path, columns):
+    """Log times out of file order: rows sorted by log time, equal times kept in file order."""
+    samples = rows_of(columns)
+    rng = np.random.default_rng(3)
+    times = [int(v) for v in rng.integers(0, 12, len(samples)) * 1000]  # many equal times
+    samples[int(np.argmin(times))] = dict(reversed(samples[int(np.argmin(times))].items()))
+    path = _write_samples(tmp_path / "shuffled.mcap", list(zip(times, samples)))
+    order = sorted(range(len(samples)), key=lambda i: (times[i], i))
+    assert order != list(range(len(samples)))
+    got = read_mcap_columns(path)
+    _assert_same_columns(got, _expected(samples, order))
+    assert next(iter(got)) == "rfoot_contact"  # the first row's field order, reversed
+
+
+def test_a_bad_message_is_named_by_its_log_time_row(tmp_path, columns):
+    """The error names the lowest bad row in log-time order, not the first bad message in the file."""
+    samples = rows_of(columns)
+    samples[10]["zmp_x"] = "late in time"
+    samples[40]["zmp_y"] = "early in time"
+    times = [1000 * i for i in range(len(samples))]
+    times[40] = 1500  # between messages 1 and 2: row 3
+    path = _write_samples(tmp_path / "shuffled.mcap", list(zip(times, samples)))
+    with pytest.raises(PatternError) as info:
+        read_mcap_columns(path)
+    assert_names(info.value, str(path), 3, "zmp_y", "is not a number")
+
+
+@pytest.mark.parametrize("count", [None, 0, 1, 7, 50, 51, 10**4])
+def test_any_count_hint_gives_the_same_columns(tmp_path, columns, monkeypatch, count):
+    """Columns grown by doubling (no or short count) or cut (long count) hold the same values."""
+    samples = rows_of(columns)
+    samples[5]["body_x"] = 7  # an integer
+    path = _write_samples(tmp_path / "walk.mcap", [(1000 * i, s) for i, s in enumerate(samples)])
+    monkeypatch.setattr(mcapfile, "BLOCK", 4)  # decoded 4 samples at a time
+    monkeypatch.setattr(mcapfile, "_summary_count", lambda path: count)
+    got = read_mcap_columns(path)
+    _assert_same_columns(got, _expected(samples, list(range(len(samples)))))
+    assert all(column.base is None for column in got.values())  # no view of a longer buffer
+
+
+def test_the_count_comes_from_the_summary_statistics(tmp_path, columns):
+    samples = [(1000 * i, s) for i, s in enumerate(rows_of(columns))]
+    assert mcapfile._summary_count(_write_samples(tmp_path / "a.mcap", samples)) == N_SAMPLES
+    no_statistics = _write_samples(tmp_path / "b.mcap", samples, statistics=False)
+    assert mcapfile._summary_count(no_statistics) is None
+    _assert_same_columns(read_mcap_columns(no_statistics), read_mcap_columns(tmp_path / "a.mcap"))
+
+
+def test_a_message_before_its_channel_record_is_read(tmp_path, columns):
+    """Channels are those of the whole file, as mcap's own reader sees them, whatever their place."""
+    samples = rows_of(columns)
+    path = tmp_path / "early.mcap"
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        schema = writer.register_schema("raw", "jsonschema", b"{}")
+        writer.add_message(1, 0, json.dumps(samples[0]).encode(), 0)  # channel 1 is not defined yet
+        assert writer.register_channel("/gait/pattern", "json", schema) == 1
+        for i, sample in enumerate(samples[1:], start=1):
+            writer.add_message(1, 1000 * i, json.dumps(sample).encode(), 1000 * i)
+        writer.finish()
+    assert len(_messages(path, "/gait/pattern")) == N_SAMPLES
+    _assert_same_columns(read_mcap_columns(path), _expected(samples, list(range(N_SAMPLES))))
+
+
+def test_reading_holds_a_block_not_the_file(tmp_path):
+    """20 000 rows: the columns (3.7 MB) plus one block of samples and one chunk, not every message.
+
+    tracemalloc peaks measured: 17.7 MB streaming (the columns, 8192 payloads
+    and their floats, a chunk), 46.8 MB holding every message and value
+    (the reader before), growing with the rows.
+    """
+    pattern = GaitPattern.from_columns(standing_columns(n=20_000))
+    path = tmp_path / "long.mcap"
+    write_pattern(pattern, path)
+    tracemalloc.start()
+    try:
+        got = read_mcap_columns(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    _assert_same_columns(got, {name: pattern.columns[name] for name in pattern.columns})
+    assert peak < 28e6, f"{peak / 1e6:.1f} MB"
