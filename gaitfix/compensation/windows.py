@@ -173,7 +173,7 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
                 stages, rest_kept = run_with_rest(run, n - lo, dt, robot)
                 keep = len(list(stages.values())[-1].pattern)
         except DivergenceError as error:  # the report covers the stages done, up to this window's end
-            _add(accumulators, excursions, robot, pattern.source, error.stages, a - lo, b - lo)
+            _add(accumulators, excursions, robot, pattern.source, getattr(error, "stages", {}), a - lo, b - lo)
             done = {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
             error.summary = {**Compensation.summary_of(done, 0.0, {"diverged": True}),
                              "diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
