@@ -113,10 +113,14 @@ def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     length = np.linalg.norm(edge, axis=2)
     offset = points[:, None, :] - start
     inside = (edge[..., 0] * offset[..., 1] - edge[..., 1] * offset[..., 0]) / length
-    along = np.clip(np.einsum("kij,kij->ki", offset, np.broadcast_to(edge, offset.shape)) / length**2, 0.0, 1.0)
-    nearest = start + along[..., None] * edge
-    outside = np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2), axis=1)
-    return np.where(np.all(inside >= 0, axis=1), np.min(inside, axis=1), -outside)
+    out = np.min(inside, axis=1)
+    away = np.flatnonzero(~np.all(inside >= 0, axis=1))  # the boundary's nearest point only for these
+    if away.size:
+        offset = offset[away]
+        along = np.clip(np.einsum("kij,kij->ki", offset, np.broadcast_to(edge, offset.shape)) / length**2, 0.0, 1.0)
+        nearest = start + along[..., None] * edge
+        out[away] = -np.min(np.linalg.norm(points[away, None, :] - nearest, axis=2), axis=1)
+    return out
 
 
 def margins(points: np.ndarray, polygons: list[np.ndarray | None]) -> np.ndarray:
