@@ -18,7 +18,7 @@ models, integrated on the same central-difference grid. ``refine`` repeats
 the FB pass on the new residual.
 
 The output starts and ends at rest: the pipeline runs on the input followed
-by rest (copies of its last sample; 3.5 s, or 6 s if the models are not back at
+by rest (copies of its last sample; 3 s, or 6 s if the models are not back at
 rest within that: :data:`REST_TRIES`), and the output keeps the rest after which
 every model state and rate is back near zero (none if they already are at the
 input's end); :attr:`Compensation.padded_s` says how much. Long patterns run
@@ -55,9 +55,14 @@ PAD_RESOLUTION = 0.5
 """[s] Rest is added in multiples of this."""
 MAX_PAD = 6.0
 """[s] At most this much rest is added."""
-REST_TRIES = (3.5, MAX_PAD)
+REST_TRIES = (3.0, MAX_PAD)
 """[s] Rest the pipeline runs with, in turn, until the models come to rest within one (:func:`run_with_rest`):
 most patterns need about 3 s (the stabilisers' slowest pole, the PID's integral one, is at 1.5 rad/s)."""
+BEYOND = 4
+"""Samples run beyond a try's rest, so that the samples kept see real rest after them, not the run's end:
+the last samples' velocities and momentum rates (central differences) see it, and the passes carry
+that a sample further (on the sample walk 3 are enough for the output of a 6 s run; a run's mean
+time step, and with it the output's last bits, also depends on its length)."""
 REFINE_TOLERANCE_MM = 0.5
 """Refine stops when the max ZMP error is below this [mm]."""
 MAX_REFINE_PASSES = 8
@@ -238,22 +243,23 @@ def run_with_rest(run, original: int, dt: float, robot, tries: tuple[float, ...]
     """The stages of the input followed by the shortest rest after which the models are at rest.
 
     ``run(rows)`` runs the stages on the ``original`` input samples followed by ``rows`` samples
-    of rest. For each rest in ``tries`` [s] (default :data:`REST_TRIES`) in turn, the rest kept
-    is the first multiple of :data:`PAD_RESOLUTION` shorter than it after which the models are
-    at rest; the stages are cut there (:func:`_trimmed`). The stages are causal, so the samples
-    kept are those of a run with the longest rest, up to the last one, whose derivatives see
-    the rest's. If none comes to rest, the last try is kept whole.
+    of rest. For each rest in ``tries`` [s] (default :data:`REST_TRIES`) in turn, it runs that rest
+    and :data:`BEYOND` samples more; the rest kept is the first multiple of :data:`PAD_RESOLUTION`
+    up to it after which the models are at rest (the whole of the last try if they never are),
+    and the stages are cut there (:func:`_trimmed`). The stages are causal, so the samples kept
+    are those of a run with any longer rest, up to the last one, whose derivatives see the rest's.
 
     Returns the stages and the rest kept [s].
     """
-    tries = tries or REST_TRIES
-    for rest in tries:
-        stages = run(int(round(rest / dt)))
-        needed = _rest_needed(list(stages.values())[-1].modification, dt, original, rest)
-        if needed is not None and needed < rest:
-            with section("stage.trim"):
-                return _trimmed(robot, stages, original + int(round(needed / dt))), needed
-    return stages, tries[-1]
+    for rest in tries or REST_TRIES:
+        stages = run(int(round(rest / dt)) + BEYOND)
+        kept = _rest_needed(list(stages.values())[-1].modification, dt, original, rest)
+        if kept is not None:
+            break
+    else:
+        kept = rest  # never at rest: the whole of the last try
+    with section("stage.trim"):
+        return _trimmed(robot, stages, original + int(round(kept / dt))), kept
 
 
 def check_input(pattern: GaitPattern, robot, ff: str) -> None:
