@@ -132,21 +132,15 @@ def compensate_file(job: Job, robot):
         GaitfixError: as ``gaitfix compensate`` (InputError, DivergenceError, ...).
     """
     from gaitfix.cli.common import write_json
-    from gaitfix.compensation.pipeline import compensate, output_pattern
-    from gaitfix.io import read_pattern, write_pattern
+    from gaitfix.io import read_pattern
 
     pattern = read_pattern(job.source, robot)
+    Path(job.target).parent.mkdir(parents=True, exist_ok=True)
     try:
-        if in_windows(job):
-            result = _compensate_in_windows(job, robot, pattern)
-        else:
-            result = compensate(pattern, robot, **job.options)
+        result = (_compensate_in_windows if in_windows(job) else _compensate_whole)(job, robot, pattern)
     except DivergenceError as error:
         _side_outputs(job, robot, getattr(error, "result", None), getattr(error, "summary", None))
         raise
-    if not in_windows(job):
-        Path(job.target).parent.mkdir(parents=True, exist_ok=True)
-        write_pattern(output_pattern(result, robot, joints=job.joints), job.target, metadata=_metadata(robot, result))
     if job.report:
         write_json(job.report, result.summary())
     _side_outputs(job, robot, result, None)
@@ -164,6 +158,16 @@ def _metadata(robot, result) -> dict:
     return {"robot": robot.name, "options": result.options, "padded_s": result.padded_s}
 
 
+def _compensate_whole(job: Job, robot, pattern):
+    """:func:`~gaitfix.compensation.pipeline.compensate` of the job, its output written at the end."""
+    from gaitfix.compensation.pipeline import compensate, output_pattern
+    from gaitfix.io import write_pattern
+
+    result = compensate(pattern, robot, **job.options)
+    write_pattern(output_pattern(result, robot, joints=job.joints), job.target, metadata=_metadata(robot, result))
+    return result
+
+
 def _compensate_in_windows(job: Job, robot, pattern):
     """:func:`~gaitfix.compensation.windows.compensate_windows` of the job, its output rows written as they come."""
     from gaitfix.compensation.pipeline import with_joint_columns
@@ -172,7 +176,6 @@ def _compensate_in_windows(job: Job, robot, pattern):
     from gaitfix.timing import section
 
     options = {name: value for name, value in job.options.items() if name != "refine"}
-    Path(job.target).parent.mkdir(parents=True, exist_ok=True)
     with open_pattern_writer(job.target) as writer:
         def write(rows, dynamics) -> None:
             with section("write"):
@@ -259,7 +262,10 @@ def run_jobs(jobs: Sequence[Job], workers: int = 1, robot=None,
             done(results[-1])
         return results
     out: list[FileResult | None] = [None] * len(jobs)
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=get_context("spawn")) as pool:
+    from gaitfix.allocator import reuse_freed_arrays
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=get_context("spawn"),
+                             initializer=reuse_freed_arrays) as pool:  # as the command's own process
         futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
         for future in as_completed(futures):
             job = jobs[futures[future]]
