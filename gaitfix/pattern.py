@@ -223,7 +223,13 @@ class GaitPattern:
         return self._file_rows(slice(None))
 
     def _file_rows(self, index) -> np.ndarray:
-        return (self.file_rows if self.file_rows is not None else np.arange(1, len(self) + 1))[index]
+        """:attr:`file_rows` of the samples ``index`` (a slice, a boolean mask or row indices)."""
+        if self.file_rows is not None:
+            return self.file_rows[index]
+        if isinstance(index, slice):  # without numbering every sample of a long pattern first
+            return np.arange(*index.indices(len(self))) + 1
+        index = np.asarray(index)
+        return (np.flatnonzero(index) if index.dtype == bool else index) + 1
 
     def distinct(self, *arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Where the samples repeat the one before (a pattern at rest, its padded end).

@@ -144,7 +144,7 @@ def stage_summary(report_summary: dict, pendulum: float, flywheel: float) -> dic
             "flywheel_max_mrad": round(float(flywheel) * 1e3, 4)}
 
 
-def _heading_polygons(robot, pattern: GaitPattern, margin: float, support: list) -> list:
+def _heading_polygons(pattern: GaitPattern, margin: float, support: list) -> list:
     """Per sample the support polygon (``support``) shrunk by ``margin`` [m], in heading coordinates (or None).
 
     Each polygon is shrunk once and turned once per distinct yaw, all the yaws of its samples
@@ -348,7 +348,7 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
     total = Modification(np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)))
     with section("stage.input"):
         support = support_polygons(robot, pattern)  # the stages move the body, not the feet
-        polygons = _heading_polygons(robot, pattern, config.margin, support)
+        polygons = _heading_polygons(pattern, config.margin, support)
         dynamics = evaluate(robot, pattern)
         stages = {"input": Stage(pattern, dynamics, total, robot, support)}
     if knee:  # FF and FB then work on the knee-compensated pattern
