@@ -69,17 +69,12 @@ class LoopInputs:
     mass: float
     friction: float
 
-    def tail(self, start: int) -> "LoopInputs":
-        """The inputs from sample ``start`` on (the passes of one window share its polygons' tail list,
-        so that they are prepared once)."""
-        if _TAIL[0] is not self.polygons or _TAIL[1] != start:
-            _TAIL[:] = self.polygons, start, self.polygons[start:]
+    def tail(self, start: int, polygons: list | None = None) -> "LoopInputs":
+        """The inputs from sample ``start`` on; ``polygons`` is ``self.polygons[start:]`` if already cut
+        (passes sharing one list have it prepared once, :func:`_prepared`)."""
         return LoopInputs(self.t[start:], self.fz[start:], self.force[start:], self.moment_error[start:],
-                          self.moment_base[start:], self.zmp[start:], _TAIL[2], self.mass, self.friction)
-
-
-_TAIL: list = [None, None, None]
-"""The last polygon list cut by :meth:`LoopInputs.tail`, where, and its tail."""
+                          self.moment_base[start:], self.zmp[start:],
+                          self.polygons[start:] if polygons is None else polygons, self.mass, self.friction)
 
 
 @dataclass(frozen=True)

@@ -275,10 +275,11 @@ def check_input(pattern: GaitPattern, robot, ff: str) -> None:
 
 
 def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Modification,
-          window: "Window | None" = None, index: int = 0):
+          window: "Window | None" = None, index: int = 0, tail_polygons: list | None = None):
     """One stage's correction: the loop (FF, FB) or the non-causal refinement (with the loop as fallback).
 
-    In a :class:`Window` the loop starts at its ``start`` row from the carried state, the rows
+    In a :class:`Window` the loop starts at its ``start`` row from the carried state (on
+    ``tail_polygons``, the inputs' polygons from there, cut once for all passes), the rows
     before it are the carried ones, and the state at ``snapshot`` is kept for the next window.
 
     Returns the new total modification.
@@ -292,7 +293,7 @@ def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Mo
         return Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment, loop.force)
     begin = window.start
     state, before = window.carried[index] if window.carried else (None, None)
-    loop = run_loop(inputs.tail(begin), models, config, variant, stage=name, start=state,
+    loop = run_loop(inputs.tail(begin, tail_polygons), models, config, variant, stage=name, start=state,
                     snapshot=window.snapshot - begin)
     computed = Modification(total.pendulum[begin:] + loop.pendulum, total.flywheel[begin:] + loop.flywheel,
                             loop.moment, loop.force)
@@ -364,11 +365,12 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
     refined, hold = [], None
+    tail_polygons = polygons[window.start:] if window is not None else None
     for index, (name, variant) in enumerate(passes):
         with section(f"stage.{name}"):
             inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
             try:
-                candidate = _pass(name, variant, inputs, models, config, total, window, index)
+                candidate = _pass(name, variant, inputs, models, config, total, window, index, tail_polygons)
             except DivergenceError as error:
                 if window is not None:  # the windows' runner reports it, with the stages done
                     error.stages = stages
