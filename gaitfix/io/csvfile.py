@@ -158,17 +158,3 @@ def open_csv_writer(path: str | os.PathLike) -> AbstractContextManager[CsvWriter
         InputError: The file cannot be written.
     """
     return open_block_writer(path, "w", lambda stream: CsvWriter(stream, str(path)))
-
-
-def write_csv(pattern: GaitPattern, path: str | os.PathLike) -> None:
-    """Write ``pattern`` as CSV, atomically: one block of :func:`open_csv_writer`.
-
-    Args:
-        pattern: The pattern; columns are written in its order.
-        path: The ``.csv`` file to create or replace.
-
-    Raises:
-        InputError: The file cannot be written.
-    """
-    with open_csv_writer(path) as writer:
-        writer.write(pattern)

@@ -234,31 +234,13 @@ def open_mcap_writer(path: str | os.PathLike, metadata: dict | None = None) -> A
 
     Args:
         path: The ``.mcap`` file to create or replace.
-        metadata: Extra entries of the ``gaitfix`` metadata record (as
-            :func:`write_mcap`).
+        metadata: Extra entries of the ``gaitfix`` metadata record (robot name, options, ...);
+            values that are not strings are stored as JSON, ``version`` is always gaitfix's own.
 
     Raises:
         InputError: The file cannot be written.
     """
     return open_block_writer(path, "wb", lambda stream: McapWriter(stream, str(path), metadata))
-
-
-def write_mcap(pattern: GaitPattern, path: str | os.PathLike, metadata: dict | None = None) -> None:
-    """Write ``pattern`` as MCAP, atomically and reproducibly: one block of :func:`open_mcap_writer`.
-
-    Args:
-        pattern: The pattern to write; its ``t`` must be >= 0.
-        path: The ``.mcap`` file to create or replace.
-        metadata: Extra entries of the ``gaitfix`` metadata record (robot
-            name, options, ...); values that are not strings are stored as
-            JSON. ``version`` is always gaitfix's own.
-
-    Raises:
-        PatternError: A negative time (MCAP times are unsigned).
-        InputError: The file cannot be written.
-    """
-    with open_mcap_writer(path, metadata) as writer:
-        writer.write(pattern)
 
 
 def _cannot_read(source: str, error: OSError) -> InputError:

@@ -198,11 +198,6 @@ def write_plots(plots: list[Plot], folder) -> list[Path]:
     return written
 
 
-def plot_report(pattern, report, robot, folder) -> list[Path]:
-    """Write the :func:`report_plots` PNGs into ``folder``."""
-    return write_plots(report_plots(pattern, report, robot), folder)
-
-
 def plot_compensation(result, robot, folder) -> list[Path]:
     """Write the :func:`compensation_plots` PNGs into ``folder``."""
     return write_plots(compensation_plots(result, robot), folder)
