@@ -14,7 +14,7 @@ z up, ground at z = 0; orientations are roll, pitch, yaw with
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np

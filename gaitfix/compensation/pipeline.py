@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -46,6 +47,9 @@ from gaitfix.reporting.metrics import Report, report
 from gaitfix.robot.dynamics import Dynamics, evaluate
 from gaitfix.robot.support import check_soles_on_ground, support_polygons
 from gaitfix.timing import section, timed
+
+if TYPE_CHECKING:
+    from gaitfix.compensation.windows import Window
 
 REST_DISPLACEMENT = 1e-4
 """[m, rad] Model states this close to 0 at the last sample count as at rest."""
