@@ -343,7 +343,7 @@ def validate(pattern: GaitPattern) -> None:
         k = int(bad[0]) + 1
         _fail(pattern, f"time {float(t[k])!r} does not increase (previous {float(t[k - 1])!r})", k, "t")
     # The median, not the mean: one dropped or doubled sample must be blamed on its own row.
-    typical = float(np.median(step))
+    typical = _median(step)
     bad = np.flatnonzero(np.abs(step - typical) > MAX_TIME_JITTER * typical)
     if bad.size:
         k = int(bad[0]) + 1
@@ -375,3 +375,12 @@ def validate(pattern: GaitPattern) -> None:
                 int(bad[0]),
                 f"{prefix}_z",
             )
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a non-empty 1-D array, without its first call's import of ``numpy.ma`` (~10 ms)."""
+    middle = len(values) // 2
+    if len(values) % 2:
+        return float(np.partition(values, middle)[middle])
+    low, high = np.partition(values, (middle - 1, middle))[middle - 1:middle + 1]
+    return float(0.5 * (low + high))

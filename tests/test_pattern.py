@@ -120,3 +120,11 @@ def test_distinct_finds_the_samples_repeating_the_one_before(pattern):
     extra[45] = 1.0  # another array can tell samples apart
     first, _ = moving.distinct(extra)
     assert 45 in first and 46 in first
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 7, 10, 1001])
+def test_time_step_median_is_numpys(n):
+    from gaitfix.pattern import _median
+
+    values = np.random.default_rng(n).random(n)
+    assert _median(values) == float(np.median(values))

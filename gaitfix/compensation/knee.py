@@ -35,7 +35,7 @@ body: the root) in the heading frame relative to the standard posture, from
 
 Telescopic model ``t`` (Fig. 12b): body at the pattern's pose, upper-body CoM
 fixed in the root as in the detailed model; per leg the hip centre ``H``
-(:func:`gaitfix.generate.walk.hip_centre`, carried by the body) and the ankle
+(:func:`gaitfix.robot.model.hip_centre`, carried by the body) and the ankle
 ``A`` (last leg joint's origin, carried by the sole); the thigh and shin CoMs
 at ``H + s_i (A − H)``, ``s_i`` the fraction at which the detailed group's CoM
 projects onto ``HA`` at the standard posture; ``θ^t`` the angle of ``HA`` in the
@@ -88,6 +88,7 @@ from gaitfix.robot.batch_kinematics import (
 )
 from gaitfix.robot.ik import LegIK
 from gaitfix.robot.leg_masses import nearest_in_chain
+from gaitfix.robot.model import hip_centre
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
     relative_columns,
@@ -237,8 +238,6 @@ class KneeModel:
     """Constants of the telescopic and detailed models of ``robot`` and the equations (Eq. 15/16)."""
 
     def __init__(self, robot, source: str = "<pattern>"):
-        from gaitfix.generate.walk import hip_centre
-
         self.robot, self.source, model = robot, source, robot.model
         standard = robot.standard
         self.kinematics = for_robot(robot)

@@ -59,7 +59,7 @@ from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
 from gaitfix.robot.lie import rpy_matrix
 from gaitfix.robot.com_input import body_to_com_at_rest
-from gaitfix.robot.model import joint_axis
+from gaitfix.robot.model import hip_centre
 
 STAND_BEFORE = 1.0  # [s] shortest standing before the first step (at least the horizon)
 STAND_AFTER = 1.5  # [s] shortest standing after the ZMP reference is back at the midpoint
@@ -78,26 +78,6 @@ def cadence_step_time(speed: float, com_height: float, g: float = GRAVITY) -> fl
     """Step time T [s] of the cadence rule for speed [m/s] and CoM height z_c [m]."""
     length = CADENCE_COEFFICIENT * com_height * (speed**2 / (g * com_height)) ** FROUDE_EXPONENT
     return max(round(length / speed * STEP_TIME_PER_SECOND), 1) / STEP_TIME_PER_SECOND
-
-
-def hip_centre(robot, leg, data) -> np.ndarray:
-    """World position [m] of the leg's hip centre, a point fixed in the body while the hip joints turn.
-
-    It is the origin of the last joint before the knee that lies on the axes
-    of all the joints before it (hip pitch for a yaw-roll-pitch hip, the
-    first joint for a pitch-roll-yaw hip); ``data`` holds the forward kinematics.
-    """
-    ids = leg.joint_ids
-    for j in range(leg.knee_index - 1, 0, -1):
-        origin = data.oMi[ids[j]].translation
-        on_axes = True
-        for i in range(j):
-            axis = data.oMi[ids[i]].rotation @ joint_axis(robot.model, ids[i])
-            offset = origin - data.oMi[ids[i]].translation
-            on_axes &= bool(np.linalg.norm(np.cross(offset, axis)) < 1e-6)
-        if on_axes:
-            return origin.copy()
-    return data.oMi[ids[0]].translation.copy()
 
 
 def _carried(columns: dict, prefix: str, offset: np.ndarray) -> np.ndarray:

@@ -41,6 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.robot.lie import quaternion_matrix_columns, skew
+from gaitfix.robot.model import joint_motions
 
 CHUNK = 4096
 """Samples per chunk: bounds the memory of the per-joint arrays (N, 3, 3)."""
@@ -48,16 +49,6 @@ CHUNK = 4096
 
 class UnsupportedModel(Exception):
     """The model has a joint the batched kinematics does not handle (not a free-flyer root, not 1-DoF)."""
-
-
-def _axis(model: pin.Model, joint_id: int) -> tuple[np.ndarray, bool]:
-    """Unit axis of a 1-DoF joint in its own frame, and whether it is revolute."""
-    from gaitfix.robot.model import joint_axis
-
-    data = model.createData()
-    pin.computeJointJacobians(model, data, pin.neutral(model))
-    jac = pin.getJointJacobian(model, data, joint_id, pin.LOCAL)[:, model.idx_vs[joint_id]]
-    return joint_axis(model, joint_id), bool(np.linalg.norm(jac[3:]) > 1e-9)
 
 
 def times(rotation: np.ndarray, constant: np.ndarray) -> np.ndarray:
@@ -91,13 +82,14 @@ class BatchKinematics:
         self.translation = [np.array(model.jointPlacements[j].translation) for j in range(model.njoints)]
         self.axis, self.revolute, self.sin_term, self.cos_term, self.aligned = {}, {}, {}, {}, {}
         self.unbounded = set()  # continuous joints: q = (cos θ, sin θ)
+        motions = joint_motions(model, range(2, model.njoints))
         for j in range(2, model.njoints):
             kind = model.joints[j].shortname()
             if kind.startswith("JointModelRUB") and model.joints[j].nq == 2:
                 self.unbounded.add(j)
             elif model.joints[j].nq != 1 or model.joints[j].nv != 1:
                 raise UnsupportedModel(f"joint {model.names[j]!r} ({kind}) is not 1-DoF")
-            axis, revolute = _axis(model, j)
+            axis, revolute = motions[j]
             k = skew(axis)
             self.axis[j], self.revolute[j] = axis, revolute
             self.sin_term[j], self.cos_term[j] = self.rotation[j] @ k, self.rotation[j] @ k @ k

@@ -249,14 +249,44 @@ class Robot:
         return data.oMi[self.legs[side].joint_ids[0]].translation.copy()
 
 
+def joint_motions(model: pin.Model, joint_ids) -> dict[int, tuple[np.ndarray, bool]]:
+    """Per 1-DoF joint of ``joint_ids``, its unit motion axis in its own frame (3,) and whether it is
+    revolute (else prismatic), from one Jacobian evaluation at the neutral configuration."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, pin.neutral(model))
+    out = {}
+    for j in joint_ids:
+        jac = pin.getJointJacobian(model, data, j, pin.LOCAL)[:, model.idx_vs[j]]
+        revolute = bool(np.linalg.norm(jac[3:]) > 1e-9)
+        motion = jac[3:] if revolute else jac[:3]
+        out[j] = (motion / np.linalg.norm(motion), revolute)
+    return out
+
+
 def joint_axis(model: pin.Model, joint_id: int) -> np.ndarray:
     """Unit motion axis of a 1-DoF revolute or prismatic joint in its own frame, shape (3,)."""
-    data = model.createData()
-    q = pin.neutral(model)
-    pin.computeJointJacobians(model, data, q)
-    jac = pin.getJointJacobian(model, data, joint_id, pin.LOCAL)[:, model.idx_vs[joint_id]]
-    motion = jac[3:] if np.linalg.norm(jac[3:]) > 1e-9 else jac[:3]
-    return motion / np.linalg.norm(motion)
+    return joint_motions(model, (joint_id,))[joint_id][0]
+
+
+def hip_centre(robot, leg, data) -> np.ndarray:
+    """World position [m] of the leg's hip centre, a point fixed in the body while the hip joints turn.
+
+    It is the origin of the last joint before the knee that lies on the axes
+    of all the joints before it (hip pitch for a yaw-roll-pitch hip, the
+    first joint for a pitch-roll-yaw hip); ``data`` holds the forward kinematics.
+    """
+    ids = leg.joint_ids
+    motions = joint_motions(robot.model, ids[:leg.knee_index])
+    for j in range(leg.knee_index - 1, 0, -1):
+        origin = data.oMi[ids[j]].translation
+        on_axes = True
+        for i in range(j):
+            axis = data.oMi[ids[i]].rotation @ motions[ids[i]][0]
+            offset = origin - data.oMi[ids[i]].translation
+            on_axes &= bool(np.linalg.norm(np.cross(offset, axis)) < 1e-6)
+        if on_axes:
+            return origin.copy()
+    return data.oMi[ids[0]].translation.copy()
 
 
 def load_robot(path: str | os.PathLike | RobotConfig) -> Robot:
