@@ -84,31 +84,37 @@ def _line_count(path: str | os.PathLike) -> int:
 def _parse(rows: Iterator[list[str]], source: str, capacity: int) -> dict[str, np.ndarray]:
     """Header and cells to float64 columns (no contract checks yet), at most ``capacity`` rows."""
     header = _read_header(rows, source)
-    values: list[list[float]] = [[] for _ in header]
-    columns = [np.empty(capacity) for _ in header]  # Python floats moved into them every BLOCK rows
+    columns = [np.empty(capacity) for _ in header]
+    block: list[list[str]] = []  # rows of cells not yet converted, at most BLOCK
     row = filled = 0
     for cells in rows:
         if not cells:  # blank line
             continue
         row += 1
         if len(cells) != len(header):
-            raise PatternError(
-                f"row has {len(cells)} cells, the header has {len(header)}", source, row
-            )
-        for name, cell, column in zip(header, cells, values):
-            column.append(_number(cell, source, row, name))
-        if row % BLOCK == 0:
-            filled = _flush(values, columns, filled)
-    filled = _flush(values, columns, filled)
+            filled = _convert(block, header, columns, filled, source)  # a bad cell in a row before comes first
+            raise PatternError(f"row has {len(cells)} cells, the header has {len(header)}", source, row)
+        block.append(cells)
+        if len(block) == BLOCK:
+            filled = _convert(block, header, columns, filled, source)
+    filled = _convert(block, header, columns, filled, source)
     return {name: column[:filled] for name, column in zip(header, columns)}
 
 
-def _flush(values: list[list[float]], columns: list[np.ndarray], filled: int) -> int:
-    """Move the parsed values of each column into its array after its ``filled`` rows; the new row count."""
-    count = len(values[0])
-    for column, array in zip(values, columns):
-        array[filled:filled + count] = column
-        column.clear()
+def _convert(block: list[list[str]], header: list[str], columns: list[np.ndarray], filled: int, source: str) -> int:
+    """Convert the rows of cells ``block`` (emptied) into the columns after their ``filled`` rows; the new row
+    count. numpy converts a ``str`` as ``float()`` does; on a cell it cannot convert, the cells are read one
+    by one in file order so that the error names the first bad one."""
+    try:
+        for texts, column in zip(zip(*block), columns):
+            column[filled:filled + len(block)] = np.array(texts, dtype=float)
+    except ValueError:
+        for i, cells in enumerate(block):
+            for name, cell in zip(header, cells):
+                _number(cell, source, filled + i + 1, name)
+        raise
+    count = len(block)
+    block.clear()
     return filled + count
 
 
@@ -139,13 +145,15 @@ class CsvWriter(BlockWriter):
 
     def __init__(self, stream: IO[str], source: str):
         super().__init__(source)
-        self._csv = csv.writer(stream, lineterminator="\n")
+        self._stream = stream
 
     def _begin(self, names: tuple[str, ...]) -> None:
-        self._csv.writerow(names)
+        csv.writer(self._stream, lineterminator="\n").writerow(names)
 
     def _rows(self, columns: dict[str, np.ndarray], first: int) -> None:
-        self._csv.writerows(zip(*(format_cells(name, values) for name, values in columns.items())))
+        # the cells are numbers (format_cells): nothing to quote, so joined as csv.writer would write them
+        rows = zip(*(format_cells(name, values) for name, values in columns.items()))
+        self._stream.write("\n".join(map(",".join, rows)) + "\n")
 
 
 def open_csv_writer(path: str | os.PathLike) -> AbstractContextManager[CsvWriter]:
