@@ -110,6 +110,20 @@ def test_ragged_row(tmp_path, pattern):
     assert_names(info.value, str(path), 12, None, "row has 22 cells, the header has 23")
 
 
+def test_the_first_bad_row_is_named_whatever_comes_after_it(tmp_path, pattern):
+    """Cells are converted a block of rows at a time: the error is still the first in file order."""
+    path = tmp_path / "walk.csv"
+    write_pattern(pattern, path)
+    _edit_cell(path, 9, "t", "bad")
+    _edit_cell(path, 5, "zmp_x", "worse")  # an earlier row, a column further right
+    lines = path.read_text().splitlines()
+    lines[12] = lines[12].rsplit(",", 1)[0]  # and a ragged row after both
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(PatternError) as info:
+        read_pattern(path)
+    assert_names(info.value, str(path), 5, "zmp_x", "'worse' is not a number")
+
+
 @pytest.mark.parametrize("text", ["", "\n\n"])
 def test_empty_file(tmp_path, text):
     path = tmp_path / "empty.csv"
