@@ -40,7 +40,7 @@ def test_double_support_polygon_spans_both_feet(biped130, standing_pattern):
     assert hull[:, 0].min() == pytest.approx(x0) and hull[:, 0].max() == pytest.approx(x1)
     assert hull[:, 1].max() == pytest.approx(feet_y + y1)
     assert hull[:, 1].min() == pytest.approx(-feet_y - y1)
-    d = margins(np.zeros((len(standing_pattern), 2)), polygons)
+    (d,) = margins(polygons, np.zeros((len(standing_pattern), 2)))
     assert np.allclose(d, min(-x0, x1, feet_y + y1))
 
 
@@ -55,7 +55,7 @@ def test_single_support_and_flight_polygons(biped130, standing_pattern):
     assert polygons[-1] is None
     assert len(polygons[0]) == 4
     assert np.all(polygons[0][:, 1] < 0)  # the right foot only
-    assert np.isnan(margins(np.zeros((n, 2)), polygons)[-1])
+    assert np.isnan(margins(polygons, np.zeros((n, 2)))[0][-1])
 
 
 def test_tilted_foot_in_contact_is_rejected_with_row_and_column(biped130, standing_pattern):

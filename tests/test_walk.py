@@ -311,7 +311,7 @@ def test_turning_desired_zmp_inside_rotated_support_polygon(turning, biped130):
     from gaitfix.robot.support import margins, support_polygons
 
     _, pattern = turning
-    margin = margins(pattern.zmp[:, :2], support_polygons(biped130, pattern))
+    (margin,) = margins(support_polygons(biped130, pattern), pattern.zmp[:, :2])
     assert not np.isnan(margin).any()  # never in flight
     assert margin.min() > 0.05  # [m]: ZMP by the sole's origin in single support (58 mm measured)
 

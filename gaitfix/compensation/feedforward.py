@@ -57,6 +57,8 @@ class LoopInputs:
         polygons: Per sample the shrunk support polygon in the heading frame (M, 2), or None in flight.
         mass: Total mass [kg].
         friction: Friction coefficient used for the limits (margin applied).
+        prepared: ``polygons`` as :func:`prepare_polygons` gives them, when prepared once for several
+            passes; None: the loop prepares them.
     """
 
     t: np.ndarray
@@ -68,13 +70,13 @@ class LoopInputs:
     polygons: list
     mass: float
     friction: float
+    prepared: list | None = None
 
-    def tail(self, start: int, polygons: list | None = None) -> "LoopInputs":
-        """The inputs from sample ``start`` on; ``polygons`` is ``self.polygons[start:]`` if already cut
-        (passes sharing one list have it prepared once, :func:`_prepared`)."""
+    def tail(self, start: int) -> "LoopInputs":
+        """The inputs from sample ``start`` on."""
         return LoopInputs(self.t[start:], self.fz[start:], self.force[start:], self.moment_error[start:],
-                          self.moment_base[start:], self.zmp[start:],
-                          self.polygons[start:] if polygons is None else polygons, self.mass, self.friction)
+                          self.moment_base[start:], self.zmp[start:], self.polygons[start:], self.mass,
+                          self.friction, None if self.prepared is None else self.prepared[start:])
 
 
 @dataclass(frozen=True)
@@ -170,7 +172,8 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
     ratio = inputs.fz / inputs.mass
     g = np.where(0.0 > ratio, 0.0, ratio)  # max(F_z / m, 0) as Python's max (NaN kept)
     polygons = [polygon if polygon is not None and fz > 0.0 else None  # None: not supported, no limits
-                for polygon, fz in zip(_prepared(inputs.polygons), inputs.fz.tolist())]
+                for polygon, fz in zip(inputs.prepared if inputs.prepared is not None
+                                       else prepare_polygons(inputs.polygons), inputs.fz.tolist())]
     samples = zip(inputs.fz.tolist(), g.tolist(), (m_p_s * g).tolist(), (m_p_l * g).tolist(),
                   (inputs.friction * inputs.fz).tolist(), *inputs.moment_error.T.tolist(),
                   *inputs.moment_base.T.tolist(), *inputs.force.T.tolist(), *inputs.zmp.T.tolist(), polygons)
@@ -318,27 +321,21 @@ def _without_gc():
             gc.enable()
 
 
-_PREPARED: list = [None, None]
-"""The last polygon list prepared and its :class:`PreparedPolygon` s (FF and FB passes share one list)."""
-
-
-def _prepared(polygons: list) -> list:
-    """:class:`PreparedPolygon` per sample (None in flight), reused while the same list comes again;
-    one per distinct polygon (a walk has a few dozen), found by object, then by value."""
-    if _PREPARED[0] is not polygons:
-        by_object: dict = {}  # id() is safe: ``polygons`` holds every object meanwhile
-        by_value: dict = {}
-        prepared = []
-        for polygon in polygons:
-            if polygon is not None and id(polygon) not in by_object:
-                array = np.asarray(polygon, dtype=float)
-                key = (array.shape, array.tobytes())
-                if key not in by_value:
-                    by_value[key] = PreparedPolygon(array)
-                by_object[id(polygon)] = by_value[key]
-            prepared.append(None if polygon is None else by_object[id(polygon)])
-        _PREPARED[:] = polygons, prepared
-    return _PREPARED[1]
+def prepare_polygons(polygons: list) -> list:
+    """:class:`~gaitfix.compensation.limits.PreparedPolygon` per sample (None in flight) of the loop's
+    ``polygons``: one per distinct polygon (a walk has a few dozen), found by object, then by value."""
+    by_object: dict = {}  # id() is safe: ``polygons`` holds every object meanwhile
+    by_value: dict = {}
+    prepared = []
+    for polygon in polygons:
+        if polygon is not None and id(polygon) not in by_object:
+            array = np.asarray(polygon, dtype=float)
+            key = (array.shape, array.tobytes())
+            if key not in by_value:
+                by_value[key] = PreparedPolygon(array)
+            by_object[id(polygon)] = by_value[key]
+        prepared.append(None if polygon is None else by_object[id(polygon)])
+    return prepared
 
 
 def _diverged(pendulum: float, flywheel: float, plane: str, config, t: float, stage: str, partial: LoopResult):

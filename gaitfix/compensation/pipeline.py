@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gaitfix.compensation.apply import Modification, apply_modification, declared_zmp
-from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, run_loop
+from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, prepare_polygons, run_loop
 from gaitfix.compensation.identify import identify
 from gaitfix.compensation.knee import UNKNOWNS as KNEE_UNKNOWNS
 from gaitfix.compensation.knee import compensate_knee
@@ -172,8 +172,9 @@ def _heading_polygons(pattern: GaitPattern, margin: float, support: list) -> lis
     return out
 
 
-def _loop_inputs(robot, pattern, dynamics: Dynamics, declared: np.ndarray, polygons, mu: float) -> LoopInputs:
-    """Loop inputs cancelling ``M_full − declared`` of ``dynamics`` (taken about the input's desired ZMP)."""
+def _loop_inputs(robot, pattern, dynamics: Dynamics, declared: np.ndarray, polygons, prepared, mu: float) -> LoopInputs:
+    """Loop inputs cancelling ``M_full − declared`` of ``dynamics`` (taken about the input's desired ZMP), with
+    the heading ``polygons`` and their :func:`~gaitfix.compensation.feedforward.prepare_polygons`."""
     yaw = pattern.body_rpy[:, 2]
     full = moments_to_planes(dynamics.moment, yaw)
     return LoopInputs(
@@ -186,6 +187,7 @@ def _loop_inputs(robot, pattern, dynamics: Dynamics, declared: np.ndarray, polyg
         polygons=polygons,
         mass=dynamics.mass,
         friction=mu,
+        prepared=prepared,
     )
 
 
@@ -279,11 +281,10 @@ def check_input(pattern: GaitPattern, robot, ff: str) -> None:
 
 
 def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Modification,
-          window: "Window | None" = None, index: int = 0, tail_polygons: list | None = None):
+          window: "Window | None" = None, index: int = 0):
     """One stage's correction: the loop (FF, FB) or the non-causal refinement (with the loop as fallback).
 
-    In a :class:`Window` the loop starts at its ``start`` row from the carried state (on
-    ``tail_polygons``, the inputs' polygons from there, cut once for all passes), the rows
+    In a :class:`Window` the loop starts at its ``start`` row from the carried state, the rows
     before it are the carried ones, and the state at ``snapshot`` is kept for the next window.
 
     Returns the new total modification.
@@ -297,7 +298,7 @@ def _pass(name: str, variant: str, inputs: LoopInputs, models, config, total: Mo
         return Modification(total.pendulum + loop.pendulum, total.flywheel + loop.flywheel, loop.moment, loop.force)
     begin = window.start
     state, before = window.carried[index] if window.carried else (None, None)
-    loop = run_loop(inputs.tail(begin, tail_polygons), models, config, variant, stage=name, start=state,
+    loop = run_loop(inputs.tail(begin), models, config, variant, stage=name, start=state,
                     snapshot=window.snapshot - begin)
     computed = Modification(total.pendulum[begin:] + loop.pendulum, total.flywheel[begin:] + loop.flywheel,
                             loop.moment, loop.force)
@@ -369,12 +370,12 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
     refined, hold = [], None
-    tail_polygons = polygons[window.start:] if window is not None else None
+    prepared = prepare_polygons(polygons)  # once for all passes
     for index, (name, variant) in enumerate(passes):
         with section(f"stage.{name}"):
-            inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, mu)
+            inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, prepared, mu)
             try:
-                candidate = _pass(name, variant, inputs, models, config, total, window, index, tail_polygons)
+                candidate = _pass(name, variant, inputs, models, config, total, window, index)
             except DivergenceError as error:
                 if window is not None:  # the windows' runner reports it, with the stages done
                     error.stages = stages

@@ -441,7 +441,7 @@ class ReportAccumulator:
         considered = ~in_flight & (dynamics.force[:, 2] > self.min_force * dynamics.weight)
         real_zmp = zmp + np.nan_to_num(dynamics.zmp_error)
         polygons = support_polygons(self.robot, pattern) if polygons is None else polygons
-        desired_margin, real_margin = margins(zmp, polygons), margins(real_zmp, polygons)
+        desired_margin, real_margin = margins(polygons, zmp, real_zmp)
         tc = t[considered]
         self._zmp_error.add(tc, dynamics.zmp_error[considered])
         transition = ~in_flight & ~considered

@@ -123,24 +123,21 @@ def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     return out
 
 
-def margins(points: np.ndarray, polygons: list[np.ndarray | None]) -> np.ndarray:
-    """Signed distance of each point (N, 2) to its polygon [m], shape (N,); NaN in flight."""
-    out = np.full(len(points), np.nan)
+def margins(polygons: list[np.ndarray | None], *points: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Signed distance [m] of each point to its sample's polygon, shape (N,) per point set (N, 2) of
+    ``points``; NaN in flight. The samples sharing a polygon object are measured together."""
+    out = tuple(np.full(len(p), np.nan) for p in points)
     for indices in _groups(polygons):
-        out[indices] = signed_distances(points[indices], polygons[indices[0]])
+        polygon = polygons[indices[0]]
+        for distances, p in zip(out, points):
+            distances[indices] = signed_distances(p[indices], polygon)
     return out
-
-
-_GROUPED: list = [None, None]
-"""The last polygon list grouped and its groups (a compensation's stages share one list)."""
 
 
 def _groups(polygons: list) -> list[np.ndarray]:
     """The samples (index arrays) sharing each polygon object, flight samples left out."""
-    if _GROUPED[0] is not polygons:
-        groups: dict[int, list[int]] = {}
-        for k, polygon in enumerate(polygons):
-            if polygon is not None:
-                groups.setdefault(id(polygon), []).append(k)
-        _GROUPED[:] = polygons, [np.array(indices) for indices in groups.values()]
-    return _GROUPED[1]
+    groups: dict[int, list[int]] = {}
+    for k, polygon in enumerate(polygons):
+        if polygon is not None:
+            groups.setdefault(id(polygon), []).append(k)
+    return [np.array(indices) for indices in groups.values()]
