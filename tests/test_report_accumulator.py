@@ -12,7 +12,8 @@ from gaitfix.compensation.pipeline import compensate
 from gaitfix.errors import InputError, PatternError
 from gaitfix.io import read_pattern
 from gaitfix.pattern import GaitPattern
-from gaitfix.reporting.metrics import DEFAULT_MIN_FORCE, MAX_LISTED_TIMES, ReportAccumulator, report
+from gaitfix.reporting.metrics import DEFAULT_MIN_FORCE, ReportAccumulator, report
+from gaitfix.reporting.sections import MAX_LISTED_TIMES
 from gaitfix.robot import load_robot
 from gaitfix.timing import Timer
 from robots import PATTERNS, copy_biped130, standing_pattern_of
