@@ -51,14 +51,17 @@ from the pattern's own pose; a sample within the tolerance takes one more step
 (its residual, the one reported, is then at rounding). Each evaluation is both
 legs' IK (:meth:`~gaitfix.robot.ik.LegIK.solve_many`, warm-started from the
 previous iterate's legs moved by their linearisation) and the legs' joint poses
-in the root frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`);
-the bodies that do not move in this stage (upper body, anything hanging from a
-leg joint other than the next one) are first moments computed once per sample.
+in the root frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`).
+The first moments come from :mod:`gaitfix.robot.leg_masses`: those of the bodies
+that do not move in this stage (upper body, anything hanging from a leg joint
+other than the next one) once per sample (:meth:`~gaitfix.robot.leg_masses.LegMasses.still_bodies`),
+what each leg joint carries per evaluation (:meth:`~gaitfix.robot.leg_masses.LegMasses.carried`).
 A group's first moment is a difference of what leg joints carry (thigh = hip's
 − knee's, …). The Jacobian is analytic (:meth:`KneeModel._jacobian`): with the
 soles held, a body motion moves the legs by the inverse of their sole Jacobians,
-and the groups' first moments and the links' angles follow from the joints'
-axes (``tests/test_knee.py`` checks it against finite differences).
+and the groups' first moments (:meth:`~gaitfix.robot.leg_masses.LegMasses.rates`)
+and the links' angles follow from the joints' axes (``tests/test_knee.py``
+checks it against finite differences).
 
 Convergence: ``|E15 − K15| ≤ tol · m L`` and ``|E16 − K16| ≤ tol · m L²`` per
 plane, ``m`` the total mass and ``L`` the standard CoM height (biped130 with
@@ -82,12 +85,11 @@ from gaitfix.robot.batch_kinematics import (
     apply,
     cross_columns,
     for_robot,
-    times,
     times_columns,
     transposed_times,
 )
 from gaitfix.robot.ik import LegIK
-from gaitfix.robot.leg_masses import nearest_in_chain
+from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.model import hip_centre
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
@@ -103,8 +105,6 @@ MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
 CHUNK = 4096
 """Samples solved together at most (each on its own: the chunks only bound the memory)."""
-BATCH_CHUNK = 4096
-"""Samples whose still bodies (:meth:`KneeModel.batch`) are computed together at most (memory)."""
 
 
 @dataclass(frozen=True)
@@ -163,9 +163,11 @@ class Samples:
         c_t: Telescopic group CoMs [m], shape (3, 5, N), in the order of :attr:`KneeModel.mass` (left
             thigh, left shin, right thigh, right shin, upper body).
         theta_t: The thighs' and shins' plane angles [rad], shape (2, 4, N).
-        upper: The upper body's first moment in the root frame (about the root origin) [kg·m], shape (3, N).
+        upper: The upper body's first moment in the root frame (about the root origin) [kg·m], shape (3, N)
+            (:attr:`gaitfix.robot.leg_masses.StillBodies.upper`).
         leg_first: Side to the first moment of each leg joint's own bodies (with any branch hanging from
-            it, held at the pattern's angles) about the joint origin, in the joint frame [kg·m], shape (3, 6, N).
+            it, held at the pattern's angles) about the joint origin, in the joint frame [kg·m], shape (3, 6, N)
+            (:attr:`gaitfix.robot.leg_masses.StillBodies.first`).
         source: The pattern's source, for messages.
         rows: The samples' 1-based rows in ``source`` (:meth:`GaitPattern.row`), shape (N,), for messages.
     """
@@ -215,22 +217,17 @@ class Evaluation:
 
 @dataclass(frozen=True)
 class _Leg:
-    """One leg's chain as the equations use it.
+    """One leg's chain as the equations use it (its masses: :class:`~gaitfix.robot.leg_masses.LegMasses`).
 
     Attributes:
         chain: Its :class:`~gaitfix.robot.batch_kinematics.ChainKinematics` (joint poses in the root frame).
         knee: The knee's index in the chain.
-        mass: Per chain joint, the mass of its own bodies and the branches hanging from it [kg], shape (6,).
-        subtree: Per chain joint, the mass of everything it carries (itself and the joints after it) [kg], (6,).
-        revolute: Per chain joint, whether it is revolute (else prismatic), shape (6,).
-        branches: Per chain joint, the other joints whose nearest chain ancestor it is.
+        branches: Per chain joint, the other joints whose nearest chain ancestor it is
+            (:attr:`LegMasses.branches <gaitfix.robot.leg_masses.LegMasses>` of the side, for inspection).
     """
 
     chain: object
     knee: int
-    mass: np.ndarray
-    subtree: np.ndarray
-    revolute: np.ndarray
     branches: tuple
 
 
@@ -245,11 +242,11 @@ class KneeModel:
             raise ConfigError(f"robot {robot.name}: the knee compensation needs a free-flying root and 1-DoF "
                               "joints", str(robot.config.source), "robot.urdf")
         self.iks = {side: LegIK(robot, side) for side in robot.legs}
+        self.masses = masses = leg_masses(robot)
         self.guess = {side: standard.q[leg.idx_q].copy() for side, leg in robot.legs.items()}
         data = model.createData()
         pin.forwardKinematics(model, data, standard.q)
         subtrees = {j: list(model.subtrees[j]) for j in range(1, model.njoints)}
-        leg_bodies = {j for leg in robot.legs.values() for j in subtrees[leg.joint_ids[0]]}
         groups, lines, self.links, self.hip, self.ankle, self.legs = [], [], [], {}, {}, {}
         for side, leg in robot.legs.items():
             ids, kn = leg.joint_ids, leg.knee_index
@@ -260,13 +257,8 @@ class KneeModel:
             lines.append((hip, data.oMi[ids[-1]].translation - hip))
             self.hip[side] = hip - standard.body_position  # in the root frame: the standard body is upright
             self.ankle[side] = model.frames[leg.sole_frame].placement.inverse().translation  # in the sole frame
-            branches = tuple(tuple(j for j in subtrees[joint] if j not in ids and nearest_in_chain(model, j, ids) == joint)
-                             for joint in ids)
-            mass = np.array([sum(model.inertias[j].mass for j in (joint, *extra)) for joint, extra in zip(ids, branches)])
-            self.legs[side] = _Leg(self.iks[side].chain(), kn, mass, np.cumsum(mass[::-1])[::-1],
-                                   np.array([self.kinematics.revolute[j] for j in ids]), branches)
-        self.upper = [j for j in range(1, model.njoints) if j not in leg_bodies]
-        groups.append(self.upper)
+            self.legs[side] = _Leg(self.iks[side].chain(), kn, masses.branches[side])
+        groups.append(masses.still)  # the upper body
         inertias = [sum((data.oMi[j].act(model.inertias[j]) for j in g), pin.Inertia.Zero()) for g in groups]
         self.mass = np.array([i.mass for i in inertias])
         self.height = np.array([i.lever[2] for i in inertias])
@@ -286,7 +278,8 @@ class KneeModel:
         move in the knee stage (upper body, branches of the legs) as first moments in their frames."""
         body = np.hstack([pattern.body_position, pattern.body_rpy])
         rotation, heading = rpy_matrix(pattern.body_rpy), np.swapaxes(_rz(body[:, 5]), 1, 2)
-        upper, leg_first = self._still_bodies(joint_templates(self.robot, pattern))
+        still = self.masses.still_bodies(joint_templates(self.robot, pattern))
+        upper, leg_first = still.upper, still.first
         soles, c_t, theta_t = {}, [], []
         for i, side in enumerate(self.robot.legs):
             foot = pattern.foot(side)
@@ -301,31 +294,6 @@ class KneeModel:
                        np.ascontiguousarray(np.stack(c_t).transpose(2, 0, 1)),
                        np.ascontiguousarray(np.stack(theta_t).transpose(2, 0, 1)), upper, leg_first, pattern.source,
                        pattern.row_numbers())
-
-    def _still_bodies(self, q: np.ndarray) -> tuple[np.ndarray, dict]:
-        """:attr:`Samples.upper` and :attr:`Samples.leg_first` of template configurations ``q`` (N, nq),
-        computed once for each run of equal rows."""
-        new = np.concatenate([[True], np.any(q[1:] != q[:-1], axis=1)])
-        upper, leg_first = self._still_bodies_of(q[new])
-        index = np.cumsum(new) - 1
-        return upper[:, index], {side: first[..., index] for side, first in leg_first.items()}
-
-    def _still_bodies_of(self, q: np.ndarray) -> tuple[np.ndarray, dict]:
-        kinematics = self.kinematics
-        upper, leg_first = np.empty((3, len(q))), {side: np.empty((3, 6, len(q))) for side in self.legs}
-        for rows in np.array_split(np.arange(len(q)), max(1, -(-len(q) // BATCH_CHUNK))):
-            at = q[rows]
-            at[:, :7] = (0, 0, 0, 0, 0, 0, 1)  # the root frame
-            rotations, origins = kinematics.placements(at)
-            moments = [None] + [kinematics.mass[j] * (origins[j] + times(rotations[j], kinematics.lever[j]))
-                                for j in range(1, kinematics.njoints)]
-            upper[:, rows] = sum(moments[j] for j in self.upper).T
-            for side, leg in self.legs.items():
-                for k, (joint, extra) in enumerate(zip(self.robot.legs[side].joint_ids, leg.branches)):
-                    about = sum((moments[j] - kinematics.mass[j] * origins[joint] for j in extra), np.zeros(3))
-                    leg_first[side][:, k, rows] = (kinematics.mass[joint] * kinematics.lever[joint] + apply(
-                        np.swapaxes(rotations[joint], 1, 2), about + np.zeros((len(rows), 3)))).T
-        return upper, leg_first
 
     def samples(self, pattern: GaitPattern):
         """Per sample of ``pattern``, a :class:`Sample` (for :meth:`equations`)."""
@@ -370,13 +338,8 @@ class KneeModel:
             target_rotation, target_position = relative_columns(rotation, position, sole_rotation, sole_position)
             guesses[side] = self._legs(batch, rows, side, np.moveaxis(target_rotation, -1, 0), target_position.T,
                                        guesses[side])
-            pose = poses[side] = leg.chain.pose(np.ascontiguousarray(guesses[side].T), jacobian,
-                                                (leg.knee - 1, leg.knee), batch.leg_first[side][..., rows])
-            own = leg.mass[:, None] * pose.origins + pose.vectors
-            carried = moments[side] = np.empty_like(own)  # F_k: what joint k carries
-            carried[:, -1] = own[:, -1]
-            for k in range(own.shape[1] - 2, -1, -1):
-                np.add(carried[:, k + 1], own[:, k], out=carried[:, k])
+            pose = poses[side] = leg.chain.pose(np.ascontiguousarray(guesses[side].T), jacobian)  # every rotation
+            carried = moments[side] = self.masses.carried(side, pose, batch.leg_first[side][..., rows])  # F_k
             first += [carried[:, 0] - carried[:, leg.knee], carried[:, leg.knee] - carried[:, -1]]
         first.append(batch.upper[:, rows])
         first = np.stack(first, axis=1)  # (3, 5, n)
@@ -385,7 +348,8 @@ class KneeModel:
         heading = batch.heading[..., rows]
         local = times_columns(heading, rotation)  # the heading frame's axes from the root frame's
         delta = times_columns(heading, world - mass * batch.c_t[..., rows])[:2]  # (2, 5, n)
-        links = times_columns(local, np.concatenate([poses[side].rotations for side in self.legs], axis=2))
+        links = times_columns(local, np.concatenate([poses[side].rotations[:, :, leg.knee - 1:leg.knee + 1]
+                                                     for side, leg in self.legs.items()], axis=2))
         standard = self.rotation_std  # M = H R R_link R_stdᵀ, (3, 3, 4, n)
         links = sum(links[:, c, None] * standard[:, :, c].T[None, :, :, None] for c in range(3))
         rpy = matrix_rpy_columns(links)  # (3, 4, n)
@@ -446,11 +410,11 @@ class KneeModel:
             twist[:3, 2:4] = -transposed_times(pose.frame_rotation, cross_columns(spin, pose.frame_origin[:, None]))
             twist[3:, 2:4] = -transposed_times(pose.frame_rotation, spin)
             dq = rates[side] = batch_solve.solve(pose.jacobian, twist, self.iks[side].pivots)  # (6, 5, n)
-            hip, knee, foot = _carried_rates(leg, pose, carried)
+            hip, knee, foot = (self.masses.rates(side, pose, carried, of) for of in (0, leg.knee, carried.shape[1] - 1))
             height_thigh, height_shin = self.height[2 * i], self.height[2 * i + 1]
             weighted = height_thigh * (hip - knee) + height_shin * (knee - foot)
-            axes = pose.axes * leg.revolute[:, None]  # (3, 6, n)
-            turns = np.zeros((2, len(leg.mass), n))  # the thigh turns with the joints before the knee, the shin also with it
+            axes = pose.axes * self.masses.revolute[side][:, None]  # (3, 6, n)
+            turns = np.zeros((2, axes.shape[1], n))  # the thigh turns with the joints before the knee, the shin also with it
             thigh, shin = rows[:, :, 2 * i], rows[:, :, 2 * i + 1]
             turns[:, :leg.knee] = ((thigh + shin)[:, :, None] * axes[:, None, :leg.knee]).sum(axis=0)
             turns[:, leg.knee] = (shin * axes[:, None, leg.knee]).sum(axis=0)
@@ -529,23 +493,6 @@ def _columns(value, where):
         return {k: _columns(v, where) for k, v in value.items()}
     return replace(value, **{f.name: getattr(value, f.name)[..., where] for f in fields(value)
                              if isinstance(getattr(value, f.name), np.ndarray)})
-
-
-def _carried_rates(leg: _Leg, pose, carried: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``∂F_i/∂q_k`` (3, 6, n) [kg·m per rad or per m] for i = the hip, the knee, the last joint: how each
-    chain joint k moves the first moment ``F_i`` of what joint i carries (root frame; ``carried``
-    (3, 6, n) holds every ``F``). A revolute k turns all of it when k ≤ i, ``a_k × (F_i − M_i o_k)``,
-    else only what k carries, ``a_k × (F_k − M_k o_k)``; a prismatic k shifts ``M_i a_k`` or ``M_k a_k``."""
-    axes, revolute, mass = pose.axes, leg.revolute[:, None], leg.subtree[:, None]
-    about = cross_columns(axes, pose.origins)  # a_k × o_k
-    own = np.where(revolute, cross_columns(axes, carried) - mass * about, mass * axes)  # what k carries: ∂F_0
-    out = [own]
-    for i in (leg.knee, len(leg.mass) - 1):
-        rates = own.copy()
-        turned = cross_columns(axes[:, :i + 1], carried[:, i, None]) - leg.subtree[i] * about[:, :i + 1]
-        rates[:, :i + 1] = np.where(revolute[:i + 1], turned, leg.subtree[i] * axes[:, :i + 1])
-        out.append(rates)
-    return tuple(out)
 
 
 def _standing(robot) -> GaitPattern:

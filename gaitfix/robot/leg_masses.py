@@ -153,11 +153,19 @@ class LegMasses:
             np.add(out[:, k + 1], own[:, k], out=out[:, k])
         return out
 
-    def rates(self, side: str, pose, carried: np.ndarray) -> np.ndarray:
-        """``∂F/∂q_k`` (3, 6, n) [kg·m per rad, kg per m prismatic] of one leg at ``pose`` with its
-        :meth:`carried` moments."""
-        mass = self.carried_mass[side][:, None]
-        out = cross_columns(pose.axes, carried - mass * pose.origins)
+    def rates(self, side: str, pose, carried: np.ndarray, of: int = 0) -> np.ndarray:
+        """``∂C_i/∂q_k`` (3, 6, n) [kg·m per rad; kg·m per m for a prismatic ``k``] of one leg at ``pose``
+        with its :meth:`carried` moments, for ``i = of`` (default 0, the hip: ``C_0`` is the leg's share of
+        ``F``, so these are ``∂F/∂q_k``).
+
+        Joint ``k`` moves all of what ``i`` carries when ``k ≤ i`` and only what it carries itself when
+        ``k > i``, so with ``j = max(i, k)``
+
+            ∂C_i/∂q_k = a_k × (C_j − M_j o_k)   (revolute),      M_j a_k   (prismatic).
+        """
+        index = np.maximum(np.arange(carried.shape[1]), of)  # j = max(i, k)
+        mass = self.carried_mass[side][index][:, None]
+        out = cross_columns(pose.axes, (carried if of == 0 else carried[:, index]) - mass * pose.origins)
         prismatic = ~self.revolute[side]
         if prismatic.any():
             out[:, prismatic] = mass[prismatic] * pose.axes[:, prismatic]
