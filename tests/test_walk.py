@@ -375,7 +375,7 @@ def test_cli_step_time_gives_the_steps_and_is_recorded(biped130, tmp_path):
     from gaitfix.io import read_pattern
     import json
 
-    from gaitfix.io.mcapfile import read_metadata
+    from gaitfix.io.mcap_reader import read_metadata
 
     out = tmp_path / "walk.mcap"
     args = ["generate", "walk", "--robot", str(BIPED130), "--speed", "2", "--steps", "3", "--step-time", "0.5"]

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from gaitfix.errors import InputError
 from gaitfix.io.csvfile import open_csv_writer, read_csv_columns, to_pattern
-from gaitfix.io.mcapfile import open_mcap_writer, read_mcap_columns, read_metadata
+from gaitfix.io.mcap_reader import read_mcap_columns, read_metadata
+from gaitfix.io.mcapfile import open_mcap_writer
 from gaitfix.io.writer import BlockWriter
 from gaitfix.pattern import GaitPattern, gives_com
 
