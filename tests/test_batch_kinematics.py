@@ -6,15 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gaitfix.robot.batch_kinematics import (
-    BatchKinematics,
-    ChainKinematics,
-    UnsupportedModel,
-    cross_columns,
-    for_robot,
-    times_columns,
-    transposed_times,
-)
+from gaitfix.robot.batch_kinematics import BatchKinematics, ChainKinematics, UnsupportedModel, for_robot
 from gaitfix.robot.ik import LegIK
 
 SAMPLES = 60
@@ -148,16 +140,6 @@ def _with_leg(robot, leg, angles) -> np.ndarray:
     q = robot.nominal_q.copy()
     q[leg.idx_q] = angles
     return q
-
-
-def test_products_samples_last():
-    """Cross products and rotations of vectors stored components first, samples last, against numpy's."""
-    rng = np.random.default_rng(5)
-    a, b, rotation = rng.normal(size=(3, 4, 10)), rng.normal(size=(3, 4, 10)), rng.normal(size=(3, 3, 10))
-    np.testing.assert_allclose(cross_columns(a, b), np.cross(a, b, axis=0), rtol=0, atol=1e-15)
-    expected = np.einsum("ijn,jkn->ikn", rotation, a)
-    np.testing.assert_allclose(times_columns(rotation, a), expected, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(transposed_times(rotation, a), np.einsum("jin,jkn->ikn", rotation, a), rtol=0, atol=1e-15)
 
 
 def test_models_with_other_joints_are_refused_and_supported_ones_cached(biped130):

@@ -21,11 +21,8 @@ import numpy as np
 
 from gaitfix.compensation.planes import heading_to_world, planes_to_moments
 from gaitfix.pattern import GaitPattern
-from gaitfix.robot.batch_kinematics import (
-    UnsupportedModel,
-    times_columns,
-    transposed_times,
-)
+from gaitfix.robot.batch_kinematics import UnsupportedModel
+from gaitfix.robot.columns import times_columns, transposed_times
 from gaitfix.robot.dynamics import Dynamics, center_of_mass, evaluate
 from gaitfix.robot.height_hold import DIRECTIONS, hold_height
 from gaitfix.robot.lie import matrix_rpy_columns, rpy_matrix_columns

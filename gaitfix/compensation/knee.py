@@ -81,22 +81,17 @@ from gaitfix.compensation.newton import NewtonSettings, solve_all
 from gaitfix.errors import ConfigError, InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot import batch_solve
-from gaitfix.robot.batch_kinematics import (
-    apply,
-    cross_columns,
-    for_robot,
-    times_columns,
-    transposed_times,
-)
+from gaitfix.robot.batch_kinematics import apply, for_robot
+from gaitfix.robot.columns import cross_columns, times_columns, transposed_times
 from gaitfix.robot.ik import LegIK
 from gaitfix.robot.leg_masses import leg_masses
-from gaitfix.robot.model import hip_centre
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
     relative_columns,
     rpy_matrix,
     rpy_matrix_columns,
 )
+from gaitfix.robot.model import hip_centre
 from gaitfix.robot.trajectory import joint_templates
 
 UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")

@@ -25,11 +25,9 @@ frame) and every other joint 1-DoF revolute (bounded or continuous) or prismatic
 :class:`UnsupportedModel` is raised and callers use Pinocchio per sample.
 Long patterns are processed in chunks of :data:`CHUNK` samples.
 
-Inside, arrays carry the samples last (rotations (3, 3, N), vectors (3, N), the
-``*_columns`` functions and methods): numpy's operations on rows of 3 values are
-several times slower than on contiguous rows of N. Products are written term by
-term (no BLAS, no pairwise sums over joints), so that a sample's result does not
-depend, even in its last bit, on the other samples in the batch.
+Inside, arrays carry the samples last, with the products of
+:mod:`gaitfix.robot.columns` (term by term: a sample's result does not depend,
+even in its last bit, on the other samples in the batch).
 """
 
 from __future__ import annotations
@@ -40,6 +38,14 @@ from functools import lru_cache
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.robot.columns import (
+    cross_columns,
+    in_order,
+    right_times,
+    rotated,
+    times_columns,
+    transposed_times,
+)
 from gaitfix.robot.lie import quaternion_matrix_columns, skew
 from gaitfix.robot.model import joint_motions
 
@@ -192,7 +198,7 @@ class BatchKinematics:
         """The bodies' CoMs ``c_j`` (3, J − 1, N) of joints 1… and the whole CoM (3, N), samples last."""
         levers = np.array(self.lever[1:]).T[:, :, None]  # (3, J − 1, 1)
         centres = origins[:, 1:] + times_columns(rotations[:, :, 1:], levers)
-        return centres, _in_order(self.mass[1:, None] * centres) / self.total_mass
+        return centres, in_order(self.mass[1:, None] * centres) / self.total_mass
 
     def centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """CoM [m] and centroidal angular momentum [kg·m²/s], each (N, 3), for q (N, nq) and v (N, nv)."""
@@ -224,7 +230,7 @@ class BatchKinematics:
         angular = times_columns(rotations, spun)
         moving = velocity + cross_columns(omega, centres - origins[:, 1:])  # ċ_j
         angular += self.mass[1:, None] * cross_columns(centres - com[:, None], moving)
-        return com.T, _in_order(angular).T
+        return com.T, in_order(angular).T
 
 
 class ChainKinematics:
@@ -331,77 +337,6 @@ class ChainPose:
     frame_rotation: np.ndarray
     frame_origin: np.ndarray
     jacobian: np.ndarray | None
-
-
-def cross_columns(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``a × b`` of vectors stored components first, samples last: shapes (3, …) (broadcast)."""
-    shape = np.broadcast_shapes(a.shape[1:], b.shape[1:])
-    out = np.empty((3,) + shape) if out is None else out
-    term = np.empty(shape)
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        np.multiply(a[j], b[k], out=out[i])
-        out[i] -= np.multiply(a[k], b[j], out=term)
-    return out
-
-
-def times_columns(rotation: np.ndarray, vector: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``R v`` of rotations (3, 3, N) (or (3, 3, …, N)) and vectors (3, …, N), components first."""
-    return _combine(_spread(rotation, vector), vector, out, transposed=False)
-
-
-def transposed_times(rotation: np.ndarray, vector: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``Rᵀ v`` of rotations (3, 3, N) (or (3, 3, …, N)) and vectors (3, …, N), components first."""
-    return _combine(_spread(rotation, vector), vector, out, transposed=True)
-
-
-def _combine(rotation: np.ndarray, vector: np.ndarray, out, transposed: bool) -> np.ndarray:
-    """``Σ_k R[:, k] v[k]`` (or ``Σ_k R[k] v[k]``) component by component, without large temporaries."""
-    shape = np.broadcast_shapes(rotation.shape[2:], vector.shape[1:])
-    out = np.empty((3,) + shape) if out is None else out
-    term = np.empty(shape)
-    matrix = rotation.swapaxes(0, 1) if transposed else rotation
-    for i in range(3):
-        np.multiply(matrix[i, 0], vector[0], out=out[i])
-        for k in (1, 2):
-            np.multiply(matrix[i, k], vector[k], out=term)
-            out[i] += term
-    return out
-
-
-def rotated(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """``R v`` of rotations (3, 3, …) and one vector (3,), components first: ``Σ_k R[:, k] v_k``, term by term
-    (BLAS would round a sample differently with the size of the batch around it)."""
-    terms = np.flatnonzero(vector)
-    if not len(terms):
-        return np.zeros(rotation.shape[:1] + rotation.shape[2:])
-    out = rotation[:, terms[0]] * vector[terms[0]]
-    for k in terms[1:]:
-        out += rotation[:, k] * vector[k]
-    return out
-
-
-def right_times(rotation: np.ndarray, constant: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``R X`` of rotations (3, 3, …) and one matrix X (3, 3), components first, term by term."""
-    out = np.empty(rotation.shape) if out is None else out
-    for k in range(3):
-        out[:, k] = rotated(rotation, constant[:, k])
-    return out
-
-
-def _in_order(values: np.ndarray) -> np.ndarray:
-    """``Σ_j values[:, j]`` of an array (3, J, …), added one j after the other: numpy's ``sum`` adds a long
-    axis pairwise when it is contiguous (a batch of one sample), which rounds differently."""
-    out = values[:, 0].copy()
-    for j in range(1, values.shape[1]):
-        out += values[:, j]
-    return out
-
-
-def _spread(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """``rotation`` with axes of length 1 inserted before its last so that it broadcasts against ``vector``."""
-    extra = vector.ndim + 1 - rotation.ndim
-    return rotation.reshape(rotation.shape[:-1] + (1,) * extra + rotation.shape[-1:]) if extra > 0 else rotation
 
 
 @lru_cache(maxsize=16)

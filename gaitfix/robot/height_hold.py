@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitfix.robot import batch_solve
-from gaitfix.robot.batch_kinematics import cross_columns, transposed_times
+from gaitfix.robot.columns import cross_columns, transposed_times
 from gaitfix.robot.ik import TOLERANCE, leg_ik
 from gaitfix.robot.leg_masses import leg_masses, normal_rates
 from gaitfix.robot.lie import log6_columns, relative_columns, rpy_matrix_columns

@@ -28,13 +28,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from gaitfix.robot.batch_kinematics import (
-    UnsupportedModel,
-    cross_columns,
-    for_robot,
-    rotated,
-    transposed_times,
-)
+from gaitfix.robot.batch_kinematics import UnsupportedModel, for_robot
+from gaitfix.robot.columns import cross_columns, rotated, transposed_times
 
 CHUNK = 4096
 """Distinct template rows whose still bodies are computed together at most (memory)."""
