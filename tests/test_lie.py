@@ -14,6 +14,7 @@ from gaitfix.robot.lie import (
     matrix_rpy,
     quaternion_matrix,
     rpy_matrix,
+    sin_cos,
 )
 
 
@@ -54,3 +55,18 @@ def test_rpy_and_quaternion_conversions_are_pinocchios():
 
 def rpy_of(matrices: np.ndarray) -> np.ndarray:
     return np.array([pin.rpy.matrixToRpy(m) for m in matrices])
+
+
+def test_sin_cos_is_numpys_to_rounding_and_elementwise():
+    rng = np.random.default_rng(11)
+    angles = np.concatenate([rng.uniform(-7.0, 7.0, 20000), rng.uniform(-1e-6, 1e-6, 1000),
+                             [0.0, -0.0, np.pi, -np.pi, 0.5 * np.pi, -0.5 * np.pi, 2 * np.pi]])
+    sin, cos = sin_cos(angles)
+    np.testing.assert_allclose(sin, np.sin(angles), rtol=0, atol=2.3e-16)
+    np.testing.assert_allclose(cos, np.cos(angles), rtol=0, atol=2.3e-16)
+    assert (sin[-7], cos[-7]) == (0.0, 1.0)
+    for start, length in ((0, 1), (3, 5), (17, 100), (5, 1001)):  # a value's result, whatever the array around it
+        part = sin_cos(angles[start:start + length].copy())
+        np.testing.assert_array_equal(part[0], sin[start:start + length])
+        np.testing.assert_array_equal(part[1], cos[start:start + length])
+    np.testing.assert_array_equal(sin_cos(angles.reshape(-1, 7))[0], sin.reshape(-1, 7))

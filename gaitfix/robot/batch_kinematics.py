@@ -46,7 +46,7 @@ from gaitfix.robot.columns import (
     times_columns,
     transposed_times,
 )
-from gaitfix.robot.lie import quaternion_matrix_columns, skew
+from gaitfix.robot.lie import quaternion_matrix_columns, sin_cos, skew
 from gaitfix.robot.model import joint_motions
 
 CHUNK = 4096
@@ -124,7 +124,7 @@ class BatchKinematics:
             right_times(rotation, self.rotation[j], out=child)
             child_origin += rotated(child, self.axis[j]) * angle
             return child, child_origin
-        s, c = (np.sin(angle), np.cos(angle)) if sines is None else sines
+        s, c = sin_cos(angle) if sines is None else sines
         if j in self.aligned:
             axis, sign, plain = self.aligned[j]
             if not plain:
@@ -172,7 +172,7 @@ class BatchKinematics:
         rotations[:, :, 1] = times_columns(self.rotation[1][:, :, None], root)
         origins[:, 1] = self.translation[1][:, None] + times_columns(self.rotation[1][:, :, None], q[:, :3].T)
         angles = np.array([self.angle(q, j) for j in range(2, self.njoints)])
-        sines, cosines = np.sin(angles), np.cos(angles)
+        sines, cosines = sin_cos(angles)
         for j in range(2, self.njoints):
             parent = self.parents[j]
             self.child_columns(j, rotations[:, :, parent], origins[:, parent], angles[j - 2],
@@ -291,7 +291,7 @@ class ChainKinematics:
         turning = (np.empty((3, 3, n)), np.empty((3, 3, n)))  # a joint's rotation, from its parent's (the other)
         rotation = np.broadcast_to(self.base_rotation[:, :, None], (3, 3, n))
         origin = np.broadcast_to(self.base_translation[:, None], (3, n))
-        sines, cosines = np.sin(angles), np.cos(angles)
+        sines, cosines = sin_cos(angles)
         for i, j in enumerate(self.joint_ids):
             child = kept_rotations[:, :, kept.index(i)] if i in kept else turning[i % 2]
             rotation, origin = batch.child_columns(j, rotation, origin, angles[i], (child, origins[:, i]),

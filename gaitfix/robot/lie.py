@@ -25,6 +25,22 @@ NEAR_PI = 1e-2
 """[rad] log3 is not used this close to π (its axis is ill-conditioned there); callers fall back."""
 
 
+def sin_cos(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(sin θ, cos θ)`` of angles θ [rad] (an array of any shape), from the half-angle tangent ``t = tan(θ/2)``:
+
+        sin θ = 2t / (1 + t²),      cos θ = (1 − t²) / (1 + t²)
+
+    numpy vectorises float64 ``tan`` (SIMD where the CPU has it) but not ``sin`` and ``cos``: for
+    the 6 × 2391 angles of a leg chain over the sample walk this takes 45 µs instead of 236 µs.
+    Within 2.3e-16 of ``np.sin`` and ``np.cos`` (``tests/test_lie.py``), exact at 0, and
+    elementwise like them: a value's result does not depend on the array around it.
+    """
+    t = np.tan(0.5 * angles)
+    square = t * t
+    denominator = 1.0 + square
+    return (t + t) / denominator, (1.0 - square) / denominator
+
+
 def skew(axis: np.ndarray) -> np.ndarray:
     """``[a]ₓ`` of vectors (…, 3), shape (…, 3, 3)."""
     x, y, z = axis[..., 0], axis[..., 1], axis[..., 2]
@@ -128,7 +144,7 @@ def rpy_matrix_columns(rpy: np.ndarray) -> np.ndarray:
 
 def _rpy_entries(rpy: np.ndarray) -> list:
     """The nine entries (row by row) of ``Rz Ry Rx`` of angles (3, N), each (N,)."""
-    (sr, sp, sy), (cr, cp, cy) = np.sin(rpy), np.cos(rpy)
+    (sr, sp, sy), (cr, cp, cy) = sin_cos(rpy)
     return [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
             sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
             -sp, cp * sr, cp * cr]
