@@ -86,3 +86,24 @@ def test_distances_match_a_dense_boundary_search():
     inside = np.array([all((b - a)[0] * (p - a)[1] - (b - a)[1] * (p - a)[0] >= 0 for a, b in edges)
                        for p in points])
     assert np.array_equal(got > 0, inside)
+
+
+def test_each_samples_polygon_is_its_own_hull_shared_by_the_samples_like_it(biped130, walk_pattern):
+    from gaitfix.robot.support import sole_corners_world
+
+    polygons = support_polygons(biped130, walk_pattern)
+    corners = {side: sole_corners_world(biped130, walk_pattern, side)[:, :, :2] for side in biped130.legs}
+    keys = []
+    for k, polygon in enumerate(polygons):
+        touching = [side for side in biped130.legs if walk_pattern.foot(side).contact[k]]
+        points = np.concatenate([corners[side][k] for side in touching]) if touching else None
+        keys.append((tuple(touching), None if points is None else points.tobytes()))
+        if points is None:
+            assert polygon is None
+        else:
+            np.testing.assert_array_equal(polygon, convex_hull(points))
+    objects = {}
+    for key, polygon in zip(keys, polygons):  # one object per key, a different one for each key
+        if polygon is not None:
+            assert objects.setdefault(key, polygon) is polygon
+    assert len({id(p) for p in objects.values()}) == len(objects) > 10

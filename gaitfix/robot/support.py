@@ -83,23 +83,21 @@ def support_polygons(robot, pattern) -> list[np.ndarray | None]:
     """Per sample the CCW support polygon (M, 2) [m], or None in flight.
 
     Samples with the same soles in contact at the same places share one polygon object
-    (feet in contact do not move, so a pattern has only a few distinct polygons).
+    (feet in contact do not move, so a pattern has only a few distinct polygons): the
+    samples are grouped by the bytes of their corners in contact and contact flags, and
+    each group's hull is computed once.
     """
-    corners = {side: sole_corners_world(robot, pattern, side)[:, :, :2] for side in robot.legs}
-    contacts = {side: pattern.foot(side).contact for side in robot.legs}
-    hulls: dict[bytes, np.ndarray] = {}
-    polygons = []
-    for k in range(len(pattern)):
-        points = [corners[side][k] for side in robot.legs if contacts[side][k]]
-        if not points:
-            polygons.append(None)
-            continue
-        stacked = np.concatenate(points)
-        key = stacked.tobytes()
-        if key not in hulls:
-            hulls[key] = convex_hull(stacked)
-        polygons.append(hulls[key])
-    return polygons
+    sides, n = tuple(robot.legs), len(pattern)
+    corners = np.stack([sole_corners_world(robot, pattern, side)[:, :, :2] for side in sides], axis=1)  # (N, S, 4, 2)
+    contact = np.stack([pattern.foot(side).contact for side in sides], axis=1)  # (N, S)
+    key = np.zeros((n, len(sides), 4 * 2 + 1))  # a foot's corners if in contact (else 0) and its flag
+    key[contact, :8] = corners[contact].reshape(-1, 8)
+    key[:, :, 8] = contact
+    rows = np.ascontiguousarray(key.reshape(n, -1))
+    _, first, inverse = np.unique(rows.view(np.dtype((np.void, rows.itemsize * rows.shape[1]))).ravel(),
+                                  return_index=True, return_inverse=True)
+    hulls = [convex_hull(corners[k][contact[k]].reshape(-1, 2)) if contact[k].any() else None for k in first]
+    return [hulls[i] for i in inverse.reshape(-1).tolist()]
 
 
 def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
