@@ -83,7 +83,7 @@ from gaitfix.pattern import GaitPattern
 from gaitfix.robot import batch_solve
 from gaitfix.robot.batch_kinematics import apply, for_robot
 from gaitfix.robot.columns import cross_columns, times_columns, transposed_times
-from gaitfix.robot.ik import LegIK
+from gaitfix.robot.ik import leg_ik
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
@@ -236,7 +236,7 @@ class KneeModel:
         if self.kinematics is None:
             raise ConfigError(f"robot {robot.name}: the knee compensation needs a free-flying root and 1-DoF "
                               "joints", str(robot.config.source), "robot.urdf")
-        self.iks = {side: LegIK(robot, side) for side in robot.legs}
+        self.iks = {side: leg_ik(robot, side) for side in robot.legs}
         self.masses = masses = leg_masses(robot)
         self.guess = {side: standard.q[leg.idx_q].copy() for side, leg in robot.legs.items()}
         data = model.createData()
