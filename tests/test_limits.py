@@ -335,3 +335,8 @@ def test_prepared_polygon_with_a_nan_vertex_asks_chord():
     for at in (0.2, 0.5, 1.0, 2.0):
         assert bits(prepared.along_x(at)) == bits(chord(polygon, 0, at))
         assert bits(prepared.along_y(at)) == bits(chord(polygon, 1, at))
+
+
+def test_shrink_a_point_or_a_segment_is_empty():
+    assert shrink_polygon(np.array([[0.1, 0.2]]), 0.01).shape == (0, 2)
+    assert shrink_polygon(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.01).shape == (0, 2)

@@ -43,26 +43,32 @@ def shrink_polygon(polygon: np.ndarray, margin: float) -> np.ndarray:
     """A convex polygon (M, 2), either orientation, shrunk by ``margin`` [m] (its inner parallel body).
 
     Clips the polygon by each edge moved inward (Sutherland–Hodgman); empty
-    result (shape (0, 2)) when the polygon is narrower than 2 · margin.
+    result (shape (0, 2)) when the polygon is narrower than 2 · margin. In Python floats (a
+    polygon has a few vertices: ~10 × faster than numpy scalars, and no BLAS dot products).
     """
-    area2 = np.sum(polygon[:, 0] * np.roll(polygon[:, 1], -1) - np.roll(polygon[:, 0], -1) * polygon[:, 1])
+    vertices = np.asarray(polygon, dtype=float).reshape(-1, 2).tolist()
+    count = len(vertices)
+    area2 = sum(vertices[i][0] * vertices[(i + 1) % count][1] - vertices[(i + 1) % count][0] * vertices[i][1]
+                for i in range(count))
     if area2 < 0:  # clockwise: the inward normals below assume counter-clockwise
-        polygon = polygon[::-1]
-    result = [tuple(p) for p in polygon]
-    count = len(polygon)
+        vertices = vertices[::-1]
+    result = [tuple(p) for p in vertices]
     for i in range(count):
-        a, b = polygon[i], polygon[(i + 1) % count]
-        edge = b - a
-        normal = np.array([-edge[1], edge[0]]) / np.hypot(*edge)  # inward for CCW
-        offset = float(normal @ a) + margin
+        (ax, ay), (bx, by) = vertices[i], vertices[(i + 1) % count]
+        length = math.hypot(bx - ax, by - ay)
+        if not length > 0.0:  # a repeated vertex (a one-point polygon): nothing is inside its edge
+            return np.zeros((0, 2))
+        nx, ny = -(by - ay) / length, (bx - ax) / length  # inward for CCW
+        offset = (nx * ax + ny * ay) + margin
         clipped = []
         for j in range(len(result)):
-            p, q = np.array(result[j]), np.array(result[(j + 1) % len(result)])
-            dp, dq = float(normal @ p) - offset, float(normal @ q) - offset
+            (px, py), (qx, qy) = result[j], result[(j + 1) % len(result)]
+            dp, dq = (nx * px + ny * py) - offset, (nx * qx + ny * qy) - offset
             if dp >= 0:
-                clipped.append(tuple(p))
+                clipped.append((px, py))
             if dp * dq < 0:
-                clipped.append(tuple(p + (q - p) * (dp / (dp - dq))))
+                s = dp / (dp - dq)
+                clipped.append((px + (qx - px) * s, py + (qy - py) * s))
         result = clipped
         if not result:
             break
