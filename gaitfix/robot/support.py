@@ -123,19 +123,21 @@ def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 def margins(polygons: list[np.ndarray | None], *points: np.ndarray) -> tuple[np.ndarray, ...]:
     """Signed distance [m] of each point to its sample's polygon, shape (N,) per point set (N, 2) of
-    ``points``; NaN in flight. The samples sharing a polygon object are measured together."""
+    ``points``; NaN in flight. The samples sharing a polygon object are measured together, every
+    point set at once (:func:`signed_distances` is per point)."""
     out = tuple(np.full(len(p), np.nan) for p in points)
     for indices in _groups(polygons):
-        polygon = polygons[indices[0]]
-        for distances, p in zip(out, points):
-            distances[indices] = signed_distances(p[indices], polygon)
+        distances = signed_distances(np.concatenate([p[indices] for p in points]), polygons[indices[0]])
+        for part, values in zip(out, np.split(distances, len(points))):
+            part[indices] = values
     return out
 
 
 def _groups(polygons: list) -> list[np.ndarray]:
-    """The samples (index arrays) sharing each polygon object, flight samples left out."""
-    groups: dict[int, list[int]] = {}
-    for k, polygon in enumerate(polygons):
-        if polygon is not None:
-            groups.setdefault(id(polygon), []).append(k)
-    return [np.array(indices) for indices in groups.values()]
+    """The samples (index arrays, increasing) sharing each polygon object, flight samples left out."""
+    ids = np.fromiter((0 if polygon is None else id(polygon) for polygon in polygons), dtype=np.int64,
+                      count=len(polygons))  # no object has the id 0
+    order = np.argsort(ids, kind="stable")
+    ordered = ids[order]
+    starts = np.flatnonzero(np.concatenate([[True], ordered[1:] != ordered[:-1]]))
+    return [group for group, first in zip(np.split(order, starts[1:]), ordered[starts]) if first != 0]
