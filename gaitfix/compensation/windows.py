@@ -37,7 +37,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from gaitfix.compensation.pipeline import Compensation, run_stages, run_with_rest, stage_summary
+from gaitfix.compensation.pipeline import run_stages, run_with_rest
+from gaitfix.compensation.stages import Compensation, stage_summary
 from gaitfix.errors import DivergenceError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import ReportAccumulator

@@ -174,7 +174,7 @@ def report_plots(pattern, report, robot) -> list[Plot]:
 
 
 def compensation_plots(result, robot) -> list[Plot]:
-    """The four plots of a :class:`~gaitfix.compensation.pipeline.Compensation`."""
+    """The four plots of a :class:`~gaitfix.compensation.stages.Compensation`."""
     final = result.final
     stages = {name: (stage.pattern, stage.report) for name, stage in result.stages.items()}
     return [

@@ -1,0 +1,92 @@
+"""What the compensation pipeline returns: each stage's pattern, dynamics and motion, and their reports.
+
+:class:`Compensation` holds the stages in order (``input``, ``knee``, ``ff``, ``fb``, ``refine``);
+:meth:`Compensation.summary` is the compensation JSON of gait-pattern.md ("Report JSON"), each
+stage's report plus its largest pendulum and flywheel excursion (:func:`stage_summary`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from gaitfix.compensation.apply import Modification
+from gaitfix.pattern import GaitPattern
+from gaitfix.reporting.metrics import Report, report
+from gaitfix.robot.dynamics import Dynamics
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage's output.
+
+    Attributes:
+        pattern: The modified pattern after this stage.
+        dynamics: Its detailed-model dynamics (about its desired ZMP).
+        modification: The total compensation motion up to this stage.
+        robot: The robot.
+        support: Its support polygons (:func:`~gaitfix.robot.support.support_polygons`), if known.
+    """
+
+    pattern: GaitPattern
+    dynamics: Dynamics = field(repr=False)
+    modification: Modification = field(repr=False)
+    robot: object = field(repr=False)
+    support: list | None = field(default=None, repr=False)
+
+    @cached_property
+    def report(self) -> Report:
+        """Its report (``gaitfix report`` of ``pattern``), computed when first asked for."""
+        return report(self.pattern, self.robot, dynamics=self.dynamics, polygons=self.support)
+
+    def excursion(self) -> tuple[float, float]:
+        """Largest |pendulum| [m] and |flywheel| [rad] over both planes."""
+        return float(np.max(np.abs(self.modification.pendulum))), float(np.max(np.abs(self.modification.flywheel)))
+
+
+@dataclass(frozen=True)
+class Compensation:
+    """Result of :func:`~gaitfix.compensation.pipeline.compensate`.
+
+    Attributes:
+        stages: Stage name (``input``, ``ff``, ``fb``, ``refine``) to its :class:`Stage`, in order.
+        padded_s: Rest added at the end of the input [s] so that the models end at rest.
+        options: The options that shaped the result.
+    """
+
+    stages: dict[str, Stage]
+    padded_s: float
+    options: dict
+
+    @property
+    def final(self) -> Stage:
+        """The last stage (the output)."""
+        return list(self.stages.values())[-1]
+
+    @property
+    def pattern(self) -> GaitPattern:
+        """The output pattern."""
+        return self.final.pattern
+
+    @property
+    def output(self) -> Report:
+        """The output pattern's report."""
+        return self.final.report
+
+    def summary(self) -> dict:
+        """``{"stages": {name: report JSON}, "output": report JSON, …}`` (gait-pattern.md, "Report JSON")."""
+        stages = {name: stage_summary(stage.report.summary, *stage.excursion()) for name, stage in self.stages.items()}
+        return self.summary_of(stages, self.padded_s, self.options)
+
+    @staticmethod
+    def summary_of(stages: dict[str, dict], padded_s: float, options: dict) -> dict:
+        """The JSON object of :meth:`summary` from each stage's :func:`stage_summary`."""
+        return {"stages": stages, "output": stages[list(stages)[-1]], "padded_s": padded_s, "options": options}
+
+
+def stage_summary(report_summary: dict, pendulum: float, flywheel: float) -> dict:
+    """A stage's entry in the compensation JSON: its report plus the largest |pendulum| [m] and |flywheel| [rad]."""
+    return {**report_summary, "pendulum_max_mm": round(float(pendulum) * 1e3, 4),
+            "flywheel_max_mrad": round(float(flywheel) * 1e3, 4)}
