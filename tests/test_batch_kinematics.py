@@ -172,3 +172,26 @@ def test_a_samples_result_does_not_depend_on_the_others(biped130, odd_model):
         some = chain.pose(np.ascontiguousarray(angles[:, part]))
         for name in ("rotations", "origins", "axes", "frame_rotation", "frame_origin", "jacobian"):
             np.testing.assert_array_equal(getattr(some, name), getattr(whole, name)[..., part], err_msg=name)
+
+
+def test_stacked_legs_pose_each_column_as_its_own_leg(biped130):
+    """Mirrored legs stack (they differ in the hips' placements only); any column order, bit for bit."""
+    import copy
+
+    from gaitfix.robot.batch_kinematics import stack_chains
+    from gaitfix.robot.ik import leg_ik
+
+    chains = [leg_ik(biped130, side).chain() for side in biped130.legs]
+    stacked = stack_chains(chains)
+    assert stacked is not None and stacked.parts == 2 and list(stacked.translations) == [0]
+    rng = np.random.default_rng(8)
+    which = rng.integers(0, 2, 300)
+    angles = rng.uniform(-0.6, 0.6, (6, 300))
+    pose = stacked.pose(angles, chains=which)
+    for p, chain in enumerate(chains):
+        alone = chain.pose(angles[:, which == p])
+        for field in ("rotations", "origins", "axes", "frame_rotation", "frame_origin", "jacobian"):
+            np.testing.assert_array_equal(getattr(pose, field)[..., which == p], getattr(alone, field))
+    other = copy.copy(chains[1])
+    other.frame_translation = other.frame_translation + 0.01  # a different sole frame: no stack
+    assert stack_chains([chains[0], other]) is None

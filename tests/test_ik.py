@@ -86,3 +86,47 @@ def test_the_leg_ik_is_built_once_per_leg_and_solves_as_a_new_one(biped130, walk
         fresh = LegIK(biped130, side).solve_many(rotation, translation, guess)
         np.testing.assert_array_equal(cached.angles, fresh.angles)
         np.testing.assert_array_equal(cached.iterations, fresh.iterations)
+
+
+def test_both_legs_in_one_pass_solve_as_each_leg_alone(biped130, walk_pattern):
+    """solve_legs stacks the mirrored legs into one Newton iteration: each target's angles, residual and
+    steps are those of its own leg's solve_many, bit for bit, whatever the chunks."""
+    from gaitfix.robot import ik as module
+    from gaitfix.robot.ik import leg_ik, legs_stack, solve_legs
+
+    assert legs_stack(biped130) is not None  # biped130's legs stack
+    q = joint_trajectory(biped130, walk_pattern.head(400))
+    rng = np.random.default_rng(4)
+    targets = {}
+    for side, leg in biped130.legs.items():
+        poses = [biped130.sole_in_body(qk, side) for qk in q]
+        guess = q[:, leg.idx_q] + rng.normal(scale=0.05, size=(len(q), 6))  # a few steps from each target
+        guess[::7] = biped130.standard.q[leg.idx_q]  # and some from the standard posture
+        targets[side] = (np.array([p.rotation for p in poses]), np.array([p.translation for p in poses]), guess)
+    alone = {side: leg_ik(biped130, side).solve_many(*target) for side, target in targets.items()}
+    for chunk in (module.CHUNK, 256):
+        original, module.CHUNK = module.CHUNK, chunk
+        try:
+            together = solve_legs(biped130, targets)
+        finally:
+            module.CHUNK = original
+        for side in targets:
+            np.testing.assert_array_equal(together[side].angles, alone[side].angles)
+            np.testing.assert_array_equal(together[side].residual, alone[side].residual)
+            np.testing.assert_array_equal(together[side].iterations, alone[side].iterations)
+    assert {int(s.iterations.max()) for s in alone.values()} != {0}  # the iteration ran
+
+
+def test_legs_of_different_target_counts_are_solved_apart(biped130, walk_pattern):
+    from gaitfix.robot.ik import solve_legs
+
+    q = joint_trajectory(biped130, walk_pattern.head(20))
+    targets = {}
+    for k, (side, leg) in enumerate(biped130.legs.items()):
+        poses = [biped130.sole_in_body(qk, side) for qk in q[:10 + 5 * k]]
+        targets[side] = (np.array([p.rotation for p in poses]), np.array([p.translation for p in poses]),
+                         q[:10 + 5 * k, leg.idx_q])
+    solved = solve_legs(biped130, targets)
+    assert [len(s.angles) for s in solved.values()] == [10, 15]
+    for side, leg in biped130.legs.items():
+        np.testing.assert_allclose(solved[side].angles, q[:len(solved[side].angles), leg.idx_q], atol=1e-12)

@@ -49,7 +49,7 @@ by Newton's method (:mod:`gaitfix.compensation.newton`), all samples together
 (each on its own, so a sample's result does not depend on the others), started
 from the pattern's own pose; a sample within the tolerance takes one more step
 (its residual, the one reported, is then at rounding). Each evaluation is both
-legs' IK (:meth:`~gaitfix.robot.ik.LegIK.solve_many`, warm-started from the
+legs' IK (:func:`~gaitfix.robot.ik.solve_legs`, warm-started from the
 previous iterate's legs moved by their linearisation) and the legs' joint poses
 in the root frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`).
 The first moments come from :mod:`gaitfix.robot.leg_masses`: those of the bodies
@@ -83,7 +83,7 @@ from gaitfix.pattern import GaitPattern
 from gaitfix.robot import batch_solve
 from gaitfix.robot.batch_kinematics import apply, for_robot
 from gaitfix.robot.columns import cross_columns, times_columns, transposed_times
-from gaitfix.robot.ik import leg_ik
+from gaitfix.robot.ik import leg_ik, solve_legs
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
@@ -328,11 +328,13 @@ class KneeModel:
         rotation = rpy_matrix_columns(np.stack([at[3], at[2], body[:, 5]]))
         position = np.stack([at[0], at[1], at[4]])
         poses, moments, first = {}, {}, []  # first: the groups' first moments in the root frame
-        for side, leg in self.legs.items():
+        targets = {}
+        for side in self.legs:
             sole_rotation, sole_position = (a[..., rows] for a in batch.soles[side])
             target_rotation, target_position = relative_columns(rotation, position, sole_rotation, sole_position)
-            guesses[side] = self._legs(batch, rows, side, np.moveaxis(target_rotation, -1, 0), target_position.T,
-                                       guesses[side])
+            targets[side] = np.moveaxis(target_rotation, -1, 0), target_position.T, guesses[side]
+        guesses.update(self._legs(batch, rows, targets))
+        for side, leg in self.legs.items():
             pose = poses[side] = leg.chain.pose(np.ascontiguousarray(guesses[side].T), jacobian)  # every rotation
             carried = moments[side] = self.masses.carried(side, pose, batch.leg_first[side][..., rows])  # F_k
             first += [carried[:, 0] - carried[:, leg.knee], carried[:, leg.knee] - carried[:, -1]]
@@ -419,17 +421,21 @@ class KneeModel:
             jacobian += np.einsum("akn,kun->aun", functional, dq)
         return jacobian.transpose(2, 0, 1), rates
 
-    def _legs(self, batch: Samples, rows, side: str, rotation, translation, guess) -> np.ndarray:
-        """Leg angles (n, 6) reaching the sole poses in the body, from ``guess``; UnreachableError if none."""
-        ik, leg = self.iks[side], self.robot.legs[side]
-        solution = ik.solve_many(rotation, translation, guess)
-        angles = solution.angles
-        bent = solution.angles[:, leg.knee_index] * self.robot.standard.knee_sign[side] >= 0.0
-        for i in np.flatnonzero(~(solution.converged & bent)):  # alone, as the trajectory does
-            k = int(rows[i])
-            angles[i] = ik.solve_bent(pin.SE3(rotation[i], translation[i]), guess[i], batch.source,
-                                      float(batch.t[k]), int(batch.rows[k]))
-        return angles
+    def _legs(self, batch: Samples, rows, targets: dict) -> dict:
+        """Side to the leg angles (n, 6) reaching the sole poses in the body (``targets``: side to rotation
+        (n, 3, 3), translation (n, 3) [m] and guess (n, 6), :func:`~gaitfix.robot.ik.solve_legs`);
+        UnreachableError if none."""
+        out = {}
+        for side, solution in solve_legs(self.robot, targets).items():
+            (rotation, translation, guess), ik, leg = targets[side], self.iks[side], self.robot.legs[side]
+            angles = solution.angles
+            bent = angles[:, leg.knee_index] * self.robot.standard.knee_sign[side] >= 0.0
+            for i in np.flatnonzero(~(solution.converged & bent)):  # alone, as the trajectory does
+                k = int(rows[i])
+                angles[i] = ik.solve_bent(pin.SE3(rotation[i], translation[i]), guess[i], batch.source,
+                                          float(batch.t[k]), int(batch.rows[k]))
+            out[side] = angles
+        return out
 
     def solve_many(self, batch: Samples, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None):
         """The samples ``rows`` (n,) solved from the pattern's pose (module docstring); the legs' IK starts

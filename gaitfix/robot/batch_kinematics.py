@@ -112,14 +112,17 @@ class BatchKinematics:
         self.total_mass = float(self.mass[1:].sum())
 
     def child_columns(self, j: int, rotation: np.ndarray, origin: np.ndarray, angle: np.ndarray,
-                      out: tuple[np.ndarray, np.ndarray], sines: tuple | None = None):
+                      out: tuple[np.ndarray, np.ndarray], sines: tuple | None = None,
+                      translation: np.ndarray | None = None):
         """World rotation and origin of joint ``j`` at angles (N,), its parent's rotation (3, 3, N) and origin
         (3, N) given (samples last); written to ``out`` (rotation, origin) and returned. ``sines``: the
-        angles' ``(sin, cos)`` if already computed."""
+        angles' ``(sin, cos)`` if already computed; ``translation``: the placement's translation per
+        sample (3, N) instead of the joint's own (a stack of chains, :func:`stack_chains`)."""
         child, child_origin = out
         np.copyto(child_origin, origin)
-        for k in np.flatnonzero(self.translation[j]):  # + R t, term by term
-            child_origin += rotation[:, k] * self.translation[j][k]
+        t = self.translation[j] if translation is None else translation
+        for k in np.flatnonzero(t if t.ndim == 1 else np.any(t != 0.0, axis=1)):  # + R t, term by term
+            child_origin += rotation[:, k] * t[k]
         if not self.revolute[j]:
             right_times(rotation, self.rotation[j], out=child)
             child_origin += rotated(child, self.axis[j]) * angle
@@ -262,6 +265,7 @@ class ChainKinematics:
         placement = model.frames[frame_id].placement
         self.frame_rotation, self.frame_translation = np.array(placement.rotation), np.array(placement.translation)
         self.revolute = np.array([batch.revolute[j] for j in self.joint_ids])
+        self.parts, self.translations = 1, {}  # one chain (a stack: stack_chains)
 
     def forward(self, angles: np.ndarray, jacobian: bool = True):
         """Frame rotation (N, 3, 3), origin (N, 3) in the root frame, and its LOCAL Jacobian (N, 6, 6) or None.
@@ -273,8 +277,8 @@ class ChainKinematics:
         return (pose.frame_rotation.transpose(2, 0, 1), pose.frame_origin.T,
                 None if pose.jacobian is None else pose.jacobian.transpose(2, 0, 1))
 
-    def pose(self, angles: np.ndarray, jacobian: bool = True, rotations=None, vectors: np.ndarray | None = None
-             ) -> ChainPose:
+    def pose(self, angles: np.ndarray, jacobian: bool = True, rotations=None, vectors: np.ndarray | None = None,
+             chains: np.ndarray | None = None) -> ChainPose:
         """Every chain joint's pose, the end frame's pose and its LOCAL Jacobian, relative to the root link,
         samples last (:class:`ChainPose`).
 
@@ -283,6 +287,8 @@ class ChainKinematics:
             jacobian: Whether to compute the Jacobian.
             rotations: The chain indices of the joints whose rotations to keep (None: all).
             vectors: Per joint a vector in its own frame, shape (3, m) or (3, m, N), to express in the root frame.
+            chains: For a stack of chains (:func:`stack_chains`), the chain of each column (N,) (None: the
+                chains' samples in equal blocks, in order); ignored for one chain.
         """
         batch, (m, n) = self.batch, angles.shape
         kept = tuple(range(m)) if rotations is None else tuple(rotations)
@@ -294,8 +300,13 @@ class ChainKinematics:
         sines, cosines = sin_cos(angles)
         for i, j in enumerate(self.joint_ids):
             child = kept_rotations[:, :, kept.index(i)] if i in kept else turning[i % 2]
+            translation = self.translations.get(i)
+            if translation is not None:  # the stacked chains' own placements, each over its samples
+                if chains is None:
+                    chains = np.repeat(np.arange(self.parts), n // self.parts)
+                translation = np.ascontiguousarray(translation[chains].T)
             rotation, origin = batch.child_columns(j, rotation, origin, angles[i], (child, origins[:, i]),
-                                                   (sines[i], cosines[i]))
+                                                   (sines[i], cosines[i]), translation)
             batch.axis_columns(j, rotation, axes[:, i])
             if vectors is not None:
                 times_columns(rotation, vectors[:, i], out=turned[:, i])
@@ -311,6 +322,41 @@ class ChainKinematics:
                 local[:3, ~self.revolute] = local[3:, ~self.revolute]
                 local[3:, ~self.revolute] = 0.0
         return ChainPose(kept_rotations, kept, origins, axes, turned, frame_rotation, frame_origin, local)
+
+
+def stack_chains(chains) -> ChainKinematics | None:
+    """One :class:`ChainKinematics` for several chains of the same shape (a robot's legs), whose
+    :meth:`~ChainKinematics.pose` takes their samples side by side: angles (m, P·N), chain ``p``'s
+    samples in columns ``p·N … (p+1)·N − 1`` (or any columns, with its ``chains``).
+
+    One pass over P·N samples costs much less than P passes over N (a leg's pose over 2391 samples
+    0.65 ms, over 4782 0.87 ms: numpy's cost per operation). The chains may differ only in the
+    translations of their joints' placements (mirrored legs: the hips' lateral offsets), which
+    become per-column; every column's result is then the one its own chain gives, bit for bit
+    (the same products in the same order). None when they differ in anything else (axes,
+    rotations, joint kinds, the base or the end frame's placement).
+    """
+    first, batch = chains[0], chains[0].batch
+    same = (all(c.batch is batch and len(c.joint_ids) == len(first.joint_ids) for c in chains)
+            and all(np.array_equal(getattr(c, name), getattr(first, name)) for c in chains
+                    for name in ("base_rotation", "base_translation", "frame_rotation", "frame_translation")))
+    if not same:
+        return None
+    translations = {}
+    for i, joints in enumerate(zip(*(c.joint_ids for c in chains))):
+        j = joints[0]
+        for other in joints[1:]:
+            if (batch.revolute[other] != batch.revolute[j] or batch.aligned.get(other) != batch.aligned.get(j)
+                    or not np.array_equal(batch.rotation[other], batch.rotation[j])
+                    or not np.array_equal(batch.axis[other], batch.axis[j])):
+                return None
+        placements = np.array([batch.translation[joint] for joint in joints])  # (P, 3)
+        if not (placements == placements[0]).all():
+            translations[i] = placements
+    stacked = object.__new__(ChainKinematics)
+    stacked.__dict__.update(first.__dict__)
+    stacked.parts, stacked.translations = len(chains), translations
+    return stacked
 
 
 @dataclass(frozen=True)

@@ -76,6 +76,15 @@ class LegSolutions:
         """Per target, whether the residual is within :data:`TOLERANCE`, shape (N,)."""
         return self.residual <= TOLERANCE
 
+    def rows(self, start: int, stop: int) -> "LegSolutions":
+        """The targets ``start … stop − 1``."""
+        return LegSolutions(self.angles[start:stop], self.residual[start:stop], self.iterations[start:stop])
+
+    @staticmethod
+    def joined(parts: list) -> "LegSolutions":
+        """The solutions of consecutive target blocks as one."""
+        return LegSolutions(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("angles", "residual", "iterations")))
+
 
 class LegIK:
     """Newton IK for one leg of a robot, with the root link at the origin.
@@ -137,40 +146,9 @@ class LegIK:
             UnsupportedModel: the model is not one :mod:`gaitfix.robot.batch_kinematics` handles.
         """
         if len(guess) > CHUNK:  # bound the per-joint temporaries (N, 3, 3)
-            parts = [self.solve_many(rotation[i:i + CHUNK], translation[i:i + CHUNK], guess[i:i + CHUNK], polish)
-                     for i in range(0, len(guess), CHUNK)]
-            return LegSolutions(*(np.concatenate([getattr(p, f) for p in parts])
-                                  for f in ("angles", "residual", "iterations")))
-        chain, order = self.chain(), self.pivots
-        n = len(guess)
-        target_rotation = np.ascontiguousarray(np.moveaxis(rotation, 0, -1))  # samples last (3, 3, N)
-        target_translation = np.ascontiguousarray(translation.T)
-        angles = np.array(guess, dtype=float).T.copy()  # (6, N)
-        residual, iterations = np.full(n, np.inf), np.zeros(n, dtype=int)
-        active = np.arange(n)
-        for iteration in range(MAX_ITERATIONS + 1):
-            every = len(active) == n
-            pose = chain.pose(angles if every else angles[:, active], rotations=())
-            target = ((target_rotation, target_translation) if every
-                      else (target_rotation[:, :, active], target_translation[:, active]))
-            error = log6_columns(*relative_columns(pose.frame_rotation, pose.frame_origin, *target))
-            residual[active] = np.abs(error).max(axis=0)
-            iterations[active] = iteration
-            going = residual[active] > TOLERANCE
-            if iteration == MAX_ITERATIONS:
-                break
-            jacobian = pose.jacobian
-            if not polish:
-                active, jacobian, error = active[going], jacobian[:, :, going], error[:, going]
-            step = _limit_steps(batch_solve.solve(jacobian, error, order))
-            if len(active) == n:
-                angles += step
-            else:
-                angles[:, active] += step
-            active = active[going] if polish else active
-            if not len(active):
-                break
-        return LegSolutions(angles.T.copy(), residual, iterations)
+            return LegSolutions.joined([self.solve_many(rotation[i:i + CHUNK], translation[i:i + CHUNK],
+                                                        guess[i:i + CHUNK], polish) for i in range(0, len(guess), CHUNK)])
+        return newton_many(self.chain(), self.pivots, rotation, translation, guess, polish)
 
     @property
     def pivots(self) -> np.ndarray:
@@ -227,6 +205,92 @@ class LegIK:
         ankle_in_sole = sole.actInv(ankle)
         target_ankle = target_in_body.act(ankle_in_sole)
         return float(np.linalg.norm(target_ankle - hip) - np.linalg.norm(ankle - hip))
+
+
+def newton_many(chain, order: np.ndarray, rotation: np.ndarray, translation: np.ndarray, guess: np.ndarray,
+                polish: bool = True, chains: np.ndarray | None = None) -> LegSolutions:
+    """The Newton iteration of :meth:`LegIK.solve_many` on ``chain`` (a leg's, or a stack of legs' with
+    each target's leg in ``chains`` (N,), :func:`solve_legs`), pivots in ``order``; arguments as there."""
+    n = len(guess)
+    target_rotation = np.ascontiguousarray(np.moveaxis(rotation, 0, -1))  # samples last (3, 3, N)
+    target_translation = np.ascontiguousarray(translation.T)
+    angles = np.array(guess, dtype=float).T.copy()  # (6, N)
+    residual, iterations = np.full(n, np.inf), np.zeros(n, dtype=int)
+    active = np.arange(n)
+    for iteration in range(MAX_ITERATIONS + 1):
+        every = len(active) == n
+        pose = chain.pose(angles if every else angles[:, active], rotations=(),
+                          chains=chains if every or chains is None else chains[active])
+        target = ((target_rotation, target_translation) if every
+                  else (target_rotation[:, :, active], target_translation[:, active]))
+        error = log6_columns(*relative_columns(pose.frame_rotation, pose.frame_origin, *target))
+        residual[active] = np.abs(error).max(axis=0)
+        iterations[active] = iteration
+        going = residual[active] > TOLERANCE
+        if iteration == MAX_ITERATIONS:
+            break
+        jacobian = pose.jacobian
+        if not polish:
+            active, jacobian, error = active[going], jacobian[:, :, going], error[:, going]
+        step = _limit_steps(batch_solve.solve(jacobian, error, order))
+        if len(active) == n:
+            angles += step
+        else:
+            angles[:, active] += step
+        active = active[going] if polish else active
+        if not len(active):
+            break
+    return LegSolutions(angles.T.copy(), residual, iterations)
+
+
+@timed("ik")
+def solve_legs(robot, targets: dict, polish: bool = True) -> dict:
+    """:meth:`LegIK.solve_many` of several legs, in one Newton iteration over all their targets when
+    the legs' chains stack (:func:`~gaitfix.robot.batch_kinematics.stack_chains`: mirrored legs) and
+    share a pivot order; else leg by leg. Each target's result is the same, bit for bit.
+
+    Args:
+        robot: The :class:`~gaitfix.robot.model.Robot`.
+        targets: Side to ``(rotation (N, 3, 3), translation (N, 3) [m], guess (N, 6) [rad])`` as
+            :meth:`LegIK.solve_many` takes them, the same N for every side.
+
+    Returns:
+        Side to its :class:`LegSolutions`.
+
+    Raises:
+        UnsupportedModel: the model is not one :mod:`gaitfix.robot.batch_kinematics` handles.
+    """
+    sides = tuple(targets)
+    stack = legs_stack(robot) if sides == tuple(robot.legs) else None
+    sizes = {len(target[2]) for target in targets.values()}
+    if stack is None or len(sizes) != 1:
+        return {side: leg_ik(robot, side).solve_many(*target, polish) for side, target in targets.items()}
+    n, each = sizes.pop(), CHUNK // len(sides)
+    if n > each:  # bound the temporaries, as solve_many does
+        parts = [solve_legs(robot, {side: tuple(a[i:i + each] for a in target) for side, target in targets.items()},
+                            polish) for i in range(0, n, each)]
+        return {side: LegSolutions.joined([part[side] for part in parts]) for side in sides}
+    chain, order = stack
+    solution = newton_many(chain, order, *(np.concatenate([targets[side][k] for side in sides]) for k in range(3)),
+                           polish, np.repeat(np.arange(len(sides)), n))
+    return {side: solution.rows(i * n, (i + 1) * n) for i, side in enumerate(sides)}
+
+
+@lru_cache(maxsize=16)
+def legs_stack(robot):
+    """``(chain, pivots)``: the robot's legs as one stacked chain and their common pivot order, or None
+    when they do not stack (:func:`~gaitfix.robot.batch_kinematics.stack_chains`) or pivot differently."""
+    from gaitfix.robot.batch_kinematics import UnsupportedModel, stack_chains
+
+    iks = [leg_ik(robot, side) for side in robot.legs]
+    try:
+        chains = [ik.chain() for ik in iks]
+    except UnsupportedModel:
+        return None
+    if any(not np.array_equal(ik.pivots, iks[0].pivots) for ik in iks):
+        return None
+    stacked = stack_chains(chains)
+    return None if stacked is None else (stacked, iks[0].pivots)
 
 
 @lru_cache(maxsize=16)

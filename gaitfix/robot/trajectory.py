@@ -15,7 +15,7 @@ import pinocchio as pin
 from gaitfix.errors import PatternError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import UnsupportedModel
-from gaitfix.robot.ik import leg_ik
+from gaitfix.robot.ik import leg_ik, solve_legs
 from gaitfix.robot.lie import matrix_quaternion, rpy_matrix
 from gaitfix.timing import timed
 
@@ -55,9 +55,9 @@ def joint_templates(robot, pattern: GaitPattern) -> np.ndarray:
 def joint_trajectory(robot, pattern: GaitPattern, guess: np.ndarray | None = None) -> np.ndarray:
     """Configurations of the detailed model following ``pattern``, shape (N, nq).
 
-    All samples are solved together (:meth:`LegIK.solve_many`, polished to rounding), started
-    from ``guess`` (N, nq) when given (e.g. the trajectory of a slightly different pattern), else
-    from the pattern's leg ``q_<joint>`` columns and the standard posture. A sample that does not
+    All samples are solved together, both legs in one pass where they stack
+    (:func:`~gaitfix.robot.ik.solve_legs`, polished to rounding), started from ``guess`` (N, nq)
+    when given (e.g. the trajectory of a slightly different pattern), else from the pattern's leg ``q_<joint>`` columns and the standard posture. A sample that does not
     converge there with the knee bent to the standard posture's side is solved again alone,
     warm-started from the previous sample (:meth:`LegIK.solve_bent`). A sample repeating the one
     before (:meth:`GaitPattern.distinct`, the guess included) takes its solution.
@@ -90,16 +90,20 @@ def _solve(robot, pattern: GaitPattern, guess: np.ndarray | None) -> np.ndarray:
     q = configurations(robot, pattern)
     body_rotation = rpy_matrix(pattern.body_rpy)
     body_transposed = np.swapaxes(body_rotation, 1, 2)
+    targets = {}
     for side, leg in robot.legs.items():
         foot = pattern.foot(side)
         rotation = body_transposed @ rpy_matrix(foot.rpy)
         translation = np.einsum("nij,nj->ni", body_transposed, foot.position - pattern.body_position)
         start = guess[:, leg.idx_q] if guess is not None else leg_guess(robot, pattern, leg)
-        ik = leg_ik(robot, side)
-        try:
-            solution = ik.solve_many(rotation, translation, start)
-        except UnsupportedModel:
-            solution = None
+        targets[side] = rotation, translation, start
+    try:
+        solutions = solve_legs(robot, targets)  # both legs in one pass where they stack
+    except UnsupportedModel:
+        solutions = {}
+    for side, leg in robot.legs.items():
+        rotation, translation, _ = targets[side]
+        solution, ik = solutions.get(side), leg_ik(robot, side)
         sign = robot.standard.knee_sign[side]
         good = np.zeros(n, dtype=bool) if solution is None else (
             solution.converged & (solution.angles[:, leg.knee_index] * sign >= 0.0))
