@@ -130,3 +130,21 @@ def test_legs_of_different_target_counts_are_solved_apart(biped130, walk_pattern
     assert [len(s.angles) for s in solved.values()] == [10, 15]
     for side, leg in biped130.legs.items():
         np.testing.assert_allclose(solved[side].angles, q[:len(solved[side].angles), leg.idx_q], atol=1e-12)
+
+
+def test_both_legs_posed_and_solved_in_one_pass_as_each_alone(biped130):
+    from gaitfix.robot import batch_solve
+    from gaitfix.robot.ik import leg_ik, legs_pose, legs_solve
+
+    rng = np.random.default_rng(9)
+    angles = {side: rng.uniform(-0.5, 0.5, (6, 200)) for side in biped130.legs}
+    poses = legs_pose(biped130, angles)
+    assert poses.stacked is not None
+    rhs = {side: rng.normal(size=(6, 3, 200)) for side in biped130.legs}
+    solved = legs_solve(biped130, poses, rhs)
+    for side, leg_angles in angles.items():
+        alone = leg_ik(biped130, side).chain().pose(leg_angles)
+        for field in ("rotations", "origins", "axes", "frame_rotation", "frame_origin", "jacobian"):
+            np.testing.assert_array_equal(getattr(poses.sides[side], field), getattr(alone, field))
+        np.testing.assert_array_equal(solved[side], batch_solve.solve(alone.jacobian, rhs[side],
+                                                                      leg_ik(biped130, side).pivots))

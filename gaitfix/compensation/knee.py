@@ -80,10 +80,9 @@ import pinocchio as pin
 from gaitfix.compensation.newton import NewtonSettings, solve_all
 from gaitfix.errors import ConfigError, InputError
 from gaitfix.pattern import GaitPattern
-from gaitfix.robot import batch_solve
 from gaitfix.robot.batch_kinematics import apply, for_robot
 from gaitfix.robot.columns import cross_columns, times_columns, transposed_times
-from gaitfix.robot.ik import leg_ik, solve_legs
+from gaitfix.robot.ik import LegPoses, leg_ik, legs_pose, legs_solve, solve_legs
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
@@ -207,7 +206,9 @@ class Evaluation:
         """The Jacobian ``∂r/∂u`` of the samples ``where`` (mask or indices, k of them; all if None) by
         ``u = (x, y, pitch, roll, z)`` [kg, kg·m, kg·m², kg·m per rad], shape (k, 5, 5), and the legs'
         angle rates ``∂q/∂u`` with the soles held [rad per m, rad per rad], side to (6, 5, k) (samples last)."""
-        return self.model._jacobian(*(self.parts if where is None else _columns(self.parts, where)))
+        if where is None:
+            return self.model._jacobian(*self.parts)
+        return self.model._jacobian(*_columns(self.parts[:-1], where), None)  # the legs solved one by one
 
 
 @dataclass(frozen=True)
@@ -334,8 +335,9 @@ class KneeModel:
             target_rotation, target_position = relative_columns(rotation, position, sole_rotation, sole_position)
             targets[side] = np.moveaxis(target_rotation, -1, 0), target_position.T, guesses[side]
         guesses.update(self._legs(batch, rows, targets))
+        legs = legs_pose(self.robot, {side: np.ascontiguousarray(guesses[side].T) for side in self.legs}, jacobian)
         for side, leg in self.legs.items():
-            pose = poses[side] = leg.chain.pose(np.ascontiguousarray(guesses[side].T), jacobian)  # every rotation
+            pose = poses[side] = legs.sides[side]  # every rotation kept
             carried = moments[side] = self.masses.carried(side, pose, batch.leg_first[side][..., rows])  # F_k
             first += [carried[:, 0] - carried[:, leg.knee], carried[:, leg.knee] - carried[:, -1]]
         first.append(batch.upper[:, rows])
@@ -358,10 +360,10 @@ class KneeModel:
         e16 = (self.height[:, None] * delta).sum(axis=1) + (self.inertia.T[:, :, None] * theta).sum(axis=1)
         e15z = self.robot.mass * ((rotation[2] * total).sum(axis=0) / total_mass + position[2] - body[:, 2])
         residual = np.concatenate([e15, e16, e15z[None]]).T - self.constant
-        parts = (rotation, at, local, rpy, first, total, poses, moments) if jacobian else None
+        parts = (rotation, at, local, rpy, first, total, poses, moments, legs) if jacobian else None
         return Evaluation(residual, self, parts)
 
-    def _jacobian(self, rotation, at, local, rpy, first, total, poses, moments) -> tuple[np.ndarray, dict]:
+    def _jacobian(self, rotation, at, local, rpy, first, total, poses, moments, legs) -> tuple[np.ndarray, dict]:
         """The Jacobian of :meth:`equations_many`, analytic (the arguments are its intermediates, samples last).
 
         A body motion (``δp``, ``δω`` in the root frame; per unknown: the rows of ``R`` for x, y, z,
@@ -399,14 +401,15 @@ class KneeModel:
         jacobian[2:4, 2:4] += (rows.sum(axis=2)[:, :, None] * spin[:, None]).sum(axis=0)
         jacobian[2, 2] += self.inertia[4, 0]  # the upper body turns with the body
         jacobian[3, 3] -= self.inertia[4, 1]
-        rates = {}
-        for i, (side, leg) in enumerate(self.legs.items()):
-            pose, carried = poses[side], moments[side]
-            twist = np.zeros((6, 5, n))  # the sole target's motion in the sole frame, per unknown
+        twists = {}
+        for side, pose in poses.items():
+            twist = twists[side] = np.zeros((6, 5, n))  # the sole target's motion in the sole frame, per unknown
             twist[:3, shifted] = -times_columns(rotation, pose.frame_rotation).transpose(1, 0, 2)  # −(R R_s)ᵀ e_u
             twist[:3, 2:4] = -transposed_times(pose.frame_rotation, cross_columns(spin, pose.frame_origin[:, None]))
             twist[3:, 2:4] = -transposed_times(pose.frame_rotation, spin)
-            dq = rates[side] = batch_solve.solve(pose.jacobian, twist, self.iks[side].pivots)  # (6, 5, n)
+        rates = legs_solve(self.robot, legs if legs is not None else LegPoses(poses, None), twists)  # (6, 5, n)
+        for i, (side, leg) in enumerate(self.legs.items()):
+            pose, carried, dq = poses[side], moments[side], rates[side]
             hip, knee, foot = (self.masses.rates(side, pose, carried, of) for of in (0, leg.knee, carried.shape[1] - 1))
             height_thigh, height_shin = self.height[2 * i], self.height[2 * i + 1]
             weighted = height_thigh * (hip - knee) + height_shin * (knee - foot)

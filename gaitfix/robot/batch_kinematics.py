@@ -384,6 +384,14 @@ class ChainPose:
     frame_origin: np.ndarray
     jacobian: np.ndarray | None
 
+    def columns(self, start: int, stop: int) -> "ChainPose":
+        """The samples ``start … stop − 1`` (views): one chain's share of a stack's pose."""
+        def cut(a):
+            return None if a is None else a[..., start:stop]
+
+        return ChainPose(cut(self.rotations), self.kept, cut(self.origins), cut(self.axes), cut(self.vectors),
+                         cut(self.frame_rotation), cut(self.frame_origin), cut(self.jacobian))
+
 
 @lru_cache(maxsize=16)
 def for_robot(robot) -> BatchKinematics | None:

@@ -37,7 +37,7 @@ import numpy as np
 
 from gaitfix.robot import batch_solve
 from gaitfix.robot.columns import cross_columns, transposed_times
-from gaitfix.robot.ik import TOLERANCE, leg_ik
+from gaitfix.robot.ik import TOLERANCE, leg_ik, legs_pose, legs_solve
 from gaitfix.robot.leg_masses import leg_masses, normal_rates
 from gaitfix.robot.lie import log6_columns, relative_columns, rpy_matrix_columns
 from gaitfix.timing import timed
@@ -168,8 +168,8 @@ class _Solver:
         normal, masses = pick(self.normal), self.masses
         moment = pick(self.upper).copy()  # F, root frame
         legs, worst = {}, None
-        for side, leg_angles in angles.items():
-            pose = self.iks[side].chain().pose(leg_angles)
+        poses = legs_pose(self.robot, angles)  # both legs in one pass where they stack
+        for side, pose in poses.sides.items():
             rotation, level = self.targets[side]
             error = log6_columns(*relative_columns(pose.frame_rotation, pose.frame_origin, pick(rotation),
                                                    pick(level) - normal * z))
@@ -181,20 +181,22 @@ class _Solver:
             legs[side] = (_Sole(pose.jacobian, pose.frame_rotation, pose.frame_origin), error, gradient)
         height = z + _dot(normal, moment) / masses.total_mass
         height -= pick(self.target)
-        return _Point(legs, moment, normal, height, np.maximum(worst, np.abs(height)), pick)
+        return _Point(legs, moment, normal, height, np.maximum(worst, np.abs(height)), pick, poses)
 
     def _step(self, at: _Point) -> tuple[dict, np.ndarray, tuple]:
         """The Newton step ``(δq_s (6, n) per side, δz (n,))`` at ``at``, scaled to :data:`MAX_STEP`, and
         the slopes ``(b_s (6, n) per side, 1 + Σ_s g_s · b_s (n,))`` for :meth:`_rates`."""
         n = len(at.height)
-        numerator, denominator, solved = at.height.copy(), np.ones(n), {}
-        for side, (pose, error, gradient) in at.legs.items():
-            rhs = np.empty((6, 2, n))  # [e, τ]
-            rhs[:, 0] = error
-            rhs[3:, 1] = 0.0
-            transposed_times(pose.frame_rotation, at.normal, out=rhs[:3, 1])
-            np.negative(rhs[:3, 1], out=rhs[:3, 1])
-            x = solved[side] = batch_solve.solve(pose.jacobian, rhs, self.iks[side].pivots)
+        numerator, denominator, rhs = at.height.copy(), np.ones(n), {}
+        for side, (pose, error, _) in at.legs.items():
+            rhs[side] = np.empty((6, 2, n))  # [e, τ]
+            rhs[side][:, 0] = error
+            rhs[side][3:, 1] = 0.0
+            transposed_times(pose.frame_rotation, at.normal, out=rhs[side][:3, 1])
+            np.negative(rhs[side][:3, 1], out=rhs[side][:3, 1])
+        solved = legs_solve(self.robot, at.poses, rhs)
+        for side, (_, _, gradient) in at.legs.items():
+            x = solved[side]
             numerator += _dot(gradient, x[:, 0])
             denominator += _dot(gradient, x[:, 1])
         dz = -numerator / denominator
@@ -256,8 +258,8 @@ class _Sole:
 @dataclass(frozen=True)
 class _Point:
     """An iterate of :class:`_Solver` at n samples: per side ``(sole (_Sole), error (6, n), gradient (6, n))``, the
-    first moment ``F`` (3, n), ``n`` (3, n), the height error (n,), the residual (n,), and the selection
-    of the chunk's samples it is at."""
+    first moment ``F`` (3, n), ``n`` (3, n), the height error (n,), the residual (n,), the selection
+    of the chunk's samples it is at, and the legs' :class:`~gaitfix.robot.ik.LegPoses`."""
 
     legs: dict
     moment: np.ndarray
@@ -265,6 +267,7 @@ class _Point:
     height: np.ndarray
     residual: np.ndarray
     pick: object
+    poses: object
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:

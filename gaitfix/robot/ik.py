@@ -276,6 +276,46 @@ def solve_legs(robot, targets: dict, polish: bool = True) -> dict:
     return {side: solution.rows(i * n, (i + 1) * n) for i, side in enumerate(sides)}
 
 
+@dataclass(frozen=True)
+class LegPoses:
+    """:func:`legs_pose` of the legs at n samples each.
+
+    Attributes:
+        sides: Side to its chain's :class:`~gaitfix.robot.batch_kinematics.ChainPose` (n samples).
+        stacked: The one pass the sides' poses are views of (the sides' samples side by side, in
+            ``sides``' order), or None when the legs were posed one by one.
+    """
+
+    sides: dict
+    stacked: object | None
+
+
+def legs_pose(robot, angles: dict, jacobian: bool = True) -> LegPoses:
+    """Every leg's chain pose (every joint's rotation kept) at its angles (side to (6, n), samples last),
+    in one pass where the legs stack (:func:`legs_stack`, the same n for every side): each leg's pose
+    is the one its own chain gives, bit for bit."""
+    stack, sides = legs_stack(robot), tuple(angles)
+    if stack is None or sides != tuple(robot.legs) or len({a.shape[1] for a in angles.values()}) != 1:
+        return LegPoses({side: leg_ik(robot, side).chain().pose(a, jacobian) for side, a in angles.items()}, None)
+    n = angles[sides[0]].shape[1]
+    stacked = stack[0].pose(np.concatenate([angles[side] for side in sides], axis=1), jacobian)
+    return LegPoses({side: stacked.columns(i * n, (i + 1) * n) for i, side in enumerate(sides)}, stacked)
+
+
+def legs_solve(robot, poses: LegPoses, rhs: dict) -> dict:
+    """Side to ``x`` (6, k, n) of ``J_s x = b_s`` with each leg's sole Jacobian in ``poses`` and ``b_s``
+    (6, k, n) in ``rhs`` (:func:`~gaitfix.robot.batch_solve.solve`), in one solve over the stacked
+    Jacobian when the poses are one pass (bit for bit the same per sample)."""
+    if poses.stacked is None:
+        return {side: batch_solve.solve(pose.jacobian, rhs[side], leg_ik(robot, side).pivots)
+                for side, pose in poses.sides.items()}
+    sides = tuple(poses.sides)
+    n = poses.sides[sides[0]].frame_origin.shape[-1]
+    x = batch_solve.solve(poses.stacked.jacobian, np.concatenate([rhs[side] for side in sides], axis=-1),
+                          legs_stack(robot)[1])
+    return {side: x[..., i * n:(i + 1) * n] for i, side in enumerate(sides)}
+
+
 @lru_cache(maxsize=16)
 def legs_stack(robot):
     """``(chain, pivots)``: the robot's legs as one stacked chain and their common pivot order, or None
