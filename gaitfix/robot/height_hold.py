@@ -217,19 +217,24 @@ class _Solver:
         numerator = np.zeros((count, k))  # −d: x, y do not move the CoM height, roll and pitch turn F
         numerator[2:] = _dot(normal[:, None], cross_columns(spin, moment[:, None]))
         numerator[2:] /= -self.masses.total_mass
-        moves = {}
-        for side, (pose, _, gradient) in at.legs.items():
-            frame, gradient = sub(pose.frame_rotation), sub(gradient)
-            twist = np.empty((6, count, k))  # −(R_sᵀ (δp + δω × t_s), R_sᵀ δω)
+        twists = {}
+        for side, (pose, _, _) in at.legs.items():
+            frame = sub(pose.frame_rotation)
+            twist = twists[side] = np.empty((6, count, k))  # −(R_sᵀ (δp + δω × t_s), R_sᵀ δω)
             transposed_times(frame, rotation[0], out=twist[:3, 0])
             transposed_times(frame, rotation[1], out=twist[:3, 1])
             twist[3:, :2] = 0.0
             transposed_times(frame, cross_columns(spin, sub(pose.frame_origin)[:, None]), out=twist[:3, 2:])
             transposed_times(frame, spin, out=twist[3:, 2:])
             np.negative(twist, out=twist)
-            x = moves[side] = batch_solve.solve(sub(pose.jacobian), twist, self.iks[side].pivots)
+        if done is None:  # every sample: both legs in one solve where they stack
+            moves = legs_solve(self.robot, at.poses, twists)
+        else:
+            moves = {side: batch_solve.solve(sub(pose.jacobian), twists[side], self.iks[side].pivots)
+                     for side, (pose, _, _) in at.legs.items()}
+        for side, (_, _, gradient) in at.legs.items():
             for d in range(count):
-                numerator[d] -= _dot(gradient, x[:, d])
+                numerator[d] -= _dot(sub(gradient), moves[side][:, d])
         out = np.empty((1 + 6 * len(moves), count, k))
         out[0] = numerator / sub(slopes[1])
         for i, (side, x) in enumerate(moves.items()):
