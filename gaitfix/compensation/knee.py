@@ -49,7 +49,7 @@ by Newton's method (:mod:`gaitfix.compensation.newton`), all samples together
 (each on its own, so a sample's result does not depend on the others), started
 from the pattern's own pose; a sample within the tolerance takes one more step
 (its residual, the one reported, is then at rounding). Each evaluation is both
-legs' IK (:func:`~gaitfix.robot.ik.solve_legs`, warm-started from the
+legs' IK (:func:`~gaitfix.robot.both_legs.solve_legs`, warm-started from the
 previous iterate's legs moved by their linearisation) and the legs' joint poses
 in the root frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`).
 The first moments come from :mod:`gaitfix.robot.leg_masses`: those of the bodies
@@ -82,7 +82,8 @@ from gaitfix.errors import ConfigError, InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import apply, for_robot
 from gaitfix.robot.columns import cross_columns, times_columns, transposed_times
-from gaitfix.robot.ik import LegPoses, leg_ik, legs_pose, legs_solve, solve_legs
+from gaitfix.robot.both_legs import LegPoses, legs_pose, legs_solve, solve_legs
+from gaitfix.robot.ik import leg_ik
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
@@ -426,7 +427,7 @@ class KneeModel:
 
     def _legs(self, batch: Samples, rows, targets: dict) -> dict:
         """Side to the leg angles (n, 6) reaching the sole poses in the body (``targets``: side to rotation
-        (n, 3, 3), translation (n, 3) [m] and guess (n, 6), :func:`~gaitfix.robot.ik.solve_legs`);
+        (n, 3, 3), translation (n, 3) [m] and guess (n, 6), :func:`~gaitfix.robot.both_legs.solve_legs`);
         UnreachableError if none."""
         out = {}
         for side, solution in solve_legs(self.robot, targets).items():

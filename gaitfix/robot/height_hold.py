@@ -37,7 +37,8 @@ import numpy as np
 
 from gaitfix.robot import batch_solve
 from gaitfix.robot.columns import cross_columns, transposed_times
-from gaitfix.robot.ik import TOLERANCE, leg_ik, legs_pose, legs_solve
+from gaitfix.robot.both_legs import legs_pose, legs_solve
+from gaitfix.robot.ik import TOLERANCE, leg_ik
 from gaitfix.robot.leg_masses import leg_masses, normal_rates
 from gaitfix.robot.lie import log6_columns, relative_columns, rpy_matrix_columns
 from gaitfix.timing import timed
@@ -264,7 +265,7 @@ class _Sole:
 class _Point:
     """An iterate of :class:`_Solver` at n samples: per side ``(sole (_Sole), error (6, n), gradient (6, n))``, the
     first moment ``F`` (3, n), ``n`` (3, n), the height error (n,), the residual (n,), the selection
-    of the chunk's samples it is at, and the legs' :class:`~gaitfix.robot.ik.LegPoses`."""
+    of the chunk's samples it is at, and the legs' :class:`~gaitfix.robot.both_legs.LegPoses`."""
 
     legs: dict
     moment: np.ndarray

@@ -15,7 +15,8 @@ import pinocchio as pin
 from gaitfix.errors import PatternError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import UnsupportedModel
-from gaitfix.robot.ik import leg_ik, solve_legs
+from gaitfix.robot.both_legs import solve_legs
+from gaitfix.robot.ik import leg_ik
 from gaitfix.robot.lie import matrix_quaternion, rpy_matrix
 from gaitfix.timing import timed
 
@@ -56,7 +57,7 @@ def joint_trajectory(robot, pattern: GaitPattern, guess: np.ndarray | None = Non
     """Configurations of the detailed model following ``pattern``, shape (N, nq).
 
     All samples are solved together, both legs in one pass where they stack
-    (:func:`~gaitfix.robot.ik.solve_legs`, polished to rounding), started from ``guess`` (N, nq)
+    (:func:`~gaitfix.robot.both_legs.solve_legs`, polished to rounding), started from ``guess`` (N, nq)
     when given (e.g. the trajectory of a slightly different pattern), else from the pattern's leg ``q_<joint>`` columns and the standard posture. A sample that does not
     converge there with the knee bent to the standard posture's side is solved again alone,
     warm-started from the previous sample (:meth:`LegIK.solve_bent`). A sample repeating the one
