@@ -33,7 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from gaitfix.compensation.limiter import check_slope, limit_force, limit_force_moment
-from gaitfix.compensation.limits import PreparedPolygon, friction_boxes
+from gaitfix.compensation.limits import TABULATE_AFTER, PreparedPolygon, friction_boxes
 from gaitfix.compensation.models import PlaneState, Stabilizer
 from gaitfix.compensation.planes import PLANES
 from gaitfix.errors import DivergenceError
@@ -323,18 +323,27 @@ def _without_gc():
 
 def prepare_polygons(polygons: list) -> list:
     """:class:`~gaitfix.compensation.limits.PreparedPolygon` per sample (None in flight) of the loop's
-    ``polygons``: one per distinct polygon (a walk has a few dozen), found by object, then by value."""
-    by_object: dict = {}  # id() is safe: ``polygons`` holds every object meanwhile
+    ``polygons``: one per distinct polygon (a walk has a few dozen), found by object, then by value,
+    its chords tabulated when it serves more than :data:`~gaitfix.compensation.limits.TABULATE_AFTER`
+    samples."""
+    keys: dict = {}  # polygon object to its value; id() is safe: ``polygons`` holds every object meanwhile
+    uses: dict = {}  # value to the samples it serves
+    for polygon in polygons:
+        if polygon is not None:
+            if id(polygon) not in keys:
+                array = np.asarray(polygon, dtype=float)
+                keys[id(polygon)] = (array.shape, array.tobytes())
+            uses[keys[id(polygon)]] = uses.get(keys[id(polygon)], 0) + 1
     by_value: dict = {}
     prepared = []
     for polygon in polygons:
-        if polygon is not None and id(polygon) not in by_object:
-            array = np.asarray(polygon, dtype=float)
-            key = (array.shape, array.tobytes())
-            if key not in by_value:
-                by_value[key] = PreparedPolygon(array)
-            by_object[id(polygon)] = by_value[key]
-        prepared.append(None if polygon is None else by_object[id(polygon)])
+        if polygon is None:
+            prepared.append(None)
+            continue
+        key = keys[id(polygon)]
+        if key not in by_value:
+            by_value[key] = PreparedPolygon(np.asarray(polygon, dtype=float), tabulate=uses[key] > TABULATE_AFTER)
+        prepared.append(by_value[key])
     return prepared
 
 

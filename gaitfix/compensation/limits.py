@@ -110,50 +110,35 @@ def clamp_into(polygon: np.ndarray, axis: int, value: float) -> float:
 
 class PreparedPolygon:
     """A support polygon (M, 2) prepared for the loop's per-sample limits: Python floats, coordinate
-    ranges, and its chords tabulated (:class:`ChordTable`; a polygon with a non-finite vertex is not
-    tabulated, its chords are :func:`chord`'s).
+    ranges, and its chords tabulated (:class:`ChordTable`) when it serves many samples (a polygon
+    with a non-finite vertex is not tabulated: its chords are :func:`chord`'s).
+
+    Args:
+        polygon: The vertices (M, 2) [m].
+        tabulate: Tabulate its chords (worth it beyond :data:`TABULATE_AFTER` lookups: a turning
+            walk's heading polygons serve a sample each, where building the table costs more).
 
     Attributes:
         vertices: The vertices as a list of ``[x, y]`` floats [m].
         low, high: ``(min x, min y)`` and ``(max x, max y)`` [m].
-        along_x: ``along_x(y)`` is ``chord(vertices, 0, y)``: the x interval [m] at height y (or None),
-            tabulated once the polygon has served a few samples.
+        along_x: ``along_x(y)`` is ``chord(vertices, 0, y)``: the x interval [m] at height y (or None).
         along_y: ``along_y(x)`` is ``chord(vertices, 1, x)``: the y interval [m] at abscissa x (or None).
     """
 
     __slots__ = ("along_x", "along_y", "high", "low", "vertices")
 
-    def __init__(self, polygon: np.ndarray):
+    def __init__(self, polygon: np.ndarray, tabulate: bool = True):
         self.vertices = np.asarray(polygon, dtype=float).reshape(-1, 2).tolist()
         xs, ys = zip(*self.vertices) if self.vertices else ((math.nan,), (math.nan,))
         self.low, self.high = (min(xs), min(ys)), (max(xs), max(ys))
-        if math.isfinite(sum(xs) + sum(ys)):  # every vertex finite (a sum that overflows only takes chord())
-            self.along_x, self.along_y = _Chords(self.vertices, 0), _Chords(self.vertices, 1)
+        if tabulate and math.isfinite(sum(xs) + sum(ys)):  # every vertex finite (an overflowing sum: chord())
+            self.along_x, self.along_y = ChordTable(self.vertices, 0).at, ChordTable(self.vertices, 1).at
         else:
             self.along_x, self.along_y = partial(chord, self.vertices, 0), partial(chord, self.vertices, 1)
 
 
-class _Chords:
-    """:func:`chord` of one polygon and axis, tabulated (:class:`ChordTable`) once asked for more than
-    :data:`TABULATE_AFTER` times: a turning walk's heading polygons serve a sample each, where
-    building the table would cost more than the chords."""
-
-    __slots__ = ("axis", "table", "uses", "vertices")
-
-    def __init__(self, vertices: list, axis: int):
-        self.vertices, self.axis, self.uses, self.table = vertices, axis, 0, None
-
-    def __call__(self, value: float) -> tuple[float, float] | None:
-        if self.table is None:
-            self.uses += 1
-            if self.uses <= TABULATE_AFTER:
-                return chord(self.vertices, self.axis, value)
-            self.table = ChordTable(self.vertices, self.axis)
-        return self.table.at(value)
-
-
 TABULATE_AFTER = 4
-"""Chords of a polygon computed directly before it is tabulated."""
+"""A polygon serving more samples than this has its chords tabulated (:func:`prepare_polygons` of the loop)."""
 
 
 class ChordTable:
