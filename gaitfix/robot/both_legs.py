@@ -24,17 +24,17 @@ from gaitfix.timing import timed
 
 @timed("ik")
 def solve_legs(robot, targets: dict, polish: bool = True) -> dict:
-    """:meth:`LegIK.solve_many` of several legs, in one Newton iteration over all their targets when
+    """:meth:`~gaitfix.robot.ik.LegIK.solve_many` of several legs, in one Newton iteration over all their targets when
     the legs' chains stack (:func:`~gaitfix.robot.batch_kinematics.stack_chains`: mirrored legs) and
     share a pivot order; else leg by leg. Each target's result is the same, bit for bit.
 
     Args:
         robot: The :class:`~gaitfix.robot.model.Robot`.
         targets: Side to ``(rotation (N, 3, 3), translation (N, 3) [m], guess (N, 6) [rad])`` as
-            :meth:`LegIK.solve_many` takes them, the same N for every side.
+            :meth:`~gaitfix.robot.ik.LegIK.solve_many` takes them, the same N for every side.
 
     Returns:
-        Side to its :class:`LegSolutions`.
+        Side to its :class:`~gaitfix.robot.ik.LegSolutions`.
 
     Raises:
         UnsupportedModel: the model is not one :mod:`gaitfix.robot.batch_kinematics` handles.
