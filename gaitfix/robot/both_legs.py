@@ -24,9 +24,10 @@ from gaitfix.timing import timed
 
 @timed("ik")
 def solve_legs(robot, targets: dict, polish: bool = True) -> dict:
-    """:meth:`~gaitfix.robot.ik.LegIK.solve_many` of several legs, in one Newton iteration over all their
-    targets when the legs' chains stack (:func:`~gaitfix.robot.batch_kinematics.stack_chains`: mirrored legs) and
-    share a pivot order; else leg by leg. Each target's result is the same, bit for bit.
+    """:meth:`~gaitfix.robot.ik.LegIK.solve_many` of several legs, in one Newton iteration over all
+    their targets when the legs' chains stack (:func:`~gaitfix.robot.batch_kinematics.stack_chains`:
+    mirrored legs) and share a pivot order; else leg by leg. Each target's result is the same, bit
+    for bit.
 
     Args:
         robot: The :class:`~gaitfix.robot.model.Robot`.
