@@ -190,9 +190,10 @@ class Robot:
         data = self.model.createData()
         pin.forwardKinematics(self.model, data, pin.neutral(self.model))
         origins = [data.oMi[j].translation for j in ids]
+        motions = joint_motions(self.model, ids[1:5])
 
         def lateral(j: int) -> float:
-            axis = data.oMi[j].rotation @ joint_axis(self.model, j)
+            axis = data.oMi[j].rotation @ motions[j][0]
             return abs(axis[1])
 
         candidates = [i for i in range(1, 5) if lateral(ids[i]) > 0.7] or [max(range(1, 5), key=lambda i: lateral(ids[i]))]
