@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gaitfix.robot.columns import cross_columns, in_order, right_times, rotated, times_columns, transposed_times
+from gaitfix.robot.columns import cross_columns, dot, in_order, right_times, rotated, times_columns, transposed_times
 
 
 def test_products_samples_last():
@@ -25,6 +25,9 @@ def test_products_by_one_constant_and_sums_in_order():
     values = rng.normal(size=(3, 5, 10))
     total = in_order(values)
     np.testing.assert_array_equal(total, (((values[:, 0] + values[:, 1]) + values[:, 2]) + values[:, 3]) + values[:, 4])
+    normal, rates = rng.normal(size=(3, 10)), rng.normal(size=(3, 6, 10))  # broadcast: (3, 1, N) against (3, 6, N)
+    np.testing.assert_array_equal(dot(normal[:, None], rates),
+                                  (normal[0] * rates[0] + normal[1] * rates[1]) + normal[2] * rates[2])
 
 
 def test_a_samples_product_does_not_depend_on_the_batch():

@@ -22,7 +22,7 @@ import numpy as np
 from gaitfix.compensation.planes import heading_to_world, planes_to_moments
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import UnsupportedModel
-from gaitfix.robot.columns import times_columns, transposed_times
+from gaitfix.robot.columns import dot, times_columns, transposed_times
 from gaitfix.robot.dynamics import Dynamics, center_of_mass, evaluate
 from gaitfix.robot.height_hold import DIRECTIONS, hold_height
 from gaitfix.robot.lie import matrix_rpy_columns, rpy_matrix_columns
@@ -174,17 +174,9 @@ def _start(robot, pattern: GaitPattern, body: np.ndarray, guess: np.ndarray | No
         return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None else leg_guess(robot, pattern, leg)
                               for side, leg in robot.legs.items()}
     moved = body - start.body
-    legs = {side: start.legs[side] + np.stack([_moved(start.rates[1 + 6 * i + k], moved) for k in range(6)], axis=1)
+    legs = {side: start.legs[side] + np.stack([dot(start.rates[1 + 6 * i + k], moved) for k in range(6)], axis=1)
             for i, side in enumerate(robot.legs)}
-    return asked + start.lift + _moved(start.rates[0], moved), legs
-
-
-def _moved(rates: np.ndarray, moved: np.ndarray) -> np.ndarray:
-    """``Σ_j rates_j moved_j`` (N,) of rates (4, N) and body changes (4, N), one term after the other."""
-    out = rates[0] * moved[0]
-    for j in range(1, len(moved)):
-        out += rates[j] * moved[j]
-    return out
+    return asked + start.lift + dot(start.rates[0], moved), legs
 
 
 def _secant_hold(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float, iterations: int,

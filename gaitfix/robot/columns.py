@@ -68,6 +68,14 @@ def right_times(rotation: np.ndarray, constant: np.ndarray, out: np.ndarray | No
     return out
 
 
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``Σ_k a_k b_k`` (…) of two arrays (m, …) (broadcast), one term after the other."""
+    out = a[0] * b[0]
+    for k in range(1, len(a)):
+        out += a[k] * b[k]
+    return out
+
+
 def in_order(values: np.ndarray) -> np.ndarray:
     """``Σ_j values[:, j]`` of an array (3, J, …), added one j after the other: numpy's ``sum`` adds a long
     axis pairwise when it is contiguous (a batch of one sample), which rounds differently."""

@@ -36,10 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitfix.robot import batch_solve
-from gaitfix.robot.columns import cross_columns, transposed_times
+from gaitfix.robot.columns import cross_columns, dot, transposed_times
 from gaitfix.robot.both_legs import legs_pose, legs_solve
 from gaitfix.robot.ik import TOLERANCE, leg_ik
-from gaitfix.robot.leg_masses import leg_masses, normal_rates
+from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import log6_columns, relative_columns, rpy_matrix_columns
 from gaitfix.timing import timed
 
@@ -176,11 +176,11 @@ class _Solver:
                                                    pick(level) - normal * z))
             carried = masses.carried(side, pose, pick(self.first[side]))
             moment += carried[:, 0]
-            gradient = normal_rates(normal, masses.rates(side, pose, carried)) / masses.total_mass
+            gradient = dot(normal[:, None], masses.rates(side, pose, carried)) / masses.total_mass
             largest = np.abs(error).max(axis=0)
             worst = largest if worst is None else np.maximum(worst, largest)
             legs[side] = (_Sole(pose.jacobian, pose.frame_rotation, pose.frame_origin), error, gradient)
-        height = z + _dot(normal, moment) / masses.total_mass
+        height = z + dot(normal, moment) / masses.total_mass
         height -= pick(self.target)
         return _Point(legs, moment, normal, height, np.maximum(worst, np.abs(height)), pick, poses)
 
@@ -198,8 +198,8 @@ class _Solver:
         solved = legs_solve(self.robot, at.poses, rhs)
         for side, (_, _, gradient) in at.legs.items():
             x = solved[side]
-            numerator += _dot(gradient, x[:, 0])
-            denominator += _dot(gradient, x[:, 1])
+            numerator += dot(gradient, x[:, 0])
+            denominator += dot(gradient, x[:, 1])
         dz = -numerator / denominator
         steps = {side: x[:, 0] + x[:, 1] * dz for side, x in solved.items()}
         largest = np.max([np.abs(step).max(axis=0) for step in steps.values()], axis=0)
@@ -216,7 +216,7 @@ class _Solver:
         spin = self._spin(sub(at.pick(self.roll)))
         k, count = len(spin[0, 0]), len(DIRECTIONS)
         numerator = np.zeros((count, k))  # −d: x, y do not move the CoM height, roll and pitch turn F
-        numerator[2:] = _dot(normal[:, None], cross_columns(spin, moment[:, None]))
+        numerator[2:] = dot(normal[:, None], cross_columns(spin, moment[:, None]))
         numerator[2:] /= -self.masses.total_mass
         twists = {}
         for side, (pose, _, _) in at.legs.items():
@@ -235,7 +235,7 @@ class _Solver:
                      for side, (pose, _, _) in at.legs.items()}
         for side, (_, _, gradient) in at.legs.items():
             for d in range(count):
-                numerator[d] -= _dot(sub(gradient), moves[side][:, d])
+                numerator[d] -= dot(sub(gradient), moves[side][:, d])
         out = np.empty((1 + 6 * len(moves), count, k))
         out[0] = numerator / sub(slopes[1])
         for i, (side, x) in enumerate(moves.items()):
@@ -275,10 +275,3 @@ class _Point:
     pick: object
     poses: object
 
-
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``Σ_k a_k b_k`` (…) of two arrays (m, …) (broadcast), one term after the other."""
-    out = a[0] * b[0]
-    for k in range(1, len(a)):
-        out += a[k] * b[k]
-    return out

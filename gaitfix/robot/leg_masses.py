@@ -167,15 +167,6 @@ class LegMasses:
         return out
 
 
-def normal_rates(normal: np.ndarray, rates: np.ndarray) -> np.ndarray:
-    """``n · ∂F/∂q_k`` (6, n) of a direction ``n`` (3, n) in the root frame and :meth:`LegMasses.rates`
-    (3, 6, n)."""
-    out = normal[0, None] * rates[0]
-    out += normal[1, None] * rates[1]
-    out += normal[2, None] * rates[2]
-    return out
-
-
 @lru_cache(maxsize=16)
 def leg_masses(robot) -> LegMasses:
     """The (cached) :class:`LegMasses` of a robot (UnsupportedModel if its model is not batched)."""
