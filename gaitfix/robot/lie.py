@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitfix.robot.columns import transposed_times
+
 TAYLOR = float(np.finfo(float).eps) ** (1.0 / 3.0)
 """Below this angle [rad] log6 uses the Taylor series of α, β (Pinocchio's threshold)."""
 NEAR_PI = 1e-2
@@ -121,9 +123,7 @@ def relative(rotation0, translation0, rotation1, translation1) -> tuple[np.ndarr
 
 def relative_columns(rotation0, translation0, rotation1, translation1) -> tuple[np.ndarray, np.ndarray]:
     """:func:`relative` samples last: rotations (3, 3, N), translations (3, N)."""
-    r0, d = rotation0, translation1 - translation0
-    rotation = r0[0, :, None] * rotation1[0, None] + r0[1, :, None] * rotation1[1, None] + r0[2, :, None] * rotation1[2, None]
-    return rotation, r0[0] * d[0] + r0[1] * d[1] + r0[2] * d[2]
+    return transposed_times(rotation0, rotation1), transposed_times(rotation0, translation1 - translation0)
 
 
 def free_flyer_difference(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
