@@ -112,12 +112,12 @@ class BatchKinematics:
         self.total_mass = float(self.mass[1:].sum())
 
     def child_columns(self, j: int, rotation: np.ndarray, origin: np.ndarray, angle: np.ndarray,
-                      out: tuple[np.ndarray, np.ndarray], sines: tuple | None = None,
+                      out: tuple[np.ndarray, np.ndarray], sines: tuple,
                       translation: np.ndarray | None = None):
         """World rotation and origin of joint ``j`` at angles (N,), its parent's rotation (3, 3, N) and origin
         (3, N) given (samples last); written to ``out`` (rotation, origin) and returned. ``sines``: the
-        angles' ``(sin, cos)`` if already computed; ``translation``: the placement's translation per
-        sample (3, N) instead of the joint's own (a stack of chains, :func:`stack_chains`)."""
+        angles' ``(sin, cos)``; ``translation``: the placement's translation per sample (3, N) instead
+        of the joint's own (a stack of chains, :func:`stack_chains`)."""
         child, child_origin = out
         np.copyto(child_origin, origin)
         t = self.translation[j] if translation is None else translation
@@ -127,7 +127,7 @@ class BatchKinematics:
             right_times(rotation, self.rotation[j], out=child)
             child_origin += rotated(child, self.axis[j]) * angle
             return child, child_origin
-        s, c = sin_cos(angle) if sines is None else sines
+        s, c = sines
         if j in self.aligned:
             axis, sign, plain = self.aligned[j]
             if not plain:
@@ -147,7 +147,7 @@ class BatchKinematics:
 
     def axis_columns(self, j: int, rotation: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Joint ``j``'s axis (3, N) in the frame its rotation (3, 3, N) is relative to, written to ``out``."""
-        if j in self.aligned and self.revolute[j]:
+        if j in self.aligned:  # revolute joints only
             axis, sign, _ = self.aligned[j]
             return np.multiply(rotation[:, axis], sign, out=out)
         out[...] = rotated(rotation, self.axis[j])

@@ -136,12 +136,11 @@ class LegMasses:
 
     def carried(self, side: str, pose, first: np.ndarray) -> np.ndarray:
         """``C_k`` (3, 6, n) [kg·m] of one leg's chain at ``pose`` (a ``ChainPose`` keeping every joint's
-        rotation) with the side's :attr:`StillBodies.first` ``f_k`` (3, 6, n) (or (3, 6): the same for
-        every sample); ``C_0`` is the leg's share of ``F``."""
+        rotation) with the side's :attr:`StillBodies.first` ``f_k`` (3, 6, n); ``C_0`` is the leg's share of ``F``."""
         rotations = pose.rotations  # (3, 3, 6, n)
         own = self.mass[side][:, None] * pose.origins
         for c in range(3):  # + R_k f_k, one column after the other
-            own += rotations[:, c] * (first[c] if first.ndim == 3 else first[c][:, None])
+            own += rotations[:, c] * first[c]
         out = np.empty_like(own)
         out[:, -1] = own[:, -1]
         for k in range(own.shape[1] - 2, -1, -1):
