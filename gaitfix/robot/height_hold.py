@@ -179,7 +179,7 @@ class _Solver:
             gradient = dot(normal[:, None], masses.rates(side, pose, carried)) / masses.total_mass
             largest = np.abs(error).max(axis=0)
             worst = largest if worst is None else np.maximum(worst, largest)
-            legs[side] = (_Sole(pose.jacobian, pose.frame_rotation, pose.frame_origin), error, gradient)
+            legs[side] = error, gradient
         height = z + dot(normal, moment) / masses.total_mass
         height -= pick(self.target)
         return _Point(legs, moment, normal, height, np.maximum(worst, np.abs(height)), pick, poses)
@@ -189,14 +189,14 @@ class _Solver:
         the slopes ``(b_s (6, n) per side, 1 + Σ_s g_s · b_s (n,))`` for :meth:`_rates`."""
         n = len(at.height)
         numerator, denominator, rhs = at.height.copy(), np.ones(n), {}
-        for side, (pose, error, _) in at.legs.items():
+        for side, (error, _) in at.legs.items():
             rhs[side] = np.empty((6, 2, n))  # [e, τ]
             rhs[side][:, 0] = error
             rhs[side][3:, 1] = 0.0
-            transposed_times(pose.frame_rotation, at.normal, out=rhs[side][:3, 1])
+            transposed_times(at.poses.sides[side].frame_rotation, at.normal, out=rhs[side][:3, 1])
             np.negative(rhs[side][:3, 1], out=rhs[side][:3, 1])
         solved = legs_solve(self.robot, at.poses, rhs)
-        for side, (_, _, gradient) in at.legs.items():
+        for side, (_, gradient) in at.legs.items():
             x = solved[side]
             numerator += dot(gradient, x[:, 0])
             denominator += dot(gradient, x[:, 1])
@@ -219,7 +219,7 @@ class _Solver:
         numerator[2:] = dot(normal[:, None], cross_columns(spin, moment[:, None]))
         numerator[2:] /= -self.masses.total_mass
         twists = {}
-        for side, (pose, _, _) in at.legs.items():
+        for side, pose in at.poses.sides.items():
             frame = sub(pose.frame_rotation)
             twist = twists[side] = np.empty((6, count, k))  # −(R_sᵀ (δp + δω × t_s), R_sᵀ δω)
             transposed_times(frame, rotation[0], out=twist[:3, 0])
@@ -232,8 +232,8 @@ class _Solver:
             moves = legs_solve(self.robot, at.poses, twists)
         else:
             moves = {side: batch_solve.solve(sub(pose.jacobian), twists[side], self.iks[side].pivots)
-                     for side, (pose, _, _) in at.legs.items()}
-        for side, (_, _, gradient) in at.legs.items():
+                     for side, pose in at.poses.sides.items()}
+        for side, (_, gradient) in at.legs.items():
             for d in range(count):
                 numerator[d] -= dot(sub(gradient), moves[side][:, d])
         out = np.empty((1 + 6 * len(moves), count, k))
@@ -252,20 +252,11 @@ class _Solver:
 
 
 @dataclass(frozen=True)
-class _Sole:
-    """What a step needs of a leg's chain pose at n samples: the sole's LOCAL Jacobian (6, 6, n), rotation
-    (3, 3, n) and position (3, n) in the root frame (the joints' poses are let go)."""
-
-    jacobian: np.ndarray
-    frame_rotation: np.ndarray
-    frame_origin: np.ndarray
-
-
-@dataclass(frozen=True)
 class _Point:
-    """An iterate of :class:`_Solver` at n samples: per side ``(sole (_Sole), error (6, n), gradient (6, n))``, the
-    first moment ``F`` (3, n), ``n`` (3, n), the height error (n,), the residual (n,), the selection
-    of the chunk's samples it is at, and the legs' :class:`~gaitfix.robot.both_legs.LegPoses`."""
+    """An iterate of :class:`_Solver` at n samples: per side ``(error (6, n), gradient (6, n))``, the first
+    moment ``F`` (3, n), ``n`` (3, n), the height error (n,), the residual (n,), the selection of the
+    chunk's samples it is at, and the legs' :class:`~gaitfix.robot.both_legs.LegPoses` (each side's
+    sole Jacobian, rotation and position in the root frame)."""
 
     legs: dict
     moment: np.ndarray
