@@ -184,3 +184,12 @@ def test_turning_walk_reaches_the_targets(biped130, turn_deg):
         assert out["zmp_error"]["max_mm"] <= max_mm and out["zmp_error"]["rms_mm"] <= rms_mm
         assert out["zmp_shift"]["rms_mm"] <= shift * input_rms
         assert_limits_kept(out)
+
+
+@pytest.mark.parametrize("samples", [2, 3])
+def test_the_shortest_standing_patterns_compensate(biped130, walk_pattern, samples):
+    """Two or three samples at rest need no rest added; their last samples are re-measured from fewer than four."""
+    standing = walk_pattern.head(samples)  # the walk stands still before its first step
+    result = compensate(standing, biped130)
+    assert result.padded_s == 0.0 and len(result.pattern) == samples
+    assert result.output.max_error_mm < 1.0

@@ -244,9 +244,10 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
         head = stage.pattern.head(count)
         motion = stage.modification.rows(0, count)
         # Only the last two samples' derivatives see the cut (copies of the last sample after it):
-        # re-evaluated from the four last samples, the rows before kept (the IK is per sample).
-        end = evaluate(robot, head.rows(count - 4, count), stage.dynamics.q[count - 4:count])
-        dynamics = stage.dynamics.rows(0, count - 2).then(end.rows(2))
+        # re-evaluated from the four last samples (fewer in a shorter pattern), the rows before kept.
+        low = max(count - 4, 0)
+        end = evaluate(robot, head.rows(low, count), stage.dynamics.q[low:count])
+        dynamics = stage.dynamics.rows(0, count - 2).then(end.rows(count - 2 - low))
         if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
             head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
             dynamics = dynamics.about(head.zmp)
@@ -254,11 +255,11 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
     return out
 
 
-def _rest_needed(modification: Modification, dt: float, original: int, rest: float = MAX_PAD) -> float | None:
+def _rest_needed(modification: Modification, dt: float, original: int, rest: float) -> float | None:
     """Rest [s] (at most ``rest``) after the ``original`` samples after which the models are at rest, or None."""
     for extra in np.arange(0.0, rest + 1e-9, PAD_RESOLUTION):
         end = original + int(round(extra / dt))
-        if _at_rest(modification.rows(0, end), dt):
+        if _at_rest(modification.rows(end - 2, end), dt):  # its last two rows
             return float(extra)
     return None
 
