@@ -39,7 +39,7 @@ from gaitfix.compensation.knee import compensate_knee
 from gaitfix.compensation.limits import shrink_polygon
 from gaitfix.compensation.planes import moments_to_planes, world_to_heading
 from gaitfix.compensation.refine import refine_step
-from gaitfix.compensation.stages import Compensation, Stage
+from gaitfix.compensation.stages import Compensation, Stage, diverged_summary
 from gaitfix.errors import DivergenceError, InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report
@@ -307,8 +307,7 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
                     error.stages = stages
                     raise
                 error.result = _diverged(robot, pattern, models, stages, error)
-                error.summary = {**error.result.summary(), "diverged": {"stage": error.stage, "t_s": error.t,
-                                                                        "quantity": error.quantity, "message": str(error)}}
+                error.summary = diverged_summary(error.result.summary(), error)
                 raise
             modified, modified_dynamics, hold = apply_modification(robot, pattern, candidate, models, base_height,
                                                                    guess=about_input.q, hold=hold,

@@ -51,7 +51,7 @@ class Compensation:
     """Result of :func:`~gaitfix.compensation.pipeline.compensate`.
 
     Attributes:
-        stages: Stage name (``input``, ``ff``, ``fb``, ``refine``) to its :class:`Stage`, in order.
+        stages: Stage name (``input``, ``knee``, ``ff``, ``fb``, ``refine``) to its :class:`Stage`, in order.
         padded_s: Rest added at the end of the input [s] so that the models end at rest.
         options: The options that shaped the result.
     """
@@ -90,3 +90,10 @@ def stage_summary(report_summary: dict, pendulum: float, flywheel: float) -> dic
     """A stage's entry in the compensation JSON: its report plus the largest |pendulum| [m] and |flywheel| [rad]."""
     return {**report_summary, "pendulum_max_mm": round(float(pendulum) * 1e3, 4),
             "flywheel_max_mrad": round(float(flywheel) * 1e3, 4)}
+
+
+def diverged_summary(summary: dict, error) -> dict:
+    """``summary`` (the compensation JSON of what was done) with the ``diverged`` entry of a
+    :class:`~gaitfix.errors.DivergenceError`: its stage, time [s], quantity and message."""
+    return {**summary, "diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
+                                    "message": str(error)}}

@@ -38,7 +38,7 @@ from types import MappingProxyType
 import numpy as np
 
 from gaitfix.compensation.pipeline import run_stages, run_with_rest
-from gaitfix.compensation.stages import Compensation, stage_summary
+from gaitfix.compensation.stages import Compensation, diverged_summary, stage_summary
 from gaitfix.errors import DivergenceError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import ReportAccumulator
@@ -119,8 +119,8 @@ def _add(accumulators: dict, excursions: dict, robot, source: str, stages: dict,
         support = None if stage.support is None else stage.support[start:stop]
         accumulator = accumulators.setdefault(name, ReportAccumulator(robot, source=source))
         accumulator.add(stage.pattern.rows(start, stop), stage.dynamics.rows(start, stop), support)
-        motion = stage.modification.rows(start, stop)
-        reach = np.array([np.max(np.abs(motion.pendulum)), np.max(np.abs(motion.flywheel))])
+        motion = stage.modification
+        reach = np.array([np.max(np.abs(motion.pendulum[start:stop])), np.max(np.abs(motion.flywheel[start:stop]))])
         excursions[name] = np.maximum(excursions.get(name, reach), reach)
 
 
@@ -160,6 +160,11 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
     excursions: dict[str, np.ndarray] = {}
     carried, rest_kept = None, 0.0
     steps = (ff, fb, False, knee)
+
+    def summaries() -> dict:
+        """Each stage's entry of the compensation JSON, from the rows added so far."""
+        return {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
+
     for a, b in window_bounds(n, window):
         lo = max(a - MARGIN, 0)
         try:
@@ -175,13 +180,9 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
                 keep = len(list(stages.values())[-1].pattern)
         except DivergenceError as error:  # the report covers the stages done, up to this window's end
             _add(accumulators, excursions, robot, pattern.source, getattr(error, "stages", {}), a - lo, b - lo)
-            done = {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
-            error.summary = {**Compensation.summary_of(done, 0.0, {"diverged": True}),
-                             "diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
-                                          "message": str(error)}}
+            error.summary = diverged_summary(Compensation.summary_of(summaries(), 0.0, {"diverged": True}), error)
             raise
         _add(accumulators, excursions, robot, pattern.source, stages, a - lo, keep)
         final = list(stages.values())[-1]
         on_rows(final.pattern.rows(a - lo, keep), final.dynamics.rows(a - lo, keep))
-    summaries = {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
-    return WindowedCompensation(summaries, rest_kept, options)
+    return WindowedCompensation(summaries(), rest_kept, options)
