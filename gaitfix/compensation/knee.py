@@ -217,13 +217,11 @@ class _Leg:
     """One leg's chain as the equations use it (its masses: :class:`~gaitfix.robot.leg_masses.LegMasses`).
 
     Attributes:
-        chain: Its :class:`~gaitfix.robot.batch_kinematics.ChainKinematics` (joint poses in the root frame).
         knee: The knee's index in the chain.
         branches: Per chain joint, the other joints whose nearest chain ancestor it is
             (:attr:`LegMasses.branches <gaitfix.robot.leg_masses.LegMasses>` of the side, for inspection).
     """
 
-    chain: object
     knee: int
     branches: tuple
 
@@ -231,8 +229,8 @@ class _Leg:
 class KneeModel:
     """Constants of the telescopic and detailed models of ``robot`` and the equations (Eq. 15/16)."""
 
-    def __init__(self, robot, source: str = "<pattern>"):
-        self.robot, self.source, model = robot, source, robot.model
+    def __init__(self, robot):
+        self.robot, model = robot, robot.model
         standard = robot.standard
         self.kinematics = for_robot(robot)
         if self.kinematics is None:
@@ -254,7 +252,7 @@ class KneeModel:
             lines.append((hip, data.oMi[ids[-1]].translation - hip))
             self.hip[side] = hip - standard.body_position  # in the root frame: the standard body is upright
             self.ankle[side] = model.frames[leg.sole_frame].placement.inverse().translation  # in the sole frame
-            self.legs[side] = _Leg(self.iks[side].chain(), kn, masses.branches[side])
+            self.legs[side] = _Leg(kn, masses.branches[side])
         groups.append(masses.still)  # the upper body
         inertias = [sum((data.oMi[j].act(model.inertias[j]) for j in g), pin.Inertia.Zero()) for g in groups]
         self.mass = np.array([i.mass for i in inertias])
@@ -533,10 +531,21 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
         tolerance: Relative residual tolerance: Eq. 15 in units of ``m L`` [kg·m], Eq. 16 of ``m L²`` [kg·m²].
         legs: Configurations (N, nq) to start the legs' IK from (the pattern's joint trajectory, if known).
 
+    Samples repeating the one before (:meth:`~gaitfix.pattern.GaitPattern.distinct`, ``legs`` included)
+    are solved once (the rest after a padded pattern: a quarter of the samples).
+
     Raises:
         UnreachableError: a sole is out of its leg's reach for a body pose tried, naming time and foot.
         InputError: Newton's method did not converge at a sample (naming its time).
     """
+    first, inverse = pattern.distinct() if legs is None else pattern.distinct(legs)
+    if len(first) < len(pattern):  # a sample repeating the one before has its solution (a padded end's rest)
+        solved = compensate_knee(robot, pattern.take(first), tolerance, None if legs is None else legs[first])
+        body = {name: solved.pattern.columns[name][inverse] for name in UNKNOWNS}
+        per_sample = {f.name: getattr(solved, f.name)[inverse] for f in fields(solved)
+                      if isinstance(getattr(solved, f.name), np.ndarray)}
+        return replace(solved, pattern=pattern.replaced(**body), **per_sample,
+                       legs={side: angles[inverse] for side, angles in solved.legs.items()})
     knee = knee_model(robot)
     batch = knee.batch(pattern)
     parts = [knee.solve_many(batch, rows, tolerance, None if legs is None else legs[rows])

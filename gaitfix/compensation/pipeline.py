@@ -34,7 +34,6 @@ import numpy as np
 from gaitfix.compensation.apply import Modification, apply_modification, declared_zmp
 from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, prepare_polygons, run_loop
 from gaitfix.compensation.identify import identify
-from gaitfix.compensation.knee import UNKNOWNS as KNEE_UNKNOWNS
 from gaitfix.compensation.knee import compensate_knee
 from gaitfix.compensation.limits import shrink_polygon
 from gaitfix.compensation.planes import moments_to_planes, world_to_heading
@@ -332,18 +331,15 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
 
 
 def _knee_compensated(robot, pattern: GaitPattern, legs: np.ndarray) -> tuple[GaitPattern, np.ndarray]:
-    """:func:`~gaitfix.compensation.knee.compensate_knee` of ``pattern`` (IK started from ``legs`` (N, nq)),
-    solved once for samples repeating the one before (the rest at the end: a third of the samples).
+    """:func:`~gaitfix.compensation.knee.compensate_knee` of ``pattern`` (IK started from ``legs`` (N, nq)).
 
     Returns the pattern and ``legs`` with the knee solution's predicted leg angles (a start for its IK).
     """
-    first, inverse = pattern.distinct(legs)
-    solved = compensate_knee(robot, pattern.take(first), legs=legs[first])
+    solved = compensate_knee(robot, pattern, legs=legs)
     start = legs.copy()
     for side, leg in robot.legs.items():
-        start[:, leg.idx_q] = solved.legs[side][inverse]
-    columns = {name: solved.pattern.columns[name][inverse] for name in KNEE_UNKNOWNS}
-    return pattern.with_columns(**columns), start
+        start[:, leg.idx_q] = solved.legs[side]
+    return solved.pattern, start
 
 
 def _diverged(robot, pattern, models, stages: dict, error: DivergenceError) -> "Compensation":
