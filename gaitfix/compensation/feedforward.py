@@ -28,7 +28,7 @@ from __future__ import annotations
 import gc
 import math
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -88,6 +88,7 @@ class LoopResult:
         flywheel: Flywheel inclination θ_w [rad].
         moment: Declared moment M_mdfd about the desired ZMP [N·m].
         force: Declared horizontal force F_mdfd [N].
+        state: The models' state before the sample ``run_loop`` was asked to snapshot, or None.
     """
 
     pendulum: np.ndarray
@@ -113,11 +114,6 @@ class LoopState:
     def at_rest(cls) -> "LoopState":
         """All models at 0, at rest (the start of a pattern)."""
         return cls((PlaneState(), PlaneState()), (PlaneState(), PlaneState()))
-
-    @classmethod
-    def of(cls, pendulums, flywheels) -> "LoopState":
-        """A snapshot (copies) of the loop's running states."""
-        return cls(tuple(replace(s) for s in pendulums), tuple(replace(s) for s in flywheels))
 
 
 @timed("loop")
