@@ -42,8 +42,9 @@ def solve_all(evaluate: Callable, u: np.ndarray, settings: NewtonSettings,
         evaluate: ``evaluate(rows, at, threshold)`` → ``(r, J)``: residuals (k, m) of the systems ``rows``
             (k,) at ``at`` (k, m), and unless ``threshold`` is None their Jacobians ``∂r/∂u`` (k, m, m),
             needed only for the systems whose ``max |r|`` exceeds ``threshold`` (the others' rows are
-            not used; ``threshold`` is ``FRESH · tolerance``). The systems ``rows`` are evaluated at ``at`` in the order of the steps, so a caller
-            may warm-start an evaluation from the system's previous one.
+            not used; ``threshold`` is ``FRESH · tolerance``). The systems ``rows`` are evaluated at
+            ``at`` in the order of the steps, so a caller may warm-start an evaluation from the system's
+            previous one.
         u: Starting points (n, m), not changed.
         settings: :class:`NewtonSettings`.
         on_stuck: Called as ``on_stuck(row, r_row, steps)`` for the first system still above the
