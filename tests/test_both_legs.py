@@ -67,3 +67,27 @@ def test_both_legs_posed_and_solved_in_one_pass_as_each_alone(biped130):
             np.testing.assert_array_equal(getattr(poses.sides[side], field), getattr(alone, field))
         np.testing.assert_array_equal(solved[side], batch_solve.solve(alone.jacobian, rhs[side],
                                                                       leg_ik(biped130, side).pivots))
+
+
+def test_legs_solved_at_some_columns_as_each_leg_alone(biped130):
+    """legs_solve with ``where`` (a mask or indices over a leg's columns) solves those columns of each
+    leg's Jacobian: each leg's result is batch_solve.solve on them, bit for bit, stacked or not."""
+    from gaitfix.robot import batch_solve
+    from gaitfix.robot.both_legs import LegPoses, legs_pose, legs_solve
+    from gaitfix.robot.ik import leg_ik
+
+    rng = np.random.default_rng(11)
+    angles = {side: rng.uniform(-0.5, 0.5, (6, 200)) for side in biped130.legs}
+    poses = legs_pose(biped130, angles)
+    assert poses.stacked is not None
+    apart = LegPoses(poses.sides, None)  # the same poses, solved one leg after the other
+    mask = rng.random(200) < 0.3
+    for where in (mask, np.flatnonzero(mask)[::-1].copy()):
+        count = int(mask.sum())
+        rhs = {side: rng.normal(size=(6, 4, count)) for side in biped130.legs}
+        for legs in (poses, apart):
+            solved = legs_solve(biped130, legs, rhs, where)
+            for side, pose in poses.sides.items():
+                alone = batch_solve.solve(pose.jacobian[..., where], rhs[side], leg_ik(biped130, side).pivots)
+                assert solved[side].shape == (6, 4, count)
+                np.testing.assert_array_equal(solved[side], alone)

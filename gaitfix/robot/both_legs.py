@@ -82,17 +82,24 @@ def legs_pose(robot, angles: dict, jacobian: bool = True) -> LegPoses:
     return LegPoses({side: stacked.columns(i * n, (i + 1) * n) for i, side in enumerate(sides)}, stacked)
 
 
-def legs_solve(robot, poses: LegPoses, rhs: dict) -> dict:
+def legs_solve(robot, poses: LegPoses, rhs: dict, where: np.ndarray | None = None) -> dict:
     """Side to ``x`` (6, k, n) of ``J_s x = b_s`` with each leg's sole Jacobian in ``poses`` and ``b_s``
     (6, k, n) in ``rhs`` (:func:`~gaitfix.robot.batch_solve.solve`), in one solve over the stacked
-    Jacobian when the poses are one pass (bit for bit the same per sample)."""
+    Jacobian when the poses are one pass (bit for bit the same per sample). With ``where`` (a mask
+    or indices over a leg's columns), only those columns of each leg's Jacobian: ``b_s`` and ``x``
+    then have as many columns as ``where`` selects."""
     if poses.stacked is None:
-        return {side: batch_solve.solve(pose.jacobian, rhs[side], leg_ik(robot, side).pivots)
+        return {side: batch_solve.solve(pose.jacobian if where is None else pose.jacobian[..., where], rhs[side],
+                                        leg_ik(robot, side).pivots)
                 for side, pose in poses.sides.items()}
     sides = tuple(poses.sides)
     n = poses.sides[sides[0]].frame_origin.shape[-1]
-    x = batch_solve.solve(poses.stacked.jacobian, np.concatenate([rhs[side] for side in sides], axis=-1),
-                          legs_stack(robot)[1])
+    jacobian = poses.stacked.jacobian
+    if where is not None:  # the same columns of each leg's block
+        picked = np.flatnonzero(where) if np.asarray(where).dtype == bool else np.asarray(where)
+        jacobian = jacobian[..., np.concatenate([picked + i * n for i in range(len(sides))])]
+        n = len(picked)
+    x = batch_solve.solve(jacobian, np.concatenate([rhs[side] for side in sides], axis=-1), legs_stack(robot)[1])
     return {side: x[..., i * n:(i + 1) * n] for i, side in enumerate(sides)}
 
 

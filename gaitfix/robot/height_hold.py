@@ -35,10 +35,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitfix.robot import batch_solve
 from gaitfix.robot.columns import cross_columns, dot, transposed_times
 from gaitfix.robot.both_legs import legs_pose, legs_solve
-from gaitfix.robot.ik import TOLERANCE, leg_ik
+from gaitfix.robot.ik import TOLERANCE
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import log6_columns, relative_columns, rpy_matrix_columns
 from gaitfix.timing import timed
@@ -117,7 +116,6 @@ class _Solver:
     def __init__(self, robot, position, rpy, soles, templates, target, tolerance):
         self.robot, self.tolerance = robot, tolerance
         self.masses = leg_masses(robot)
-        self.iks = {side: leg_ik(robot, side) for side in robot.legs}
         rotation = rpy_matrix_columns(np.ascontiguousarray(rpy.T))  # (3, 3, N)
         self.rotation, self.roll = rotation, np.ascontiguousarray(rpy[:, 0])
         self.normal = np.ascontiguousarray(rotation[2])  # Rᵀ e_z, (3, N)
@@ -228,11 +226,7 @@ class _Solver:
             transposed_times(frame, cross_columns(spin, sub(pose.frame_origin)[:, None]), out=twist[:3, 2:])
             transposed_times(frame, spin, out=twist[3:, 2:])
             np.negative(twist, out=twist)
-        if done is None:  # every sample: both legs in one solve where they stack
-            moves = legs_solve(self.robot, at.poses, twists)
-        else:
-            moves = {side: batch_solve.solve(sub(pose.jacobian), twists[side], self.iks[side].pivots)
-                     for side, pose in at.poses.sides.items()}
+        moves = legs_solve(self.robot, at.poses, twists, done)  # both legs in one solve where they stack
         for side, (_, gradient) in at.legs.items():
             for d in range(count):
                 numerator[d] -= dot(sub(gradient), moves[side][:, d])
