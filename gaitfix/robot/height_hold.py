@@ -37,7 +37,7 @@ import numpy as np
 
 from gaitfix.robot.columns import cross_columns, dot, transposed_times
 from gaitfix.robot.both_legs import legs_pose, legs_solve
-from gaitfix.robot.ik import TOLERANCE
+from gaitfix.robot.ik import TOLERANCE, step_scale
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import log6_columns, relative_columns, rpy_matrix_columns
 from gaitfix.timing import timed
@@ -46,8 +46,6 @@ DIRECTIONS = ("body_x", "body_y", "body_roll", "body_pitch")
 """The body coordinates :attr:`HeldPose.rates` are derivatives by, in order."""
 MAX_ITERATIONS = 30
 """Newton steps per sample before it counts as not converged."""
-MAX_STEP = 0.5
-"""[rad] A step moving a leg joint more than this is scaled down (with its δz)."""
 CHUNK = 8192
 """Samples solved together at most (memory)."""
 
@@ -183,7 +181,7 @@ class _Solver:
         return _Point(legs, moment, normal, height, np.maximum(worst, np.abs(height)), pick, poses)
 
     def _step(self, at: _Point) -> tuple[dict, np.ndarray, tuple]:
-        """The Newton step ``(δq_s (6, n) per side, δz (n,))`` at ``at``, scaled to :data:`MAX_STEP`, and
+        """The Newton step ``(δq_s (6, n) per side, δz (n,))`` at ``at``, scaled to :data:`~gaitfix.robot.ik.MAX_STEP`, and
         the slopes ``(b_s (6, n) per side, 1 + Σ_s g_s · b_s (n,))`` for :meth:`_rates`."""
         n = len(at.height)
         numerator, denominator, rhs = at.height.copy(), np.ones(n), {}
@@ -201,7 +199,7 @@ class _Solver:
         dz = -numerator / denominator
         steps = {side: x[:, 0] + x[:, 1] * dz for side, x in solved.items()}
         largest = np.max([np.abs(step).max(axis=0) for step in steps.values()], axis=0)
-        scale = np.where(largest <= MAX_STEP, 1.0, MAX_STEP / np.maximum(largest, MAX_STEP))
+        scale = step_scale(largest)  # with its δz
         slopes = ({side: x[:, 1] for side, x in solved.items()}, denominator)
         return {side: step * scale for side, step in steps.items()}, dz * scale, slopes
 

@@ -32,6 +32,8 @@ from gaitfix.timing import timed
 TOLERANCE = 1e-9
 """[m, rad] Largest component of the pose error at convergence."""
 MAX_ITERATIONS = 60
+MAX_STEP = 0.5
+"""[rad] A Newton step moving a leg joint more than this is scaled down (:func:`step_scale`)."""
 CHUNK = 8192
 """Targets solved together by :meth:`LegIK.solve_many` at most (memory)."""
 KNEE_GUESS = 0.6
@@ -250,16 +252,20 @@ def leg_ik(robot, side: str) -> LegIK:
     return LegIK(robot, side)
 
 
-def _limit_step(step: np.ndarray, max_step: float = 0.5) -> np.ndarray:
+def step_scale(largest: np.ndarray, max_step: float = MAX_STEP) -> np.ndarray:
+    """The factor (shape of ``largest``) scaling Newton steps whose largest joint motion is ``largest`` [rad]
+    so that no joint moves more than ``max_step`` at once: 1 within it, else ``max_step / largest``."""
+    return np.where(largest <= max_step, 1.0, max_step / np.maximum(largest, max_step))
+
+
+def _limit_step(step: np.ndarray, max_step: float = MAX_STEP) -> np.ndarray:
     """Scale a Newton step so no joint moves more than ``max_step`` [rad] at once."""
-    largest = float(abs(step).max())
-    return step if largest <= max_step else step * (max_step / largest)
+    return step * step_scale(float(abs(step).max()), max_step)
 
 
-def _limit_steps(steps: np.ndarray, max_step: float = 0.5) -> np.ndarray:
+def _limit_steps(steps: np.ndarray, max_step: float = MAX_STEP) -> np.ndarray:
     """:func:`_limit_step` of each column of ``steps`` (6, N)."""
-    largest = np.abs(steps).max(axis=0)
-    return steps * np.where(largest <= max_step, 1.0, max_step / np.maximum(largest, max_step))
+    return steps * step_scale(np.abs(steps).max(axis=0), max_step)
 
 
 def knee_bent_guess(robot, side: str) -> np.ndarray:
