@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from gaitfix.errors import UnreachableError
-from gaitfix.robot.ik import TOLERANCE, LegIK
+from gaitfix.robot.ik import TOLERANCE, LegIK, knee_bent_as_standard
 from gaitfix.robot.trajectory import joint_trajectory, poses_to_se3
 
 
@@ -50,6 +50,11 @@ def test_knee_stays_bent_to_the_standard_side(biped130, walk_pattern):
     for side, leg in biped130.legs.items():
         knee = q[:, leg.idx_q[leg.knee_index]]
         assert np.all(knee * biped130.standard.knee_sign[side] > 0)
+        angles = q[:, leg.idx_q]
+        assert knee_bent_as_standard(biped130, side, angles).all()
+        angles[::3, leg.knee_index] = 0.0  # straight counts as bent to the standard side
+        angles[1::3, leg.knee_index] *= -1.0
+        np.testing.assert_array_equal(knee_bent_as_standard(biped130, side, angles), np.arange(len(q)) % 3 != 1)
 
 
 def test_unreachable_foot_names_time_foot_and_distance(biped130, standing_pattern):

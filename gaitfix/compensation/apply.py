@@ -25,6 +25,7 @@ from gaitfix.robot.batch_kinematics import UnsupportedModel
 from gaitfix.robot.columns import dot, times_columns, transposed_times
 from gaitfix.robot.dynamics import Dynamics, center_of_mass, evaluate
 from gaitfix.robot.height_hold import DIRECTIONS, hold_height
+from gaitfix.robot.ik import knee_bent_as_standard
 from gaitfix.robot.lie import matrix_rpy_columns, rpy_matrix_columns
 from gaitfix.timing import timed
 
@@ -141,8 +142,8 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     good, derivatives = np.zeros(n, dtype=bool), np.zeros((1 + 6 * len(sides), len(DIRECTIONS), n))
     if held is not None:  # a sample not held (or with a knee bent the other way) goes to the secant
         good = held.converged(tolerance)
-        for side, leg in robot.legs.items():
-            good &= held.legs[side][:, leg.knee_index] * robot.standard.knee_sign[side] >= 0.0
+        for side in sides:
+            good &= knee_bent_as_standard(robot, side, held.legs[side])
         z = np.where(good, held.z, z)
         legs = {side: np.where(good[:, None], held.legs[side], legs[side]) for side in sides}
         if rates:

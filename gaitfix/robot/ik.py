@@ -268,6 +268,12 @@ def _limit_steps(steps: np.ndarray, max_step: float = MAX_STEP) -> np.ndarray:
     return steps * step_scale(np.abs(steps).max(axis=0), max_step)
 
 
+def knee_bent_as_standard(robot, side: str, angles: np.ndarray) -> np.ndarray:
+    """Per sample (N,), whether the knee of leg angles (N, 6) [rad] is bent to the standard posture's side
+    (or straight)."""
+    return angles[:, robot.legs[side].knee_index] * robot.standard.knee_sign[side] >= 0.0
+
+
 def knee_bent_guess(robot, side: str) -> np.ndarray:
     """Leg angles [rad] with only the knee bent, to the side that bends it naturally.
 

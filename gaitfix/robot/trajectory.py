@@ -16,7 +16,7 @@ from gaitfix.errors import PatternError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import UnsupportedModel
 from gaitfix.robot.both_legs import solve_legs
-from gaitfix.robot.ik import leg_ik
+from gaitfix.robot.ik import knee_bent_as_standard, leg_ik
 from gaitfix.robot.lie import matrix_quaternion, rpy_matrix
 from gaitfix.timing import timed
 
@@ -105,9 +105,8 @@ def _solve(robot, pattern: GaitPattern, guess: np.ndarray | None) -> np.ndarray:
     for side, leg in robot.legs.items():
         rotation, translation, _ = targets[side]
         solution, ik = solutions.get(side), leg_ik(robot, side)
-        sign = robot.standard.knee_sign[side]
         good = np.zeros(n, dtype=bool) if solution is None else (
-            solution.converged & (solution.angles[:, leg.knee_index] * sign >= 0.0))
+            solution.converged & knee_bent_as_standard(robot, side, solution.angles))
         if solution is not None:
             q[np.ix_(good, leg.idx_q)] = solution.angles[good]
         for k in np.flatnonzero(~good):
