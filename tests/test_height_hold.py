@@ -87,6 +87,23 @@ def _problem(robot, pattern, rows, shift=0.006):
     return position, rpy, soles, joint_templates(robot, pattern), target, legs
 
 
+def test_still_bodies_ignore_the_roots_entries(padded_robot, walk_pattern):
+    """Template rows differing only in their root entries are one run of equal rows."""
+    pattern = _swinging_pad(padded_robot, walk_pattern.head(30))
+    templates = joint_templates(padded_robot, pattern)
+    masses = leg_masses(padded_robot)
+    plain = masses.still_bodies(templates)
+    moved = templates.copy()
+    moved[:, :7] = np.random.default_rng(3).normal(size=(len(moved), 7))  # the root's entries
+    still = masses.still_bodies(moved)
+    np.testing.assert_array_equal(still.upper, plain.upper)
+    for side in padded_robot.legs:
+        np.testing.assert_array_equal(still.first[side], plain.first[side])
+    constant = np.tile(templates[0], (len(templates), 1))
+    constant[:, :7] = moved[:, :7]
+    assert masses.still_bodies(constant).upper.strides[-1] == 0  # one run: a broadcast view of one column
+
+
 @pytest.mark.parametrize("name", ["biped130", "padded_robot"])
 def test_the_soles_reach_their_targets_and_the_centre_of_mass_its_height(name, request, walk_pattern):
     """Checked by Pinocchio: sole poses and CoM height exact to rounding (the tolerance is 1e-9)."""

@@ -87,9 +87,10 @@ class LegMasses:
         ignored), computed once per run of equal rows (and kept for the next call when there are at
         most :data:`CACHED` runs: the stages of a pattern share their templates); when all rows are
         equal the arrays are read-only broadcast views of one column."""
-        new = np.concatenate([[True], np.any(templates[1:] != templates[:-1], axis=1)])
+        joints = templates[:, 7:]  # the root's entries do not count
+        new = np.concatenate([[True], np.any(joints[1:] != joints[:-1], axis=1)])
         distinct = templates[new]
-        key = distinct.tobytes() if len(distinct) <= CACHED else None
+        key = joints[new].tobytes() if len(distinct) <= CACHED else None
         if key is not None and key in self._cache:
             upper, first = self._cache[key]
         else:
