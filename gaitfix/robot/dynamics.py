@@ -20,7 +20,7 @@ with ``pin.difference``, ``c`` and ``L_c`` come from
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import pinocchio as pin
@@ -33,11 +33,6 @@ GRAVITY = 9.81
 """[m/s²] Gravitational acceleration, along −z."""
 PAD = 2
 """Copies of the first and last sample added at each end (at rest)."""
-
-
-PER_SAMPLE = ("q", "v", "com", "com_acceleration", "angular_momentum", "angular_momentum_rate", "force", "moment",
-              "zmp_error")
-"""The :class:`Dynamics` fields with a row per sample."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +81,10 @@ class Dynamics:
         """The same dynamics with the moment and the ZMP error taken about other desired ZMPs ``point`` (N, 3) [m]."""
         moment = moment_about(self.com, self.force, self.angular_momentum_rate, point)
         return replace(self, moment=moment, zmp_error=equivalent_zmp_error(self.force, moment))
+
+
+PER_SAMPLE = tuple(f.name for f in fields(Dynamics) if f.name != "mass")
+"""The :class:`Dynamics` fields with a row per sample."""
 
 
 def pad_at_rest(values: np.ndarray, pad: int = PAD) -> np.ndarray:
