@@ -32,6 +32,7 @@ even in its last bit, on the other samples in the batch).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -353,8 +354,7 @@ def stack_chains(chains) -> ChainKinematics | None:
         placements = np.array([batch.translation[joint] for joint in joints])  # (P, 3)
         if not (placements == placements[0]).all():
             translations[i] = placements
-    stacked = object.__new__(ChainKinematics)
-    stacked.__dict__.update(first.__dict__)
+    stacked = copy.copy(first)
     stacked.parts, stacked.translations = len(chains), translations
     return stacked
 
