@@ -51,7 +51,7 @@ from gaitfix.robot.lie import quaternion_matrix_columns, sin_cos, skew
 from gaitfix.robot.model import joint_motions
 
 CHUNK = 4096
-"""Samples per chunk: bounds the memory of the per-joint arrays (N, 3, 3)."""
+"""Samples per chunk: bounds the memory of the per-joint arrays (3, 3, J, N)."""
 
 
 class UnsupportedModel(Exception):

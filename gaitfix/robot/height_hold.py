@@ -9,7 +9,8 @@ unknowns are the body height ``z`` and both legs' angles ``q_s`` (6 each), the e
 with ``T*_s(z)`` the sole's target in the root frame — rotation ``Rᵀ R_s*``, translation
 ``Rᵀ (f_s − p) = t_s − n z``, ``n = Rᵀ e_z`` the world's vertical in the root frame — and
 ``c_z = z + n · F(q) / m`` (:mod:`gaitfix.robot.leg_masses`). Newton's method on all 13 together,
-each iteration one chain pass per leg (pose, LOCAL Jacobian ``J_s``, first moments). Linearised,
+each iteration one chain pass (pose, LOCAL Jacobian ``J_s``, first moments) for both legs where
+they stack (:mod:`gaitfix.robot.both_legs`), else one per leg. Linearised,
 
     J_s δq_s = e_s + τ_s δz,        τ_s = (−R_sᵀ n, 0)  the target's motion per unit z, sole frame,
     h + δz + Σ_s g_s · δq_s = 0,    g_s = n · ∂F/∂q_s / m,
@@ -181,8 +182,9 @@ class _Solver:
         return _Point(legs, moment, normal, height, np.maximum(worst, np.abs(height)), pick, poses)
 
     def _step(self, at: _Point) -> tuple[dict, np.ndarray, tuple]:
-        """The Newton step ``(δq_s (6, n) per side, δz (n,))`` at ``at``, scaled to :data:`~gaitfix.robot.ik.MAX_STEP`, and
-        the slopes ``(b_s (6, n) per side, 1 + Σ_s g_s · b_s (n,))`` for :meth:`_rates`."""
+        """The Newton step ``(δq_s (6, n) per side, δz (n,))`` at ``at``, scaled to
+        :data:`~gaitfix.robot.ik.MAX_STEP`, and the slopes ``(b_s (6, n) per side, 1 + Σ_s g_s · b_s (n,))``
+        for :meth:`_rates`."""
         n = len(at.height)
         numerator, denominator, rhs = at.height.copy(), np.ones(n), {}
         for side, (error, _) in at.legs.items():

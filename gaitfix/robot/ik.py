@@ -147,7 +147,7 @@ class LegIK:
         Raises:
             UnsupportedModel: the model is not one :mod:`gaitfix.robot.batch_kinematics` handles.
         """
-        if len(guess) > CHUNK:  # bound the per-joint temporaries (N, 3, 3)
+        if len(guess) > CHUNK:  # bound the per-joint temporaries (3, 3, N)
             return LegSolutions.joined([self.solve_many(rotation[i:i + CHUNK], translation[i:i + CHUNK],
                                                         guess[i:i + CHUNK], polish) for i in range(0, len(guess), CHUNK)])
         return newton_many(self.chain(), self.pivots, rotation, translation, guess, polish)
@@ -212,7 +212,8 @@ class LegIK:
 def newton_many(chain, order: np.ndarray, rotation: np.ndarray, translation: np.ndarray, guess: np.ndarray,
                 polish: bool = True, chains: np.ndarray | None = None) -> LegSolutions:
     """The Newton iteration of :meth:`LegIK.solve_many` on ``chain`` (a leg's, or a stack of legs' with
-    each target's leg in ``chains`` (N,), :func:`solve_legs`), pivots in ``order``; arguments as there."""
+    each target's leg in ``chains`` (N,), :func:`~gaitfix.robot.both_legs.solve_legs`), pivots in
+    ``order``; arguments as there."""
     n = len(guess)
     target_rotation = np.ascontiguousarray(np.moveaxis(rotation, 0, -1))  # samples last (3, 3, N)
     target_translation = np.ascontiguousarray(translation.T)
