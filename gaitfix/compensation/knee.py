@@ -83,7 +83,7 @@ from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import apply, for_robot
 from gaitfix.robot.columns import cross_columns, times_columns, transposed_times
 from gaitfix.robot.both_legs import LegPoses, legs_pose, legs_solve, solve_legs
-from gaitfix.robot.ik import leg_ik
+from gaitfix.robot.ik import knee_bent_as_standard, leg_ik
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import (
     matrix_rpy_columns,
@@ -429,9 +429,9 @@ class KneeModel:
         UnreachableError if none."""
         out = {}
         for side, solution in solve_legs(self.robot, targets).items():
-            (rotation, translation, guess), ik, leg = targets[side], self.iks[side], self.robot.legs[side]
+            (rotation, translation, guess), ik = targets[side], self.iks[side]
             angles = solution.angles
-            bent = angles[:, leg.knee_index] * self.robot.standard.knee_sign[side] >= 0.0
+            bent = knee_bent_as_standard(self.robot, side, angles)
             for i in np.flatnonzero(~(solution.converged & bent)):  # alone, as the trajectory does
                 k = int(rows[i])
                 angles[i] = ik.solve_bent(pin.SE3(rotation[i], translation[i]), guess[i], batch.source,
