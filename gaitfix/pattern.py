@@ -240,7 +240,9 @@ class GaitPattern:
         that a per-sample function ``f`` of the rows has ``f(rows)[inverse] == f(rows[first])[inverse]``.
         """
         n = len(self)
-        same = np.ones(max(n - 1, 0), dtype=bool)
+        if n < 2:  # nothing to repeat (a pattern's distinct samples, taken again)
+            return np.arange(n), np.zeros(n, dtype=int)
+        same = np.ones(n - 1, dtype=bool)
         for name, values in self.columns.items():
             if name != "t":
                 same &= values[1:] == values[:-1]

@@ -120,6 +120,9 @@ def test_distinct_finds_the_samples_repeating_the_one_before(pattern):
     extra[45] = 1.0  # another array can tell samples apart
     first, _ = moving.distinct(extra)
     assert 45 in first and 46 in first
+    one = moving.take(np.array([0]))  # one sample (a standing pattern's distinct rows, taken again)
+    first, inverse = one.distinct(extra[:1])
+    assert list(first) == [0] and list(inverse) == [0]
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 7, 10, 1001])
