@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from gaitfix.compensation import feedforward
+from gaitfix.compensation import compiled_loop, feedforward
 from gaitfix.compensation.feedforward import LoopInputs, LoopResult, LoopState, run_loop
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
 from gaitfix.compensation.limiter import limit_force, limit_force_moment
@@ -30,6 +30,17 @@ from gaitfix.compensation.models import PlaneState, Stabilizer, pendulum_acceler
 from gaitfix.errors import DivergenceError
 from gaitfix.robot.config import CompensationConfig
 from gaitfix.robot.support import signed_distance
+
+ENGINES = ["python", pytest.param("compiled", marks=pytest.mark.skipif(
+    compiled_loop._loop is None, reason="the C extension (gaitfix/compensation/_loop.c) was not built"))]
+
+
+@pytest.fixture(autouse=True, params=ENGINES)
+def engine(request, monkeypatch):
+    """Every test here runs on the Python loop and on the compiled one (:mod:`gaitfix.compensation.compiled_loop`)."""
+    monkeypatch.setattr(compiled_loop, "ENABLED", request.param == "compiled")
+    return request.param
+
 
 MASS, G, RATE, DURATION = 50.0, 9.81, 200.0, 3.0
 MU = 0.3

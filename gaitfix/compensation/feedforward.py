@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitfix.compensation import compiled_loop
+from gaitfix.compensation.compiled_loop import PolygonTable, polygon_table
 from gaitfix.compensation.limiter import check_slope, limit_force, limit_force_moment
 from gaitfix.compensation.limits import TABULATE_AFTER, PreparedPolygon, friction_boxes
 from gaitfix.compensation.models import PlaneState, Stabilizer
@@ -57,7 +59,7 @@ class LoopInputs:
         polygons: Per sample the shrunk support polygon in the heading frame (M, 2), or None in flight.
         mass: Total mass [kg].
         friction: Friction coefficient used for the limits (margin applied).
-        prepared: ``polygons`` as :func:`prepare_polygons` gives them, when prepared once for several
+        prepared: ``polygons`` as :func:`prepare_loop_polygons` gives them, when prepared once for several
             passes; None: the loop prepares them.
     """
 
@@ -70,7 +72,7 @@ class LoopInputs:
     polygons: list
     mass: float
     friction: float
-    prepared: list | None = None
+    prepared: list | PolygonTable | None = None
 
     def tail(self, start: int) -> "LoopInputs":
         """The inputs from sample ``start`` on."""
@@ -127,7 +129,9 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
     :class:`~gaitfix.compensation.models.Stabilizer`'s moments, the same floating-point
     operations in the same order (tests compare with the per-object loop bit for bit).
     What does not depend on the state is computed before the loop, in numpy:
-    ``g = max(F_z / m, 0)``, ``m_p g`` per plane and ``μ F_z``.
+    ``g = max(F_z / m, 0)``, ``m_p g`` per plane and ``μ F_z``. Where the C extension is built the
+    same loop runs compiled (:mod:`~gaitfix.compensation.compiled_loop`: the same floats, ~200 ×
+    faster); this one then raises the errors below.
 
     Args:
         inputs: The per-sample inputs.
@@ -167,18 +171,25 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
 
     ratio = inputs.fz / inputs.mass
     g = np.where(0.0 > ratio, 0.0, ratio)  # max(F_z / m, 0) as Python's max (NaN kept)
-    polygons = [polygon if polygon is not None and fz > 0.0 else None  # None: not supported, no limits
-                for polygon, fz in zip(inputs.prepared if inputs.prepared is not None
-                                       else prepare_polygons(inputs.polygons), inputs.fz.tolist())]
-    samples = zip(inputs.fz.tolist(), g.tolist(), (m_p_s * g).tolist(), (m_p_l * g).tolist(),
-                  (inputs.friction * inputs.fz).tolist(), *inputs.moment_error.T.tolist(),
-                  *inputs.moment_base.T.tolist(), *inputs.force.T.tolist(), *inputs.zmp.T.tolist(), polygons)
-
+    per_sample = np.concatenate([np.stack([inputs.fz, g, m_p_s * g, m_p_l * g, inputs.friction * inputs.fz]),
+                                 inputs.moment_error.T, inputs.moment_base.T, inputs.force.T, inputs.zmp.T])
     start = start or LoopState.at_rest()
-    (pendulum_s, pendulum_l), (flywheel_s, flywheel_l) = start.pendulums, start.flywheels
-    xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l = (
-        float(getattr(model, name)) for model in (pendulum_s, pendulum_l, flywheel_s, flywheel_l)
-        for name in ("previous", "current", "integral"))
+    floats = [float(getattr(model, name)) for model in (*start.pendulums, *start.flywheels)
+              for name in ("previous", "current", "integral")]
+    if compiled_loop.ENABLED and n > 1:
+        table = inputs.prepared if isinstance(inputs.prepared, PolygonTable) else polygon_table(inputs.polygons)
+        ran = compiled_loop.run((dt, dt2, m_p_s, h_s, inertia_s, m_p_l, h_l, inertia_l, k_p, k_d, k_i, k_theta,
+                                 k_rate, max_pendulum, max_flywheel), per_sample, table, inputs.fz > 0.0, floats,
+                                variant, snapshot)
+        if ran is not None:  # else it stopped where the Python loop below raises
+            out, taken = ran
+            return LoopResult(*(out[i:i + 2].T.copy() for i in range(0, 8, 2)),
+                              state=None if taken is None else _state(*taken))
+    prepared = inputs.prepared if isinstance(inputs.prepared, list) else prepare_polygons(inputs.polygons)
+    polygons = [polygon if polygon is not None and fz > 0.0 else None  # None: not supported, no limits
+                for polygon, fz in zip(prepared, inputs.fz.tolist())]
+    samples = zip(*per_sample.tolist(), polygons)
+    xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l = floats
     out = [[0.0] * n for _ in range(8)]
     out_x_s, out_x_l, out_w_s, out_w_l, out_m_s, out_m_l, out_f_s, out_f_l = out
     state = None
@@ -315,6 +326,13 @@ def _without_gc():
     finally:
         if enabled:
             gc.enable()
+
+
+def prepare_loop_polygons(polygons: list) -> list | PolygonTable:
+    """The loop's ``polygons`` prepared once for several passes (:attr:`LoopInputs.prepared`): the
+    compiled loop's :class:`~gaitfix.compensation.compiled_loop.PolygonTable` where it runs, else
+    :func:`prepare_polygons`."""
+    return polygon_table(polygons) if compiled_loop.ENABLED else prepare_polygons(polygons)
 
 
 def prepare_polygons(polygons: list) -> list:

@@ -32,8 +32,11 @@ import numpy as np
 
 
 def friction_boxes(force_s: float, force_l: float, mu_fz: float) -> tuple[float, float]:
-    """Half-widths [N] of the sagittal and lateral force intervals for the asked force (F_s, F_l)."""
-    norm = math.hypot(force_s, force_l)
+    """Half-widths [N] of the sagittal and lateral force intervals for the asked force (F_s, F_l).
+
+    ``|F| = √(F_s² + F_l²)`` as written, not ``math.hypot`` (whose own algorithm C's ``hypot`` does not
+    repeat to the last bit): the compiled loop (``_loop.c``) computes the same floats."""
+    norm = math.sqrt(force_s * force_s + force_l * force_l)
     if norm == 0.0:
         return mu_fz * math.sqrt(0.5), mu_fz * math.sqrt(0.5)
     return mu_fz * abs(force_s) / norm, mu_fz * abs(force_l) / norm
@@ -108,6 +111,12 @@ def clamp_into(polygon: np.ndarray, axis: int, value: float) -> float:
     return min(max(value, float(polygon[:, axis].min())), float(polygon[:, axis].max()))
 
 
+def coordinate_bounds(vertices: list) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``((min x, min y), (max x, max y))`` [m] of vertices given as ``[x, y]`` floats (NaN without any)."""
+    xs, ys = zip(*vertices) if vertices else ((math.nan,), (math.nan,))
+    return (min(xs), min(ys)), (max(xs), max(ys))
+
+
 class PreparedPolygon:
     """A support polygon (M, 2) prepared for the loop's per-sample limits: Python floats, coordinate
     ranges, and its chords tabulated (:class:`ChordTable`) when it serves many samples (a polygon
@@ -129,9 +138,8 @@ class PreparedPolygon:
 
     def __init__(self, polygon: np.ndarray, tabulate: bool = True):
         self.vertices = np.asarray(polygon, dtype=float).reshape(-1, 2).tolist()
-        xs, ys = zip(*self.vertices) if self.vertices else ((math.nan,), (math.nan,))
-        self.low, self.high = (min(xs), min(ys)), (max(xs), max(ys))
-        if tabulate and math.isfinite(sum(xs) + sum(ys)):  # every vertex finite (an overflowing sum: chord())
+        self.low, self.high = coordinate_bounds(self.vertices)
+        if tabulate and self.vertices and all(math.isfinite(c) for vertex in self.vertices for c in vertex):
             self.along_x, self.along_y = ChordTable(self.vertices, 0).at, ChordTable(self.vertices, 1).at
         else:
             self.along_x, self.along_y = partial(chord, self.vertices, 0), partial(chord, self.vertices, 1)

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gaitfix.compensation.apply import Modification, apply_modification, declared_zmp
-from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, prepare_polygons, run_loop
+from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, prepare_loop_polygons, run_loop
 from gaitfix.compensation.identify import identify
 from gaitfix.compensation.knee import compensate_knee
 from gaitfix.compensation.limits import shrink_polygon
@@ -98,7 +98,7 @@ def _heading_polygons(pattern: GaitPattern, margin: float, support: list) -> lis
 
 def _loop_inputs(robot, pattern, dynamics: Dynamics, declared: np.ndarray, polygons, prepared, mu: float) -> LoopInputs:
     """Loop inputs cancelling ``M_full − declared`` of ``dynamics`` (taken about the input's desired ZMP), with
-    the heading ``polygons`` and their :func:`~gaitfix.compensation.feedforward.prepare_polygons`."""
+    the heading ``polygons`` and their :func:`~gaitfix.compensation.feedforward.prepare_loop_polygons`."""
     yaw = pattern.body_rpy[:, 2]
     full = moments_to_planes(dynamics.moment, yaw)
     return LoopInputs(
@@ -295,7 +295,7 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
     refined, hold = [], None
-    prepared = prepare_polygons(polygons)  # once for all passes
+    prepared = prepare_loop_polygons(polygons)  # once for all passes
     for index, (name, variant) in enumerate(passes):
         with section(f"stage.{name}"):
             inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, prepared, mu)

@@ -1,0 +1,166 @@
+"""The compiled loop (``gaitfix/compensation/_loop.c``) gives the Python loop's floats, bit for bit.
+
+``test_feedforward.py`` runs every loop test on both (its ``engine`` fixture); here: the limiter
+case by case on its boundaries, random polygons and states (hypothesis), where the compiled loop
+hands over to the Python one (the errors), the polygon table, and a whole compensation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_feedforward import CONFIG, MODELS, bits, limiter_cases, loop_cases, square
+
+from gaitfix.compensation import compiled_loop
+from gaitfix.compensation.feedforward import LoopInputs, LoopState, run_loop
+from gaitfix.compensation.identify import CompensationModels, PlaneModel
+from gaitfix.compensation.limits import PreparedPolygon
+from gaitfix.compensation.models import PlaneState
+from gaitfix.errors import DivergenceError
+
+pytestmark = pytest.mark.skipif(compiled_loop._loop is None,
+                                reason="the C extension (gaitfix/compensation/_loop.c) was not built")
+FIELDS = ("pendulum", "flywheel", "moment", "force")
+
+
+def both(inputs, models=MODELS, config=CONFIG, variant="ff3", **options):
+    """``run_loop`` on the Python loop and on the compiled one."""
+    results = []
+    for enabled in (False, True):
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(compiled_loop, "ENABLED", enabled)
+            results.append(run_loop(inputs, models, config, variant, **options))
+    return results
+
+
+def assert_same(python, compiled):
+    for name in FIELDS:
+        np.testing.assert_array_equal(bits(getattr(compiled, name)), bits(getattr(python, name)), err_msg=name)
+    assert compiled.state == python.state
+
+
+def test_the_compiled_loop_runs(monkeypatch):
+    """Not the Python loop under another name: the compiled run does not touch the Python limiter."""
+    from gaitfix.compensation import feedforward
+
+    monkeypatch.setattr(compiled_loop, "ENABLED", True)
+    monkeypatch.setattr(feedforward, "_limit_both", None)  # the Python loop would call it
+    result = run_loop(loop_cases()["binding"], MODELS, CONFIG, "ff3")
+    assert np.abs(result.force).max() > 0.0
+
+
+def test_limiter_case_by_case():
+    """FF-3's limits at one sample, on every boundary :func:`limiter_cases` builds: from rest the loop's
+    first sample asks F = F_full − M_err / h and M = M_base, so the inputs set what the limiter gets."""
+    rng = np.random.default_rng(5)
+    for i, (f, m, h, fz, mu_fz, zmp, polygon) in enumerate(limiter_cases(rng, 1500)):
+        plane = [PlaneModel(m_p=40.0, h=value, I=2.0, C=-0.14) for value in h]
+        if min(h) == 0.0:
+            continue  # a pendulum height of 0 divides F by zero before the limiter (Eq. 7)
+        models = CompensationModels(sagittal=plane[0], lateral=plane[1], provenance={})
+        inputs = LoopInputs(t=np.array([0.0, 0.005]), fz=np.full(2, fz), force=np.array([f, f]),
+                            moment_error=np.zeros((2, 2)), moment_base=np.array([m, m]), zmp=np.array([zmp, zmp]),
+                            polygons=[polygon] * 2, mass=50.0, friction=mu_fz / fz)
+        python, compiled = both(inputs, models)
+        assert_same(python, compiled)
+
+
+polygon_points = st.lists(st.tuples(st.integers(-8, 8), st.integers(-8, 8)), min_size=1, max_size=7)
+
+
+@settings(max_examples=60, deadline=None)
+@given(points=st.lists(polygon_points, min_size=1, max_size=4), seed=st.integers(0, 2**32 - 1),
+       variant=st.sampled_from(["ff1", "ff2", "ff3"]), flight=st.booleans(), snapshot=st.integers(0, 80))
+def test_random_polygons_and_states(points, seed, variant, flight, snapshot):
+    """Polygons on a 1/64 m grid (chords through vertices, degenerate ones of one or two points), some
+    samples in flight, a moving start state: the same bits."""
+    rng = np.random.default_rng(seed)
+    polygons = [np.array(p, dtype=float) / 64.0 for p in points]
+    n = 80
+    chosen = [polygons[int(rng.integers(len(polygons)))] for _ in range(n)]
+    if flight:
+        chosen[30:45] = [None] * 15
+    scale = np.array([150.0, 60.0])
+    inputs = LoopInputs(t=np.arange(n) / 200.0, fz=rng.uniform(-50.0, 900.0, n),
+                        force=rng.normal(size=(n, 2)) * scale, moment_error=rng.normal(size=(n, 2)) * 20.0,
+                        moment_base=rng.normal(size=(n, 2)) * 5.0,
+                        zmp=np.round(rng.normal(size=(n, 2)) * 64.0) / 2048.0, polygons=chosen, mass=50.0,
+                        friction=0.4)
+    start = LoopState(*(tuple(PlaneState(*rng.normal(size=3) * 1e-3) for _ in range(2)) for _ in range(2)))
+    unbounded = dataclasses.replace(CONFIG, max_pendulum=1e9, max_flywheel=1e9)
+    python, compiled = both(inputs, config=unbounded, variant=variant, start=start, snapshot=snapshot)
+    assert_same(python, compiled)
+
+
+@pytest.mark.parametrize("variant", ["ff1", "ff2", "ff3"])
+def test_a_divergence_is_raised_by_the_python_loop(monkeypatch, variant):
+    """Beyond a bound, the compiled loop stops and the Python loop raises: the same error and partial result."""
+    from test_feedforward import diverging_inputs
+
+    errors = []
+    for enabled in (False, True):
+        monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
+        with pytest.raises(DivergenceError) as caught:
+            run_loop(diverging_inputs(), MODELS, CONFIG, variant, stage="fb")
+        errors.append(caught.value)
+    assert str(errors[1]) == str(errors[0]) and errors[1].t == errors[0].t
+    assert_same(errors[0].partial, errors[1].partial)
+
+
+def test_a_rejected_limit_is_raised_by_the_python_loop(monkeypatch):
+    """A non-finite force reaches the limiter: its ValueError, from either."""
+    inputs = loop_cases()["binding"]
+    force = inputs.force.copy()
+    force[100, 0] = np.nan
+    messages = []
+    for enabled in (False, True):
+        monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
+        with pytest.raises(ValueError) as caught:
+            run_loop(dataclasses.replace(inputs, force=force), MODELS, CONFIG, "ff3")
+        messages.append(str(caught.value))
+    assert messages[0] == messages[1] == "force range [nan, nan] is empty"  # the friction box of F = NaN
+
+
+def test_polygon_table():
+    """Samples sharing a polygon object share its entry; flight is −1; bounds as PreparedPolygon's; tails."""
+    a, b = square(0.03), np.array([[0.0, 0.0], [0.1, 0.0], [0.0, 0.05]])
+    table = compiled_loop.polygon_table([a, a, None, b, a])
+    assert table.index.tolist() == [0, 0, -1, 1, 0]
+    assert table.offsets.tolist() == [0, 4, 7]
+    np.testing.assert_array_equal(table.vertices, np.concatenate([a, b]))
+    for i, polygon in enumerate((a, b)):
+        prepared = PreparedPolygon(polygon)
+        assert table.bounds[i].tolist() == [*prepared.low, *prepared.high]
+    assert table[3:].index.tolist() == [1, 0]
+    empty = compiled_loop.polygon_table([None, None])
+    assert empty.index.tolist() == [-1, -1] and empty.vertices.shape == (0, 2) and empty.bounds.shape == (0, 4)
+
+
+def test_pure_python_by_environment(monkeypatch):
+    monkeypatch.setenv("GAITFIX_PURE_PYTHON", "1")
+    try:
+        assert not importlib.reload(compiled_loop).ENABLED
+    finally:
+        monkeypatch.delenv("GAITFIX_PURE_PYTHON")
+        assert importlib.reload(compiled_loop).ENABLED
+
+
+def test_a_compensation_is_the_same(monkeypatch, biped130):
+    """The 6 km/h run (flight phases, the limits binding) compensated with either loop: the same output."""
+    from gaitfix.compensation.pipeline import compensate
+    from gaitfix.io import read_pattern
+
+    sample_run = read_pattern(Path(__file__).parent.parent / "samples" / "patterns" / "biped130_run_6kmh.csv")
+    outputs = []
+    for enabled in (False, True):
+        monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
+        outputs.append(compensate(sample_run, biped130).pattern)
+    assert outputs[0].columns.keys() == outputs[1].columns.keys()
+    for name, column in outputs[0].columns.items():
+        np.testing.assert_array_equal(bits(outputs[1].columns[name]), bits(column), err_msg=name)
