@@ -35,16 +35,15 @@ def transposed_times(rotation: np.ndarray, vector: np.ndarray, out: np.ndarray |
 
 
 def _combine(rotation: np.ndarray, vector: np.ndarray, out, transposed: bool) -> np.ndarray:
-    """``Σ_k R[:, k] v[k]`` (or ``Σ_k R[k] v[k]``) component by component, without large temporaries."""
+    """``Σ_k R[:, k] v[k]`` (or ``Σ_k R[k] v[k]``), the three components at once, term after term."""
     shape = np.broadcast_shapes(rotation.shape[2:], vector.shape[1:])
     out = np.empty((3,) + shape) if out is None else out
-    term = np.empty(shape)
+    term = np.empty((3,) + shape)
     matrix = rotation.swapaxes(0, 1) if transposed else rotation
-    for i in range(3):
-        np.multiply(matrix[i, 0], vector[0], out=out[i])
-        for k in (1, 2):
-            np.multiply(matrix[i, k], vector[k], out=term)
-            out[i] += term
+    np.multiply(matrix[:, 0], vector[0], out=out)
+    for k in (1, 2):
+        np.multiply(matrix[:, k], vector[k], out=term)
+        out += term
     return out
 
 
