@@ -243,7 +243,8 @@ def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):
         return knee.equations_many(batch, rows, at, guesses, jacobian), guesses
 
     evaluation, _ = evaluate(u, jacobian=True)
-    jacobian, leg_rates = evaluation.derivative()
+    jacobian, leg_rates, moves, change = evaluation.derivative()
+    assert moves is None and change is None  # the legs solved: no IK step left
     h = 1e-6
     for j in range(5):
         (plus, legs_plus), (minus, legs_minus) = (evaluate(u + sign * h * np.eye(5)[j]) for sign in (1, -1))
@@ -270,7 +271,7 @@ def test_a_samples_equations_do_not_depend_on_the_batch_around_it(biped130, walk
     def evaluate(part):
         guesses = {side: legs[part][:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
         evaluation = knee.equations_many(batch, rows[part], u[part], guesses, True)
-        jacobian, rates = evaluation.derivative()
+        jacobian, rates, _, _ = evaluation.derivative()
         return evaluation.residual, jacobian, guesses, rates
 
     whole = evaluate(slice(None))
@@ -281,3 +282,68 @@ def test_a_samples_equations_do_not_depend_on_the_batch_around_it(biped130, walk
         for side in guesses:
             np.testing.assert_array_equal(guesses[side], whole[2][side][part])
             np.testing.assert_array_equal(rates[side], whole[3][side][..., part])
+
+
+def test_legs_taken_as_given_carry_their_ik_step(biped130, walk_pattern):
+    """``solve=False``: the residual of the legs as given, their sole errors, and to first order their
+    IK step and what it changes the residual by (against the legs solved: the remainder is second order)."""
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    knee = KneeModel(biped130)
+    batch = knee.batch(walk_pattern)
+    rows = np.arange(0, len(walk_pattern), 97)
+    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
+    start = joint_trajectory(biped130, walk_pattern)[rows]
+    solved = {side: start[:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
+    exact = knee.equations_many(batch, rows, u, solved)
+    for size in (1e-4, 1e-5):
+        rng = np.random.default_rng(3)
+        given = {side: q + size * rng.normal(size=q.shape) for side, q in solved.items()}
+        evaluation = knee.equations_many(batch, rows, u, {side: q.copy() for side, q in given.items()}, True, False)
+        assert set(evaluation.errors) == set(biped130.legs)
+        assert all(np.abs(e).max() > 0.1 * size for e in evaluation.errors.values())  # off their soles
+        _, _, moves, change = evaluation.derivative()
+        for side in given:  # the IK step moves the legs onto the solution, to first order
+            np.testing.assert_allclose(given[side] + moves[side].T, solved[side], rtol=0, atol=30 * size**2)
+        remainder = np.abs(evaluation.residual + change - exact.residual).max()
+        assert remainder < 1e-3 * np.abs(change).max() and np.abs(change).max() > 0.0
+
+
+@pytest.mark.parametrize("name", ["biped130_walk_4kmh", "biped130_run_6kmh"])
+def test_body_and_legs_together_is_the_nested_solve(biped130, name):
+    """Newton on the body and the legs together gives the nested solve's poses (the IK in every
+    evaluation), its legs on their soles to rounding and residuals at rounding, in no more steps."""
+    from pathlib import Path
+
+    from gaitfix.io import read_pattern
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    pattern = read_pattern(Path(__file__).parent.parent / "samples" / "patterns" / f"{name}.csv")
+    knee = KneeModel(biped130)
+    batch = knee.batch(pattern)
+    rows = np.arange(len(pattern))
+    legs = joint_trajectory(biped130, pattern)
+    together = knee.solve_many(batch, rows, 1e-9, legs)
+    nested = knee.solve_many(batch, rows, 1e-9, legs, together=False)
+    np.testing.assert_allclose(together[0], nested[0], rtol=0, atol=1e-12)
+    scale = np.array([knee.scale[0]] * 2 + [knee.scale[1]] * 2 + [knee.scale[0]])
+    assert np.abs(together[1] / scale).max() < 1e-13
+    assert together[2].max() <= nested[2].max()
+    exact = knee.equations_many(batch, rows, together[0], {side: q.copy() for side, q in together[3].items()},
+                                False, False)
+    assert max(np.abs(e).max() for e in exact.errors.values()) < 1e-14
+
+
+def test_legs_off_their_soles_at_the_end_are_solved_nested(biped130, walk_pattern, monkeypatch):
+    """The check after the last step: a sample whose legs are not on their soles to the IK's tolerance
+    (here: every sample, with that tolerance 0) is solved again with the IK in every evaluation."""
+    knee = KneeModel(biped130)
+    batch = knee.batch(walk_pattern.head(60))
+    rows = np.arange(60)
+    nested = knee.solve_many(batch, rows, 1e-9, together=False)
+    monkeypatch.setattr(knee_module, "TOLERANCE", 0.0)
+    redone = knee.solve_many(batch, rows, 1e-9)
+    for got, expected in zip(redone[:3], nested[:3]):
+        np.testing.assert_array_equal(got, expected)
+    for side in biped130.legs:
+        np.testing.assert_array_equal(redone[3][side], nested[3][side])

@@ -48,10 +48,13 @@ solution. Per sample the five equations are solved for ``(x, y, pitch, roll, z)`
 by Newton's method (:mod:`gaitfix.compensation.newton`), all samples together
 (each on its own, so a sample's result does not depend on the others), started
 from the pattern's own pose; a sample within the tolerance takes one more step
-(its residual, the one reported, is then at rounding). Each evaluation is both
-legs' IK (:func:`~gaitfix.robot.both_legs.solve_legs`, warm-started from the
-previous iterate's legs moved by their linearisation) and the legs' joint poses
-in the root frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`).
+(its residual, the one reported, is then at rounding). The first two evaluations
+solve both legs' IK (:func:`~gaitfix.robot.both_legs.solve_legs`, the second
+warm-started from the first's legs moved by their linearisation); after them each
+step moves the body and the legs together, the legs by their linearised IK step
+(:meth:`KneeModel.solve_many`), so that an evaluation is one pass over the legs'
+joint poses in the root frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`)
+and one solve.
 The first moments come from :mod:`gaitfix.robot.leg_masses`: those of the bodies
 that do not move in this stage (upper body, anything hanging from a leg joint
 other than the next one) once per sample (:meth:`~gaitfix.robot.leg_masses.LegMasses.still_bodies`),
@@ -83,9 +86,10 @@ from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import apply, for_robot
 from gaitfix.robot.columns import cross_columns, times_columns, transposed_times
 from gaitfix.robot.both_legs import LegPoses, legs_pose, legs_solve, solve_legs
-from gaitfix.robot.ik import knee_bent_as_standard, leg_ik
+from gaitfix.robot.ik import TOLERANCE, knee_bent_as_standard, leg_ik
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import (
+    log6_columns,
     matrix_rpy_columns,
     relative_columns,
     rpy_matrix,
@@ -98,6 +102,9 @@ UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")
 """The pattern columns the compensation changes, in the order of the unknowns ``u``."""
 MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
+SOLVED_FIRST = 2
+"""Evaluations of :meth:`KneeModel.solve_many` that solve the legs' IK before it moves body and legs together
+(the first step moves the body by centimetres: the legs' linearised step would cost a Newton step more)."""
 CHUNK = 4096
 """Samples solved together at most (each on its own: the chunks only bound the memory)."""
 
@@ -197,19 +204,25 @@ class Evaluation:
         model: The :class:`KneeModel`.
         parts: The evaluation's intermediates (samples last), for :meth:`derivative`; None if the
             evaluation was made without the Jacobian's parts.
+        errors: Side to the legs' sole pose errors ``e_s = log6(T_s(q)⁻¹ T*_s)`` [m, rad] (6, n) where the
+            legs were taken as given (not solved), else None.
     """
 
     residual: np.ndarray
     model: object
     parts: tuple | None
+    errors: dict | None = None
 
-    def derivative(self, where: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
+    def derivative(self, where: np.ndarray | None = None) -> tuple[np.ndarray, dict, np.ndarray | None]:
         """The Jacobian ``∂r/∂u`` of the samples ``where`` (mask or indices, k of them; all if None) by
-        ``u = (x, y, pitch, roll, z)`` [kg, kg·m, kg·m², kg·m per rad], shape (k, 5, 5), and the legs'
-        angle rates ``∂q/∂u`` with the soles held [rad per m, rad per rad], side to (6, 5, k) (samples last)."""
+        ``u = (x, y, pitch, roll, z)`` [kg, kg·m, kg·m², kg·m per rad], shape (k, 5, 5), the legs' angle
+        rates ``∂q/∂u`` with the soles held [rad per m, rad per rad], side to (6, 5, k) (samples last),
+        and with :attr:`errors` the legs' IK steps ``J_s⁻¹ e_s`` [rad] (side to (6, k)) and what they
+        change the residual by, ``Σ_s (∂r/∂q_s) J_s⁻¹ e_s`` (k, 5) (else None, None)."""
         if where is None:
-            return self.model._jacobian(*self.parts)
-        return self.model._jacobian(*_columns(self.parts[:-1], where), None)  # the legs solved one by one
+            return self.model._jacobian(*self.parts, errors=self.errors)
+        errors = None if self.errors is None else _columns(self.errors, where)
+        return self.model._jacobian(*_columns(self.parts[:-1], where), None, errors=errors)  # legs one by one
 
 
 @dataclass(frozen=True)
@@ -307,11 +320,14 @@ class KneeModel:
         return residual
 
     def equations_many(self, batch: Samples, rows: np.ndarray, u: np.ndarray, guesses: dict,
-                       jacobian: bool = False) -> Evaluation:
+                       jacobian: bool = False, solve: bool = True) -> Evaluation:
         """:meth:`equations` of the samples ``rows`` (n,) of ``batch`` at unknowns ``u`` (n, 5), and with
         ``jacobian`` what its derivative needs (:class:`Evaluation`).
 
         ``guesses`` maps each side to the legs' starting angles (n, 6); they are replaced by the solutions.
+        Without ``solve`` the legs are taken at ``guesses`` as they are (a step of Newton's method on the
+        body and the legs together, :meth:`solve_many`): the residual is that of those legs, and the
+        evaluation carries their sole pose errors (:attr:`Evaluation.errors`).
         Only the legs move in this stage: their joints' poses in the root frame give each group's first
         moment there (the upper body's and the branches' are :class:`Samples`' constants), and
 
@@ -328,13 +344,17 @@ class KneeModel:
         rotation = rpy_matrix_columns(np.stack([at[3], at[2], body[:, 5]]))
         position = np.stack([at[0], at[1], at[4]])
         poses, moments, first = {}, {}, []  # first: the groups' first moments in the root frame
-        targets = {}
+        targets = {}  # side to the sole's pose in the root frame, samples last
         for side in self.legs:
             sole_rotation, sole_position = (a[..., rows] for a in batch.soles[side])
-            target_rotation, target_position = relative_columns(rotation, position, sole_rotation, sole_position)
-            targets[side] = np.moveaxis(target_rotation, -1, 0), target_position.T, guesses[side]
-        guesses.update(self._legs(batch, rows, targets))
+            targets[side] = relative_columns(rotation, position, sole_rotation, sole_position)
+        if solve:
+            guesses.update(self._legs(batch, rows, {side: (np.moveaxis(target[0], -1, 0), target[1].T, guesses[side])
+                                                    for side, target in targets.items()}))
         legs = legs_pose(self.robot, {side: np.ascontiguousarray(guesses[side].T) for side in self.legs}, jacobian)
+        errors = None if solve else {
+            side: log6_columns(*relative_columns(pose.frame_rotation, pose.frame_origin, *targets[side]))
+            for side, pose in legs.sides.items()}
         for side, leg in self.legs.items():
             pose = poses[side] = legs.sides[side]  # every rotation kept
             carried = moments[side] = self.masses.carried(side, pose, batch.leg_first[side][..., rows])  # F_k
@@ -360,10 +380,14 @@ class KneeModel:
         e15z = self.robot.mass * ((rotation[2] * total).sum(axis=0) / total_mass + position[2] - body[:, 2])
         residual = np.concatenate([e15, e16, e15z[None]]).T - self.constant
         parts = (rotation, at, local, rpy, first, total, poses, moments, legs) if jacobian else None
-        return Evaluation(residual, self, parts)
+        return Evaluation(residual, self, parts, errors)
 
-    def _jacobian(self, rotation, at, local, rpy, first, total, poses, moments, legs) -> tuple[np.ndarray, dict]:
-        """The Jacobian of :meth:`equations_many`, analytic (the arguments are its intermediates, samples last).
+    def _jacobian(self, rotation, at, local, rpy, first, total, poses, moments, legs, errors: dict | None = None
+                  ) -> tuple[np.ndarray, dict, dict | None, np.ndarray | None]:
+        """The Jacobian of :meth:`equations_many`, analytic (the arguments are its intermediates, samples last),
+        and with the legs' sole pose ``errors`` (side to (6, n)) their IK steps and the residual's change by
+        them (:meth:`Evaluation.derivative`): the errors ride along as one more right-hand side of the legs'
+        solve, ``J_s⁻¹ [T_s | e_s]``, and the change is ``Σ_s L_s J_s⁻¹ e_s``.
 
         A body motion (``δp``, ``δω`` in the root frame; per unknown: the rows of ``R`` for x, y, z,
         ``Rxᵀ e_y`` for pitch, ``e_x`` for roll) with the soles held moves each leg's sole target in the
@@ -406,7 +430,12 @@ class KneeModel:
             twist[:3, shifted] = -times_columns(rotation, pose.frame_rotation).transpose(1, 0, 2)  # −(R R_s)ᵀ e_u
             twist[:3, 2:4] = -transposed_times(pose.frame_rotation, cross_columns(spin, pose.frame_origin[:, None]))
             twist[3:, 2:4] = -transposed_times(pose.frame_rotation, spin)
-        rates = legs_solve(self.robot, legs if legs is not None else LegPoses(poses, None), twists)  # (6, 5, n)
+            if errors is not None:
+                twist = twists[side] = np.concatenate([twist, errors[side][:, None]], axis=1)
+        solved = legs_solve(self.robot, legs if legs is not None else LegPoses(poses, None), twists)  # (6, 5|6, n)
+        rates = {side: x[:, :5] for side, x in solved.items()}
+        steps = None if errors is None else {side: x[:, 5] for side, x in solved.items()}
+        change = None if errors is None else np.zeros((5, n))
         for i, (side, leg) in enumerate(self.legs.items()):
             pose, carried, dq = poses[side], moments[side], rates[side]
             hip, knee, foot = (self.masses.rates(side, pose, carried, of) for of in (0, leg.knee, carried.shape[1] - 1))
@@ -421,7 +450,9 @@ class KneeModel:
                                          times_columns(local, weighted)[:2] + turns,
                                          ratio * (rotation[2, :, None] * hip).sum(axis=0)[None]])  # L (5, 6, n)
             jacobian += np.einsum("akn,kun->aun", functional, dq)
-        return jacobian.transpose(2, 0, 1), rates
+            if steps is not None:
+                change += np.einsum("akn,kn->an", functional, steps[side])
+        return jacobian.transpose(2, 0, 1), rates, steps, None if change is None else change.T
 
     def _legs(self, batch: Samples, rows, targets: dict) -> dict:
         """Side to the leg angles (n, 6) reaching the sole poses in the body (``targets``: side to rotation
@@ -439,13 +470,23 @@ class KneeModel:
             out[side] = angles
         return out
 
-    def solve_many(self, batch: Samples, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None):
+    def solve_many(self, batch: Samples, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None,
+                   together: bool = True):
         """The samples ``rows`` (n,) solved from the pattern's pose (module docstring); the legs' IK starts
-        from ``legs`` (n, nq) if given (e.g. the pattern's joint trajectory), else from the standard posture,
-        and then from the previous iterate's legs moved by their linearisation, ``q + (∂q/∂u) Δu``.
+        from ``legs`` (n, nq) if given (e.g. the pattern's joint trajectory), else from the standard posture.
+
+        ``together``: the first evaluation solves the legs' IK; after it each Newton step moves the body
+        and the legs together, ``δq_s = J_s⁻¹ (e_s + T_s δu)`` with the sole pose error ``e_s`` at the
+        current legs and ``δu`` from the residual those legs give corrected by their step,
+        ``r + Σ_s (∂r/∂q_s) J_s⁻¹ e_s`` (Newton's method on the body and both legs, with the legs
+        eliminated: one chain pass and one solve per step, no inner IK); a sample converges when its
+        residual and its legs' errors are within the tolerances (the legs' is the IK's), then takes one
+        more step. Otherwise (and for a sample whose knee ends bent the other way) every evaluation
+        solves the legs' IK, started from the previous iterate's legs moved by their linearisation,
+        ``q + (∂q/∂u) Δu``.
 
         Returns ``(u (n, 5), residual (n, 5) [kg·m, kg·m²], steps (n,), legs)``, ``legs`` per side the
-        angles (n, 6) the linearisation predicts at ``u`` (a start for the IK of the solved pattern).
+        angles (n, 6) at ``u`` (a start for the IK of the solved pattern: within rounding of its solution).
 
         Raises:
             InputError: a sample not within ``tolerance`` after :data:`MAX_ITERATIONS` steps (naming the first).
@@ -454,22 +495,38 @@ class KneeModel:
         guesses = {side: np.tile(self.robot.standard.q[leg.idx_q], (len(rows), 1)) if legs is None
                    else legs[:, leg.idx_q] for side, leg in self.robot.legs.items()}
         rates = {side: np.zeros((6, 5, len(rows))) for side in guesses}
+        moves = {side: np.zeros((6, len(rows))) for side in guesses}  # the legs' IK steps J⁻¹ e
         last = batch.body[rows][:, [0, 1, 4, 3, 2]]
+        solved = np.zeros(len(rows), dtype=int)  # evaluations that solved the legs' IK, per sample
+        off = np.zeros(len(rows), dtype=bool)  # legs off their soles after the last step (solved again)
 
         def evaluate(local: np.ndarray, at: np.ndarray, threshold: float | None):
             step = (at - last[local]).T
-            start = {side: guess[local] + (rates[side][..., local] * step).sum(axis=1).T
+            start = {side: guess[local] + (moves[side][:, local] + (rates[side][..., local] * step).sum(axis=1)).T
                      for side, guess in guesses.items()}
-            evaluation = self.equations_many(batch, rows[local], at, start, threshold is not None)
+            solve = not (together and (solved[local] >= SOLVED_FIRST).all())
+            evaluation = self.equations_many(batch, rows[local], at, start, threshold is not None, solve)
             last[local] = at
+            solved[local] += solve
             for side, legs_of_side in start.items():
-                guesses[side][local] = legs_of_side
+                guesses[side][local], moves[side][:, local] = legs_of_side, 0.0  # the moves are taken
             r = evaluation.residual / norm
-            if threshold is None:
+            if threshold is None:  # the final one: legs moved with the body must be on their soles to rounding
+                if evaluation.errors is not None:
+                    off[local] = np.max([np.abs(e).max(axis=0) for e in evaluation.errors.values()], axis=0) > TOLERANCE
                 return r, None
+            if together:  # every Jacobian: the step needs the legs' IK steps and their change of r
+                jacobian, leg_rates, leg_moves, change = evaluation.derivative()
+                if leg_moves is not None:
+                    r = r + change / norm
+                for side in guesses:
+                    rates[side][..., local] = leg_rates[side]
+                    if leg_moves is not None:
+                        moves[side][:, local] = leg_moves[side]
+                return r, jacobian / norm[:, None]
             jacobian, wanted = np.zeros((len(local), 5, 5)), np.abs(r).max(axis=1) > threshold
             if wanted.any():
-                jacobian[wanted], leg_rates = evaluation.derivative(None if wanted.all() else wanted)
+                jacobian[wanted], leg_rates, _, _ = evaluation.derivative(None if wanted.all() else wanted)
                 for side, rate in leg_rates.items():
                     rates[side][..., local[wanted]] = rate
             return r, jacobian / norm[:, None]
@@ -481,7 +538,15 @@ class KneeModel:
 
         u, r, steps = solve_all(evaluate, last.copy(), NewtonSettings(tolerance, MAX_ITERATIONS), stuck)
         step = (u - last).T
-        predicted = {side: guess + (rates[side] * step).sum(axis=1).T for side, guess in guesses.items()}
+        predicted = {side: guess + (moves[side] + (rates[side] * step).sum(axis=1)).T for side, guess in guesses.items()}
+        if together:  # legs off their soles or a knee bent the other way: solved with the legs' IK every time
+            bent = np.logical_and.reduce([knee_bent_as_standard(self.robot, side, q) for side, q in predicted.items()])
+            if off.any() or not bent.all():
+                again = np.flatnonzero(off | ~bent)
+                redone = self.solve_many(batch, rows[again], tolerance, None if legs is None else legs[again], False)
+                u[again], r[again], steps[again] = redone[0], redone[1] / norm, redone[2]
+                for side, q in predicted.items():
+                    q[again] = redone[3][side]
         return u, r * norm, steps, predicted
 
 
