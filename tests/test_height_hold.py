@@ -149,6 +149,30 @@ def test_the_rates_are_the_solutions_derivatives(biped130, walk_pattern):
         np.testing.assert_allclose(held.rates[:, j], (ends[0] - ends[1]) / 2e-6, rtol=0, atol=1e-8)
 
 
+def test_the_rates_riding_along_leave_the_solution_as_it_is(biped130, walk_pattern):
+    """The rates' twists ride along in the step's solve: with or without them the solution is the same bit for bit;
+    samples stopping at different iterations (every other one started at its solution) each get the rates of their
+    own last step."""
+    position, rpy, soles, templates, target, legs = _problem(biped130, walk_pattern, np.arange(0, len(walk_pattern), 4))
+    solved = hold_height(biped130, position, rpy, soles, templates, target, legs)
+    position, every_other = position.copy(), np.arange(len(target)) % 2 == 0
+    position[every_other, 2] = solved.z[every_other]
+    legs = {side: np.where(every_other[:, None], solved.legs[side], q) for side, q in legs.items()}
+    without = hold_height(biped130, position, rpy, soles, templates, target, legs)
+    held = hold_height(biped130, position, rpy, soles, templates, target, legs, rates=True)
+    assert len(np.unique(held.iterations)) > 1
+    np.testing.assert_array_equal(held.z, without.z)
+    np.testing.assert_array_equal(held.residual, without.residual)
+    np.testing.assert_array_equal(held.iterations, without.iterations)
+    for side in biped130.legs:
+        np.testing.assert_array_equal(held.legs[side], without.legs[side])
+    for stop in np.unique(held.iterations):  # alone with its iteration's samples: the same rates
+        rows = np.flatnonzero(held.iterations == stop)
+        some = hold_height(biped130, position[rows], rpy[rows], {s: (p[rows], r[rows]) for s, (p, r) in soles.items()},
+                           templates[rows], target[rows], {s: q[rows] for s, q in legs.items()}, rates=True)
+        np.testing.assert_array_equal(some.rates, held.rates[..., rows])
+
+
 def test_a_start_moved_by_the_rates_converges_at_once(biped130, walk_pattern):
     """From the solution moved by its rates, a body moved by 10 µm (an FB pass's change) needs only the last
     step (the start is within O(δu²) ~ 1e-10); from the solution as it was, one more."""

@@ -42,8 +42,9 @@ from gaitfix.compensation.stages import Compensation, Stage, diverged_summary
 from gaitfix.errors import DivergenceError, InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report
-from gaitfix.robot.dynamics import Dynamics, evaluate
+from gaitfix.robot.dynamics import Dynamics, evaluate, evaluate_blocks
 from gaitfix.robot.support import check_soles_on_ground, support_polygons
+from gaitfix.robot.trajectory import configurations
 from gaitfix.timing import section, timed
 
 if TYPE_CHECKING:
@@ -285,8 +286,8 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
     if knee:  # FF and FB then work on the knee-compensated pattern
         with section("stage.knee"):
             with section("knee"):
-                pattern, legs = _knee_compensated(robot, pattern, dynamics.q)
-            dynamics = evaluate(robot, pattern, guess=legs)
+                pattern, q = _knee_compensated(robot, pattern, dynamics.q)
+            dynamics = evaluate(robot, pattern, q)
             stages["knee"] = Stage(pattern, dynamics, total, robot, support)
     about_input, base_height = dynamics, dynamics.com[:, 2]
     passes = [("ff", ff)] if ff != "off" else []
@@ -330,16 +331,15 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
     return stages
 
 
-def _knee_compensated(robot, pattern: GaitPattern, legs: np.ndarray) -> tuple[GaitPattern, np.ndarray]:
-    """:func:`~gaitfix.compensation.knee.compensate_knee` of ``pattern`` (IK started from ``legs`` (N, nq)).
+def _knee_compensated(robot, pattern: GaitPattern, q: np.ndarray) -> tuple[GaitPattern, np.ndarray]:
+    """:func:`~gaitfix.compensation.knee.compensate_knee` of ``pattern`` with its joint trajectory ``q`` (N, nq)
+    (the legs' IK starts from it).
 
-    Returns the pattern and ``legs`` with the knee solution's predicted leg angles (a start for its IK).
+    Returns the knee-compensated pattern and its joint trajectory: the root at its body, the solution's
+    legs (on their soles within :data:`~gaitfix.compensation.knee.ON_SOLES`), the other joints as in ``q``.
     """
-    solved = compensate_knee(robot, pattern, legs=legs)
-    start = legs.copy()
-    for side, leg in robot.legs.items():
-        start[:, leg.idx_q] = solved.legs[side]
-    return solved.pattern, start
+    solved = compensate_knee(robot, pattern, legs=q)
+    return solved.pattern, configurations(robot, solved.pattern, solved.legs, q)
 
 
 def _diverged(robot, pattern, models, stages: dict, error: DivergenceError) -> "Compensation":

@@ -27,7 +27,9 @@ moved by them (a body moved by δu then starts within O(δu²)). A body motion `
 frame: the rows of ``R`` for x, y; ``e_x`` for roll, ``Rx(roll)ᵀ e_y`` for pitch) with the soles
 held moves a target by the twist ``−(R_sᵀ (δp + δω × t_s), R_sᵀ δω)`` and the CoM height by
 ``d = n · (δω × F) / m``; the solution moves by ``δq_s = x_s + b_s δz``, ``J_s x_s`` = the twist,
-``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``.
+``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``. The twists ride along with ``[e_s τ_s]`` in the
+step's solve (``J_s [a_s b_s x_s]``, the same solve per column) at every iteration where some sample
+stops: its rates are those of its last step's point.
 """
 
 from __future__ import annotations
@@ -116,8 +118,9 @@ class _Solver:
         self.robot, self.tolerance = robot, tolerance
         self.masses = leg_masses(robot)
         rotation = rpy_matrix_columns(np.ascontiguousarray(rpy.T))  # (3, 3, N)
-        self.rotation, self.roll = rotation, np.ascontiguousarray(rpy[:, 0])
+        self.roll = np.ascontiguousarray(rpy[:, 0])
         self.normal = np.ascontiguousarray(rotation[2])  # Rᵀ e_z, (3, N)
+        self.rows = np.ascontiguousarray(rotation[[2, 0, 1]].swapaxes(0, 1))  # Rᵀ e_z, Rᵀ e_x, Rᵀ e_y (3, 3, N)
         level = np.array(position.T, order="C")  # a copy: its z is cleared
         level[2] = 0.0
         self.targets = {}
@@ -144,10 +147,10 @@ class _Solver:
             going = at.residual > self.tolerance
             if iteration == MAX_ITERATIONS:
                 break
-            steps, dz, slopes = self._step(at)
-            if rates and not going.all():
-                done = None if not going.any() else ~going
-                out_rates[..., active if done is None else active[done]] = self._rates(at, slopes, done)
+            fold = rates and not going.all()  # the rates ride along in the step's solve
+            steps, dz, slopes, moves = self._step(at, fold)
+            if fold:  # at every sample of ``at``: those that go on overwrite theirs later
+                out_rates[..., active] = self._rates(at, slopes, moves)
             if every:
                 z += dz
                 for side in sides:
@@ -181,18 +184,17 @@ class _Solver:
         height -= pick(self.target)
         return _Point(legs, moment, normal, height, np.maximum(worst, np.abs(height)), pick, poses)
 
-    def _step(self, at: _Point) -> tuple[dict, np.ndarray, tuple]:
+    def _step(self, at: _Point, rates: bool = False) -> tuple[dict, np.ndarray, tuple, dict | None]:
         """The Newton step ``(δq_s (6, n) per side, δz (n,))`` at ``at``, scaled to
-        :data:`~gaitfix.robot.ik.MAX_STEP`, and the slopes ``(b_s (6, n) per side, 1 + Σ_s g_s · b_s (n,))``
-        for :meth:`_rates`."""
+        :data:`~gaitfix.robot.ik.MAX_STEP`, the slopes ``(b_s (6, n) per side, 1 + Σ_s g_s · b_s (n,))``
+        and, with ``rates``, side to ``x_s`` (6, 4, n) of ``J_s x_s`` = the twists of :data:`DIRECTIONS`
+        (:meth:`_twists`, extra right-hand sides of the same solve; else None), for :meth:`_rates`."""
         n = len(at.height)
         numerator, denominator, rhs = at.height.copy(), np.ones(n), {}
         for side, (error, _) in at.legs.items():
-            rhs[side] = np.empty((6, 2, n))  # [e, τ]
+            rhs[side] = np.empty((6, 2 + rates * len(DIRECTIONS), n))  # [e, τ, twists]
             rhs[side][:, 0] = error
-            rhs[side][3:, 1] = 0.0
-            transposed_times(at.poses.sides[side].frame_rotation, at.normal, out=rhs[side][:3, 1])
-            np.negative(rhs[side][:3, 1], out=rhs[side][:3, 1])
+        self._twists(at, rhs, rates)
         solved = legs_solve(self.robot, at.poses, rhs)
         for side, (_, gradient) in at.legs.items():
             x = solved[side]
@@ -203,37 +205,38 @@ class _Solver:
         largest = np.max([np.abs(step).max(axis=0) for step in steps.values()], axis=0)
         scale = step_scale(largest)  # with its δz
         slopes = ({side: x[:, 1] for side, x in solved.items()}, denominator)
-        return {side: step * scale for side, step in steps.items()}, dz * scale, slopes
+        moves = {side: x[:, 2:] for side, x in solved.items()} if rates else None
+        return {side: step * scale for side, step in steps.items()}, dz * scale, slopes, moves
 
-    def _rates(self, at: _Point, slopes: tuple, done: np.ndarray | None) -> np.ndarray:
-        """:attr:`HeldPose.rates` (13, 4, k) at the samples ``done`` of ``at`` (a mask; None: all of them),
-        with the :meth:`_step`'s ``slopes`` there: ``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``,
-        ``δq_s = x_s + b_s δz``."""
-        sub = (lambda a: a) if done is None else (lambda a: a[..., done])
-        normal, moment, rotation = sub(at.normal), sub(at.moment), sub(at.pick(self.rotation))
-        spin = self._spin(sub(at.pick(self.roll)))
-        k, count = len(spin[0, 0]), len(DIRECTIONS)
-        numerator = np.zeros((count, k))  # −d: x, y do not move the CoM height, roll and pitch turn F
-        numerator[2:] = dot(normal[:, None], cross_columns(spin, moment[:, None]))
-        numerator[2:] /= -self.masses.total_mass
-        twists = {}
+    def _twists(self, at: _Point, rhs: dict, rates: bool) -> None:
+        """Into ``rhs[side][:, 1:]`` (6, 1 or 5, n): ``τ_s = (−R_sᵀ n, 0)`` and, with ``rates``, the target's
+        twists ``−(R_sᵀ (δp + δω × t_s), R_sᵀ δω)`` per unit of :data:`DIRECTIONS` (module docstring). The
+        linear parts of ``τ_s`` and of x, y are ``−R_sᵀ`` of the rows 2, 0, 1 of ``R``: one product."""
+        rows = at.pick(self.rows)[:, :1 + 2 * rates]  # (3, 1 or 3, n)
+        spin = self._spin(at.pick(self.roll)) if rates else None
         for side, pose in at.poses.sides.items():
-            frame = sub(pose.frame_rotation)
-            twist = twists[side] = np.empty((6, count, k))  # −(R_sᵀ (δp + δω × t_s), R_sᵀ δω)
-            transposed_times(frame, rotation[0], out=twist[:3, 0])
-            transposed_times(frame, rotation[1], out=twist[:3, 1])
-            twist[3:, :2] = 0.0
-            transposed_times(frame, cross_columns(spin, sub(pose.frame_origin)[:, None]), out=twist[:3, 2:])
-            transposed_times(frame, spin, out=twist[3:, 2:])
-            np.negative(twist, out=twist)
-        moves = legs_solve(self.robot, at.poses, twists, done)  # both legs in one solve where they stack
+            frame, b = pose.frame_rotation, rhs[side]
+            transposed_times(frame, rows, out=b[:3, 1:2 + 2 * rates])
+            if rates:
+                transposed_times(frame, cross_columns(spin, pose.frame_origin[:, None]), out=b[:3, 4:])
+                transposed_times(frame, spin, out=b[3:, 4:])
+            np.negative(b[:, 1:], out=b[:, 1:])
+            b[3:, 1:2 + 2 * rates] = 0.0
+
+    def _rates(self, at: _Point, slopes: tuple, moves: dict) -> np.ndarray:
+        """:attr:`HeldPose.rates` (13, 4, n) at ``at``, with the :meth:`_step`'s ``slopes`` and ``moves`` ``x_s``
+        there: ``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``, ``δq_s = x_s + b_s δz``."""
+        count, n = len(DIRECTIONS), len(at.height)
+        numerator = np.zeros((count, n))  # −d: x, y do not move the CoM height, roll and pitch turn F
+        spin = self._spin(at.pick(self.roll))
+        numerator[2:] = dot(at.normal[:, None], cross_columns(spin, at.moment[:, None]))
+        numerator[2:] /= -self.masses.total_mass
         for side, (_, gradient) in at.legs.items():
-            for d in range(count):
-                numerator[d] -= dot(sub(gradient), moves[side][:, d])
-        out = np.empty((1 + 6 * len(moves), count, k))
-        out[0] = numerator / sub(slopes[1])
+            numerator -= dot(gradient[:, None], moves[side])
+        out = np.empty((1 + 6 * len(moves), count, n))
+        out[0] = numerator / slopes[1]
         for i, (side, x) in enumerate(moves.items()):
-            out[1 + 6 * i:7 + 6 * i] = x + sub(slopes[0][side])[:, None] * out[0]
+            out[1 + 6 * i:7 + 6 * i] = x + slopes[0][side][:, None] * out[0]
         return out
 
     @staticmethod
