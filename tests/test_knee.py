@@ -331,17 +331,17 @@ def test_body_and_legs_together_is_the_nested_solve(biped130, name):
     assert together[2].max() <= nested[2].max()
     exact = knee.equations_many(batch, rows, together[0], {side: q.copy() for side, q in together[3].items()},
                                 False, False)
-    assert max(np.abs(e).max() for e in exact.errors.values()) < 1e-14
+    assert max(np.abs(e).max() for e in exact.errors.values()) < 1e-14 < knee_module.ON_SOLES
 
 
 def test_legs_off_their_soles_at_the_end_are_solved_nested(biped130, walk_pattern, monkeypatch):
-    """The check after the last step: a sample whose legs are not on their soles to the IK's tolerance
-    (here: every sample, with that tolerance 0) is solved again with the IK in every evaluation."""
+    """The check after the last step: a sample whose legs are not on their soles within ON_SOLES (here:
+    every sample, with ON_SOLES 0) is solved again with the IK in every evaluation."""
     knee = KneeModel(biped130)
     batch = knee.batch(walk_pattern.head(60))
     rows = np.arange(60)
     nested = knee.solve_many(batch, rows, 1e-9, together=False)
-    monkeypatch.setattr(knee_module, "TOLERANCE", 0.0)
+    monkeypatch.setattr(knee_module, "ON_SOLES", 0.0)
     redone = knee.solve_many(batch, rows, 1e-9)
     for got, expected in zip(redone[:3], nested[:3]):
         np.testing.assert_array_equal(got, expected)

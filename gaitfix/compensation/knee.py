@@ -86,7 +86,7 @@ from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import apply, for_robot
 from gaitfix.robot.columns import cross_columns, times_columns, transposed_times
 from gaitfix.robot.both_legs import LegPoses, legs_pose, legs_solve, solve_legs
-from gaitfix.robot.ik import TOLERANCE, knee_bent_as_standard, leg_ik
+from gaitfix.robot.ik import knee_bent_as_standard, leg_ik
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import (
     log6_columns,
@@ -105,6 +105,9 @@ MAX_ITERATIONS = 30
 SOLVED_FIRST = 2
 """Evaluations of :meth:`KneeModel.solve_many` that solve the legs' IK before it moves body and legs together
 (the first step moves the body by centimetres: the legs' linearised step would cost a Newton step more)."""
+ON_SOLES = 1e-12
+"""[m, rad] How close to their soles the legs moved with the body must end (else solved again): the
+solution's legs are then the pattern's joint trajectory, as the IK's polished solution would be."""
 CHUNK = 4096
 """Samples solved together at most (each on its own: the chunks only bound the memory)."""
 
@@ -123,8 +126,8 @@ class KneeResult:
         tilt: Body correction of the plane angles (Δpitch, −Δroll) [rad], shape (N, 2).
         lift: Body height correction [m], shape (N,).
         scale: ``(m L, m L²)``, the residual units the tolerance is relative to.
-        legs: Per side the leg angles (N, 6) predicted at the solution by the last linearisation
-            (within rounding of the IK's: a start for the IK of :attr:`pattern`).
+        legs: Per side the leg angles (N, 6) at the solution, their soles within :data:`ON_SOLES` of the
+            pattern's (its joint trajectory's legs).
         tolerance: The relative tolerance used.
     """
 
@@ -475,18 +478,17 @@ class KneeModel:
         """The samples ``rows`` (n,) solved from the pattern's pose (module docstring); the legs' IK starts
         from ``legs`` (n, nq) if given (e.g. the pattern's joint trajectory), else from the standard posture.
 
-        ``together``: the first evaluation solves the legs' IK; after it each Newton step moves the body
-        and the legs together, ``δq_s = J_s⁻¹ (e_s + T_s δu)`` with the sole pose error ``e_s`` at the
-        current legs and ``δu`` from the residual those legs give corrected by their step,
-        ``r + Σ_s (∂r/∂q_s) J_s⁻¹ e_s`` (Newton's method on the body and both legs, with the legs
-        eliminated: one chain pass and one solve per step, no inner IK); a sample converges when its
-        residual and its legs' errors are within the tolerances (the legs' is the IK's), then takes one
-        more step. Otherwise (and for a sample whose knee ends bent the other way) every evaluation
-        solves the legs' IK, started from the previous iterate's legs moved by their linearisation,
-        ``q + (∂q/∂u) Δu``.
+        ``together``: the first :data:`SOLVED_FIRST` evaluations solve the legs' IK; after them each Newton
+        step moves the body and the legs together, ``δq_s = J_s⁻¹ (e_s + T_s δu)`` with the sole pose
+        error ``e_s`` at the current legs and ``δu`` from the residual those legs give corrected by
+        their step, ``r + Σ_s (∂r/∂q_s) J_s⁻¹ e_s`` (Newton's method on the body and both legs, the legs
+        eliminated: one chain pass and one solve per step, no inner IK). A sample within the tolerance
+        takes one more step, after which its legs must be on their soles within :data:`ON_SOLES`.
+        Otherwise (and for a sample whose knee ends bent the other way) every evaluation solves the
+        legs' IK, started from the previous iterate's legs moved by their linearisation, ``q + (∂q/∂u) Δu``.
 
         Returns ``(u (n, 5), residual (n, 5) [kg·m, kg·m²], steps (n,), legs)``, ``legs`` per side the
-        angles (n, 6) at ``u`` (a start for the IK of the solved pattern: within rounding of its solution).
+        angles (n, 6) at ``u``, their soles within :data:`ON_SOLES` of the pattern's.
 
         Raises:
             InputError: a sample not within ``tolerance`` after :data:`MAX_ITERATIONS` steps (naming the first).
@@ -513,7 +515,7 @@ class KneeModel:
             r = evaluation.residual / norm
             if threshold is None:  # the final one: legs moved with the body must be on their soles to rounding
                 if evaluation.errors is not None:
-                    off[local] = np.max([np.abs(e).max(axis=0) for e in evaluation.errors.values()], axis=0) > TOLERANCE
+                    off[local] = np.max([np.abs(e).max(axis=0) for e in evaluation.errors.values()], axis=0) > ON_SOLES
                 return r, None
             if together:  # every Jacobian: the step needs the legs' IK steps and their change of r
                 jacobian, leg_rates, leg_moves, change = evaluation.derivative()

@@ -42,7 +42,7 @@ from gaitfix.compensation.stages import Compensation, Stage, diverged_summary
 from gaitfix.errors import DivergenceError, InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report
-from gaitfix.robot.dynamics import Dynamics, evaluate, evaluate_blocks
+from gaitfix.robot.dynamics import Dynamics, evaluate
 from gaitfix.robot.support import check_soles_on_ground, support_polygons
 from gaitfix.robot.trajectory import configurations
 from gaitfix.timing import section, timed
