@@ -4,7 +4,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gaitfix.robot.dynamics import GRAVITY, equivalent_zmp_error, evaluate, moment_about
+from gaitfix.robot.batch_kinematics import moving_part
+from gaitfix.robot.dynamics import (
+    GRAVITY,
+    PER_SAMPLE,
+    equivalent_zmp_error,
+    evaluate,
+    evaluate_blocks,
+    moment_about,
+    pad_at_rest,
+)
 from gaitfix.robot.trajectory import joint_trajectory
 
 
@@ -86,3 +95,30 @@ def test_follows_the_derivative_prescription_of_method_md(biped130, walk_pattern
     d = evaluate(biped130, pattern, q)
     assert np.abs(d.force - force).max() < 1e-7
     assert np.abs(d.moment - moment).max() < 1e-7
+
+
+def assert_same_bits(a, b):
+    """Two :class:`Dynamics` with the same floats in every per-sample field (NaN where NaN) and the same mass."""
+    for name in PER_SAMPLE:
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    assert a.mass == b.mass
+
+
+def test_blocks_are_evaluated_each_as_alone_bit_for_bit(biped130, walk_pattern, standing_pattern):
+    """evaluate_blocks of blocks of several lengths, two of them locking the same joints at the same angles
+    (one model, one call) and one standing still (every joint locked): each block's dynamics are those of
+    the block alone, to the bit, and a block alone is evaluate()'s."""
+    q = joint_trajectory(biped130, walk_pattern)
+    standing = joint_trajectory(biped130, standing_pattern)
+    zmp, dt = walk_pattern.zmp, walk_pattern.dt
+    qs = [q[:5], q[100:104], q[100:104].copy(), standing[:4], q[-3:], q[50:400]]
+    zmps = [zmp[:5], zmp[100:104], zmp[100:104], standing_pattern.zmp[:4], zmp[-3:], zmp[50:400]]
+    blocks = [pad_at_rest(block)[1:-1] for block in qs]
+    assert moving_part(biped130, blocks[1])[0] is moving_part(biped130, blocks[2])[0]  # shared
+    assert moving_part(biped130, blocks[1])[0] is not moving_part(biped130, blocks[3])[0]
+    together = evaluate_blocks(biped130, qs, zmps, dt)
+    for block, block_zmp, dynamics in zip(qs, zmps, together):
+        assert_same_bits(dynamics, evaluate_blocks(biped130, [block], [block_zmp], dt)[0])
+    whole = walk_pattern.rows(50, 400)
+    assert_same_bits(evaluate_blocks(biped130, [q[50:400]], [zmp[50:400]], whole.dt)[0],
+                     evaluate(biped130, whole, q[50:400]))

@@ -3,11 +3,13 @@
 import numpy as np
 import pytest
 
-from gaitfix.compensation.pipeline import compensate, output_pattern
+from gaitfix.compensation.identify import identify
+from gaitfix.compensation.pipeline import _cut_ends, compensate, output_pattern, run_stages
 from gaitfix.errors import DivergenceError, InputError
 from gaitfix.io import read_pattern, write_pattern
 from gaitfix.reporting import report
 from gaitfix.robot import load_robot
+from gaitfix.robot.dynamics import PER_SAMPLE, evaluate
 from robots import copy_biped130, moved_pattern
 
 
@@ -193,3 +195,16 @@ def test_the_shortest_standing_patterns_compensate(biped130, walk_pattern, sampl
     result = compensate(standing, biped130)
     assert result.padded_s == 0.0 and len(result.pattern) == samples
     assert result.output.max_error_mm < 1.0
+
+
+def test_the_stages_end_rows_are_evaluated_as_each_stage_alone(biped130, walk_pattern):
+    """_cut_ends (one batched evaluation of all the stages' end rows) gives, to the bit, what evaluate() of
+    each stage's cut end rows gives: the trimmed stages are those of a per-stage re-evaluation."""
+    stages = run_stages(biped130, walk_pattern.padded(1.0), identify(biped130), "ff3", True, False, knee=True,
+                        require_rest=False)
+    count = len(walk_pattern) + 150
+    low = count - 4
+    for stage, end in zip(stages.values(), _cut_ends(biped130, list(stages.values()), low, count)):
+        alone = evaluate(biped130, stage.pattern.head(count).rows(low, count), stage.dynamics.q[low:count])
+        for name in PER_SAMPLE:
+            assert np.array_equal(getattr(end, name), getattr(alone, name), equal_nan=True), name

@@ -42,7 +42,7 @@ from gaitfix.compensation.stages import Compensation, Stage, diverged_summary
 from gaitfix.errors import DivergenceError, InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report
-from gaitfix.robot.dynamics import Dynamics, evaluate
+from gaitfix.robot.dynamics import Dynamics, evaluate, evaluate_blocks
 from gaitfix.robot.support import check_soles_on_ground, support_polygons
 from gaitfix.robot.trajectory import configurations
 from gaitfix.timing import section, timed
@@ -238,21 +238,33 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
     The cut falls in the rest where the models are back at rest, so the loops (causal) and the
     refinement (whose solution has decayed there) are unchanged before it.
     """
+    low = max(count - 4, 0)
+    ends = dict(zip(stages, _cut_ends(robot, list(stages.values()), low, count)))
     out = {}
     for name in list(stages):
         stage = stages.pop(name)  # copies below: the long stage's memory goes as soon as it is cut
         head = stage.pattern.head(count)
         motion = stage.modification.rows(0, count)
-        # Only the last two samples' derivatives see the cut (copies of the last sample after it):
-        # re-evaluated from the four last samples (fewer in a shorter pattern), the rows before kept.
-        low = max(count - 4, 0)
-        end = evaluate(robot, head.rows(low, count), stage.dynamics.q[low:count])
-        dynamics = stage.dynamics.rows(0, count - 2).then(end.rows(count - 2 - low))
+        dynamics = stage.dynamics.rows(0, count - 2).then(ends[name].rows(count - 2 - low))
         if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
             head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
             dynamics = dynamics.about(head.zmp)
         out[name] = Stage(head, dynamics, motion, robot, None if stage.support is None else stage.support[:count])
     return out
+
+
+def _cut_ends(robot, stages: list, low: int, count: int) -> list[Dynamics]:
+    """The dynamics of rows ``low`` … ``count − 1`` of each stage's pattern cut after ``count`` samples.
+
+    Only the last two samples' derivatives see the cut (copies of the last sample after it):
+    :func:`_trimmed` re-evaluates them from the four last samples (``low = count − 4``, fewer in a
+    shorter pattern) and keeps the rows before. All the stages' end rows are evaluated in one
+    :func:`~gaitfix.robot.dynamics.evaluate_blocks` call, each block padded on its own: bit for bit
+    the :func:`~gaitfix.robot.dynamics.evaluate` of each stage's rows, for one call's fixed cost.
+    """
+    dt = stages[0].pattern.rows(low, count).dt  # the stages share their time column
+    return evaluate_blocks(robot, [stage.dynamics.q[low:count] for stage in stages],
+                           [stage.pattern.rows(low, count).zmp for stage in stages], dt)
 
 
 def _rest_needed(modification: Modification, dt: float, original: int, rest: float) -> float | None:

@@ -123,10 +123,41 @@ def robot_centroidal_momentum(robot, q: np.ndarray, v: np.ndarray) -> tuple[np.n
     Joints held still throughout are locked into their parents (:func:`~gaitfix.robot.batch_kinematics.moving_part`);
     Pinocchio per sample when the model is not one the batched kinematics handles.
     """
-    batch, idx_q, idx_v = moving_part(robot, q)
+    return _momentum(robot, moving_part(robot, q), q, v)
+
+
+def _momentum(robot, part: tuple, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CoM and centroidal angular momentum of ``q`` (N, nq), ``v`` (N, nv) with the moving ``part``
+    (:func:`~gaitfix.robot.batch_kinematics.moving_part`) of a pattern holding ``q``'s still joints."""
+    batch, idx_q, idx_v = part
     if batch is None:
         return centroidal_momentum(robot.model, q, v)
     return batch.centroidal(q[:, idx_q], v[:, idx_v])
+
+
+def block_centroidal_momenta(robot, qs: list[np.ndarray], vs: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`robot_centroidal_momentum` of each block of configurations ``qs[i]`` (N_i, nq) and velocities
+    ``vs[i]`` (N_i, nv), bit for bit: each block locks its own still joints (which ones, and at which
+    angles, changes the last bits), and the blocks that lock the same ones at the same angles (the
+    same cached model) are computed in one call (a sample's result does not depend on the others').
+    """
+    parts = [moving_part(robot, q) for q in qs]
+    groups: dict[int, list[int]] = {}  # blocks per model object (``parts`` holds them all: no id is reused)
+    for i, part in enumerate(parts):
+        groups.setdefault(id(part[0]), []).append(i)
+    out: list = [None] * len(qs)
+    for members in groups.values():
+        com, angular = _momentum(robot, parts[members[0]], _joined([qs[i] for i in members]),
+                                 _joined([vs[i] for i in members]))
+        bounds = np.cumsum([len(qs[i]) for i in members])[:-1]
+        for i, c, a in zip(members, np.split(com, bounds), np.split(angular, bounds)):
+            out[i] = (c, a)
+    return out
+
+
+def _joined(arrays: list[np.ndarray]) -> np.ndarray:
+    """The rows of ``arrays`` one after the other (the array itself, not a copy, for one)."""
+    return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
 
 
 def center_of_mass(robot, q: np.ndarray) -> np.ndarray:
@@ -151,7 +182,6 @@ def equivalent_zmp_error(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
     return np.stack([-moment[:, 1] / safe, moment[:, 0] / safe], axis=1)
 
 
-@timed("dynamics")
 def evaluate(robot, pattern, q: np.ndarray | None = None, guess: np.ndarray | None = None) -> Dynamics:
     """Detailed-model dynamics of ``pattern`` (legs by IK, started from ``guess`` (N, nq) if given, unless
     ``q`` (N, nq) is given)."""
@@ -159,16 +189,38 @@ def evaluate(robot, pattern, q: np.ndarray | None = None, guess: np.ndarray | No
         from gaitfix.robot.trajectory import joint_trajectory
 
         q = joint_trajectory(robot, pattern, guess)
-    model, dt = robot.model, pattern.dt
-    padded = pad_at_rest(q, PAD)
-    v = central_velocities(model, padded, dt)  # samples −1 … N
-    com, angular = robot_centroidal_momentum(robot, padded[1:-1], v)
+    return evaluate_blocks(robot, [q], [pattern.zmp], pattern.dt)[0]
+
+
+@timed("dynamics")
+def evaluate_blocks(robot, qs: list[np.ndarray], zmps: list[np.ndarray], dt: float) -> list[Dynamics]:
+    """:func:`evaluate` of several patterns of sample period ``dt`` [s] at once, given their
+    configurations ``qs[i]`` (N_i, nq) and desired ZMPs ``zmps[i]`` (N_i, 3) [m]; bit for bit.
+
+    Each block is padded at rest on its own; the velocities of all blocks come from one
+    :func:`central_velocities` call (the two rows across each boundary unused), their CoM and
+    momentum from :func:`block_centroidal_momenta`. For many short blocks (the end rows of each
+    stage that :func:`~gaitfix.compensation.pipeline._trimmed` re-evaluates) this saves the fixed
+    cost of a call per block.
+    """
+    padded = [pad_at_rest(q, PAD) for q in qs]
+    velocities = central_velocities(robot.model, _joined(padded), dt)  # row r: row r + 1 of the joined blocks
+    starts = np.cumsum([0] + [len(p) for p in padded[:-1]])
+    vs = [velocities[s:s + len(q) + 2] for s, q in zip(starts, qs)]  # each block's samples −1 … N_i
+    momenta = block_centroidal_momenta(robot, [p[1:-1] for p in padded], vs)
+    return [_dynamics(q, v, com, angular, zmp, dt, robot.mass) for q, v, (com, angular), zmp in zip(qs, vs, momenta, zmps)]
+
+
+def _dynamics(q: np.ndarray, v: np.ndarray, com: np.ndarray, angular: np.ndarray, zmp: np.ndarray, dt: float,
+              mass: float) -> Dynamics:
+    """The :class:`Dynamics` of configurations ``q`` (N, nq) about desired ZMPs ``zmp`` (N, 3) [m], from the
+    velocities ``v`` (N + 2, nv), CoM ``com`` and momentum ``angular`` (N + 2, 3) of its samples −1 … N
+    padded at rest, sample period ``dt`` [s] and total mass ``mass`` [kg]."""
     acceleration = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
     rate = (angular[2:] - angular[:-2]) / (2.0 * dt)
     com, angular, v = com[1:-1], angular[1:-1], v[1:-1]
-    mass = robot.mass
     force = mass * (acceleration + np.array([0.0, 0.0, GRAVITY]))
-    moment = moment_about(com, force, rate, pattern.zmp)
+    moment = moment_about(com, force, rate, zmp)
     return Dynamics(
         q=q,
         v=v,
