@@ -87,6 +87,7 @@ class BatchKinematics:
         self.parents = [int(model.parents[j]) for j in range(model.njoints)]
         self.rotation = [np.array(model.jointPlacements[j].rotation) for j in range(model.njoints)]
         self.translation = [np.array(model.jointPlacements[j].translation) for j in range(model.njoints)]
+        self.translation_terms = [tuple(int(k) for k in np.flatnonzero(t)) for t in self.translation]
         self.axis, self.revolute, self.sin_term, self.cos_term, self.aligned = {}, {}, {}, {}, {}
         self.unbounded = set()  # continuous joints: q = (cos θ, sin θ)
         motions = joint_motions(model, range(2, model.njoints))
@@ -120,10 +121,14 @@ class BatchKinematics:
         angles' ``(sin, cos)``; ``translation``: the placement's translation per sample (3, N) instead
         of the joint's own (a stack of chains, :func:`stack_chains`)."""
         child, child_origin = out
-        np.copyto(child_origin, origin)
         t = self.translation[j] if translation is None else translation
-        for k in np.flatnonzero(t if t.ndim == 1 else np.any(t != 0.0, axis=1)):  # + R t, term by term
-            child_origin += rotation[:, k] * t[k]
+        terms = self.translation_terms[j] if translation is None else np.flatnonzero(np.any(t != 0.0, axis=1))
+        if len(terms):  # + R t, term by term
+            np.add(origin, rotation[:, terms[0]] * t[terms[0]], out=child_origin)
+            for k in terms[1:]:
+                child_origin += rotation[:, k] * t[k]
+        else:
+            np.copyto(child_origin, origin)
         if not self.revolute[j]:
             right_times(rotation, self.rotation[j], out=child)
             child_origin += rotated(child, self.axis[j]) * angle
@@ -296,8 +301,7 @@ class ChainKinematics:
         origins, axes, kept_rotations = np.empty((3, m, n)), np.empty((3, m, n)), np.empty((3, 3, len(kept), n))
         turned = None if vectors is None else np.empty((3, m, n))
         turning = (np.empty((3, 3, n)), np.empty((3, 3, n)))  # a joint's rotation, from its parent's (the other)
-        rotation = np.broadcast_to(self.base_rotation[:, :, None], (3, 3, n))
-        origin = np.broadcast_to(self.base_translation[:, None], (3, n))
+        rotation, origin = self.base_rotation[:, :, None], self.base_translation[:, None]  # broadcast over samples
         sines, cosines = sin_cos(angles)
         for i, j in enumerate(self.joint_ids):
             child = kept_rotations[:, :, kept.index(i)] if i in kept else turning[i % 2]
