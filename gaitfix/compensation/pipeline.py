@@ -246,8 +246,8 @@ def _trimmed(robot, stages: dict, count: int) -> dict:
         head = stage.pattern.head(count)
         motion = stage.modification.rows(0, count)
         dynamics = stage.dynamics.rows(0, count - 2).then(ends[name].rows(count - 2 - low))
-        if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z
-            head = head.with_columns(**declared_zmp(head, dynamics.force[:, 2]))
+        if "zmp0_x" in head.columns:  # the declared ZMP uses the cut pattern's own F_z (computed: no checks)
+            head = head.replaced(**declared_zmp(head, dynamics.force[:, 2]))
             dynamics = dynamics.about(head.zmp)
         out[name] = Stage(head, dynamics, motion, robot, None if stage.support is None else stage.support[:count])
     return out
