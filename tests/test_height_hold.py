@@ -150,17 +150,20 @@ def test_the_rates_are_the_solutions_derivatives(biped130, walk_pattern):
 
 
 def test_the_rates_riding_along_leave_the_solution_as_it_is(biped130, walk_pattern):
-    """The rates' twists ride along in the step's solve: with or without them the solution is the same bit for bit;
-    samples stopping at different iterations (every other one started at its solution) each get the rates of their
-    own last step."""
+    """The rates' twists ride along in the step's solve where most samples stop (else those get a solve of their
+    own): with or without them the solution is the same bit for bit, and each sample gets the rates of its own last
+    step, as alone with the samples stopping with it. An eighth of the samples start at their solution (they stop
+    at once: a solve of their own), five eighths 1 µrad off it, the rest at the pattern's legs."""
     position, rpy, soles, templates, target, legs = _problem(biped130, walk_pattern, np.arange(0, len(walk_pattern), 4))
     solved = hold_height(biped130, position, rpy, soles, templates, target, legs)
-    position, every_other = position.copy(), np.arange(len(target)) % 2 == 0
-    position[every_other, 2] = solved.z[every_other]
-    legs = {side: np.where(every_other[:, None], solved.legs[side], q) for side, q in legs.items()}
+    group = np.arange(len(target)) % 8
+    near = group < 6
+    position = position.copy()
+    position[near, 2] = solved.z[near]
+    legs = {side: np.where(near[:, None], solved.legs[side] + 1e-6 * (group[:, None] > 0), q) for side, q in legs.items()}
     without = hold_height(biped130, position, rpy, soles, templates, target, legs)
     held = hold_height(biped130, position, rpy, soles, templates, target, legs, rates=True)
-    assert len(np.unique(held.iterations)) > 1
+    assert len(np.unique(held.iterations)) >= 3
     np.testing.assert_array_equal(held.z, without.z)
     np.testing.assert_array_equal(held.residual, without.residual)
     np.testing.assert_array_equal(held.iterations, without.iterations)

@@ -28,8 +28,9 @@ frame: the rows of ``R`` for x, y; ``e_x`` for roll, ``Rx(roll)ᵀ e_y`` for pit
 held moves a target by the twist ``−(R_sᵀ (δp + δω × t_s), R_sᵀ δω)`` and the CoM height by
 ``d = n · (δω × F) / m``; the solution moves by ``δq_s = x_s + b_s δz``, ``J_s x_s`` = the twist,
 ``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``. The twists ride along with ``[e_s τ_s]`` in the
-step's solve (``J_s [a_s b_s x_s]``, the same solve per column) at every iteration where some sample
-stops: its rates are those of its last step's point.
+step's solve (``J_s [a_s b_s x_s]``, the same solve per column) at an iteration where most samples
+stop (those going on overwrite theirs later); where only a few stop, theirs are solved on their own.
+A sample's rates are those of its last step's point.
 """
 
 from __future__ import annotations
@@ -111,6 +112,11 @@ def hold_height(robot, position: np.ndarray, rpy: np.ndarray, soles: dict, templ
     return _Solver(robot, position, rpy, soles, templates, target, tolerance).solve(legs, rates)
 
 
+def _every(a: np.ndarray) -> np.ndarray:
+    """The selection of all samples."""
+    return a
+
+
 class _Solver:
     """:func:`hold_height` of one chunk: the samples' constants, samples last."""
 
@@ -147,10 +153,13 @@ class _Solver:
             going = at.residual > self.tolerance
             if iteration == MAX_ITERATIONS:
                 break
-            fold = rates and not going.all()  # the rates ride along in the step's solve
+            done = ~going
+            fold = rates and 2 * np.count_nonzero(done) >= len(done)  # most stop: the rates ride along
             steps, dz, slopes, moves = self._step(at, fold)
             if fold:  # at every sample of ``at``: those that go on overwrite theirs later
                 out_rates[..., active] = self._rates(at, slopes, moves)
+            elif rates and done.any():  # a few: a solve of their own
+                out_rates[..., active[done]] = self._rates_at(at, slopes, done)
             if every:
                 z += dz
                 for side in sides:
@@ -194,7 +203,7 @@ class _Solver:
         for side, (error, _) in at.legs.items():
             rhs[side] = np.empty((6, 2 + rates * len(DIRECTIONS), n))  # [e, τ, twists]
             rhs[side][:, 0] = error
-        self._twists(at, rhs, rates)
+        self._twists(at, {side: b[:, 1:] for side, b in rhs.items()})
         solved = legs_solve(self.robot, at.poses, rhs)
         for side, (_, gradient) in at.legs.items():
             x = solved[side]
@@ -208,32 +217,46 @@ class _Solver:
         moves = {side: x[:, 2:] for side, x in solved.items()} if rates else None
         return {side: step * scale for side, step in steps.items()}, dz * scale, slopes, moves
 
-    def _twists(self, at: _Point, rhs: dict, rates: bool) -> None:
-        """Into ``rhs[side][:, 1:]`` (6, 1 or 5, n): ``τ_s = (−R_sᵀ n, 0)`` and, with ``rates``, the target's
-        twists ``−(R_sᵀ (δp + δω × t_s), R_sᵀ δω)`` per unit of :data:`DIRECTIONS` (module docstring). The
-        linear parts of ``τ_s`` and of x, y are ``−R_sᵀ`` of the rows 2, 0, 1 of ``R``: one product."""
-        rows = at.pick(self.rows)[:, :1 + 2 * rates]  # (3, 1 or 3, n)
-        spin = self._spin(at.pick(self.roll)) if rates else None
+    def _twists(self, at: _Point, out: dict, sub=_every) -> None:
+        """Into ``out[side]`` (6, 1 or 5, k) at the samples ``sub`` selects of ``at``: ``τ_s = (−R_sᵀ n, 0)``
+        and, with 5 columns, the target's twists ``−(R_sᵀ (δp + δω × t_s), R_sᵀ δω)`` per unit of
+        :data:`DIRECTIONS` (module docstring). The linear parts of ``τ_s`` and of x, y are ``−R_sᵀ`` of the
+        rows 2, 0, 1 of ``R``: one product."""
+        rates = next(iter(out.values())).shape[1] > 1
+        rows = sub(at.pick(self.rows))[:, :1 + 2 * rates]  # (3, 1 or 3, k)
+        spin = self._spin(sub(at.pick(self.roll))) if rates else None
         for side, pose in at.poses.sides.items():
-            frame, b = pose.frame_rotation, rhs[side]
-            transposed_times(frame, rows, out=b[:3, 1:2 + 2 * rates])
+            frame, b = sub(pose.frame_rotation), out[side]
+            transposed_times(frame, rows, out=b[:3, :1 + 2 * rates])
             if rates:
-                transposed_times(frame, cross_columns(spin, pose.frame_origin[:, None]), out=b[:3, 4:])
-                transposed_times(frame, spin, out=b[3:, 4:])
-            np.negative(b[:, 1:], out=b[:, 1:])
-            b[3:, 1:2 + 2 * rates] = 0.0
+                transposed_times(frame, cross_columns(spin, sub(pose.frame_origin)[:, None]), out=b[:3, 3:])
+                transposed_times(frame, spin, out=b[3:, 3:])
+            np.negative(b, out=b)
+            b[3:, :1 + 2 * rates] = 0.0
 
-    def _rates(self, at: _Point, slopes: tuple, moves: dict) -> np.ndarray:
-        """:attr:`HeldPose.rates` (13, 4, n) at ``at``, with the :meth:`_step`'s ``slopes`` and ``moves`` ``x_s``
-        there: ``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``, ``δq_s = x_s + b_s δz``."""
-        count, n = len(DIRECTIONS), len(at.height)
-        numerator = np.zeros((count, n))  # −d: x, y do not move the CoM height, roll and pitch turn F
-        spin = self._spin(at.pick(self.roll))
-        numerator[2:] = dot(at.normal[:, None], cross_columns(spin, at.moment[:, None]))
+    def _rates_at(self, at: _Point, slopes: tuple, done: np.ndarray) -> np.ndarray:
+        """:meth:`_rates` at the samples ``done`` (a mask) of ``at`` alone, their twists solved on their own."""
+        def sub(a):
+            return a[..., done]
+
+        rhs = {side: np.empty((6, 1 + len(DIRECTIONS), np.count_nonzero(done))) for side in at.legs}  # [τ, twists]
+        self._twists(at, rhs, sub)  # τ (its b_s the step's) solved again with them, for one _twists
+        moves = legs_solve(self.robot, at.poses, rhs, done)  # both legs in one solve where they stack
+        return self._rates(at, ({side: sub(b) for side, b in slopes[0].items()}, sub(slopes[1])),
+                           {side: x[:, 1:] for side, x in moves.items()}, sub)
+
+    def _rates(self, at: _Point, slopes: tuple, moves: dict, sub=_every) -> np.ndarray:
+        """:attr:`HeldPose.rates` (13, 4, k) at the samples ``sub`` selects of ``at``, with the :meth:`_step`'s
+        ``slopes`` and the ``moves`` ``x_s`` there: ``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``,
+        ``δq_s = x_s + b_s δz``."""
+        spin = self._spin(sub(at.pick(self.roll)))
+        count, k = len(DIRECTIONS), spin.shape[-1]
+        numerator = np.zeros((count, k))  # −d: x, y do not move the CoM height, roll and pitch turn F
+        numerator[2:] = dot(sub(at.normal)[:, None], cross_columns(spin, sub(at.moment)[:, None]))
         numerator[2:] /= -self.masses.total_mass
         for side, (_, gradient) in at.legs.items():
-            numerator -= dot(gradient[:, None], moves[side])
-        out = np.empty((1 + 6 * len(moves), count, n))
+            numerator -= dot(sub(gradient)[:, None], moves[side])
+        out = np.empty((1 + 6 * len(moves), count, k))
         out[0] = numerator / slopes[1]
         for i, (side, x) in enumerate(moves.items()):
             out[1 + 6 * i:7 + 6 * i] = x + slopes[0][side][:, None] * out[0]
