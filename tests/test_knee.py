@@ -347,3 +347,23 @@ def test_legs_off_their_soles_at_the_end_are_solved_nested(biped130, walk_patter
         np.testing.assert_array_equal(got, expected)
     for side in biped130.legs:
         np.testing.assert_array_equal(redone[3][side], nested[3][side])
+
+
+def test_held_rates_are_those_of_the_height_hold(biped130, knee_walk):
+    """KneeResult.held, the solution's rates with the CoM height held, against the height hold's own
+    rates at the knee-compensated pattern (the knee's are from its last Jacobian, an iterate before)."""
+    from gaitfix.compensation.apply import hold_com_height
+    from gaitfix.robot.dynamics import center_of_mass
+    from gaitfix.robot.trajectory import configurations
+
+    rows = np.arange(0, len(knee_walk.pattern), 37)
+    pattern = knee_walk.pattern.take(rows)
+    legs = {side: q[rows] for side, q in knee_walk.legs.items()}
+    q = configurations(biped130, pattern, legs)
+    _, _, hold = hold_com_height(biped130, pattern, center_of_mass(biped130, q)[:, 2], guess=q)
+    held = knee_walk.held[..., rows]
+    assert held.shape == hold.rates.shape == (13, 4, len(rows))
+    assert np.abs(hold.lift).max() < 1e-9  # the pattern's own CoM height: nothing to lift
+    scale = np.abs(hold.rates).max(axis=(0, 2), keepdims=True)
+    np.testing.assert_allclose(held / scale, hold.rates / scale, rtol=0, atol=1e-6)
+    assert np.abs(held[0]).max() > 1e-3  # the height moves with roll and pitch

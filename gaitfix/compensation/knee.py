@@ -129,6 +129,10 @@ class KneeResult:
         legs: Per side the leg angles (N, 6) at the solution, their soles within :data:`ON_SOLES` of the
             pattern's (its joint trajectory's legs).
         tolerance: The relative tolerance used.
+        held: The solution's first-order rates ``∂(z, q_left, q_right)/∂(x, y, roll, pitch)`` of the body
+            with the soles and the detailed model's CoM height held, shape (13, 4, N), legs in
+            ``robot.legs`` order (a start for the CoM height hold of the next stage,
+            :attr:`~gaitfix.compensation.apply.HeightHold.rates`); from the last Jacobian evaluated.
     """
 
     pattern: GaitPattern
@@ -142,6 +146,7 @@ class KneeResult:
     scale: tuple[float, float]
     tolerance: float
     legs: dict = field(default_factory=dict, repr=False)
+    held: np.ndarray | None = field(default=None, repr=False)
 
 
 def _rz(yaw: np.ndarray) -> np.ndarray:
@@ -487,8 +492,9 @@ class KneeModel:
         Otherwise (and for a sample whose knee ends bent the other way) every evaluation solves the
         legs' IK, started from the previous iterate's legs moved by their linearisation, ``q + (∂q/∂u) Δu``.
 
-        Returns ``(u (n, 5), residual (n, 5) [kg·m, kg·m²], steps (n,), legs)``, ``legs`` per side the
-        angles (n, 6) at ``u``, their soles within :data:`ON_SOLES` of the pattern's.
+        Returns ``(u (n, 5), residual (n, 5) [kg·m, kg·m²], steps (n,), legs, held)``, ``legs`` per side
+        the angles (n, 6) at ``u``, their soles within :data:`ON_SOLES` of the pattern's, and ``held``
+        their rates with the CoM height held (:attr:`KneeResult.held`, (13, 4, n)).
 
         Raises:
             InputError: a sample not within ``tolerance`` after :data:`MAX_ITERATIONS` steps (naming the first).
@@ -501,6 +507,7 @@ class KneeModel:
         last = batch.body[rows][:, [0, 1, 4, 3, 2]]
         solved = np.zeros(len(rows), dtype=int)  # evaluations that solved the legs' IK, per sample
         off = np.zeros(len(rows), dtype=bool)  # legs off their soles after the last step (solved again)
+        jacobians = np.zeros((len(rows), 5, 5))  # the last ∂r/∂u of each sample
 
         def evaluate(local: np.ndarray, at: np.ndarray, threshold: float | None):
             step = (at - last[local]).T
@@ -519,6 +526,7 @@ class KneeModel:
                 return r, None
             if together:  # every Jacobian: the step needs the legs' IK steps and their change of r
                 jacobian, leg_rates, leg_moves, change = evaluation.derivative()
+                jacobians[local] = jacobian
                 if leg_moves is not None:
                     r = r + change / norm
                 for side in guesses:
@@ -529,6 +537,7 @@ class KneeModel:
             jacobian, wanted = np.zeros((len(local), 5, 5)), np.abs(r).max(axis=1) > threshold
             if wanted.any():
                 jacobian[wanted], leg_rates, _, _ = evaluation.derivative(None if wanted.all() else wanted)
+                jacobians[local[wanted]] = jacobian[wanted]
                 for side, rate in leg_rates.items():
                     rates[side][..., local[wanted]] = rate
             return r, jacobian / norm[:, None]
@@ -549,7 +558,23 @@ class KneeModel:
                 u[again], r[again], steps[again] = redone[0], redone[1] / norm, redone[2]
                 for side, q in predicted.items():
                     q[again] = redone[3][side]
-        return u, r * norm, steps, predicted
+                held = _held(jacobians, rates)
+                held[..., again] = redone[4]
+                return u, r * norm, steps, predicted, held
+        return u, r * norm, steps, predicted, _held(jacobians, rates)
+
+
+def _held(jacobian: np.ndarray, rates: dict) -> np.ndarray:
+    """:attr:`KneeResult.held` (13, 4, n) from the Jacobians ``∂r/∂u`` (n, 5, 5) and the legs' rates ``∂q/∂u``
+    (side to (6, 5, n)), ``u = (x, y, pitch, roll, z)``: the vertical equation's row is ``m ∂c_z/∂u``, so
+    holding the CoM height takes ``δz = −Σ_d (∂c_z/∂u_d) δu_d / (∂c_z/∂z)`` and moves the legs by
+    ``∂q/∂u_d + (∂q/∂z) ∂z/∂u_d`` (``d`` = x, y, roll, pitch; samples without a Jacobian: zero)."""
+    directions = [0, 1, 3, 2]  # x, y, roll, pitch of u
+    vertical = jacobian[:, 4]
+    slope = np.where(vertical[:, 4] != 0.0, vertical[:, 4], np.inf)
+    z = -vertical[:, directions].T / slope  # (4, n)
+    legs = [rate[:, directions] + rate[:, 4:5] * z[None] for rate in rates.values()]
+    return np.concatenate([z[None]] + legs)
 
 
 def _columns(value, where):
@@ -610,8 +635,8 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
         solved = compensate_knee(robot, pattern.take(first), tolerance, None if legs is None else legs[first])
         body = {name: solved.pattern.columns[name][inverse] for name in UNKNOWNS}
         per_sample = {f.name: getattr(solved, f.name)[inverse] for f in fields(solved)
-                      if isinstance(getattr(solved, f.name), np.ndarray)}
-        return replace(solved, pattern=pattern.replaced(**body), **per_sample,
+                      if isinstance(getattr(solved, f.name), np.ndarray) and f.name != "held"}
+        return replace(solved, pattern=pattern.replaced(**body), **per_sample, held=solved.held[..., inverse],
                        legs={side: angles[inverse] for side, angles in solved.legs.items()})
     knee = knee_model(robot)
     batch = knee.batch(pattern)
@@ -619,6 +644,7 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
              for rows in np.array_split(np.arange(len(pattern)), -(-len(pattern) // CHUNK))]  # samples apart
     solution, residual, iterations = (np.concatenate(arrays) for arrays in list(zip(*parts))[:3])
     predicted = {side: np.concatenate([part[3][side] for part in parts]) for side in robot.legs}
+    held = np.concatenate([part[4] for part in parts], axis=-1)
     rz = _rz(batch.body[:, 5])
     delta = solution - batch.body[:, [0, 1, 4, 3, 2]]
     shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, :2])  # into the heading frame
@@ -636,4 +662,5 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
         scale=knee.scale,
         tolerance=tolerance,
         legs=predicted,
+        held=held,
     )

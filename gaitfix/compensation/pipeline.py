@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gaitfix.compensation.apply import Modification, apply_modification, declared_zmp
+from gaitfix.compensation.apply import HeightHold, Modification, apply_modification, declared_zmp
 from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, prepare_loop_polygons, run_loop
 from gaitfix.compensation.identify import identify
 from gaitfix.compensation.knee import compensate_knee
@@ -295,10 +295,11 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
         polygons = _heading_polygons(pattern, config.margin, support)
         dynamics = evaluate(robot, pattern)
         stages = {"input": Stage(pattern, dynamics, total, robot, support)}
+    hold = None  # where the last CoM height hold ended, for the next to start from
     if knee:  # FF and FB then work on the knee-compensated pattern
         with section("stage.knee"):
             with section("knee"):
-                pattern, q = _knee_compensated(robot, pattern, dynamics.q)
+                pattern, q, hold = _knee_compensated(robot, pattern, dynamics.q)
             dynamics = evaluate(robot, pattern, q)
             stages["knee"] = Stage(pattern, dynamics, total, robot, support)
     about_input, base_height = dynamics, dynamics.com[:, 2]
@@ -307,7 +308,7 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
         passes += [("fb", "ff3")] * FB_PASSES
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
-    refined, hold = [], None
+    refined = []
     prepared = prepare_loop_polygons(polygons)  # once for all passes
     for index, (name, variant) in enumerate(passes):
         with section(f"stage.{name}"):
@@ -343,15 +344,19 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
     return stages
 
 
-def _knee_compensated(robot, pattern: GaitPattern, q: np.ndarray) -> tuple[GaitPattern, np.ndarray]:
+def _knee_compensated(robot, pattern: GaitPattern, q: np.ndarray) -> tuple[GaitPattern, np.ndarray, HeightHold]:
     """:func:`~gaitfix.compensation.knee.compensate_knee` of ``pattern`` with its joint trajectory ``q`` (N, nq)
     (the legs' IK starts from it).
 
-    Returns the knee-compensated pattern and its joint trajectory: the root at its body, the solution's
-    legs (on their soles within :data:`~gaitfix.compensation.knee.ON_SOLES`), the other joints as in ``q``.
+    Returns the knee-compensated pattern; its joint trajectory: the root at its body, the solution's
+    legs (on their soles within :data:`~gaitfix.compensation.knee.ON_SOLES`), the other joints as in
+    ``q``; and the solution as a CoM height hold (its rates with the height held), for FF's to start from.
     """
     solved = compensate_knee(robot, pattern, legs=q)
-    return solved.pattern, configurations(robot, solved.pattern, solved.legs, q)
+    out, rpy = solved.pattern, solved.pattern.body_rpy
+    body = np.stack([out.columns["body_x"], out.columns["body_y"], rpy[:, 0], rpy[:, 1]])
+    hold = HeightHold(np.zeros(len(out)), body, solved.legs, solved.held)
+    return out, configurations(robot, out, solved.legs, q), hold
 
 
 def _diverged(robot, pattern, models, stages: dict, error: DivergenceError) -> "Compensation":
