@@ -107,3 +107,28 @@ def test_each_samples_polygon_is_its_own_hull_shared_by_the_samples_like_it(bipe
         if polygon is not None:
             assert objects.setdefault(key, polygon) is polygon
     assert len({id(p) for p in objects.values()}) == len(objects) > 10
+
+
+def test_margins_are_each_samples_own_signed_distances_bit_for_bit():
+    """margins measures all the samples at once (by corner count, each point against its own polygon's edges):
+    the floats of signed_distances of each point and polygon alone, the sign of a zero included (points on
+    corners and edges), NaN in flight."""
+    from gaitfix.robot.support import signed_distances
+
+    rng = np.random.default_rng(5)
+    hulls = [convex_hull(rng.normal(size=(m, 2))) for m in (3, 4, 4, 6, 9, 12)] + [SQUARE]
+    polygons = [None if rng.random() < 0.1 else hulls[rng.integers(len(hulls))] for _ in range(600)]
+    desired, real = rng.normal(size=(600, 2)), rng.normal(size=(600, 2))
+    for k, polygon in enumerate(polygons):  # a third of the points on a corner or the middle of an edge
+        if polygon is not None and k % 3 == 0:
+            i = rng.integers(len(polygon))
+            desired[k] = polygon[i] if k % 2 else 0.5 * (polygon[i] + polygon[(i + 1) % len(polygon)])
+    got = margins(polygons, desired, real)
+    for points, distances in zip((desired, real), got):
+        for k, polygon in enumerate(polygons):
+            if polygon is None:
+                assert np.isnan(distances[k])
+            else:
+                alone = signed_distances(points[k:k + 1], polygon)[0]
+                assert distances[k] == alone and np.signbit(distances[k]) == np.signbit(alone), k
+    assert np.any(got[0] == 0.0)

@@ -106,15 +106,28 @@ def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     Inside: the smallest distance to an edge line along the inward normal (−e_y, e_x) of each
     CCW edge e; outside: minus the distance to the nearest point of the boundary.
     """
-    start = polygon[None, :, :]
-    edge = np.roll(polygon, -1, axis=0)[None] - start
-    length = np.linalg.norm(edge, axis=2)
+    return _edge_distances(points, *_edge_table([polygon]))
+
+
+def _edge_table(polygons: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CCW edges of P ``polygons`` of M corners each (M, 2): their starts and vectors [m], each
+    (P, M, 2), and their lengths [m] (P, M)."""
+    starts = np.array(polygons, dtype=float).reshape(len(polygons), -1, 2)
+    edges = np.roll(starts, -1, axis=1) - starts
+    return starts, edges, np.linalg.norm(edges, axis=2)
+
+
+def _edge_distances(points: np.ndarray, start: np.ndarray, edge: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """:func:`signed_distances` of points (K, 2), each to the polygon of edges starting at ``start``
+    along ``edge`` (K, M, 2) of lengths ``length`` (K, M) [m] (:func:`_edge_table`; or (1, M, 2) and
+    (1, M): one polygon for all), shape (K,)."""
     offset = points[:, None, :] - start
     inside = (edge[..., 0] * offset[..., 1] - edge[..., 1] * offset[..., 0]) / length
     out = np.min(inside, axis=1)
     away = np.flatnonzero(~np.all(inside >= 0, axis=1))  # the boundary's nearest point only for these
     if away.size:
         offset = offset[away]
+        start, edge, length = (a if len(a) == 1 else a[away] for a in (start, edge, length))
         along = np.clip(np.einsum("kij,kij->ki", offset, np.broadcast_to(edge, offset.shape)) / length**2, 0.0, 1.0)
         nearest = start + along[..., None] * edge
         out[away] = -np.min(np.linalg.norm(points[away, None, :] - nearest, axis=2), axis=1)
@@ -123,21 +136,29 @@ def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 def margins(polygons: list[np.ndarray | None], *points: np.ndarray) -> tuple[np.ndarray, ...]:
     """Signed distance [m] of each point to its sample's polygon, shape (N,) per point set (N, 2) of
-    ``points``; NaN in flight. The samples sharing a polygon object are measured together, every
-    point set at once (:func:`signed_distances` is per point)."""
+    ``points``; NaN in flight.
+
+    The samples whose polygons have the same number of corners are measured together, every point
+    set at once, each point against its own polygon's edges (gathered from the :func:`_edge_table`
+    of the distinct polygon objects): bit for bit :func:`signed_distances` of each.
+    """
     out = tuple(np.full(len(p), np.nan) for p in points)
-    for indices in _groups(polygons):
-        distances = signed_distances(np.concatenate([p[indices] for p in points]), polygons[indices[0]])
+    ids = np.fromiter(map(id, polygons), dtype=np.int64, count=len(polygons))
+    samples = np.flatnonzero(ids != id(None))
+    if samples.size == 0:
+        return out
+    _, first, which = np.unique(ids[samples], return_index=True, return_inverse=True)
+    shapes = [polygons[k] for k in samples[first]]  # the distinct polygons: samples[i] has shapes[which[i]]
+    which = which.reshape(-1)
+    corners = np.array([len(shape) for shape in shapes])
+    for count in np.unique(corners):
+        alike = np.flatnonzero(corners == count)
+        table = _edge_table([shapes[i] for i in alike])
+        position = np.zeros(len(shapes), dtype=np.intp)  # of each polygon in the table
+        position[alike] = np.arange(len(alike))
+        mine = np.flatnonzero(corners[which] == count)
+        rows, index = samples[mine], np.tile(position[which[mine]], len(points))
+        distances = _edge_distances(np.concatenate([p[rows] for p in points]), *(a[index] for a in table))
         for part, values in zip(out, np.split(distances, len(points))):
-            part[indices] = values
+            part[rows] = values
     return out
-
-
-def _groups(polygons: list) -> list[np.ndarray]:
-    """The samples (index arrays, increasing) sharing each polygon object, flight samples left out."""
-    ids = np.fromiter((0 if polygon is None else id(polygon) for polygon in polygons), dtype=np.int64,
-                      count=len(polygons))  # no object has the id 0
-    order = np.argsort(ids, kind="stable")
-    ordered = ids[order]
-    starts = np.flatnonzero(np.concatenate([[True], ordered[1:] != ordered[:-1]]))
-    return [group for group, first in zip(np.split(order, starts[1:]), ordered[starts]) if first != 0]
