@@ -144,6 +144,14 @@ def walk_pattern():
     return read_pattern(WALK_4KMH)
 
 
+@pytest.fixture(scope="session")
+def knee_walk(biped130, walk_pattern):
+    """The shipped 4 km/h sample walk, knee-compensated."""
+    from gaitfix.compensation.knee import compensate_knee
+
+    return compensate_knee(biped130, walk_pattern)
+
+
 def sha256(path) -> str:
     """The SHA-256 of a file's bytes, in hex (computed here, independently of gaitfix's own hashing)."""
     import hashlib

@@ -10,18 +10,14 @@ from robots import moved_pattern
 from scipy.optimize import least_squares
 
 from gaitfix.compensation import knee as knee_module
-from gaitfix.compensation.knee import KneeModel, compensate_knee
+from gaitfix.compensation import knee_solve
+from gaitfix.compensation.knee import compensate_knee
+from gaitfix.compensation.knee_model import KneeModel
 from gaitfix.errors import InputError, PatternError, UnreachableError
 from gaitfix.pattern import GaitPattern
 
 BODY = knee_module.UNKNOWNS
 ROTATION = math.radians(30.0)
-
-
-@pytest.fixture(scope="module")
-def knee_walk(biped130, walk_pattern):
-    """The sample walk, knee-compensated."""
-    return compensate_knee(biped130, walk_pattern)
 
 
 def _unknowns(pattern: GaitPattern, k: int) -> np.ndarray:
@@ -131,7 +127,7 @@ def test_unreachable_foot_names_time_and_foot(biped130, standing_pattern):
 
 
 def test_non_convergence_names_the_time(biped130, walk_pattern, monkeypatch):
-    monkeypatch.setattr(knee_module, "MAX_ITERATIONS", 0)
+    monkeypatch.setattr(knee_solve, "MAX_ITERATIONS", 0)
     with pytest.raises(InputError, match=r"row 1 \(t=0 s\): knee compensation did not converge"):
         compensate_knee(biped130, walk_pattern.head(5))
 
@@ -228,36 +224,6 @@ def test_a_branch_hanging_from_a_leg_moves_with_it(tmp_path, walk_pattern):
     assert np.max(np.abs(result.translational)) <= result.tolerance * result.scale[0]
 
 
-def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):
-    """Analytic Jacobian and the legs' rates against central differences (step 1e-6 m / rad)."""
-    from gaitfix.robot.trajectory import joint_trajectory
-
-    knee = KneeModel(biped130)
-    batch = knee.batch(walk_pattern)
-    rows = np.arange(0, len(walk_pattern), 61)
-    legs = joint_trajectory(biped130, walk_pattern)[rows]
-    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
-
-    def evaluate(at, jacobian=False):
-        guesses = {side: legs[:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
-        return knee.equations_many(batch, rows, at, guesses, jacobian), guesses
-
-    evaluation, _ = evaluate(u, jacobian=True)
-    jacobian, leg_rates, moves, change = evaluation.derivative()
-    assert moves is None and change is None  # the legs solved: no IK step left
-    h = 1e-6
-    for j in range(5):
-        (plus, legs_plus), (minus, legs_minus) = (evaluate(u + sign * h * np.eye(5)[j]) for sign in (1, -1))
-        difference = (plus.residual - minus.residual) / (2 * h)
-        scale = np.abs(difference).max(axis=0) + np.abs(jacobian[:, :, j]).max(axis=0)
-        np.testing.assert_allclose(jacobian[:, :, j] / scale, difference / scale, rtol=0, atol=1e-7, err_msg=f"u_{j}")
-        for side in biped130.legs:
-            rate = (legs_plus[side] - legs_minus[side]) / (2 * h)
-            np.testing.assert_allclose(leg_rates[side][:, j].T, rate, rtol=0, atol=1e-7 * np.abs(rate).max())
-    subset = np.array([1, 4, 7])
-    np.testing.assert_array_equal(evaluation.derivative(subset)[0], jacobian[subset])
-
-
 def test_a_samples_equations_do_not_depend_on_the_batch_around_it(biped130, walk_pattern):
     """Bit for bit: a sample evaluated alone or among others (the pipeline's windows rely on it)."""
     from gaitfix.robot.trajectory import joint_trajectory
@@ -282,88 +248,3 @@ def test_a_samples_equations_do_not_depend_on_the_batch_around_it(biped130, walk
         for side in guesses:
             np.testing.assert_array_equal(guesses[side], whole[2][side][part])
             np.testing.assert_array_equal(rates[side], whole[3][side][..., part])
-
-
-def test_legs_taken_as_given_carry_their_ik_step(biped130, walk_pattern):
-    """``solve=False``: the residual of the legs as given, their sole errors, and to first order their
-    IK step and what it changes the residual by (against the legs solved: the remainder is second order)."""
-    from gaitfix.robot.trajectory import joint_trajectory
-
-    knee = KneeModel(biped130)
-    batch = knee.batch(walk_pattern)
-    rows = np.arange(0, len(walk_pattern), 97)
-    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
-    start = joint_trajectory(biped130, walk_pattern)[rows]
-    solved = {side: start[:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
-    exact = knee.equations_many(batch, rows, u, solved)
-    for size in (1e-4, 1e-5):
-        rng = np.random.default_rng(3)
-        given = {side: q + size * rng.normal(size=q.shape) for side, q in solved.items()}
-        evaluation = knee.equations_many(batch, rows, u, {side: q.copy() for side, q in given.items()}, True, False)
-        assert set(evaluation.errors) == set(biped130.legs)
-        assert all(np.abs(e).max() > 0.1 * size for e in evaluation.errors.values())  # off their soles
-        _, _, moves, change = evaluation.derivative()
-        for side in given:  # the IK step moves the legs onto the solution, to first order
-            np.testing.assert_allclose(given[side] + moves[side].T, solved[side], rtol=0, atol=30 * size**2)
-        remainder = np.abs(evaluation.residual + change - exact.residual).max()
-        assert remainder < 1e-3 * np.abs(change).max() and np.abs(change).max() > 0.0
-
-
-@pytest.mark.parametrize("name", ["biped130_walk_4kmh", "biped130_run_6kmh"])
-def test_body_and_legs_together_is_the_nested_solve(biped130, name):
-    """Newton on the body and the legs together gives the nested solve's poses (the IK in every
-    evaluation), its legs on their soles to rounding and residuals at rounding, in no more steps."""
-    from pathlib import Path
-
-    from gaitfix.io import read_pattern
-    from gaitfix.robot.trajectory import joint_trajectory
-
-    pattern = read_pattern(Path(__file__).parent.parent / "samples" / "patterns" / f"{name}.csv")
-    knee = KneeModel(biped130)
-    batch = knee.batch(pattern)
-    rows = np.arange(len(pattern))
-    legs = joint_trajectory(biped130, pattern)
-    together = knee.solve_many(batch, rows, 1e-9, legs)
-    nested = knee.solve_many(batch, rows, 1e-9, legs, together=False)
-    np.testing.assert_allclose(together[0], nested[0], rtol=0, atol=1e-12)
-    scale = np.array([knee.scale[0]] * 2 + [knee.scale[1]] * 2 + [knee.scale[0]])
-    assert np.abs(together[1] / scale).max() < 1e-13
-    assert together[2].max() <= nested[2].max()
-    exact = knee.equations_many(batch, rows, together[0], {side: q.copy() for side, q in together[3].items()},
-                                False, False)
-    assert max(np.abs(e).max() for e in exact.errors.values()) < 1e-14 < knee_module.ON_SOLES
-
-
-def test_legs_off_their_soles_at_the_end_are_solved_nested(biped130, walk_pattern, monkeypatch):
-    """The check after the last step: a sample whose legs are not on their soles within ON_SOLES (here:
-    every sample, with ON_SOLES 0) is solved again with the IK in every evaluation."""
-    knee = KneeModel(biped130)
-    batch = knee.batch(walk_pattern.head(60))
-    rows = np.arange(60)
-    nested = knee.solve_many(batch, rows, 1e-9, together=False)
-    monkeypatch.setattr(knee_module, "ON_SOLES", 0.0)
-    redone = knee.solve_many(batch, rows, 1e-9)
-    for got, expected in zip(redone[:3], nested[:3]):
-        np.testing.assert_array_equal(got, expected)
-    for side in biped130.legs:
-        np.testing.assert_array_equal(redone[3][side], nested[3][side])
-
-
-def test_held_rates_are_those_of_the_height_hold(biped130, knee_walk):
-    """KneeResult.held, the solution's rates with the CoM height held, against the height hold's own
-    rates at the knee-compensated pattern (the knee's are from its last Jacobian, an iterate before)."""
-    from gaitfix.compensation.apply import hold_com_height
-    from gaitfix.robot.dynamics import center_of_mass
-    from gaitfix.robot.trajectory import configurations
-
-    rows = np.arange(0, len(knee_walk.pattern), 37)
-    pattern = knee_walk.pattern.take(rows)
-    legs = {side: q[rows] for side, q in knee_walk.legs.items()}
-    q = configurations(biped130, pattern, legs)
-    _, _, hold = hold_com_height(biped130, pattern, center_of_mass(biped130, q)[:, 2], guess=q)
-    held = knee_walk.held[..., rows]
-    assert held.shape == hold.rates.shape == (13, 4, len(rows))
-    assert np.abs(hold.lift).max() < 1e-9  # the pattern's own CoM height: nothing to lift
-    scale = np.abs(hold.rates).max(axis=(0, 2), keepdims=True)
-    np.testing.assert_allclose(held / scale, hold.rates / scale, rtol=0, atol=1e-6)
-    assert np.abs(held[0]).max() > 1e-3  # the height moves with roll and pitch

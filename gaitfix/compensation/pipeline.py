@@ -349,7 +349,7 @@ def _knee_compensated(robot, pattern: GaitPattern, q: np.ndarray) -> tuple[GaitP
     (the legs' IK starts from it).
 
     Returns the knee-compensated pattern; its joint trajectory: the root at its body, the solution's
-    legs (on their soles within :data:`~gaitfix.compensation.knee.ON_SOLES`), the other joints as in
+    legs (on their soles within :data:`~gaitfix.compensation.knee_solve.ON_SOLES`), the other joints as in
     ``q``; and the solution as a CoM height hold (its rates with the height held), for FF's to start from.
     """
     solved = compensate_knee(robot, pattern, legs=q)
