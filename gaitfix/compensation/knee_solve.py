@@ -16,9 +16,10 @@ from gaitfix.robot.ik import knee_bent_as_standard
 
 MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
-SOLVED_FIRST = 2
-"""Evaluations of :func:`solve_samples` that solve the legs' IK before it moves body and legs together
-(the first step moves the body by centimetres: the legs' linearised step would cost a Newton step more)."""
+SOLVED_AT = 1
+"""The evaluation of :func:`solve_samples` (0: the first) that solves the legs' IK before it moves body and
+legs together: the one after the first step, which moves the body by centimetres (the legs' linearised
+step would cost a Newton step more)."""
 ON_SOLES = 1e-12
 """[m, rad] How close to their soles the legs moved with the body must end (else solved again): the
 solution's legs are then the pattern's joint trajectory, as the IK's polished solution would be."""
@@ -27,11 +28,13 @@ solution's legs are then the pattern's joint trajectory, as the IK's polished so
 def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None,
                   together: bool = True):
     """The samples ``rows`` (n,) of ``batch`` (:class:`~gaitfix.compensation.knee_model.Samples`) solved by
-    ``model`` (:class:`~gaitfix.compensation.knee_model.KneeModel`) from the pattern's pose (module docstring); the legs' IK starts
-    from ``legs`` (n, nq) if given (e.g. the pattern's joint trajectory), else from the standard posture.
+    ``model`` (:class:`~gaitfix.compensation.knee_model.KneeModel`) from the pattern's pose (module
+    docstring); the legs start from ``legs`` (n, nq) if given (the pattern's joint trajectory), else
+    from the standard posture.
 
-    ``together``: the first :data:`SOLVED_FIRST` evaluations solve the legs' IK; after them each Newton
-    step moves the body and the legs together, ``δq_s = J_s⁻¹ (e_s + T_s δu)`` with the sole pose
+    ``together``: the first evaluation takes the given legs as they are (without ``legs``, it solves
+    their IK), evaluation :data:`SOLVED_AT` solves the legs' IK, and every other Newton step moves
+    the body and the legs together, ``δq_s = J_s⁻¹ (e_s + T_s δu)`` with the sole pose
     error ``e_s`` at the current legs and ``δu`` from the residual those legs give corrected by
     their step, ``r + Σ_s (∂r/∂q_s) J_s⁻¹ e_s`` (Newton's method on the body and both legs, the legs
     eliminated: one chain pass and one solve per step, no inner IK). A sample within the tolerance
@@ -52,7 +55,7 @@ def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.nda
     rates = {side: np.zeros((6, 5, len(rows))) for side in guesses}
     moves = {side: np.zeros((6, len(rows))) for side in guesses}  # the legs' IK steps J⁻¹ e
     last = batch.body[rows][:, [0, 1, 4, 3, 2]]
-    solved = np.zeros(len(rows), dtype=int)  # evaluations that solved the legs' IK, per sample
+    count = np.zeros(len(rows), dtype=int)  # evaluations per sample
     off = np.zeros(len(rows), dtype=bool)  # legs off their soles after the last step (solved again)
     jacobians = np.zeros((len(rows), 5, 5))  # the last ∂r/∂u of each sample
 
@@ -60,10 +63,11 @@ def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.nda
         step = (at - last[local]).T
         start = {side: guess[local] + (moves[side][:, local] + (rates[side][..., local] * step).sum(axis=1)).T
                  for side, guess in guesses.items()}
-        solve = not (together and (solved[local] >= SOLVED_FIRST).all())
+        done = count[local]  # the same for all but the final evaluation's, which does not solve (all ≥ 2)
+        solve = not together or bool(np.any(done == SOLVED_AT)) or (legs is None and bool(np.any(done == 0)))
         evaluation = model.equations_many(batch, rows[local], at, start, threshold is not None, solve)
         last[local] = at
-        solved[local] += solve
+        count[local] += 1
         for side, legs_of_side in start.items():
             guesses[side][local], moves[side][:, local] = legs_of_side, 0.0  # the moves are taken
         r = evaluation.residual / norm
