@@ -17,6 +17,7 @@ from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import UnsupportedModel
 from gaitfix.robot.both_legs import solve_legs
 from gaitfix.robot.ik import knee_bent_as_standard, leg_ik
+from gaitfix.robot.leg_start import leg_start
 from gaitfix.robot.lie import matrix_quaternion, rpy_matrix
 from gaitfix.timing import timed
 
@@ -97,7 +98,7 @@ def _solve(robot, pattern: GaitPattern, guess: np.ndarray | None) -> np.ndarray:
         foot = pattern.foot(side)
         rotation = body_transposed @ rpy_matrix(foot.rpy)
         translation = np.einsum("nij,nj->ni", body_transposed, foot.position - pattern.body_position)
-        start = guess[:, leg.idx_q] if guess is not None else leg_guess(robot, pattern, leg)
+        start = guess[:, leg.idx_q] if guess is not None else leg_guess(robot, pattern, leg, (rotation, translation))
         targets[side] = rotation, translation, start
     try:
         solutions = solve_legs(robot, targets)  # both legs in one pass where they stack
@@ -117,11 +118,18 @@ def _solve(robot, pattern: GaitPattern, guess: np.ndarray | None) -> np.ndarray:
     return q
 
 
-def leg_guess(robot, pattern: GaitPattern, leg) -> np.ndarray:
-    """Starting leg angles (N, 6): the pattern's ``q_<joint>`` columns of the leg, else the standard posture's."""
-    start = np.tile(robot.standard.q[leg.idx_q], (len(pattern), 1))
+def leg_guess(robot, pattern: GaitPattern, leg, targets: tuple | None = None) -> np.ndarray:
+    """Starting leg angles (N, 6): the pattern's ``q_<joint>`` columns of the leg, else the standard posture's,
+    or where the pattern has none of the leg's and its sole ``targets`` in the root frame are given
+    (rotations (N, 3, 3), translations (N, 3) [m]), the standard posture bent towards them
+    (:mod:`gaitfix.robot.leg_start`, for the legs it applies to)."""
     columns = pattern.joint_columns
+    given = [name in columns for name in leg.joint_names]
+    start_of = leg_start(robot, leg.side) if targets is not None and not any(given) else None
+    if start_of is not None:
+        return start_of.angles(*targets)
+    start = np.tile(robot.standard.q[leg.idx_q], (len(pattern), 1))
     for i, name in enumerate(leg.joint_names):
-        if name in columns:
+        if given[i]:
             start[:, i] = columns[name]
     return start
