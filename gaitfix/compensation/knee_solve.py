@@ -1,9 +1,9 @@
 """Newton's method on the knee equations of many samples (Takenaka 2009, Eq. 15/16; :mod:`gaitfix.compensation.knee`).
 
 :func:`solve_samples` solves each sample's five equations for the body's ``(x, y, pitch, roll, z)``
-with :func:`~gaitfix.compensation.newton.solve_all`, all samples at once and each on its own: first
-with the legs' IK in each evaluation, then moving the body and the legs together (one chain pass
-and one solve per step).
+with :func:`~gaitfix.compensation.newton.solve_all`, all samples at once and each on its own, the
+legs' IK solved once, after the first step; every other step moves the body and the legs together
+(one chain pass and one solve).
 """
 
 from __future__ import annotations
@@ -101,23 +101,21 @@ def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.nda
     u, r, steps = solve_all(evaluate, last.copy(), NewtonSettings(tolerance, MAX_ITERATIONS), stuck)
     step = (u - last).T
     predicted = {side: guess + (moves[side] + (rates[side] * step).sum(axis=1)).T for side, guess in guesses.items()}
-    if together:  # legs off their soles or a knee bent the other way: solved with the legs' IK every time
-        bent = np.logical_and.reduce([knee_bent_as_standard(model.robot, side, q) for side, q in predicted.items()])
-        if off.any() or not bent.all():
-            again = np.flatnonzero(off | ~bent)
-            redone = solve_samples(model, batch, rows[again], tolerance, None if legs is None else legs[again], False)
-            u[again], r[again], steps[again] = redone[0], redone[1] / norm, redone[2]
-            for side, q in predicted.items():
-                q[again] = redone[3][side]
-            held = _held(jacobians, rates)
-            held[..., again] = redone[4]
-            return u, r * norm, steps, predicted, held
-    return u, r * norm, steps, predicted, _held(jacobians, rates)
+    held = _held(jacobians, rates)
+    bent = np.logical_and.reduce([knee_bent_as_standard(model.robot, side, q) for side, q in predicted.items()])
+    if together and (off.any() or not bent.all()):  # solved again with the legs' IK in every evaluation
+        again = np.flatnonzero(off | ~bent)
+        redone = solve_samples(model, batch, rows[again], tolerance, None if legs is None else legs[again], False)
+        u[again], r[again], steps[again], held[..., again] = redone[0], redone[1] / norm, redone[2], redone[4]
+        for side, q in predicted.items():
+            q[again] = redone[3][side]
+    return u, r * norm, steps, predicted, held
 
 
 def _held(jacobian: np.ndarray, rates: dict) -> np.ndarray:
-    """:attr:`~gaitfix.compensation.knee.KneeResult.held` (13, 4, n) from the Jacobians ``∂r/∂u`` (n, 5, 5) and the legs' rates ``∂q/∂u``
-    (side to (6, 5, n)), ``u = (x, y, pitch, roll, z)``: the vertical equation's row is ``m ∂c_z/∂u``, so
+    """:attr:`~gaitfix.compensation.knee.KneeResult.held` (13, 4, n) from the Jacobians ``∂r/∂u`` (n, 5, 5) and
+    the legs' rates ``∂q/∂u`` (side to (6, 5, n)), ``u = (x, y, pitch, roll, z)``: the vertical equation's
+    row is ``m ∂c_z/∂u``, so
     holding the CoM height takes ``δz = −Σ_d (∂c_z/∂u_d) δu_d / (∂c_z/∂z)`` and moves the legs by
     ``∂q/∂u_d + (∂q/∂z) ∂z/∂u_d`` (``d`` = x, y, roll, pitch; samples without a Jacobian: zero)."""
     directions = [0, 1, 3, 2]  # x, y, roll, pitch of u
