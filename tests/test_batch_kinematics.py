@@ -46,9 +46,19 @@ def odd_model():
     return odd_axes_model()
 
 
+def centred_model() -> pin.Model:
+    """:func:`odd_axes_model` with every body's CoM at its joint's origin and diagonal inertias (the
+    batched sums leave out the terms that are zero in every body: here all the levers')."""
+    model = odd_axes_model()
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        model.inertias[j] = pin.Inertia(inertia.mass, np.zeros(3), np.diag(np.diag(inertia.inertia)))
+    return model
+
+
 def test_centre_of_mass_and_centroidal_momentum_match_pinocchio(biped130, odd_model):
     rng = np.random.default_rng(1)
-    for model in (biped130.model, odd_model):
+    for model in (biped130.model, odd_model, centred_model()):
         data, batch = model.createData(), BatchKinematics(model)
         q, v = random_states(model, rng)
         com, angular = batch.centroidal(q, v)

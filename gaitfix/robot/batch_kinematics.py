@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -174,13 +174,16 @@ class BatchKinematics:
     def placements_columns(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World rotations (3, 3, J, N) and origins (3, J, N) of every joint (index 0: the universe) for
         q (N, nq), samples last."""
-        n = len(q)
+        n, columns = len(q), np.ascontiguousarray(q.T)  # (nq, N): each entry a contiguous row
         rotations, origins = np.empty((3, 3, self.njoints, n)), np.empty((3, self.njoints, n))
         rotations[:, :, 0], origins[:, 0] = np.eye(3)[:, :, None], 0.0
-        root = quaternion_matrix_columns(q[:, 3:7].T)
-        rotations[:, :, 1] = times_columns(self.rotation[1][:, :, None], root)
-        origins[:, 1] = self.translation[1][:, None] + times_columns(self.rotation[1][:, :, None], q[:, :3].T)
-        angles = np.array([self.angle(q, j) for j in range(2, self.njoints)])
+        root = quaternion_matrix_columns(columns[3:7])
+        if self._plain_root:  # X_1 = I, t_1 = 0: R_1 and p_1 as they are (the products would add zeros)
+            rotations[:, :, 1], origins[:, 1] = root, columns[:3]
+        else:
+            times_columns(self.rotation[1][:, :, None], root, out=rotations[:, :, 1])
+            origins[:, 1] = self.translation[1][:, None] + times_columns(self.rotation[1][:, :, None], columns[:3])
+        angles = np.array([self.angle(columns.T, j) for j in range(2, self.njoints)])
         sines, cosines = sin_cos(angles)
         for j in range(2, self.njoints):
             parent = self.parents[j]
@@ -204,42 +207,103 @@ class BatchKinematics:
         return self._centres(rotations, origins)[1].T
 
     def _centres(self, rotations: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The bodies' CoMs ``c_j`` (3, J − 1, N) of joints 1… and the whole CoM (3, N), samples last."""
-        levers = np.array(self.lever[1:]).T[:, :, None]  # (3, J − 1, 1)
-        centres = origins[:, 1:] + times_columns(rotations[:, :, 1:], levers)
-        return centres, in_order(self.mass[1:, None] * centres) / self.total_mass
+        """The bodies' CoMs ``c_j = p_j + R_j l_j`` (3, J − 1, N) of joints 1… and the whole CoM (3, N), samples
+        last (the lever's components that are zero in every body left out: they add zeros)."""
+        centres = nonzero_terms(rotations[:, :, 1:].swapaxes(0, 1), self._bodies.levers, np.empty(origins[:, 1:].shape))
+        centres += origins[:, 1:]
+        return centres, in_order(self._bodies.masses * centres) / self.total_mass
+
+    @cached_property
+    def _plain_root(self) -> bool:
+        """Whether the root joint's placement is the identity."""
+        return bool(np.array_equal(self.rotation[1], np.eye(3)) and not self.translation[1].any())
+
+    @cached_property
+    def _bodies(self) -> Bodies:
+        """The bodies' constants in the shapes the batched sums take (:class:`Bodies`)."""
+        inertias = np.array(self.inertia[1:]).transpose(1, 2, 0)  # (3, 3, B)
+        return Bodies(levers=np.array(self.lever[1:]).T[:, :, None], inertias=inertias[:, :, :, None],
+                      masses=self.mass[1:, None])
 
     def centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """CoM [m] and centroidal angular momentum [kg·m²/s], each (N, 3), for q (N, nq) and v (N, nv)."""
         parts = [self._centroidal(q[i:i + CHUNK], v[i:i + CHUNK]) for i in range(0, len(q), CHUNK)]
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
+    def _velocities(self, rotations: np.ndarray, origins: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World angular velocities ``ω_j`` [rad/s] and origin velocities ``v_j`` [m/s], each (3, J, N), of the
+        joints at placements (3, 3, J, N), (3, J, N) and velocities v (N, nv), by the recursion of the
+        module docstring (index 0, the universe, left undefined); a revolute joint at its parent's
+        origin (no translation) moves it as the parent: ``v_j = v_λ(j)``."""
+        n, count = len(v), self.njoints
+        rates = np.ascontiguousarray(v.T)  # (nv, N)
+        omega, velocity = np.empty((3, count, n)), np.empty((3, count, n))
+        times_columns(rotations[:, :, 1], rates[3:6], out=omega[:, 1])
+        times_columns(rotations[:, :, 1], rates[:3], out=velocity[:, 1])
+        turn, offset = np.empty((3, n)), np.empty((3, n))
+        for j in range(2, count):
+            parent, w, moved = self.parents[j], omega[:, self.parents[j]], velocity[:, j]
+            if self.revolute[j] and not self.translation_terms[j]:
+                np.copyto(moved, velocity[:, parent])
+            else:  # v_λ(j) + ω_λ(j) × (p_j − p_λ(j))
+                cross_columns(w, np.subtract(origins[:, j], origins[:, parent], out=offset), out=moved)
+                moved += velocity[:, parent]
+            np.multiply(self.axis_columns(j, rotations[:, :, j], turn), rates[self.idx_v[j]], out=turn)  # a_j q̇_j
+            if self.revolute[j]:
+                np.add(w, turn, out=omega[:, j])
+            else:
+                np.copyto(omega[:, j], w)
+                moved += turn
+        return omega, velocity
+
     def _centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rotations, origins = self.placements_columns(q)
-        n, count = len(q), self.njoints
-        omega, velocity = np.zeros((3, count, n)), np.zeros((3, count, n))  # ω_j and v_j (world)
-        omega[:, 1] = times_columns(rotations[:, :, 1], v[:, 3:6].T)
-        velocity[:, 1] = times_columns(rotations[:, :, 1], v[:, :3].T)
-        axis = np.empty((3, n))
-        for j in range(2, count):
-            parent, rate = self.parents[j], v[:, self.idx_v[j]]
-            self.axis_columns(j, rotations[:, :, j], axis)
-            w = omega[:, parent]
-            velocity[:, j] = velocity[:, parent] + cross_columns(w, origins[:, j] - origins[:, parent])
-            if self.revolute[j]:
-                omega[:, j] = w + axis * rate
-            else:
-                omega[:, j] = w
-                velocity[:, j] += axis * rate
+        omega, velocity = self._velocities(rotations, origins, v)
         centres, com = self._centres(rotations, origins)
-        rotations, omega, velocity = rotations[:, :, 1:], omega[:, 1:], velocity[:, 1:]
+        rotations, omega, velocity, origins = rotations[:, :, 1:], omega[:, 1:], velocity[:, 1:], origins[:, 1:]
         local = transposed_times(rotations, omega)  # R_jᵀ ω_j, (3, J − 1, N)
-        inertias = np.array(self.inertia[1:])  # (J − 1, 3, 3)
-        spun = sum(inertias[:, :, k].T[:, :, None] * local[k] for k in range(3))  # I_j R_jᵀ ω_j
+        spun = np.empty(local.shape)
+        for i in range(3):  # I_j R_jᵀ ω_j
+            nonzero_terms(local, self._bodies.inertias[i], spun[i])
         angular = times_columns(rotations, spun)
-        moving = velocity + cross_columns(omega, centres - origins[:, 1:])  # ċ_j
-        angular += self.mass[1:, None] * cross_columns(centres - com[:, None], moving)
+        arm = np.subtract(centres, origins, out=local)
+        moving = cross_columns(omega, arm)
+        moving += velocity  # ċ_j
+        np.subtract(centres, com[:, None], out=arm)
+        transfer = cross_columns(arm, moving, out=spun)
+        transfer *= self._bodies.masses
+        angular += transfer
         return com.T, in_order(angular).T
+
+
+@dataclass(frozen=True)
+class Bodies:
+    """Constants of the bodies of joints 1… (B of them), shaped to broadcast against arrays (…, B, N).
+
+    Attributes:
+        levers: CoMs in the joint frames ``l_j`` [m], shape (3, B, 1).
+        inertias: Rotational inertias about the CoMs ``I_j`` [kg·m²], entry (i, k) at ``[i, k]``, shape (3, 3, B, 1).
+        masses: ``m_j`` [kg], shape (B, 1).
+    """
+
+    levers: np.ndarray
+    inertias: np.ndarray
+    masses: np.ndarray
+
+
+def nonzero_terms(columns: np.ndarray, coefficients: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``Σ_k columns[k] c_k``, term after term, of arrays ``columns[k]`` and per-body constants ``c_k``
+    (``coefficients[k]``, broadcast against them), written to ``out``; the terms whose ``c_k`` is zero
+    for every body are left out (they would add zeros: the same sum, bit for bit, of finite values)."""
+    terms = [k for k in range(len(coefficients)) if np.any(coefficients[k])]
+    if not terms:
+        out[...] = 0.0
+        return out
+    np.multiply(columns[terms[0]], coefficients[terms[0]], out=out)
+    term = np.empty(out.shape)
+    for k in terms[1:]:
+        out += np.multiply(columns[k], coefficients[k], out=term)
+    return out
 
 
 class ChainKinematics:
