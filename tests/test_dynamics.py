@@ -8,6 +8,7 @@ from gaitfix.robot.batch_kinematics import moving_part
 from gaitfix.robot.dynamics import (
     GRAVITY,
     PER_SAMPLE,
+    central_velocities,
     equivalent_zmp_error,
     evaluate,
     evaluate_blocks,
@@ -95,6 +96,14 @@ def test_follows_the_derivative_prescription_of_method_md(biped130, walk_pattern
     d = evaluate(biped130, pattern, q)
     assert np.abs(d.force - force).max() < 1e-7
     assert np.abs(d.moment - moment).max() < 1e-7
+
+
+def test_central_velocities_are_pinocchios_differences(biped130):
+    """Batched v_k = difference(q_{k−1}, q_{k+1}) / 2Δt of random configurations agree with pin.difference to 1e-12."""
+    model, dt, rng = biped130.model, 0.005, np.random.default_rng(4)
+    q = np.array([pin.integrate(model, pin.neutral(model), rng.uniform(-0.5, 0.5, model.nv)) for _ in range(40)])
+    expected = [pin.difference(model, q[k - 1], q[k + 1]) / (2 * dt) for k in range(1, len(q) - 1)]
+    np.testing.assert_allclose(central_velocities(model, q, dt), expected, rtol=0, atol=1e-12)
 
 
 def assert_same_bits(a, b):

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.robot.batch_kinematics import moving_part
-from gaitfix.robot.lie import free_flyer_difference
+from gaitfix.robot.lie import free_flyer_steps_columns
 from gaitfix.timing import timed
 
 GRAVITY = 9.81
@@ -95,13 +95,16 @@ def pad_at_rest(values: np.ndarray, pad: int = PAD) -> np.ndarray:
 def central_velocities(model: pin.Model, q: np.ndarray, dt: float) -> np.ndarray:
     """``v_k = difference(q_{k−1}, q_{k+1}) / 2Δt`` for k = 1 … N−2, shape (N−2, nv).
 
-    Batched (:func:`~gaitfix.robot.lie.free_flyer_difference` for the root, plain differences for
+    Batched (:func:`~gaitfix.robot.lie.free_flyer_steps_columns` for the root, plain differences for
     1-DoF joints) when the model is a free flyer and 1-DoF joints; ``pin.difference`` per sample otherwise.
     """
     one_dof = all(model.nqs[j] == 1 and model.nvs[j] == 1 for j in range(2, model.njoints))
     if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer" and one_dof:
-        return np.concatenate([free_flyer_difference(q[:-2, :7], q[2:, :7]), q[2:, 7:] - q[:-2, 7:]],
-                              axis=1) / (2.0 * dt)
+        v = np.empty((len(q) - 2, model.nv))
+        v[:, :6] = free_flyer_steps_columns(np.ascontiguousarray(q[:, :7].T), 2).T
+        np.subtract(q[2:, 7:], q[:-2, 7:], out=v[:, 6:])
+        v /= 2.0 * dt
+        return v
     return np.array([pin.difference(model, q[k - 1], q[k + 1]) for k in range(1, len(q) - 1)]) / (2.0 * dt)
 
 

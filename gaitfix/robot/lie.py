@@ -132,6 +132,13 @@ def free_flyer_difference(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     return log6(rotation, translation)
 
 
+def free_flyer_steps_columns(q: np.ndarray, lag: int) -> np.ndarray:
+    """:func:`free_flyer_difference` of each configuration and the one ``lag`` samples later, samples last:
+    twists (6, N − lag) of free-flyer configurations (7, N) (each quaternion's matrix computed once)."""
+    rotations, start, end = quaternion_matrix_columns(q[3:]), slice(None, -lag), slice(lag, None)
+    return log6_columns(*relative_columns(rotations[..., start], q[:3, start], rotations[..., end], q[:3, end]))
+
+
 def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
     """``Rz(yaw) Ry(pitch) Rx(roll)`` (N, 3, 3) of roll-pitch-yaw angles (N, 3) [rad], as ``pin.rpy.rpyToMatrix``."""
     return np.stack(_rpy_entries(rpy.T), axis=-1).reshape(len(rpy), 3, 3)
