@@ -208,10 +208,13 @@ class BatchKinematics:
 
     def _centres(self, rotations: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The bodies' CoMs ``c_j = p_j + R_j l_j`` (3, J − 1, N) of joints 1… and the whole CoM (3, N), samples
-        last (the lever's components that are zero in every body left out: they add zeros)."""
-        centres = nonzero_terms(rotations[:, :, 1:].swapaxes(0, 1), self._bodies.levers, np.empty(origins[:, 1:].shape))
+        last (the lever's zero components left out, run by run of bodies: :class:`Bodies`)."""
+        bodies, centres = self._bodies, np.empty(origins[:, 1:].shape)
+        columns = rotations[:, :, 1:].swapaxes(0, 1)  # columns[k]: the bodies' k-th columns R_j e_k
+        for run, levers, _ in bodies.runs:
+            nonzero_terms(columns[:, :, run], bodies.levers[:, run], levers, centres[:, run])
         centres += origins[:, 1:]
-        return centres, in_order(self._bodies.masses * centres) / self.total_mass
+        return centres, in_order(bodies.masses * centres) / self.total_mass
 
     @cached_property
     def _plain_root(self) -> bool:
@@ -221,9 +224,16 @@ class BatchKinematics:
     @cached_property
     def _bodies(self) -> Bodies:
         """The bodies' constants in the shapes the batched sums take (:class:`Bodies`)."""
+        levers = np.array(self.lever[1:]).T  # (3, B)
         inertias = np.array(self.inertia[1:]).transpose(1, 2, 0)  # (3, 3, B)
-        return Bodies(levers=np.array(self.lever[1:]).T[:, :, None], inertias=inertias[:, :, :, None],
-                      masses=self.mass[1:, None])
+
+        def nonzero(values: np.ndarray) -> tuple:  # the entries k of values (K, b) not zero in every body
+            return tuple(int(k) for k in np.flatnonzero(np.any(values != 0.0, axis=-1)))
+
+        runs = tuple((run, nonzero(levers[:, run]), tuple(nonzero(row) for row in inertias[:, :, run]))
+                     for run in (slice(0, 1), slice(1, None)))
+        return Bodies(levers=levers[:, :, None], inertias=inertias[:, :, :, None], masses=self.mass[1:, None],
+                      runs=runs)
 
     def centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """CoM [m] and centroidal angular momentum [kg·m²/s], each (N, 3), for q (N, nq) and v (N, nv)."""
@@ -262,9 +272,10 @@ class BatchKinematics:
         centres, com = self._centres(rotations, origins)
         rotations, omega, velocity, origins = rotations[:, :, 1:], omega[:, 1:], velocity[:, 1:], origins[:, 1:]
         local = transposed_times(rotations, omega)  # R_jᵀ ω_j, (3, J − 1, N)
-        spun = np.empty(local.shape)
-        for i in range(3):  # I_j R_jᵀ ω_j
-            nonzero_terms(local, self._bodies.inertias[i], spun[i])
+        spun, inertias = np.empty(local.shape), self._bodies.inertias
+        for run, _, rows in self._bodies.runs:  # I_j R_jᵀ ω_j
+            for i, terms in enumerate(rows):
+                nonzero_terms(local[:, run], inertias[i][:, run], terms, spun[i, run])
         angular = times_columns(rotations, spun)
         arm = np.subtract(centres, origins, out=local)
         moving = cross_columns(omega, arm)
@@ -284,23 +295,28 @@ class Bodies:
         levers: CoMs in the joint frames ``l_j`` [m], shape (3, B, 1).
         inertias: Rotational inertias about the CoMs ``I_j`` [kg·m²], entry (i, k) at ``[i, k]``, shape (3, 3, B, 1).
         masses: ``m_j`` [kg], shape (B, 1).
+        runs: The root's body, then the others, each ``(slice of the bodies, the components of the lever
+            not zero in all of them, per row i of the inertia its columns not zero in all of them)``: the
+            root's body is often full (of a reduced model, with the locked joints' bodies merged into
+            it, entries of 1e-18 where the others' are zero), the others' sparse.
     """
 
     levers: np.ndarray
     inertias: np.ndarray
     masses: np.ndarray
+    runs: tuple
 
 
-def nonzero_terms(columns: np.ndarray, coefficients: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """``Σ_k columns[k] c_k``, term after term, of arrays ``columns[k]`` and per-body constants ``c_k``
-    (``coefficients[k]``, broadcast against them), written to ``out``; the terms whose ``c_k`` is zero
-    for every body are left out (they would add zeros: the same sum, bit for bit, of finite values)."""
-    terms = [k for k in range(len(coefficients)) if np.any(coefficients[k])]
+def nonzero_terms(columns: np.ndarray, coefficients: np.ndarray, terms: tuple, out: np.ndarray) -> np.ndarray:
+    """``Σ_k columns[k] c_k`` over the ``terms`` k (in order, one after the other) of arrays ``columns[k]`` and
+    per-body constants ``c_k`` (``coefficients[k]``, broadcast against them), written to ``out``: the
+    terms left out are those whose ``c_k`` is zero, which would add zeros (the same sum, bit for bit,
+    of finite values)."""
     if not terms:
         out[...] = 0.0
         return out
     np.multiply(columns[terms[0]], coefficients[terms[0]], out=out)
-    term = np.empty(out.shape)
+    term = np.empty(out.shape) if len(terms) > 1 else None
     for k in terms[1:]:
         out += np.multiply(columns[k], coefficients[k], out=term)
     return out
