@@ -8,6 +8,7 @@ import pytest
 
 from gaitfix.robot.batch_kinematics import BatchKinematics, ChainKinematics, UnsupportedModel, for_robot
 from gaitfix.robot.ik import LegIK
+from gaitfix.robot.lie import sin_cos
 
 SAMPLES = 60
 
@@ -46,6 +47,29 @@ def odd_model():
     return odd_axes_model()
 
 
+def twin_chains_model() -> pin.Model:
+    """A free flyer with two chains alike but for their first placements' translations (mirrored: stacked, as one
+    joint over both chains' samples side by side) of unaligned revolute, prismatic and continuous joints."""
+    rng = np.random.default_rng(9)
+    model = pin.Model()
+    root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
+    model.appendBodyToJoint(root, pin.Inertia.Random(), pin.SE3.Identity())
+    kinds = [lambda a: pin.JointModelRevoluteUnaligned(*a), lambda a: pin.JointModelPrismaticUnaligned(*a),
+             lambda a: pin.JointModelRUBZ(), lambda a: pin.JointModelRX()]
+    axes = [a / np.linalg.norm(a) for a in rng.normal(size=(4, 3))]
+    placements = [pin.SE3(pin.rpy.rpyToMatrix(rng.uniform(-1, 1, 3)), rng.uniform(-0.3, 0.3, 3)) for _ in range(4)]
+    inertias = [pin.Inertia(rng.uniform(0.5, 2.0), rng.uniform(-0.1, 0.1, 3), np.diag(rng.uniform(0.01, 0.1, 3)))
+                for _ in range(4)]
+    for side in (1.0, -1.0):
+        parent = root
+        for i in range(4):
+            placement = pin.SE3(placements[i].rotation, placements[i].translation * [1.0, side, 1.0] if i == 0
+                                else placements[i].translation)
+            parent = model.addJoint(parent, kinds[i](axes[i]), placement, f"j{i}_{side:+.0f}")
+            model.appendBodyToJoint(parent, inertias[i], pin.SE3.Identity())
+    return model
+
+
 def centred_model() -> pin.Model:
     """:func:`odd_axes_model` with every body's CoM at its joint's origin and diagonal inertias (the
     batched sums leave out the terms that are zero in every body: here all the levers')."""
@@ -58,7 +82,7 @@ def centred_model() -> pin.Model:
 
 def test_centre_of_mass_and_centroidal_momentum_match_pinocchio(biped130, odd_model):
     rng = np.random.default_rng(1)
-    for model in (biped130.model, odd_model, centred_model()):
+    for model in (biped130.model, odd_model, centred_model(), twin_chains_model()):
         data, batch = model.createData(), BatchKinematics(model)
         q, v = random_states(model, rng)
         com, angular = batch.centroidal(q, v)
@@ -71,7 +95,7 @@ def test_centre_of_mass_and_centroidal_momentum_match_pinocchio(biped130, odd_mo
 
 def test_joint_and_frame_placements_match_pinocchio(biped130, odd_model):
     rng = np.random.default_rng(2)
-    for model in (biped130.model, odd_model):
+    for model in (biped130.model, odd_model, twin_chains_model()):
         data, batch = model.createData(), BatchKinematics(model)
         q, _ = random_states(model, rng)
         rotations, origins = batch.placements(q)
@@ -170,7 +194,7 @@ def test_a_samples_result_does_not_depend_on_the_others(biped130, odd_model):
     chain = LegIK(biped130, "left").chain()
     angles = np.ascontiguousarray((biped130.standard.q[leg.idx_q] + rng.uniform(-0.3, 0.3, (997, 6))).T)
     whole = chain.pose(angles)
-    for model in (biped130.model, odd_model):
+    for model in (biped130.model, odd_model, twin_chains_model()):
         batch = BatchKinematics(model)
         q, v = random_states(model, rng, 97)
         com, angular = batch.centroidal(q, v)
@@ -182,6 +206,25 @@ def test_a_samples_result_does_not_depend_on_the_others(biped130, odd_model):
         some = chain.pose(np.ascontiguousarray(angles[:, part]))
         for name in ("rotations", "origins", "axes", "frame_rotation", "frame_origin", "jacobian"):
             np.testing.assert_array_equal(getattr(some, name), getattr(whole, name)[..., part], err_msg=name)
+
+
+def test_joints_alike_are_stacked_and_give_the_same_bits_as_one_by_one(biped130):
+    """The whole-tree passes stack the mirrored legs and arms (and the twin chains), slots in breadth-first
+    order, and every joint's placement is the one the joint-by-joint recursion gives, bit for bit."""
+    stacks = for_robot(biped130)._stacks
+    assert [s.members for s in stacks.stacks][:4] == [(2, 8), (14,), (15, 18), (3, 9)]
+    twin = BatchKinematics(twin_chains_model())
+    assert [s.members for s in twin._stacks.stacks] == [(2, 6), (3, 7), (4, 8), (5, 9)]
+    for batch in (for_robot(biped130), twin):
+        q, _ = random_states(batch.model, np.random.default_rng(10), 50)
+        rotations, origins = batch.placements_columns(q)
+        columns = np.ascontiguousarray(q.T)
+        for j in range(2, batch.njoints):  # each joint alone from its parent's placement
+            angle = batch.angle(columns.T, j)
+            parent, out = batch.parents[j], (np.empty((3, 3, len(q))), np.empty((3, len(q))))
+            alone = batch.child_columns(j, rotations[:, :, parent], origins[:, parent], angle, out, sin_cos(angle))
+            np.testing.assert_array_equal(alone[0], rotations[:, :, j])
+            np.testing.assert_array_equal(alone[1], origins[:, j])
 
 
 def test_stacked_legs_pose_each_column_as_its_own_leg(biped130):

@@ -23,7 +23,10 @@ centroidal angular momentum (about ``c``, world axes) are
 free flyer (``[x, y, z, qx, qy, qz, qw]``, velocity ``(v, ω)`` in its own
 frame) and every other joint 1-DoF revolute (bounded or continuous) or prismatic; otherwise
 :class:`UnsupportedModel` is raised and callers use Pinocchio per sample.
-Long patterns are processed in chunks of :data:`CHUNK` samples.
+Long patterns are processed in chunks of :data:`CHUNK` samples. Joints alike (a biped's mirrored
+legs and arms: the same kinds, axes and placement rotations down their subtrees) are computed as one
+joint over their samples side by side (:class:`Stacks`: numpy's cost per operation on rows of a few
+thousand values is much less than twice that of half the rows), with the same products per sample.
 
 Inside, arrays carry the samples last, with the products of
 :mod:`gaitfix.robot.columns` (term by term: a sample's result does not depend,
@@ -41,7 +44,6 @@ import pinocchio as pin
 
 from gaitfix.robot.columns import (
     cross_columns,
-    in_order,
     right_times,
     rotated,
     times_columns,
@@ -174,6 +176,15 @@ class BatchKinematics:
     def placements_columns(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World rotations (3, 3, J, N) and origins (3, J, N) of every joint (index 0: the universe) for
         q (N, nq), samples last."""
+        rotations, origins = self._slot_placements(q)
+        slots = self._stacks.slots
+        if np.array_equal(slots, np.arange(self.njoints)):
+            return rotations, origins
+        return rotations[:, :, slots], origins[:, slots]
+
+    def _slot_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`placements_columns` with the joints in the order of their slots (:class:`Stacks`): each
+        stack of joints is computed as one joint over their samples side by side."""
         n, columns = len(q), np.ascontiguousarray(q.T)  # (nq, N): each entry a contiguous row
         rotations, origins = np.empty((3, 3, self.njoints, n)), np.empty((3, self.njoints, n))
         rotations[:, :, 0], origins[:, 0] = np.eye(3)[:, :, None], 0.0
@@ -183,13 +194,51 @@ class BatchKinematics:
         else:
             times_columns(self.rotation[1][:, :, None], root, out=rotations[:, :, 1])
             origins[:, 1] = self.translation[1][:, None] + times_columns(self.rotation[1][:, :, None], columns[:3])
-        angles = np.array([self.angle(columns.T, j) for j in range(2, self.njoints)])
+        stacks = self._stacks
+        angles = np.array([self.angle(columns.T, j) for j in stacks.joints[2:]])
         sines, cosines = sin_cos(angles)
-        for j in range(2, self.njoints):
-            parent = self.parents[j]
-            self.child_columns(j, rotations[:, :, parent], origins[:, parent], angles[j - 2],
-                               (rotations[:, :, j], origins[:, j]), (sines[j - 2], cosines[j - 2]))
+        for stack in stacks.stacks:
+            here, parent = stack.slots, stack.parent
+            rows = slice(here.start - 2, here.stop - 2)
+            self.child_columns(stack.members[0], rotations[:, :, parent], origins[:, parent], angles[rows],
+                               (rotations[:, :, here], origins[:, here]), (sines[rows], cosines[rows]),
+                               stack.translation)
         return rotations, origins
+
+    @cached_property
+    def _stacks(self) -> Stacks:
+        """The joints 2… in stacks (:class:`Stacks`), breadth first from the root: the children of one joint
+        whose subtrees are alike (joint kinds, placement rotations, axes; the translations may differ)
+        form a stack, and the children of a stack's members, position by position, the next ones."""
+        children = {j: [k for k in range(2, self.njoints) if self.parents[k] == j] for j in range(self.njoints)}
+
+        @lru_cache(maxsize=None)
+        def shape(j: int) -> tuple:
+            still = bool(self.revolute[j] and not self.translation_terms[j])
+            return (self.revolute[j], self.aligned.get(j), self.rotation[j].tobytes(), self.axis[j].tobytes(),
+                    j in self.unbounded, still, tuple(shape(k) for k in children[j]))
+
+        joints, stacks, pending = [0, 1], [], [(1,)]
+        while pending:
+            group = pending.pop(0)
+            kids = [children[g] for g in group]
+            first = slice(joints.index(group[0]), joints.index(group[0]) + len(group))  # the group's slots
+            if len(group) == 1:  # siblings alike stack; children of a stack, position by position
+                kinds = list(dict.fromkeys(shape(k) for k in kids[0]))
+                classes = [[c for c, k in enumerate(kids[0]) if shape(k) == kind] for kind in kinds]
+            else:
+                classes = [[c] for c in range(len(kids[0]))]
+            for positions in classes:
+                members = tuple(kid[c] for c in positions for kid in kids)
+                placements = np.array([self.translation[m] for m in members])  # (w, 3)
+                translation = None if (placements == placements[0]).all() else placements.T[:, :, None]
+                stacks.append(Stack(members, slice(len(joints), len(joints) + len(members)), first, translation,
+                                    [self.idx_v[m] for m in members]))
+                joints.extend(members)
+                pending.append(members)
+        slots = np.empty(self.njoints, dtype=int)
+        slots[joints] = np.arange(self.njoints)
+        return Stacks(tuple(stacks), tuple(joints), slots)
 
     def frame_placement(self, rotations: list, origins: list, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
         """World rotation (N, 3, 3) and origin (N, 3) of a frame, from :meth:`placements`."""
@@ -203,18 +252,19 @@ class BatchKinematics:
         return np.concatenate([self._com(q[i:i + CHUNK]) for i in range(0, len(q), CHUNK)])
 
     def _com(self, q: np.ndarray) -> np.ndarray:
-        rotations, origins = self.placements_columns(q)
+        rotations, origins = self._slot_placements(q)
         return self._centres(rotations, origins)[1].T
 
     def _centres(self, rotations: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The bodies' CoMs ``c_j = p_j + R_j l_j`` (3, J − 1, N) of joints 1… and the whole CoM (3, N), samples
-        last (the lever's zero components left out, run by run of bodies: :class:`Bodies`)."""
+        """The bodies' CoMs ``c_j = p_j + R_j l_j`` (3, J − 1, N) of the joints in slots 1… and the whole CoM (3, N)
+        (summed in the joints' order), samples last, from :meth:`_slot_placements`; the lever's zero
+        components left out, run by run of bodies (:class:`Bodies`)."""
         bodies, centres = self._bodies, np.empty(origins[:, 1:].shape)
         columns = rotations[:, :, 1:].swapaxes(0, 1)  # columns[k]: the bodies' k-th columns R_j e_k
         for run, levers, _ in bodies.runs:
             nonzero_terms(columns[:, :, run], bodies.levers[:, run], levers, centres[:, run])
         centres += origins[:, 1:]
-        return centres, in_order(bodies.masses * centres) / self.total_mass
+        return centres, bodies.in_joint_order(bodies.masses * centres) / self.total_mass
 
     @cached_property
     def _plain_root(self) -> bool:
@@ -224,16 +274,17 @@ class BatchKinematics:
     @cached_property
     def _bodies(self) -> Bodies:
         """The bodies' constants in the shapes the batched sums take (:class:`Bodies`)."""
-        levers = np.array(self.lever[1:]).T  # (3, B)
-        inertias = np.array(self.inertia[1:]).transpose(1, 2, 0)  # (3, 3, B)
+        joints = self._stacks.joints[1:]
+        levers = np.array([self.lever[j] for j in joints]).T  # (3, B)
+        inertias = np.array([self.inertia[j] for j in joints]).transpose(1, 2, 0)  # (3, 3, B)
 
         def nonzero(values: np.ndarray) -> tuple:  # the entries k of values (K, b) not zero in every body
             return tuple(int(k) for k in np.flatnonzero(np.any(values != 0.0, axis=-1)))
 
         runs = tuple((run, nonzero(levers[:, run]), tuple(nonzero(row) for row in inertias[:, :, run]))
                      for run in (slice(0, 1), slice(1, None)))
-        return Bodies(levers=levers[:, :, None], inertias=inertias[:, :, :, None], masses=self.mass[1:, None],
-                      runs=runs)
+        return Bodies(levers=levers[:, :, None], inertias=inertias[:, :, :, None],
+                      masses=self.mass[list(joints), None], runs=runs, order=tuple(np.argsort(joints)))
 
     def centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """CoM [m] and centroidal angular momentum [kg·m²/s], each (N, 3), for q (N, nq) and v (N, nv)."""
@@ -242,32 +293,34 @@ class BatchKinematics:
 
     def _velocities(self, rotations: np.ndarray, origins: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World angular velocities ``ω_j`` [rad/s] and origin velocities ``v_j`` [m/s], each (3, J, N), of the
-        joints at placements (3, 3, J, N), (3, J, N) and velocities v (N, nv), by the recursion of the
-        module docstring (index 0, the universe, left undefined); a revolute joint at its parent's
-        origin (no translation) moves it as the parent: ``v_j = v_λ(j)``."""
+        joints at placements (3, 3, J, N), (3, J, N) from :meth:`_slot_placements` (slot order) and
+        velocities v (N, nv), by the recursion of the module docstring, stack by stack (slot 0, the
+        universe, left undefined); a revolute joint at its parent's origin (no translation) moves it
+        as the parent: ``v_j = v_λ(j)``."""
         n, count = len(v), self.njoints
         rates = np.ascontiguousarray(v.T)  # (nv, N)
         omega, velocity = np.empty((3, count, n)), np.empty((3, count, n))
         times_columns(rotations[:, :, 1], rates[3:6], out=omega[:, 1])
         times_columns(rotations[:, :, 1], rates[:3], out=velocity[:, 1])
-        turn, offset = np.empty((3, n)), np.empty((3, n))
-        for j in range(2, count):
-            parent, w, moved = self.parents[j], omega[:, self.parents[j]], velocity[:, j]
+        for stack in self._stacks.stacks:
+            here, parent, j = stack.slots, stack.parent, stack.members[0]
+            w, moved = omega[:, parent], velocity[:, here]
             if self.revolute[j] and not self.translation_terms[j]:
                 np.copyto(moved, velocity[:, parent])
             else:  # v_λ(j) + ω_λ(j) × (p_j − p_λ(j))
-                cross_columns(w, np.subtract(origins[:, j], origins[:, parent], out=offset), out=moved)
+                cross_columns(w, origins[:, here] - origins[:, parent], out=moved)
                 moved += velocity[:, parent]
-            np.multiply(self.axis_columns(j, rotations[:, :, j], turn), rates[self.idx_v[j]], out=turn)  # a_j q̇_j
+            turn = self.axis_columns(j, rotations[:, :, here], np.empty(moved.shape))
+            turn *= rates[stack.rates]  # a_j q̇_j
             if self.revolute[j]:
-                np.add(w, turn, out=omega[:, j])
+                np.add(w, turn, out=omega[:, here])
             else:
-                np.copyto(omega[:, j], w)
+                np.copyto(omega[:, here], w)
                 moved += turn
         return omega, velocity
 
     def _centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        rotations, origins = self.placements_columns(q)
+        rotations, origins = self._slot_placements(q)
         omega, velocity = self._velocities(rotations, origins, v)
         centres, com = self._centres(rotations, origins)
         rotations, omega, velocity, origins = rotations[:, :, 1:], omega[:, 1:], velocity[:, 1:], origins[:, 1:]
@@ -284,7 +337,7 @@ class BatchKinematics:
         transfer = cross_columns(arm, moving, out=spun)
         transfer *= self._bodies.masses
         angular += transfer
-        return com.T, in_order(angular).T
+        return com.T, self._bodies.in_joint_order(angular).T
 
 
 @dataclass(frozen=True)
@@ -295,6 +348,7 @@ class Bodies:
         levers: CoMs in the joint frames ``l_j`` [m], shape (3, B, 1).
         inertias: Rotational inertias about the CoMs ``I_j`` [kg·m²], entry (i, k) at ``[i, k]``, shape (3, 3, B, 1).
         masses: ``m_j`` [kg], shape (B, 1).
+        order: The bodies' indices in the order of their joints (the bodies are in slot order).
         runs: The root's body, then the others, each ``(slice of the bodies, the components of the lever
             not zero in all of them, per row i of the inertia its columns not zero in all of them)``: the
             root's body is often full (of a reduced model, with the locked joints' bodies merged into
@@ -305,6 +359,49 @@ class Bodies:
     inertias: np.ndarray
     masses: np.ndarray
     runs: tuple
+    order: tuple
+
+    def in_joint_order(self, values: np.ndarray) -> np.ndarray:
+        """``Σ_b values[:, b]`` (3, …) of values (3, B, …) per body, added one body after the other in the order
+        of their joints (as :func:`~gaitfix.robot.columns.in_order` adds them, whatever their slots)."""
+        out = values[:, self.order[0]].copy()
+        for b in self.order[1:]:
+            out += values[:, b]
+        return out
+
+
+@dataclass(frozen=True)
+class Stack:
+    """Joints alike computed as one over their samples side by side (:meth:`BatchKinematics._slot_placements`).
+
+    Attributes:
+        members: The joints (w of them).
+        slots: Their slots in the whole-tree arrays (a slice of width w).
+        parent: The slots of their parents: one (the same parent for all, broadcast) or a stack's w.
+        translation: The members' placement translations (3, w, 1) [m] if they differ, else None.
+        rates: The members' indices in the velocity vector.
+    """
+
+    members: tuple
+    slots: slice
+    parent: slice
+    translation: np.ndarray | None
+    rates: list
+
+
+@dataclass(frozen=True)
+class Stacks:
+    """The joints of a model in stacks (:attr:`BatchKinematics._stacks`).
+
+    Attributes:
+        stacks: The stacks (:class:`Stack`) of joints 2…, parents' before children's.
+        joints: The joint in each slot (J,): the universe, the root, then the stacks' members.
+        slots: The slot of each joint (J,).
+    """
+
+    stacks: tuple
+    joints: tuple
+    slots: np.ndarray
 
 
 def nonzero_terms(columns: np.ndarray, coefficients: np.ndarray, terms: tuple, out: np.ndarray) -> np.ndarray:
