@@ -62,3 +62,28 @@ def test_legs_taken_as_given_carry_their_ik_step(biped130, walk_pattern):
             np.testing.assert_allclose(given[side] + moves[side].T, solved[side], rtol=0, atol=30 * size**2)
         remainder = np.abs(evaluation.residual + change - exact.residual).max()
         assert remainder < 1e-3 * np.abs(change).max() and np.abs(change).max() > 0.0
+
+
+def test_legs_given_take_one_ik_step_first(biped130, walk_pattern):
+    """``step=True``: the legs move by one Newton step of their IK before the evaluation (errors squared),
+    and the evaluation is that of the moved legs taken as given."""
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    knee = KneeModel(biped130)
+    batch = knee.batch(walk_pattern)
+    rows = np.arange(0, len(walk_pattern), 97)
+    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
+    start = joint_trajectory(biped130, walk_pattern)[rows]
+    solved = {side: start[:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
+    knee.equations_many(batch, rows, u, solved)  # the legs' IK at u
+    rng = np.random.default_rng(4)
+    given = {side: q + 1e-3 * rng.normal(size=q.shape) for side, q in solved.items()}
+    before = knee.equations_many(batch, rows, u, {side: q.copy() for side, q in given.items()}, solve=False)
+    moved = {side: q.copy() for side, q in given.items()}
+    stepped = knee.equations_many(batch, rows, u, moved, solve=False, step=True)
+    for side in given:
+        error_before, error_after = (np.abs(e[side]).max() for e in (before.errors, stepped.errors))
+        assert error_after < 1e-3 * error_before and error_before > 1e-4
+        np.testing.assert_allclose(moved[side], solved[side], rtol=0, atol=1e-5)
+    again = knee.equations_many(batch, rows, u, {side: q.copy() for side, q in moved.items()}, solve=False)
+    np.testing.assert_array_equal(stepped.residual, again.residual)

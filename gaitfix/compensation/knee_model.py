@@ -14,9 +14,9 @@ from gaitfix.compensation.knee_solve import solve_samples
 from gaitfix.errors import ConfigError
 from gaitfix.pattern import GaitPattern
 from gaitfix.robot.batch_kinematics import apply, for_robot
-from gaitfix.robot.both_legs import legs_pose, solve_legs
+from gaitfix.robot.both_legs import legs_pose, legs_solve, solve_legs
 from gaitfix.robot.columns import times_columns
-from gaitfix.robot.ik import knee_bent_as_standard, leg_ik
+from gaitfix.robot.ik import knee_bent_as_standard, leg_ik, step_scale
 from gaitfix.robot.leg_masses import leg_masses
 from gaitfix.robot.lie import (
     log6_columns,
@@ -208,13 +208,14 @@ class KneeModel:
         return residual
 
     def equations_many(self, batch: Samples, rows: np.ndarray, u: np.ndarray, guesses: dict,
-                       jacobian: bool = False, solve: bool = True) -> Evaluation:
+                       jacobian: bool = False, solve: bool = True, step: bool = False) -> Evaluation:
         """:meth:`equations` of the samples ``rows`` (n,) of ``batch`` at unknowns ``u`` (n, 5), and with
         ``jacobian`` what its derivative needs (:class:`Evaluation`).
 
         ``guesses`` maps each side to the legs' starting angles (n, 6); they are replaced by the solutions.
         Without ``solve`` the legs are taken at ``guesses`` as they are (a step of Newton's method on the
-        body and the legs together, :meth:`solve_many`): the residual is that of those legs, and the
+        body and the legs together, :meth:`solve_many`), or with ``step`` moved by one Newton step of
+        their IK first (``guesses`` then replaced by them): the residual is that of those legs, and the
         evaluation carries their sole pose errors (:attr:`Evaluation.errors`).
         Only the legs move in this stage: their joints' poses in the root frame give each group's first
         moment there (the upper body's and the branches' are :class:`Samples`' constants), and
@@ -239,10 +240,13 @@ class KneeModel:
         if solve:
             guesses.update(self._legs(batch, rows, {side: (np.moveaxis(target[0], -1, 0), target[1].T, guesses[side])
                                                     for side, target in targets.items()}))
+        elif step:
+            start = legs_pose(self.robot, {side: np.ascontiguousarray(guesses[side].T) for side in self.legs})
+            moves = legs_solve(self.robot, start, _sole_errors(start, targets))
+            scale = step_scale(np.max([np.abs(move).max(axis=0) for move in moves.values()], axis=0))
+            guesses.update({side: guesses[side] + (move * scale).T for side, move in moves.items()})
         legs = legs_pose(self.robot, {side: np.ascontiguousarray(guesses[side].T) for side in self.legs}, jacobian)
-        errors = None if solve else {
-            side: log6_columns(*relative_columns(pose.frame_rotation, pose.frame_origin, *targets[side]))
-            for side, pose in legs.sides.items()}
+        errors = None if solve else _sole_errors(legs, targets)
         for side, leg in self.legs.items():
             pose = poses[side] = legs.sides[side]  # every rotation kept
             carried = moments[side] = self.masses.carried(side, pose, batch.leg_first[side][..., rows])  # F_k
@@ -289,6 +293,14 @@ class KneeModel:
                    together: bool = True):
         """The samples ``rows`` (n,) of ``batch`` solved (:func:`~gaitfix.compensation.knee_solve.solve_samples`)."""
         return solve_samples(self, batch, rows, tolerance, legs, together)
+
+
+def _sole_errors(legs, targets: dict) -> dict:
+    """Side to the sole pose error ``log6(T_s(q)⁻¹ T*_s)`` [m, rad] (6, n) of the legs' poses ``legs``
+    (:class:`~gaitfix.robot.both_legs.LegPoses`) against their ``targets`` (side to rotation (3, 3, n),
+    translation (3, n) in the root frame), as the IK measures it."""
+    return {side: log6_columns(*relative_columns(pose.frame_rotation, pose.frame_origin, *targets[side]))
+            for side, pose in legs.sides.items()}
 
 
 def _columns(value, where):

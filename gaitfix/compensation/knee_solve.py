@@ -2,8 +2,8 @@
 
 :func:`solve_samples` solves each sample's five equations for the body's ``(x, y, pitch, roll, z)``
 with :func:`~gaitfix.compensation.newton.solve_all`, all samples at once and each on its own, the
-legs' IK solved once, after the first step; every other step moves the body and the legs together
-(one chain pass and one solve).
+body and the legs moved together (one chain pass and one solve per step; after the first step, which
+moves the body by centimetres, the legs take one step of their IK too).
 """
 
 from __future__ import annotations
@@ -16,10 +16,11 @@ from gaitfix.robot.ik import knee_bent_as_standard
 
 MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
-SOLVED_AT = 1
-"""The evaluation of :func:`solve_samples` (0: the first) that solves the legs' IK before it moves body and
-legs together: the one after the first step, which moves the body by centimetres (the legs' linearised
-step would cost a Newton step more)."""
+STEPPED_AT = 1
+"""The evaluation of :func:`solve_samples` (0: the first) whose legs take a Newton step of their IK before
+it: the one after the first step, which moves the body by centimetres, so that the legs' linearised
+step leaves sole errors of ~1e-3 (the residual's first-order correction would then cost a Newton step
+more); after the IK step they are ~1e-6."""
 ON_SOLES = 1e-12
 """[m, rad] How close to their soles the legs moved with the body must end (else solved again): the
 solution's legs are then the pattern's joint trajectory, as the IK's polished solution would be."""
@@ -33,8 +34,8 @@ def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.nda
     from the standard posture.
 
     ``together``: the first evaluation takes the given legs as they are (without ``legs``, it solves
-    their IK), evaluation :data:`SOLVED_AT` solves the legs' IK, and every other Newton step moves
-    the body and the legs together, ``δq_s = J_s⁻¹ (e_s + T_s δu)`` with the sole pose
+    their IK), at evaluation :data:`STEPPED_AT` the legs take a Newton step of their IK first, and
+    every Newton step moves the body and the legs together, ``δq_s = J_s⁻¹ (e_s + T_s δu)`` with the sole pose
     error ``e_s`` at the current legs and ``δu`` from the residual those legs give corrected by
     their step, ``r + Σ_s (∂r/∂q_s) J_s⁻¹ e_s`` (Newton's method on the body and both legs, the legs
     eliminated: one chain pass and one solve per step, no inner IK). A sample within the tolerance
@@ -64,8 +65,9 @@ def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.nda
         start = {side: guess[local] + (moves[side][:, local] + (rates[side][..., local] * step).sum(axis=1)).T
                  for side, guess in guesses.items()}
         done = count[local]  # the same for all but the final evaluation's, which does not solve (all ≥ 2)
-        solve = not together or bool(np.any(done == SOLVED_AT)) or (legs is None and bool(np.any(done == 0)))
-        evaluation = model.equations_many(batch, rows[local], at, start, threshold is not None, solve)
+        solve = not together or (legs is None and bool(np.any(done == 0)))
+        evaluation = model.equations_many(batch, rows[local], at, start, threshold is not None, solve,
+                                          step=bool(np.any(done == STEPPED_AT)))
         last[local] = at
         count[local] += 1
         for side, legs_of_side in start.items():
