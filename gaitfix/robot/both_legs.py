@@ -107,7 +107,8 @@ def legs_solve(robot, poses: LegPoses, rhs: dict, where: np.ndarray | None = Non
 def legs_stack(robot):
     """``(chain, pivots)``: the robot's legs as one stacked chain and their common pivot order, or None
     when they do not stack (:func:`~gaitfix.robot.batch_kinematics.stack_chains`) or pivot differently."""
-    from gaitfix.robot.batch_kinematics import UnsupportedModel, stack_chains
+    from gaitfix.robot.batch_kinematics import UnsupportedModel
+    from gaitfix.robot.chain_kinematics import stack_chains
 
     iks = [leg_ik(robot, side) for side in robot.legs]
     try:

@@ -162,11 +162,8 @@ class LegIK:
     def chain(self):
         """The leg's :class:`~gaitfix.robot.batch_kinematics.ChainKinematics` (UnsupportedModel if none)."""
         if self._chain is None:
-            from gaitfix.robot.batch_kinematics import (
-                ChainKinematics,
-                UnsupportedModel,
-                for_robot,
-            )
+            from gaitfix.robot.batch_kinematics import UnsupportedModel, for_robot
+            from gaitfix.robot.chain_kinematics import ChainKinematics
 
             batch = for_robot(self.robot)
             if batch is None:
