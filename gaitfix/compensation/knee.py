@@ -53,7 +53,7 @@ solve both legs' IK (:func:`~gaitfix.robot.both_legs.solve_legs`, the second
 warm-started from the first's legs moved by their linearisation); after them each
 step moves the body and the legs together, the legs by their linearised IK step
 (:mod:`gaitfix.compensation.knee_solve`), so that an evaluation is one pass over the legs'
-joint poses in the root frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`)
+joint poses in the root frame (:meth:`~gaitfix.robot.chain_kinematics.ChainKinematics.pose`)
 and one solve.
 The first moments come from :mod:`gaitfix.robot.leg_masses`: those of the bodies
 that do not move in this stage (upper body, anything hanging from a leg joint

@@ -305,7 +305,7 @@ def _sole_errors(legs, targets: dict) -> dict:
 
 def _columns(value, where):
     """``value``'s samples ``where``: the last axis of its arrays, through tuples, dicts and the arrays of
-    dataclasses (:class:`~gaitfix.robot.batch_kinematics.ChainPose`)."""
+    dataclasses (:class:`~gaitfix.robot.chain_kinematics.ChainPose`)."""
     if isinstance(value, np.ndarray):
         return value[..., where]
     if isinstance(value, tuple):

@@ -1,10 +1,10 @@
 """Both legs at once: their chains as one stacked chain, for the IK and every pass over the legs.
 
-A leg's chain pass (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`, the sole
+A leg's chain pass (:meth:`~gaitfix.robot.chain_kinematics.ChainKinematics.pose`, the sole
 Jacobian's solve) over N samples costs much less than half of one over 2N: numpy's cost per
 operation does not shrink with N (a pose over 2391 samples 0.65 ms, over 4782 0.87 ms). Mirrored
 legs differ only in their hips' placements, so they stack
-(:func:`~gaitfix.robot.batch_kinematics.stack_chains`): :func:`solve_legs` runs one Newton iteration
+(:func:`~gaitfix.robot.chain_kinematics.stack_chains`): :func:`solve_legs` runs one Newton iteration
 over both legs' targets, :func:`legs_pose` and :func:`legs_solve` one pose and one solve. Every
 sample's result is the one its own leg gives, bit for bit (the same operations per column); legs
 that do not stack are taken one by one.
@@ -25,7 +25,7 @@ from gaitfix.timing import timed
 @timed("ik")
 def solve_legs(robot, targets: dict, polish: bool = True) -> dict:
     """:meth:`~gaitfix.robot.ik.LegIK.solve_many` of several legs, in one Newton iteration over all
-    their targets when the legs' chains stack (:func:`~gaitfix.robot.batch_kinematics.stack_chains`:
+    their targets when the legs' chains stack (:func:`~gaitfix.robot.chain_kinematics.stack_chains`:
     mirrored legs) and share a pivot order; else leg by leg. Each target's result is the same, bit
     for bit.
 
@@ -61,7 +61,7 @@ class LegPoses:
     """:func:`legs_pose` of the legs at n samples each.
 
     Attributes:
-        sides: Side to its chain's :class:`~gaitfix.robot.batch_kinematics.ChainPose` (n samples).
+        sides: Side to its chain's :class:`~gaitfix.robot.chain_kinematics.ChainPose` (n samples).
         stacked: The one pass the sides' poses are views of (the sides' samples side by side, in
             ``sides``' order), or None when the legs were posed one by one.
     """
@@ -106,7 +106,7 @@ def legs_solve(robot, poses: LegPoses, rhs: dict, where: np.ndarray | None = Non
 @lru_cache(maxsize=16)
 def legs_stack(robot):
     """``(chain, pivots)``: the robot's legs as one stacked chain and their common pivot order, or None
-    when they do not stack (:func:`~gaitfix.robot.batch_kinematics.stack_chains`) or pivot differently."""
+    when they do not stack (:func:`~gaitfix.robot.chain_kinematics.stack_chains`) or pivot differently."""
     from gaitfix.robot.batch_kinematics import UnsupportedModel
     from gaitfix.robot.chain_kinematics import stack_chains
 

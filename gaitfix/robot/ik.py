@@ -11,7 +11,7 @@ restricted to the leg's joints. Near the solution ``log6`` is linear, so
 the iteration converges quadratically; warm-started from the previous
 sample it needs one or two steps. The axes of the joints may be anything.
 :meth:`LegIK.solve_many` takes the same steps for N targets at once, samples
-last (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`,
+last (:meth:`~gaitfix.robot.chain_kinematics.ChainKinematics.pose`,
 :func:`~gaitfix.robot.lie.log6_columns`, :func:`~gaitfix.robot.batch_solve.solve`
 in the pivot order of a bent-knee posture's Jacobian).
 """
@@ -160,7 +160,7 @@ class LegIK:
         return self._order
 
     def chain(self):
-        """The leg's :class:`~gaitfix.robot.batch_kinematics.ChainKinematics` (UnsupportedModel if none)."""
+        """The leg's :class:`~gaitfix.robot.chain_kinematics.ChainKinematics` (UnsupportedModel if none)."""
         if self._chain is None:
             from gaitfix.robot.batch_kinematics import UnsupportedModel, for_robot
             from gaitfix.robot.chain_kinematics import ChainKinematics

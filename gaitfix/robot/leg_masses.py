@@ -7,7 +7,7 @@ whole robot about the root origin, in the root frame, is
     F = F_still + Σ_legs Σ_k (m_k o_k + R_k f_k)          [kg·m]
 
 with, per chain joint ``k`` (the leg's six, hip first): ``o_k``, ``R_k`` its pose in the root
-frame (:meth:`~gaitfix.robot.batch_kinematics.ChainKinematics.pose`), ``m_k`` the mass of its own
+frame (:meth:`~gaitfix.robot.chain_kinematics.ChainKinematics.pose`), ``m_k`` the mass of its own
 body and of the *branches* hanging from it (joints off the chain whose nearest chain ancestor is
 ``k``, held at the template's angles), ``f_k`` their first moment about ``o_k`` in ``k``'s frame;
 ``F_still`` is that of every other body (root, torso, arms, anything between the root and a hip).

@@ -48,7 +48,7 @@ class SagittalStart:
         knee_index: The knee's index in the chain; the hip pitch is the joint before it, the ankle
             pitch the one after.
         signs: The hip pitch's and the ankle pitch's axis along :attr:`axis` (±1 each).
-        chain: The leg's :class:`~gaitfix.robot.batch_kinematics.ChainKinematics`.
+        chain: The leg's :class:`~gaitfix.robot.chain_kinematics.ChainKinematics`.
     """
 
     hip: np.ndarray
