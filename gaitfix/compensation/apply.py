@@ -105,8 +105,14 @@ class HeightHold:
     rates: np.ndarray
 
 
+HOLD_TOLERANCE = 1e-8
+"""[m, rad] The height hold's Newton iteration stops when the soles' pose errors and the CoM height error
+are within this; the one more step it then takes squares the error, to rounding. On the 4 km/h walk
+FB's first hold, started from FF's, is within it at its first check (at 1e-9, 289 samples took a step more)."""
+
+
 @timed("hold")
-def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float = 1e-9,
+def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: float = HOLD_TOLERANCE,
                     iterations: int = 8, guess: np.ndarray | None = None, start: HeightHold | None = None,
                     rates: bool = True) -> tuple[GaitPattern, np.ndarray, HeightHold]:
     """``pattern`` with ``body_z`` moved so that the detailed model's CoM height is ``target`` (N,) [m].
@@ -115,7 +121,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     feet fixed also moves the CoM a little vertically, which would add a vertical force (in a
     flight phase, one that must be zero). Per sample the body height and both legs are solved
     together (:func:`~gaitfix.robot.height_hold.hold_height`: Newton's method, the soles on their
-    targets and the CoM height within ``tolerance`` [m], then one more step: exact to rounding),
+    targets and the CoM height within ``tolerance`` [m, rad], then one more step, which squares it),
     each sample on its own (its result does not depend on the other samples). It starts at the
     pattern's ``body_z`` with the legs at ``guess`` (N, nq) if given, or from ``start``, a
     previous stage's hold: its solution moved by its derivatives by the body's change, ``s + (∂s/∂u) δu``
