@@ -39,17 +39,23 @@ def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):
     np.testing.assert_array_equal(evaluation.derivative(subset)[0], jacobian[subset])
 
 
+def _off_the_pattern(robot, pattern):
+    """The knee model, the walk's samples, every 97th, the body ``OFFSET`` from its pose there, and side to the
+    legs' angles (n, 6) of the pattern's joint trajectory (a start for their IK at that body)."""
+    from gaitfix.robot.trajectory import joint_trajectory
+
+    knee = KneeModel(robot)
+    batch = knee.batch(pattern)
+    rows = np.arange(0, len(pattern), 97)
+    start = joint_trajectory(robot, pattern)[rows]
+    legs = {side: start[:, leg.idx_q].copy() for side, leg in robot.legs.items()}
+    return knee, batch, rows, batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET, legs
+
+
 def test_legs_taken_as_given_carry_their_ik_step(biped130, walk_pattern):
     """``solve=False``: the residual of the legs as given, their sole errors, and to first order their
     IK step and what it changes the residual by (against the legs solved: the remainder is second order)."""
-    from gaitfix.robot.trajectory import joint_trajectory
-
-    knee = KneeModel(biped130)
-    batch = knee.batch(walk_pattern)
-    rows = np.arange(0, len(walk_pattern), 97)
-    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
-    start = joint_trajectory(biped130, walk_pattern)[rows]
-    solved = {side: start[:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
+    knee, batch, rows, u, solved = _off_the_pattern(biped130, walk_pattern)
     exact = knee.equations_many(batch, rows, u, solved)
     for size in (1e-4, 1e-5):
         rng = np.random.default_rng(3)
@@ -67,14 +73,7 @@ def test_legs_taken_as_given_carry_their_ik_step(biped130, walk_pattern):
 def test_legs_given_take_one_ik_step_first(biped130, walk_pattern):
     """``step=True``: the legs move by one Newton step of their IK before the evaluation (errors squared),
     and the evaluation is that of the moved legs taken as given."""
-    from gaitfix.robot.trajectory import joint_trajectory
-
-    knee = KneeModel(biped130)
-    batch = knee.batch(walk_pattern)
-    rows = np.arange(0, len(walk_pattern), 97)
-    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
-    start = joint_trajectory(biped130, walk_pattern)[rows]
-    solved = {side: start[:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
+    knee, batch, rows, u, solved = _off_the_pattern(biped130, walk_pattern)
     knee.equations_many(batch, rows, u, solved)  # the legs' IK at u
     rng = np.random.default_rng(4)
     given = {side: q + 1e-3 * rng.normal(size=q.shape) for side, q in solved.items()}
