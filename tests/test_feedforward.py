@@ -566,19 +566,3 @@ def test_fast_path_is_the_full_limiter(monkeypatch):
         fast += 2 - (len(calls) - before)
         limited += len(calls) - before
     assert fast > 3000 and limited > 3000  # both ways taken, many times
-
-
-def test_polygons_serving_many_samples_are_tabulated_once_per_value():
-    from functools import partial
-
-    from gaitfix.compensation.feedforward import prepare_polygons
-    from gaitfix.compensation.limits import TABULATE_AFTER, ChordTable
-
-    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    same_square, triangle = square.copy(), np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    polygons = [square] * TABULATE_AFTER + [same_square, None, triangle]
-    prepared = prepare_polygons(polygons)
-    assert prepared[5] is None
-    assert all(p is prepared[0] for p in prepared[:5])  # one object per value
-    assert isinstance(prepared[0].along_x.__self__, ChordTable)  # five samples: tabulated
-    assert isinstance(prepared[6].along_x, partial)  # one sample: chord() itself

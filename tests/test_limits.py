@@ -340,3 +340,18 @@ def test_prepared_polygon_with_a_nan_vertex_asks_chord():
 def test_shrink_a_point_or_a_segment_is_empty():
     assert shrink_polygon(np.array([[0.1, 0.2]]), 0.01).shape == (0, 2)
     assert shrink_polygon(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.01).shape == (0, 2)
+
+
+def test_polygons_serving_many_samples_are_tabulated_once_per_value():
+    from functools import partial
+
+    from gaitfix.compensation.limits import TABULATE_AFTER, ChordTable, prepare_polygons
+
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    same_square, triangle = square.copy(), np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    polygons = [square] * TABULATE_AFTER + [same_square, None, triangle]
+    prepared = prepare_polygons(polygons)
+    assert prepared[5] is None
+    assert all(p is prepared[0] for p in prepared[:5])  # one object per value
+    assert isinstance(prepared[0].along_x.__self__, ChordTable)  # five samples: tabulated
+    assert isinstance(prepared[6].along_x, partial)  # one sample: chord() itself

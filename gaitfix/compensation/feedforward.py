@@ -35,7 +35,7 @@ import numpy as np
 from gaitfix.compensation import compiled_loop
 from gaitfix.compensation.compiled_loop import PolygonTable, polygon_table
 from gaitfix.compensation.limiter import check_slope, limit_force, limit_force_moment
-from gaitfix.compensation.limits import TABULATE_AFTER, PreparedPolygon, friction_boxes
+from gaitfix.compensation.limits import friction_boxes, prepare_polygons
 from gaitfix.compensation.models import PlaneState, Stabilizer
 from gaitfix.compensation.planes import PLANES
 from gaitfix.errors import DivergenceError
@@ -331,34 +331,8 @@ def _without_gc():
 def prepare_loop_polygons(polygons: list) -> list | PolygonTable:
     """The loop's ``polygons`` prepared once for several passes (:attr:`LoopInputs.prepared`): the
     compiled loop's :class:`~gaitfix.compensation.compiled_loop.PolygonTable` where it runs, else
-    :func:`prepare_polygons`."""
+    :func:`~gaitfix.compensation.limits.prepare_polygons`."""
     return polygon_table(polygons) if compiled_loop.ENABLED else prepare_polygons(polygons)
-
-
-def prepare_polygons(polygons: list) -> list:
-    """:class:`~gaitfix.compensation.limits.PreparedPolygon` per sample (None in flight) of the loop's
-    ``polygons``: one per distinct polygon (a walk has a few dozen), found by object, then by value,
-    its chords tabulated when it serves more than :data:`~gaitfix.compensation.limits.TABULATE_AFTER`
-    samples."""
-    keys: dict = {}  # polygon object to its value; id() is safe: ``polygons`` holds every object meanwhile
-    uses: dict = {}  # value to the samples it serves
-    for polygon in polygons:
-        if polygon is not None:
-            if id(polygon) not in keys:
-                array = np.asarray(polygon, dtype=float)
-                keys[id(polygon)] = (array.shape, array.tobytes())
-            uses[keys[id(polygon)]] = uses.get(keys[id(polygon)], 0) + 1
-    by_value: dict = {}
-    prepared = []
-    for polygon in polygons:
-        if polygon is None:
-            prepared.append(None)
-            continue
-        key = keys[id(polygon)]
-        if key not in by_value:
-            by_value[key] = PreparedPolygon(np.asarray(polygon, dtype=float), tabulate=uses[key] > TABULATE_AFTER)
-        prepared.append(by_value[key])
-    return prepared
 
 
 def _diverged(pendulum: float, flywheel: float, plane: str, config, t: float, stage: str, partial: LoopResult):

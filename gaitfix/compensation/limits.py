@@ -146,7 +146,7 @@ class PreparedPolygon:
 
 
 TABULATE_AFTER = 4
-"""A polygon serving more samples than this has its chords tabulated (:func:`prepare_polygons` of the loop)."""
+"""A polygon serving more samples than this has its chords tabulated (:func:`prepare_polygons`)."""
 
 
 class ChordTable:
@@ -196,3 +196,28 @@ class ChordTable:
             return span
         values = [p_a + (value - p_o) / d_o * d_a for p_o, d_o, p_a, d_a in self.crossed[i - 1]]
         return min(values), max(values)
+
+
+def prepare_polygons(polygons: list) -> list:
+    """:class:`PreparedPolygon` per sample (None in flight) of the loop's ``polygons``: one per distinct
+    polygon (a walk has a few dozen), found by object, then by value, its chords tabulated when it
+    serves more than :data:`TABULATE_AFTER` samples."""
+    keys: dict = {}  # polygon object to its value; id() is safe: ``polygons`` holds every object meanwhile
+    uses: dict = {}  # value to the samples it serves
+    for polygon in polygons:
+        if polygon is not None:
+            if id(polygon) not in keys:
+                array = np.asarray(polygon, dtype=float)
+                keys[id(polygon)] = (array.shape, array.tobytes())
+            uses[keys[id(polygon)]] = uses.get(keys[id(polygon)], 0) + 1
+    by_value: dict = {}
+    prepared = []
+    for polygon in polygons:
+        if polygon is None:
+            prepared.append(None)
+            continue
+        key = keys[id(polygon)]
+        if key not in by_value:
+            by_value[key] = PreparedPolygon(np.asarray(polygon, dtype=float), tabulate=uses[key] > TABULATE_AFTER)
+        prepared.append(by_value[key])
+    return prepared
