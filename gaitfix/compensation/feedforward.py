@@ -276,8 +276,9 @@ def _limit_both(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon):
         ``[−half, half] × [M_lo, M_hi]`` of the friction box and of the chord's moments
         ``M_lo = (p − high) F_z``, ``M_hi = (p − low) F_z`` (the ZMP ``p − M / F_z`` on the chord).
 
-    The chords are the polygon's tables (:class:`~gaitfix.compensation.limits.ChordTable`), the
-    same floats as :func:`~gaitfix.compensation.limits.chord`.
+    The chords are the polygon's (:class:`~gaitfix.compensation.limits.PreparedPolygon`: tabulated
+    by :class:`~gaitfix.compensation.limits.ChordTable` where it serves many samples), the same
+    floats as :func:`~gaitfix.compensation.limits.chord`.
 
     Fast path: when ``(F, M)`` is already in a rectangle with finite bounds it is returned
     without calling the limiter. That is exactly the limiter's answer: with the slope checked,

@@ -48,13 +48,14 @@ solution. Per sample the five equations are solved for ``(x, y, pitch, roll, z)`
 by Newton's method (:mod:`gaitfix.compensation.newton`), all samples together
 (each on its own, so a sample's result does not depend on the others), started
 from the pattern's own pose; a sample within the tolerance takes one more step
-(its residual, the one reported, is then at rounding). The first two evaluations
-solve both legs' IK (:func:`~gaitfix.robot.both_legs.solve_legs`, the second
-warm-started from the first's legs moved by their linearisation); after them each
-step moves the body and the legs together, the legs by their linearised IK step
-(:mod:`gaitfix.compensation.knee_solve`), so that an evaluation is one pass over the legs'
-joint poses in the root frame (:meth:`~gaitfix.robot.chain_kinematics.ChainKinematics.pose`)
-and one solve.
+(its residual, the one reported, is then at rounding). The body and the legs move
+together (:mod:`gaitfix.compensation.knee_solve`): the first evaluation takes the legs
+of the pattern's joint trajectory, each step moves them by their linearised IK step
+(the one after the first step, which moves the body by centimetres, by a Newton step
+of their IK first), so that an evaluation is one pass over the legs' joint poses in
+the root frame (:meth:`~gaitfix.robot.chain_kinematics.ChainKinematics.pose`) and one
+solve; without the trajectory the first evaluation solves the legs' IK
+(:func:`~gaitfix.robot.both_legs.solve_legs`).
 The first moments come from :mod:`gaitfix.robot.leg_masses`: those of the bodies
 that do not move in this stage (upper body, anything hanging from a leg joint
 other than the next one) once per sample (:meth:`~gaitfix.robot.leg_masses.LegMasses.still_bodies`),

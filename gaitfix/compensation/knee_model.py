@@ -101,7 +101,8 @@ class Evaluation:
     parts: tuple | None
     errors: dict | None = None
 
-    def derivative(self, where: np.ndarray | None = None) -> tuple[np.ndarray, dict, np.ndarray | None]:
+    def derivative(self, where: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, dict, dict | None, np.ndarray | None]:
         """The Jacobian ``∂r/∂u`` of the samples ``where`` (mask or indices, k of them; all if None) by
         ``u = (x, y, pitch, roll, z)`` [kg, kg·m, kg·m², kg·m per rad], shape (k, 5, 5), the legs' angle
         rates ``∂q/∂u`` with the soles held [rad per m, rad per rad], side to (6, 5, k) (samples last),

@@ -71,7 +71,7 @@ def _records(path: str | os.PathLike) -> Iterator[McapRecord]:
     mcap's :class:`~mcap.stream_reader.StreamReader` on the open file (CRCs
     checked; a record cannot be longer than the file, so a damaged length
     field fails fast): it holds one chunk and its records at a time
-    (~1 MiB uncompressed, :class:`McapWriter`), whatever the file's size.
+    (~1 MiB uncompressed, :class:`~gaitfix.io.mcapfile.McapWriter`), whatever the file's size.
 
     Raises:
         InputError: The file cannot be read.

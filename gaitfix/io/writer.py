@@ -4,8 +4,8 @@ A block writer receives consecutive row blocks of one pattern (same columns
 in the same order, any number of rows >= 1 each) and appends them to the
 file; what ends up in the file depends on the rows only, never on where the
 blocks were cut. Each format (:mod:`gaitfix.io.csvfile`,
-:mod:`gaitfix.io.mcapfile`) subclasses :class:`BlockWriter`; the formats'
-``write_*`` functions are one block of the whole pattern.
+:mod:`gaitfix.io.mcapfile`) subclasses :class:`BlockWriter`; :func:`gaitfix.io.write_pattern` writes
+the whole pattern as one block.
 
 Memory: the writer holds at most :data:`ROWS` rows as Python objects
 (plus what the format buffers: one MCAP chunk), whatever the block size.

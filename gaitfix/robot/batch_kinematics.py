@@ -114,10 +114,12 @@ class BatchKinematics:
     def child_columns(self, j: int, rotation: np.ndarray, origin: np.ndarray, angle: np.ndarray,
                       out: tuple[np.ndarray, np.ndarray], sines: tuple,
                       translation: np.ndarray | None = None):
-        """World rotation and origin of joint ``j`` at angles (N,), its parent's rotation (3, 3, N) and origin
-        (3, N) given (samples last); written to ``out`` (rotation, origin) and returned. ``sines``: the
-        angles' ``(sin, cos)``; ``translation``: the placement's translation per sample (3, N) instead
-        of the joint's own (a stack of chains, :func:`stack_chains`)."""
+        """World rotation and origin of joint ``j`` at angles (…, N), its parent's rotation (3, 3, …, N) and
+        origin (3, …, N) given (samples last; ``…``: the members of a stack of joints,
+        :mod:`gaitfix.robot.joint_stacks`); written to ``out`` (rotation, origin) and returned. ``sines``:
+        the angles' ``(sin, cos)``; ``translation``: the placement's translation (3, N) per sample (a
+        stack of chains, :func:`~gaitfix.robot.chain_kinematics.stack_chains`) or (3, w, 1) per member of
+        a stack of joints, instead of the joint's own."""
         child, child_origin = out
         t = self.translation[j] if translation is None else translation
         terms = self.translation_terms[j] if translation is None else np.flatnonzero(np.any(t != 0.0, axis=1))

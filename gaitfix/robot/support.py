@@ -151,7 +151,7 @@ def margins(polygons: list[np.ndarray | None], *points: np.ndarray) -> tuple[np.
     shapes = [polygons[k] for k in samples[first]]  # the distinct polygons: samples[i] has shapes[which[i]]
     which = which.reshape(-1)
     corners = np.array([len(shape) for shape in shapes])
-    for count in sorted(set(corners.tolist())):  # not np.unique: its first call in a process takes ~12 ms
+    for count in sorted(set(corners.tolist())):  # not np.unique without return_*: its first call imports numpy.ma
         alike = np.flatnonzero(corners == count)
         table = _edge_table([shapes[i] for i in alike])
         position = np.zeros(len(shapes), dtype=np.intp)  # of each polygon in the table

@@ -60,7 +60,8 @@ def joint_trajectory(robot, pattern: GaitPattern, guess: np.ndarray | None = Non
     All samples are solved together, both legs in one pass where they stack
     (:func:`~gaitfix.robot.both_legs.solve_legs`, polished to rounding), started from ``guess`` (N, nq)
     when given (e.g. the trajectory of a slightly different pattern), else from the pattern's leg
-    ``q_<joint>`` columns and the standard posture. A sample that does not converge there with the
+    ``q_<joint>`` columns and the standard posture, or without them from the standard posture bent
+    towards each target (:mod:`gaitfix.robot.leg_start`). A sample that does not converge there with the
     knee bent to the standard posture's side is solved again alone, warm-started from the previous
     sample (:meth:`LegIK.solve_bent`). A sample repeating the one before
     (:meth:`GaitPattern.distinct`, the guess included) takes its solution.
