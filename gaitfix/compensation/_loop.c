@@ -8,11 +8,11 @@
  * and compare the outputs bit for bit (tests/test_compiled_loop.py).
  *
  * What the Python loop raises for (a state beyond its bound, a limiter given a non-finite force)
- * is not reported from here: the call returns the status and the sample, and the caller runs the
+ * is not reported from here: the call returns the status, and the caller runs the
  * Python loop, which raises with its message and partial result.
  *
  * Entry point: run(params, inputs, index, vertices, offsets, bounds, state, out, variant,
- *                  snapshot, snapshot_state) -> (status, sample)
+ *                  snapshot, snapshot_state) -> status
  *   params    15 doubles: dt, dt2, m_p, h, I (sagittal), m_p, h, I (lateral), k_p, k_d, k_i,
  *             k_theta, k_rate, max_pendulum, max_flywheel
  *   inputs    13 x N doubles, rows fz, g, m_p g (s, l), mu fz, M_err (s, l), M_base (s, l),
@@ -21,14 +21,14 @@
  *   vertices  2 V doubles, the polygons' vertices (x, y) one polygon after the other
  *   offsets   P + 1 int64: polygon i's vertices are offsets[i] ... offsets[i + 1] - 1
  *   bounds    4 P doubles: min x, min y, max x, max y of each polygon
- *   state     12 doubles, read and written: (previous, current, integral) of the sagittal and
+ *   state     12 doubles: (previous, current, integral) of the sagittal and
  *             lateral pendulums, then of the sagittal and lateral flywheels
  *   out       8 x N doubles written: x_s, x_l, theta_s, theta_l, M_s, M_l, F_s, F_l
  *   variant   1, 2 or 3 (FF-1, FF-2, FF-3)
  *   snapshot  the sample before which the state is copied to snapshot_state (N: after the last;
  *             -1: none)
- *   status    0 done (sample = N); 1 a state beyond its bound after sample `sample`; 2 a limit the
- *             Python limiter raises ValueError for, at sample `sample`.
+ *   status    0 done; 1 a state went beyond its bound; 2 a limit the Python limiter raises
+ *             ValueError for (the loop stops there).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -161,8 +161,8 @@ static int sized(Py_buffer *buffer, Py_ssize_t count, Py_ssize_t size, const cha
 }
 
 static int run_samples(const double *params, const double *inputs, const int64_t *index, const Polygon *polygons,
-                       double *state, double *out, Py_ssize_t n, int variant, Py_ssize_t snapshot,
-                       double *snapshot_state, Py_ssize_t *sample) {
+                       const double *state, double *out, Py_ssize_t n, int variant, Py_ssize_t snapshot,
+                       double *snapshot_state) {
     const double dt = params[0], dt2 = params[1];
     const double m_p_s = params[2], h_s = params[3], inertia_s = params[4];
     const double m_p_l = params[5], h_l = params[6], inertia_l = params[7];
@@ -262,17 +262,14 @@ static int run_samples(const double *params, const double *inputs, const int64_t
         double now[12] = {xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l};
         memcpy(snapshot_state, now, sizeof now);
     }
-    double last[12] = {xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l};
-    memcpy(state, last, sizeof last);
-    *sample = k;
     return status;
 }
 
 static PyObject *run(PyObject *Py_UNUSED(module), PyObject *args) {
     Py_buffer params, inputs, index, vertices, offsets, bounds, state, out, snapshot_state;
     int variant;
-    Py_ssize_t snapshot, sample = 0;
-    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*w*w*inw*", &params, &inputs, &index, &vertices, &offsets, &bounds,
+    Py_ssize_t snapshot;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*w*inw*", &params, &inputs, &index, &vertices, &offsets, &bounds,
                           &state, &out, &variant, &snapshot, &snapshot_state))
         return NULL;
     Py_buffer *all[] = {&params, &inputs, &index, &vertices, &offsets, &bounds, &state, &out, &snapshot_state};
@@ -314,9 +311,9 @@ static PyObject *run(PyObject *Py_UNUSED(module), PyObject *args) {
     int status;
     Py_BEGIN_ALLOW_THREADS
     status = run_samples(params.buf, inputs.buf, which, polygons, state.buf, out.buf, n, variant, snapshot,
-                         snapshot_state.buf, &sample);
+                         snapshot_state.buf);
     Py_END_ALLOW_THREADS
-    result = Py_BuildValue("(in)", status, sample);
+    result = PyLong_FromLong(status);
 done:
     PyMem_Free(polygons);
     for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) PyBuffer_Release(all[i]);

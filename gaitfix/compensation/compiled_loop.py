@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitfix.compensation.limits import coordinate_bounds
+
 try:
     from gaitfix.compensation import _loop
 except ImportError:  # not built: the Python loop runs
@@ -54,8 +56,6 @@ class PolygonTable:
 def polygon_table(polygons: list) -> PolygonTable:
     """The :class:`PolygonTable` of the loop's per-sample polygons (arrays (M, 2), or None in flight);
     samples sharing a polygon object share its entry."""
-    from gaitfix.compensation.limits import coordinate_bounds
-
     index = np.full(len(polygons), -1, dtype=np.int64)
     numbers: dict = {}  # id() is safe: ``polygons`` holds every object meanwhile
     arrays, bounds = [], []
@@ -96,10 +96,11 @@ def run(params: tuple, inputs: np.ndarray, table: PolygonTable, supported: np.nd
     """
     n = inputs.shape[1]
     out = np.empty((8, n))
-    state, taken = np.array(start, dtype=float), np.zeros(12)
-    status, _ = _loop.run(np.asarray(params, dtype=float), np.ascontiguousarray(inputs, dtype=float),
+    taken = np.zeros(12)
+    status = _loop.run(np.asarray(params, dtype=float), np.ascontiguousarray(inputs, dtype=float),
                           np.where(supported, table.index, -1), table.vertices, table.offsets, table.bounds,
-                          state, out, VARIANT_CODES[variant], -1 if snapshot is None else snapshot, taken)
+                          np.array(start, dtype=float), out, VARIANT_CODES[variant],
+                          -1 if snapshot is None else snapshot, taken)
     if status != DONE:
         return None
     return out, None if snapshot is None else tuple(taken.tolist())
