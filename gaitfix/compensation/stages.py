@@ -15,6 +15,7 @@ import numpy as np
 from gaitfix.compensation.apply import Modification
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report, report
+from gaitfix.reporting.sections import mm
 from gaitfix.robot.dynamics import Dynamics
 
 
@@ -88,8 +89,7 @@ class Compensation:
 
 def stage_summary(report_summary: dict, pendulum: float, flywheel: float) -> dict:
     """A stage's entry in the compensation JSON: its report plus the largest |pendulum| [m] and |flywheel| [rad]."""
-    return {**report_summary, "pendulum_max_mm": round(float(pendulum) * 1e3, 4),
-            "flywheel_max_mrad": round(float(flywheel) * 1e3, 4)}
+    return {**report_summary, "pendulum_max_mm": mm(pendulum), "flywheel_max_mrad": mm(flywheel)}  # [rad] → mrad alike
 
 
 def diverged_summary(summary: dict, error) -> dict:

@@ -120,18 +120,11 @@ def centroidal_momentum(model: pin.Model, q: np.ndarray, v: np.ndarray) -> tuple
     return com, angular
 
 
-def robot_centroidal_momentum(robot, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`centroidal_momentum` of ``robot``, batched over the joints that move in ``q`` (N, nq).
-
-    Joints held still throughout are locked into their parents (:func:`~gaitfix.robot.batch_kinematics.moving_part`);
-    Pinocchio per sample when the model is not one the batched kinematics handles.
-    """
-    return _momentum(robot, moving_part(robot, q), q, v)
-
-
 def _momentum(robot, part: tuple, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """CoM and centroidal angular momentum of ``q`` (N, nq), ``v`` (N, nv) with the moving ``part``
-    (:func:`~gaitfix.robot.batch_kinematics.moving_part`) of a pattern holding ``q``'s still joints."""
+    """:func:`centroidal_momentum` of ``robot`` at ``q`` (N, nq), ``v`` (N, nv), batched over the joints that
+    move: ``part`` is :func:`~gaitfix.robot.batch_kinematics.moving_part` of a pattern holding ``q``'s still
+    joints, which are locked into their parents; Pinocchio per sample when the model is not one the
+    batched kinematics handles."""
     batch, idx_q, idx_v = part
     if batch is None:
         return centroidal_momentum(robot.model, q, v)
@@ -139,7 +132,7 @@ def _momentum(robot, part: tuple, q: np.ndarray, v: np.ndarray) -> tuple[np.ndar
 
 
 def block_centroidal_momenta(robot, qs: list[np.ndarray], vs: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """:func:`robot_centroidal_momentum` of each block of configurations ``qs[i]`` (N_i, nq) and velocities
+    """The CoM and centroidal momentum (:func:`_momentum`) of each block of configurations ``qs[i]`` (N_i, nq) and velocities
     ``vs[i]`` (N_i, nv), bit for bit: each block locks its own still joints (which ones, and at which
     angles, changes the last bits), and the blocks that lock the same ones at the same angles (the
     same cached model) are computed in one call (a sample's result does not depend on the others').
@@ -164,8 +157,8 @@ def _joined(arrays: list[np.ndarray]) -> np.ndarray:
 
 
 def center_of_mass(robot, q: np.ndarray) -> np.ndarray:
-    """``pin.centerOfMass`` [m] of ``robot`` for configurations ``q`` (N, nq), shape (N, 3), batched as
-    :func:`robot_centroidal_momentum`."""
+    """``pin.centerOfMass`` [m] of ``robot`` for configurations ``q`` (N, nq), shape (N, 3), batched over
+    the joints that move (:func:`~gaitfix.robot.batch_kinematics.moving_part`)."""
     batch, idx_q, _ = moving_part(robot, q)
     if batch is None:
         data = robot.model.createData()

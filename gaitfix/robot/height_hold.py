@@ -124,7 +124,7 @@ class _Solver:
         self.robot, self.tolerance = robot, tolerance
         self.masses = leg_masses(robot)
         rotation = rpy_matrix_columns(np.ascontiguousarray(rpy.T))  # (3, 3, N)
-        self.roll = np.ascontiguousarray(rpy[:, 0])
+        self.spin = self._spin(rpy[:, 0])  # the body's angular velocity per unit roll and pitch (3, 2, N)
         self.normal = np.ascontiguousarray(rotation[2])  # Rᵀ e_z, (3, N)
         self.rows = np.ascontiguousarray(rotation[[2, 0, 1]].swapaxes(0, 1))  # Rᵀ e_z, Rᵀ e_x, Rᵀ e_y (3, 3, N)
         level = np.array(position.T, order="C")  # a copy: its z is cleared
@@ -147,7 +147,7 @@ class _Solver:
         active = np.arange(n)
         for iteration in range(MAX_ITERATIONS + 1):
             every = len(active) == n
-            pick = (lambda a: a) if every else (lambda a, rows=active: a[..., rows])
+            pick = _every if every else (lambda a, rows=active: a[..., rows])
             at = self._evaluate(pick, {side: pick(angles[side]) for side in sides}, pick(z))
             residual[active], iterations[active] = at.residual, iteration
             going = at.residual > self.tolerance
@@ -224,7 +224,7 @@ class _Solver:
         rows 2, 0, 1 of ``R``: one product."""
         rates = next(iter(out.values())).shape[1] > 1
         rows = sub(at.pick(self.rows))[:, :1 + 2 * rates]  # (3, 1 or 3, k)
-        spin = self._spin(sub(at.pick(self.roll))) if rates else None
+        spin = sub(at.pick(self.spin)) if rates else None
         for side, pose in at.poses.sides.items():
             frame, b = sub(pose.frame_rotation), out[side]
             transposed_times(frame, rows, out=b[:3, :1 + 2 * rates])
@@ -249,7 +249,7 @@ class _Solver:
         """:attr:`HeldPose.rates` (13, 4, k) at the samples ``sub`` selects of ``at``, with the :meth:`_step`'s
         ``slopes`` and the ``moves`` ``x_s`` there: ``δz = −(d + Σ_s g_s · x_s) / (1 + Σ_s g_s · b_s)``,
         ``δq_s = x_s + b_s δz``."""
-        spin = self._spin(sub(at.pick(self.roll)))
+        spin = sub(at.pick(self.spin))
         count, k = len(DIRECTIONS), spin.shape[-1]
         numerator = np.zeros((count, k))  # −d: x, y do not move the CoM height, roll and pitch turn F
         numerator[2:] = dot(sub(at.normal)[:, None], cross_columns(spin, sub(at.moment)[:, None]))
