@@ -155,13 +155,19 @@ def compensate_knee(robot, pattern: GaitPattern, tolerance: float = 1e-9, legs: 
         InputError: Newton's method did not converge at a sample (naming its time).
     """
     first, inverse = pattern.distinct() if legs is None else pattern.distinct(legs)
-    if len(first) < len(pattern):  # a sample repeating the one before has its solution (a padded end's rest)
-        solved = compensate_knee(robot, pattern.take(first), tolerance, None if legs is None else legs[first])
-        body = {name: solved.pattern.columns[name][inverse] for name in UNKNOWNS}
-        per_sample = {f.name: getattr(solved, f.name)[inverse] for f in fields(solved)
-                      if isinstance(getattr(solved, f.name), np.ndarray) and f.name != "held"}
-        return replace(solved, pattern=pattern.replaced(**body), **per_sample, held=solved.held[..., inverse],
-                       legs={side: angles[inverse] for side, angles in solved.legs.items()})
+    if len(first) == len(pattern):
+        return _solve_distinct(robot, pattern, tolerance, legs)
+    # a sample repeating the one before has its solution (a padded end's rest)
+    solved = _solve_distinct(robot, pattern.take(first), tolerance, None if legs is None else legs[first])
+    body = {name: solved.pattern.columns[name][inverse] for name in UNKNOWNS}
+    per_sample = {f.name: getattr(solved, f.name)[inverse] for f in fields(solved)
+                  if isinstance(getattr(solved, f.name), np.ndarray) and f.name != "held"}
+    return replace(solved, pattern=pattern.replaced(**body), **per_sample, held=solved.held[..., inverse],
+                   legs={side: angles[inverse] for side, angles in solved.legs.items()})
+
+
+def _solve_distinct(robot, pattern: GaitPattern, tolerance: float, legs: np.ndarray | None) -> KneeResult:
+    """:func:`compensate_knee` of a pattern whose samples are solved each (no repeated ones looked for)."""
     knee = knee_model(robot)
     batch = knee.batch(pattern)
     parts = [knee.solve_many(batch, rows, tolerance, None if legs is None else legs[rows])
