@@ -309,7 +309,7 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee=False, require_rest=
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
     refined = []
-    prepared = prepare_loop_polygons(polygons)  # once for all passes
+    prepared = prepare_loop_polygons(polygons) if passes else None  # once for all passes
     for index, (name, variant) in enumerate(passes):
         with section(f"stage.{name}"):
             inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, prepared, mu)
