@@ -9,8 +9,6 @@ traceback and exit code 4.
 
 from __future__ import annotations
 
-import sys
-
 import click
 
 from gaitfix import __version__
@@ -41,6 +39,12 @@ for command in (report, generate, convert, diff, identify, compensate, replay, i
 
 
 def main() -> None:
-    """Console-script entry point."""
-    sys.exit(cli.main(prog_name="gaitfix"))
+    """Console-script entry point: SIGINT, SIGTERM and SIGHUP unwind the command (:mod:`gaitfix.signals`);
+    a closed standard descriptor is opened on /dev/null (:func:`gaitfix.cli.stdout.reopen_closed_fds`)."""
+    from gaitfix.cli.stdout import reopen_closed_fds
+    from gaitfix.signals import raise_on_signals
+
+    reopen_closed_fds()
+    raise_on_signals()
+    cli.main(prog_name="gaitfix")
 

@@ -3,33 +3,97 @@
 from __future__ import annotations
 
 import json
+import sys
 import traceback
 
 import click
 
+from gaitfix import signals
+from gaitfix.cli.stdout import GuardedStdout, stdout_error
 from gaitfix.errors import GaitfixError
 
 INTERNAL_ERROR = 4
 
 
 class GaitfixGroup(click.Group):
-    """A click group mapping gaitfix's exceptions to one line on stderr and an exit code."""
+    """A click group mapping gaitfix's exceptions to one line on stderr and an exit code.
+
+    :class:`GaitfixError`: its message and exit code; a signal (:mod:`gaitfix.signals`; Ctrl-C):
+    ``interrupted (SIGINT)`` and 128 + the signal, after the stack unwound (temporaries removed);
+    a usage error of click: one line ``gaitfix CMD: MESSAGE Try 'gaitfix CMD --help' for help.``,
+    exit 2; a stdout that could not be written (closed pipe, full disk): ``stdout: cannot write:
+    REASON`` after the command, exit 2, its outputs kept; anything else: a bug, traceback, exit 4.
+    """
 
     def invoke(self, ctx: click.Context):
-        from gaitfix.allocator import reuse_freed_arrays
-
-        reuse_freed_arrays()  # the commands' batched numpy passes: 15-20 % faster
         try:
-            return super().invoke(ctx)
+            from gaitfix.allocator import reuse_freed_arrays
+
+            reuse_freed_arrays()  # the commands' batched numpy passes: 15-20 % faster
+            super().invoke(ctx)
         except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
             raise
         except GaitfixError as error:
             click.echo(f"gaitfix: {error}", err=True)
             ctx.exit(error.exit_code)
+        except KeyboardInterrupt as error:  # SIGINT, SIGTERM, SIGHUP: the stack has unwound
+            click.echo(f"gaitfix: {signals.message(error)}", err=True)
+            ctx.exit(signals.exit_code(error))
         except Exception:
             click.echo("gaitfix: internal error (a bug; please report it with this traceback):", err=True)
             traceback.print_exc()
             ctx.exit(INTERNAL_ERROR)
+        # None: a command's return value is not an exit code (main)
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        """click's main, every failure in one line (see the class); exits unless ``standalone_mode`` is False."""
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        original = sys.stdout
+        guarded = sys.stdout = GuardedStdout(original)  # None: closed at the start
+        try:
+            code = self._exit_code(args, prog_name, complete_var, **extra)
+            error = stdout_error(guarded)
+            if error is not None and code == 0:
+                click.echo(f"gaitfix: {error}", err=True)
+                code = error.exit_code
+        finally:
+            sys.stdout = original
+        sys.exit(code)
+
+    def _exit_code(self, args, prog_name, complete_var, **extra) -> int:
+        """Run click's main without its standalone handling; the exit code, each failure printed in one line."""
+        try:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra) or 0
+        except click.exceptions.NoArgsIsHelpError as error:  # bare `gaitfix`: the help, as click prints it
+            error.show()
+            return error.exit_code
+        except click.exceptions.UsageError as error:
+            click.echo(usage_line(error), err=True)
+            return error.exit_code
+        except click.exceptions.ClickException as error:
+            click.echo(f"gaitfix: {error.format_message()}", err=True)
+            return error.exit_code
+        except click.exceptions.Abort as error:  # click's own turn of a KeyboardInterrupt outside a command
+            if isinstance(error.__cause__, KeyboardInterrupt):
+                click.echo(f"gaitfix: {signals.message(error.__cause__)}", err=True)
+                return signals.exit_code(error.__cause__)
+            click.echo("gaitfix: aborted", err=True)
+            return 1
+        except KeyboardInterrupt as error:
+            click.echo(f"gaitfix: {signals.message(error)}", err=True)
+            return signals.exit_code(error)
+
+
+def usage_line(error: click.exceptions.UsageError) -> str:
+    """click's usage error in one line: ``gaitfix CMD: MESSAGE Try 'gaitfix CMD --help' for help.``"""
+    message = " ".join(error.format_message().split())
+    if error.ctx is None:
+        return f"gaitfix: {message}"
+    hint = ""
+    if error.ctx.command.get_help_option(error.ctx) is not None:
+        hint = f" Try '{error.ctx.command_path} {max(error.ctx.command.get_help_option_names(error.ctx), key=len)}' for help."
+    return f"{error.ctx.command_path}: {message}{hint}"
 
 
 robot_option = click.option(
