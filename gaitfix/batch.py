@@ -13,14 +13,13 @@ run uses, so the outputs are the same bytes.
 
 from __future__ import annotations
 
+import signal
 import time
 import traceback
 from collections import Counter
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from functools import lru_cache
-from multiprocessing import get_context
 from pathlib import Path
 
 from gaitfix.errors import DivergenceError, GaitfixError, InputError
@@ -68,11 +67,12 @@ class FileResult:
     Attributes:
         source: Input pattern file.
         target: Output pattern file (not written unless ``exit_code`` is 0).
-        exit_code: 0 done, 2 bad input, 3 diverged, 4 internal error.
+        exit_code: 0 done, 2 bad input (or its worker killed), 3 diverged, 4 internal error.
         message: The one-line error ('' when done).
         before: (max, RMS) ZMP error of the input [mm], or None if not measured.
         after: (max, RMS) ZMP error of the output [mm], or None if none was written.
         seconds: Wall time of the job [s].
+        killed: Its worker process was killed by a signal from outside, on every attempt (:func:`lost_result`).
     """
 
     source: str
@@ -82,11 +82,12 @@ class FileResult:
     before: tuple[float, float] | None
     after: tuple[float, float] | None
     seconds: float
+    killed: bool = False
 
     @property
     def status(self) -> str:
-        """``"done"``, ``"bad input"``, ``"diverged"`` or ``"internal error"``."""
-        return STATUS.get(self.exit_code, f"exit {self.exit_code}")
+        """``"done"``, ``"bad input"``, ``"diverged"``, ``"internal error"`` or ``"killed"`` (:func:`lost_result`)."""
+        return "killed" if self.killed else STATUS.get(self.exit_code, f"exit {self.exit_code}")
 
 
 def output_names(sources: Sequence[str]) -> list[str]:
@@ -250,7 +251,11 @@ def run_jobs(jobs: Sequence[Job], workers: int = 1, robot=None,
              on_done: Callable[[FileResult], None] | None = None) -> list[FileResult]:
     """Run ``jobs`` with ``workers`` processes (1: in this process, with ``robot`` if given); results in job order.
 
-    ``on_done`` is called with each result as it completes (for a progress bar).
+    ``on_done`` is called with each result as it completes (for a progress bar). Worker processes
+    (:func:`gaitfix.pool.map_in_processes`) die with this process and when it is interrupted (SIGINT,
+    SIGTERM, SIGHUP: nothing queued is started, the exception goes on). A worker that dies under its file
+    (SIGKILL of the out-of-memory killer, a crash) costs that file only: it is run once more, alone, and if
+    that worker dies too its record is :func:`lost_result`.
     """
     if workers < 1:
         raise InputError(f"--jobs {workers} must be at least 1")
@@ -261,22 +266,33 @@ def run_jobs(jobs: Sequence[Job], workers: int = 1, robot=None,
             results.append(run_job(job, robot))
             done(results[-1])
         return results
-    out: list[FileResult | None] = [None] * len(jobs)
     from gaitfix.allocator import reuse_freed_arrays
+    from gaitfix.pool import WorkerLost, map_in_processes
 
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=get_context("spawn"),
-                             initializer=reuse_freed_arrays) as pool:  # as the command's own process
-        futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
-        for future in as_completed(futures):
-            job = jobs[futures[future]]
-            try:
-                result = future.result()
-            except Exception as error:  # the worker process itself died (killed, out of memory)
-                result = FileResult(job.source, job.target, INTERNAL_ERROR,
-                                    f"{job.source}: internal error: the worker process failed: {error!r}", None, None, 0.0)
-            out[futures[future]] = result
-            done(result)
-    return out
+    def record(index: int, outcome) -> FileResult:
+        return lost_result(jobs[index], outcome) if isinstance(outcome, WorkerLost) else outcome
+
+    outcomes = map_in_processes(run_job, jobs, min(workers, len(jobs)), initializer=reuse_freed_arrays,
+                                on_done=lambda index, outcome: done(record(index, outcome)))  # as the command
+    return [record(index, outcome) for index, outcome in enumerate(outcomes)]
+
+
+KILLED = 2
+"""Exit code of a file whose worker was killed by a signal from outside (SIGKILL, SIGTERM, ...): not a bug of
+gaitfix, nor its input's fault; like a full disk, the environment's (memory: fewer ``--jobs``)."""
+CRASH_SIGNALS = {signal.SIGSEGV, signal.SIGBUS, signal.SIGABRT, signal.SIGFPE, signal.SIGILL}
+"""Signals a process sends itself when its code is broken: a worker dying of one is an internal error."""
+
+
+def lost_result(job: Job, lost) -> FileResult:
+    """The record of a job whose worker died on both attempts (:class:`gaitfix.pool.WorkerLost`): exit
+    :data:`KILLED`, status ``killed``, for a signal from outside; an internal error for a crash or an exit."""
+    if lost.signal is not None and lost.signal not in CRASH_SIGNALS:
+        hint = " (as the out-of-memory killer does: try fewer --jobs)" if lost.signal == signal.SIGKILL else ""
+        return FileResult(job.source, job.target, KILLED, f"{job.source}: worker {lost.cause}, also when run again "
+                          f"alone{hint}", None, None, 0.0, killed=True)
+    return FileResult(job.source, job.target, INTERNAL_ERROR, f"{job.source}: internal error (a bug; run this file "
+                      f"alone for the traceback): worker {lost.cause}, also when run again", None, None, 0.0)
 
 
 def worst_exit_code(results: Sequence[FileResult]) -> int:
