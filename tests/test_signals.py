@@ -1,0 +1,108 @@
+"""Signals (gaitfix/signals.py, the CLI's main): SIGINT, SIGTERM, SIGHUP mid-run exit 128 + signal in one line,
+with every temporary removed and no output half-written; real processes."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+
+import pytest
+from processes import start_gaitfix, wait_for_handlers, wait_until
+from robots import BIPED130
+
+SIGNALS = [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)]
+
+
+@pytest.fixture(scope="module")
+def long_walk(biped130, tmp_path_factory):
+    """A 200-step walk (70 s, 14 000 samples): several seconds of compensate or report."""
+    from gaitfix.generate.walk import generate_walk
+    from gaitfix.io import write_pattern
+
+    path = tmp_path_factory.mktemp("long") / "long.csv"
+    write_pattern(generate_walk(biped130, speed_kmh=3.0, steps=200), path)
+    return path
+
+
+COMMANDS = {
+    "compensate": lambda walk, out: ["compensate", walk, "--robot", BIPED130, "-o", out / "o.csv",
+                                     "--report", out / "o.report.json"],
+    "compensate-whole": lambda walk, out: ["compensate", walk, "--robot", BIPED130, "-o", out / "o.mcap",
+                                           "--report", out / "o.report.json", "--plots", out / "plots"],
+    "report": lambda walk, out: ["report", walk, "--robot", BIPED130, "--json", out / "r.json",
+                                 "--plots", out / "plots", "--html", out / "r.html"],
+}
+
+
+@pytest.mark.parametrize("signum, code", SIGNALS, ids=lambda v: getattr(v, "name", str(v)))
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_a_signal_mid_run_exits_128_plus_it_in_one_line_and_leaves_nothing(long_walk, tmp_path, command,
+                                                                          signum, code):
+    out = tmp_path / "out"
+    out.mkdir()
+    process = start_gaitfix(*COMMANDS[command](long_walk, out))
+    wait_for_handlers(process)
+    wait_until(lambda: any(out.iterdir()), timeout=1.5)  # writing its first output, or well on its way
+    process.send_signal(signum)
+    stdout, stderr = process.communicate(timeout=30)
+    assert (process.returncode, stderr) == (code, f"gaitfix: interrupted ({signal.Signals(signum).name})\n")
+    left = [p for p in out.rglob("*") if p.is_file()]
+    assert [p.name for p in left if p.name.startswith(".") or p.name.endswith(".tmp")] == []  # no temporary
+    for path in left:  # and what is there was written whole (which outputs of a command: gaitfix/io/atomic.py)
+        assert _complete(path), path
+    assert sorted(long_walk.parent.iterdir()) == [long_walk]  # nothing beside the input either
+
+
+def _complete(path) -> bool:
+    """Whether an output file is whole: JSON that parses, a pattern that reads, a PNG up to its IEND, HTML to its end."""
+    if path.suffix == ".json":
+        json.loads(path.read_text())
+        return True
+    if path.suffix in (".csv", ".mcap"):
+        from gaitfix.io import read_pattern
+
+        return len(read_pattern(path).t) > 0
+    if path.suffix == ".png":
+        return path.read_bytes().endswith(b"IEND\xaeB`\x82")
+    return path.suffix == ".html" and path.read_text().rstrip().endswith("</html>")
+
+
+def _python(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+
+
+def test_cleanup_after_a_signal_is_not_interrupted_by_the_next():
+    result = _python(
+        "import os, signal\n"
+        "from gaitfix.signals import Interrupted, raise_on_signals\n"
+        "raise_on_signals()\n"
+        "try:\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    signal.pause()\n"
+        "except Interrupted as first:\n"
+        "    os.kill(os.getpid(), signal.SIGINT)  # a second Ctrl-C while cleaning up\n"
+        "    os.kill(os.getpid(), signal.SIGHUP)\n"
+        "    print('cleaned up after', first.signum)\n")
+    assert (result.returncode, result.stdout, result.stderr) == (0, f"cleaned up after {signal.SIGTERM}\n", "")
+
+
+def test_an_ignored_signal_stays_ignored():
+    result = _python(
+        "import os, signal\n"
+        "signal.signal(signal.SIGHUP, signal.SIG_IGN)  # nohup\n"
+        "from gaitfix.signals import raise_on_signals\n"
+        "raise_on_signals()\n"
+        "os.kill(os.getpid(), signal.SIGHUP)\n"
+        "print(signal.getsignal(signal.SIGHUP) is signal.SIG_IGN)\n")
+    assert (result.returncode, result.stdout) == (0, "True\n")
+
+
+def test_a_signal_is_a_keyboard_interrupt_with_its_exit_code():
+    from gaitfix import signals
+
+    error = signals.Interrupted(signal.SIGTERM)
+    assert isinstance(error, KeyboardInterrupt)
+    assert (signals.exit_code(error), signals.message(error)) == (143, "interrupted (SIGTERM)")
+    assert (signals.exit_code(KeyboardInterrupt()), signals.message(KeyboardInterrupt())) == (130, "interrupted (SIGINT)")
