@@ -5,10 +5,10 @@ worker processes, one item at a time per worker, results in item order. What
 :class:`concurrent.futures.ProcessPoolExecutor` does not:
 
 - **A worker killed** (the out-of-memory killer's SIGKILL, a crash) loses only
-  the item it was running: the other workers go on; the item is run again
-  once, in a fresh worker and alone (nothing else running: the memory that
-  may have been short is its own), and if that worker dies too its outcome is
-  :class:`WorkerLost`. ``ProcessPoolExecutor`` instead breaks as a whole
+  the item it was running: the other workers go on (a new one takes the dead
+  one's place); once the other items are done, the item is run again, alone,
+  in a fresh worker (the idle ones ended: the memory that may have been short
+  is its own), and if that worker dies too its outcome is :class:`WorkerLost`. ``ProcessPoolExecutor`` instead breaks as a whole
   (``BrokenProcessPool``) and fails every item not finished, the healthy
   workers' included.
 - **The parent killed**: each worker asks the kernel for SIGTERM when its
@@ -144,7 +144,8 @@ def map_in_processes(function: Callable, items: Sequence, workers: int, initiali
 
 def _dispatch(queue: deque, attempts: list[int], items: Sequence, live: list[_Worker], workers: int,
               start: Callable[[], _Worker]) -> None:
-    """Give queued items to idle workers, starting workers up to ``workers``; a retried item runs alone."""
+    """Give queued items to idle workers, starting workers up to ``workers``; a retried item runs alone, in a
+    fresh worker."""
     for worker in [w for w in live if w.index is None and w.process.exitcode is not None]:
         _forget(worker, live)  # died between two items
     while queue:
@@ -152,6 +153,9 @@ def _dispatch(queue: deque, attempts: list[int], items: Sequence, live: list[_Wo
         index = queue[0]
         if any(attempts[w.index] for w in busy) or (attempts[index] and busy):
             return  # a retry is running, or one waits for the others to end
+        if attempts[index]:  # a retry, alone: in a fresh worker, the idle ones ended (and the memory they hold)
+            _close(live)
+            live.clear()
         idle = [w for w in live if w.index is None]
         if not idle and len(live) >= workers:
             return

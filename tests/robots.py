@@ -236,3 +236,15 @@ def knee_inputs(folder: Path, robots_dir: Path | None) -> dict[str, tuple[Path, 
         if robot in configs:
             inputs[f"placo {path.stem}"] = (path, configs[robot])
     return inputs
+
+
+@pytest.fixture(scope="session")
+def long_walk(biped130, tmp_path_factory):
+    """A 200-step walk of biped130 at 3 km/h (70 s, 14 000 samples) alone in a folder: seconds of compensate or
+    report, for interrupting them mid-run."""
+    from gaitfix.generate.walk import generate_walk
+    from gaitfix.io import write_pattern
+
+    path = tmp_path_factory.mktemp("long") / "long.csv"
+    write_pattern(generate_walk(biped130, speed_kmh=3.0, steps=200), path)
+    return path

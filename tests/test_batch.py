@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import shutil
+import signal
+import time
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -141,3 +145,121 @@ def test_summary_table_aligns_and_marks_what_is_missing():
     assert len({len(line) for line in lines}) == 1  # aligned
     assert lines[1].split() == ["a.csv", "done", "21.30", "/", "3.41", "0.18", "/", "0.02", "2.5"]
     assert lines[2].split() == ["long/name.mcap", "diverged", "734.90", "/", "44.10", "–", "12.0"]
+
+
+# Real processes (tests/processes.py): the batch's parent and its workers, killed and interrupted.
+
+from processes import alive, bytes_read, start_gaitfix, wait_until, workers  # noqa: E402
+
+
+@pytest.fixture
+def smalls(walks, tmp_path):
+    """Eight copies of a 2-step walk (a fraction of a second each), in a folder of their own."""
+    folder = tmp_path / "in"
+    folder.mkdir()
+    return [shutil.copy(walks[0], folder / f"s{i}.csv") for i in range(1, 9)]
+
+
+def _listing(folder):
+    """Every file under ``folder`` with its size (temporaries included)."""
+    return sorted((p.relative_to(folder).as_posix(), p.stat().st_size) for p in folder.rglob("*") if p.is_file())
+
+
+def _no_temporaries(folder) -> bool:
+    return not [name for name, _ in _listing(folder) if Path(name).name.startswith(".") or name.endswith(".tmp")]
+
+
+def _start_batch(inputs, out, *options, session=False):
+    """``compensate INPUTS --out-dir OUT --jobs 2``, once both workers run a file (the first output written)."""
+    process = start_gaitfix("compensate", *inputs, *ROBOT, *options, "--out-dir", out, "--jobs", 2, session=session)
+    assert wait_until(lambda: any(out.glob("*.report.json")) or process.poll() is not None, 120), "no output"
+    assert process.poll() is None, process.communicate()
+    return process
+
+
+@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
+def test_the_workers_die_with_their_parent_and_write_nothing_more(smalls, tmp_path, signum):
+    """`kill PID`, subprocess.run(timeout=...) (SIGKILL), a container stop (SIGTERM)."""
+    out = tmp_path / "out"
+    process = _start_batch(smalls, out, *FAST)
+    pids = workers(process.pid)
+    assert len(pids) == 2
+    process.send_signal(signum)
+    _, stderr = process.communicate(timeout=30)
+    assert wait_until(lambda: not any(alive(pid) for pid in pids), timeout=5.0), "orphan workers"
+    if signum == signal.SIGTERM:
+        assert (process.returncode, stderr) == (143, "gaitfix: interrupted (SIGTERM)\n")
+    written = _listing(out)
+    time.sleep(1.0)
+    assert _listing(out) == written  # nothing written after
+    assert _no_temporaries(out)
+    assert len(written) < 2 * len(smalls)  # it was stopped, not finished
+
+
+@pytest.mark.parametrize("terminal", [False, True], ids=["kill -INT", "Ctrl-C"])
+def test_ctrl_c_cancels_the_queue_and_exits_130_within_a_second(smalls, tmp_path, terminal):
+    """Ctrl-C in a terminal reaches every process of the job (the process group); `kill -INT` the parent only."""
+    out = tmp_path / "out"
+    process = _start_batch(smalls, out, *FAST, session=terminal)
+    pids = workers(process.pid)
+    started = time.monotonic()
+    if terminal:
+        os.killpg(process.pid, signal.SIGINT)
+    else:
+        process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=30)
+    seconds = time.monotonic() - started
+    assert (process.returncode, stderr) == (130, "gaitfix: interrupted (SIGINT)\n")
+    assert seconds < 1.0, f"{seconds:.2f} s"
+    assert not any(alive(pid) for pid in pids)  # stopped before the parent exits
+    written = _listing(out)
+    time.sleep(1.0)
+    assert _listing(out) == written and _no_temporaries(out)
+    assert len(written) < 2 * len(smalls)
+
+
+@pytest.mark.parametrize("kills", [1, 2])
+def test_a_killed_worker_costs_only_its_own_file(long_walk, smalls, tmp_path, kills):
+    """The out-of-memory killer's SIGKILL to the worker of the long file while the other worker runs the small ones:
+    the file is run again, alone, in a fresh worker; killed again, it is reported, the others are done."""
+    smalls = smalls[:4]  # together less than half the long file (how its worker is told apart)
+    victim = Path(shutil.copy(long_walk, smalls[0].parent / "long.csv"))
+    assert sum(small.stat().st_size for small in smalls) < victim.stat().st_size / 2
+    out = tmp_path / "out"
+    process = _start_batch([victim, *smalls], out)  # the long file goes to the first worker
+    first = workers(process.pid)
+    imports = min(bytes_read(pid) for pid in first)  # what a worker reads to start, and a small file or two
+
+    killed: set[int] = set()
+
+    def victims() -> set[int]:  # the workers that have read the long file (the others read small ones only)
+        return {pid for pid in workers(process.pid) - killed if bytes_read(pid) > imports + 0.9 * victim.stat().st_size}
+
+    for kill in range(kills):  # the second, once the small files are done: the run again
+        assert wait_until(lambda: victims() or process.poll() is not None, 300)
+        (pid,) = victims()
+        os.kill(pid, signal.SIGKILL)
+        killed.add(pid)
+    stdout, stderr = process.communicate(timeout=300)
+    rows = {line.split()[0]: line.split()[1] for line in stdout.splitlines()[1:]}
+    assert [rows[str(small)] for small in smalls] == ["done"] * len(smalls)  # the healthy worker's too
+    assert all((out / small.name).exists() and (out / f"{small.stem}.report.json").exists() for small in smalls)
+    if kills == 1:
+        assert (process.returncode, stderr, rows[str(victim)]) == (0, "", "done")
+        assert (out / "long.csv").exists()
+    else:
+        assert (process.returncode, rows[str(victim)]) == (2, "killed")
+        assert stderr == (f"gaitfix: {victim}: worker killed by SIGKILL, also when run again alone (as the "
+                          "out-of-memory killer does: try fewer --jobs)\n")
+        assert not (out / "long.csv").exists()
+
+
+def test_a_lost_file_is_killed_for_a_signal_from_outside_an_internal_error_for_a_crash():
+    from gaitfix.batch import lost_result
+    from gaitfix.pool import WorkerLost
+
+    job = Job("a.csv", "o/a.csv", str(BIPED130), {})
+    killed, crashed, exited = (lost_result(job, WorkerLost(code)) for code in (-signal.SIGKILL, -signal.SIGSEGV, 1))
+    assert (killed.exit_code, killed.status) == (2, "killed") and "worker killed by SIGKILL" in killed.message
+    assert (crashed.exit_code, crashed.status) == (4, "internal error") and "killed by SIGSEGV" in crashed.message
+    assert (exited.exit_code, exited.status) == (4, "internal error") and "exited with code 1" in exited.message

@@ -15,17 +15,6 @@ from robots import BIPED130
 SIGNALS = [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)]
 
 
-@pytest.fixture(scope="module")
-def long_walk(biped130, tmp_path_factory):
-    """A 200-step walk (70 s, 14 000 samples): several seconds of compensate or report."""
-    from gaitfix.generate.walk import generate_walk
-    from gaitfix.io import write_pattern
-
-    path = tmp_path_factory.mktemp("long") / "long.csv"
-    write_pattern(generate_walk(biped130, speed_kmh=3.0, steps=200), path)
-    return path
-
-
 COMMANDS = {
     "compensate": lambda walk, out: ["compensate", walk, "--robot", BIPED130, "-o", out / "o.csv",
                                      "--report", out / "o.report.json"],
