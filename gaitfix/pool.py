@@ -8,9 +8,9 @@ worker processes, one item at a time per worker, results in item order. What
   the item it was running: the other workers go on (a new one takes the dead
   one's place); once the other items are done, the item is run again, alone,
   in a fresh worker (the idle ones ended: the memory that may have been short
-  is its own), and if that worker dies too its outcome is :class:`WorkerLost`. ``ProcessPoolExecutor`` instead breaks as a whole
-  (``BrokenProcessPool``) and fails every item not finished, the healthy
-  workers' included.
+  is its own), and if that worker dies too its outcome is :class:`WorkerLost`.
+  ``ProcessPoolExecutor`` instead breaks as a whole (``BrokenProcessPool``)
+  and fails every item not finished, the healthy workers' included.
 - **The parent killed**: each worker asks the kernel for SIGTERM when its
   parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``; checked against a parent
   that died before), even by SIGKILL, and stops: nothing is left running nor
@@ -124,7 +124,7 @@ def map_in_processes(function: Callable, items: Sequence, workers: int, initiali
                 try:
                     outcome = worker.conn.recv()
                     worker.index = None
-                except (EOFError, OSError):  # it died with its item
+                except Exception:  # it died with its item (EOF), or was killed while sending
                     _forget(worker, live)
                     attempts[index] += 1
                     if attempts[index] < ATTEMPTS:
@@ -173,8 +173,10 @@ def _dispatch(queue: deque, attempts: list[int], items: Sequence, live: list[_Wo
 
 
 def _forget(worker: _Worker, live: list[_Worker]) -> None:
-    """A dead worker out of ``live``, reaped."""
+    """A dead worker (or one whose message was cut short: then killed) out of ``live``, reaped."""
     live.remove(worker)
+    if worker.process.exitcode is None:
+        worker.process.kill()
     worker.process.join()
     worker.conn.close()
 

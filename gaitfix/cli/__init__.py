@@ -30,7 +30,7 @@ def cli():
 
     Patterns are CSV or MCAP files (chosen by extension). Exit codes: 0 done,
     1 a requested check failed, 2 bad input, 3 compensation diverged,
-    4 internal error.
+    4 internal error, 128 + N stopped by signal N (130 Ctrl-C, 143 SIGTERM).
     """
 
 

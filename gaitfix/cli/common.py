@@ -37,8 +37,7 @@ class GaitfixGroup(click.Group):
             click.echo(f"gaitfix: {error}", err=True)
             ctx.exit(error.exit_code)
         except KeyboardInterrupt as error:  # SIGINT, SIGTERM, SIGHUP: the stack has unwound
-            click.echo(f"gaitfix: {signals.message(error)}", err=True)
-            ctx.exit(signals.exit_code(error))
+            ctx.exit(_interrupted(error))
         except Exception:
             click.echo("gaitfix: internal error (a bug; please report it with this traceback):", err=True)
             traceback.print_exc()
@@ -76,13 +75,17 @@ class GaitfixGroup(click.Group):
             return error.exit_code
         except click.exceptions.Abort as error:  # click's own turn of a KeyboardInterrupt outside a command
             if isinstance(error.__cause__, KeyboardInterrupt):
-                click.echo(f"gaitfix: {signals.message(error.__cause__)}", err=True)
-                return signals.exit_code(error.__cause__)
+                return _interrupted(error.__cause__)
             click.echo("gaitfix: aborted", err=True)
             return 1
         except KeyboardInterrupt as error:
-            click.echo(f"gaitfix: {signals.message(error)}", err=True)
-            return signals.exit_code(error)
+            return _interrupted(error)
+
+
+def _interrupted(error: KeyboardInterrupt) -> int:
+    """Say ``gaitfix: interrupted (SIGTERM)``; the exit code, 128 + the signal."""
+    click.echo(f"gaitfix: {signals.message(error)}", err=True)
+    return signals.exit_code(error)
 
 
 def usage_line(error: click.exceptions.UsageError) -> str:
@@ -90,10 +93,10 @@ def usage_line(error: click.exceptions.UsageError) -> str:
     message = " ".join(error.format_message().split())
     if error.ctx is None:
         return f"gaitfix: {message}"
-    hint = ""
-    if error.ctx.command.get_help_option(error.ctx) is not None:
-        hint = f" Try '{error.ctx.command_path} {max(error.ctx.command.get_help_option_names(error.ctx), key=len)}' for help."
-    return f"{error.ctx.command_path}: {message}{hint}"
+    ctx, hint = error.ctx, ""
+    if ctx.command.get_help_option(ctx) is not None:
+        hint = f" Try '{ctx.command_path} {max(ctx.command.get_help_option_names(ctx), key=len)}' for help."
+    return f"{ctx.command_path}: {message}{hint}"
 
 
 robot_option = click.option(
