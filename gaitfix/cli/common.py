@@ -49,7 +49,7 @@ class GaitfixGroup(click.Group):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode, **extra)
         original = sys.stdout
-        guarded = sys.stdout = GuardedStdout(original)  # None: closed at the start
+        guarded = sys.stdout = GuardedStdout(original)  # original None: stdout was closed at the start
         try:
             code = self._exit_code(args, prog_name, complete_var, **extra)
             error = stdout_error(guarded)
@@ -90,7 +90,7 @@ def _interrupted(error: KeyboardInterrupt) -> int:
 
 def usage_line(error: click.exceptions.UsageError) -> str:
     """click's usage error in one line: ``gaitfix CMD: MESSAGE Try 'gaitfix CMD --help' for help.``"""
-    message = " ".join(error.format_message().split())
+    message = " ".join(line.strip() for line in error.format_message().splitlines() if line.strip())
     if error.ctx is None:
         return f"gaitfix: {message}"
     ctx, hint = error.ctx, ""
