@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from processes import alive, bytes_read, start_gaitfix, wait_until, workers
 from robots import BIPED130, PATTERNS, sha256
 
 from gaitfix.batch import FileResult, Job, output_names, run_job
@@ -148,8 +149,6 @@ def test_summary_table_aligns_and_marks_what_is_missing():
 
 
 # Real processes (tests/processes.py): the batch's parent and its workers, killed and interrupted.
-
-from processes import alive, bytes_read, start_gaitfix, wait_until, workers  # noqa: E402
 
 
 @pytest.fixture
