@@ -9,8 +9,6 @@ traceback and exit code 4.
 
 from __future__ import annotations
 
-import sys
-
 import click
 
 from gaitfix import __version__
@@ -32,7 +30,7 @@ def cli():
 
     Patterns are CSV or MCAP files (chosen by extension). Exit codes: 0 done,
     1 a requested check failed, 2 bad input, 3 compensation diverged,
-    4 internal error.
+    4 internal error, 128 + N stopped by signal N (130 Ctrl-C, 143 SIGTERM).
     """
 
 
@@ -41,6 +39,12 @@ for command in (report, generate, convert, diff, identify, compensate, replay, i
 
 
 def main() -> None:
-    """Console-script entry point."""
-    sys.exit(cli.main(prog_name="gaitfix"))
+    """Console-script entry point: SIGINT, SIGTERM and SIGHUP unwind the command (:mod:`gaitfix.signals`);
+    a closed standard descriptor is opened on /dev/null (:func:`gaitfix.cli.stdout.reopen_closed_fds`)."""
+    from gaitfix.cli.stdout import reopen_closed_fds
+    from gaitfix.signals import raise_on_signals
+
+    reopen_closed_fds()
+    raise_on_signals()
+    cli.main(prog_name="gaitfix")
 
