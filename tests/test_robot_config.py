@@ -136,7 +136,7 @@ def test_leg_joints_out_of_chain_order_are_rejected(tmp_path):
 def test_unreadable_urdf_is_a_config_error(tmp_path):
     config = write_config(tmp_path, MINIMAL)
     (tmp_path / "biped130.urdf").write_text("<robot name='x'><link name='a'>")
-    with pytest.raises(ConfigError, match="cannot read URDF"):
+    with pytest.raises(ConfigError, match="cannot read the URDF"):
         load_robot(config)
 
 

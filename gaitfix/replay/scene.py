@@ -38,9 +38,11 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.errors import ConfigError
+from gaitfix.native_stderr import quiet_native
 from gaitfix.replay.settings import ReplaySettings
 from gaitfix.robot.body_frame import add_body_frame, is_identity, parse_urdf
 from gaitfix.robot.dynamics import GRAVITY
+from gaitfix.robot.urdf_check import check_urdf
 
 GROUND = "gaitfix_ground"
 """Name of the ground plane geom."""
@@ -75,7 +77,8 @@ def _urdf_without_geometry(path, body_rpy=(0.0, 0.0, 0.0)) -> str:
     """The URDF's text with every visual and collision element removed, and the body frame of
     ``body_rpy`` added above the root link when it is not zero (:mod:`gaitfix.robot.body_frame`)."""
     robot = parse_urdf(path).getroot()
-    for link in robot.iter("link"):
+    check_urdf(robot, str(path))
+    for link in robot.findall("link"):
         for child in [c for c in link if c.tag in ("visual", "collision")]:
             link.remove(child)
     if not is_identity(body_rpy):
@@ -135,10 +138,13 @@ def build_scene(robot, settings: ReplaySettings, visuals: bool = False) -> Scene
     for videos (:func:`gaitfix.replay.video.add_stick_figure`: massless, colliding with nothing).
 
     Raises:
-        ConfigError: The URDF cannot be read or compiled, or a joint type has no MuJoCo hinge/slide match.
+        ConfigError: The URDF fails :func:`gaitfix.robot.urdf_check.check_urdf`, MuJoCo cannot read or compile
+            it (one line: MuJoCo's own messages on stderr are captured), or a joint type has no MuJoCo
+            hinge/slide match.
     """
-    source = str(robot.config.source)
-    spec = mujoco.MjSpec.from_string(_urdf_without_geometry(robot.config.urdf, robot.config.body_rpy))
+    source, urdf = str(robot.config.source), str(robot.config.urdf)
+    text = _urdf_without_geometry(robot.config.urdf, robot.config.body_rpy)
+    spec = quiet_native(lambda: mujoco.MjSpec.from_string(text), "MuJoCo cannot read the URDF", urdf)
     spec.compiler.fusestatic = False  # keep every link as a body: sole links may hang on fixed joints
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     if any(_degenerate_inertia(body) for body in spec.bodies):
@@ -190,10 +196,7 @@ def build_scene(robot, settings: ReplaySettings, visuals: bool = False) -> Scene
         actuator = spec.add_actuator(name=f"gaitfix_{joint.name}", target=joint.name,
                                      trntype=mujoco.mjtTrn.mjTRN_JOINT)
         actuator.set_to_position(kp=settings.kp, kv=settings.kv)
-    try:
-        model = spec.compile()
-    except ValueError as exc:
-        raise ConfigError(f"MuJoCo cannot compile URDF {robot.config.urdf}: {exc}", source, "robot.urdf") from None
+    model = quiet_native(spec.compile, "MuJoCo cannot compile the URDF", urdf)
     return _map(robot, model, root.name, np.array(effort), source)
 
 

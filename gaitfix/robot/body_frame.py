@@ -25,6 +25,8 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.errors import ConfigError
+from gaitfix.native_stderr import quiet_native
+from gaitfix.robot.urdf_check import check_model, check_urdf
 
 BODY_LINK = "gaitfix_body"
 """Name of the massless link carrying the body frame."""
@@ -48,9 +50,9 @@ def moving_link(robot: ET.Element) -> str:
     Raises:
         ConfigError: no link that is nobody's child.
     """
-    joints = list(robot.iter("joint"))
+    joints = list(robot.findall("joint"))
     children = {j.find("child").get("link") for j in joints if j.find("child") is not None}
-    roots = [link.get("name") for link in robot.iter("link") if link.get("name") not in children]
+    roots = [link.get("name") for link in robot.findall("link") if link.get("name") not in children]
     if not roots:
         raise ConfigError("the URDF has no root link (every link is a joint's child)")
     floating = [j for j in joints if j.get("type") == "floating" and j.find("parent").get("link") == roots[0]]
@@ -65,7 +67,7 @@ def add_body_frame(robot: ET.Element, rpy) -> None:
     ``R_root_body⁻¹`` from it.
     """
     root = moving_link(robot)
-    for joint in robot.iter("joint"):
+    for joint in robot.findall("joint"):
         child = joint.find("child")
         if child.get("link") == root:
             child.set("link", BODY_LINK)
@@ -77,32 +79,41 @@ def add_body_frame(robot: ET.Element, rpy) -> None:
     ET.SubElement(joint, "origin", xyz="0 0 0", rpy=" ".join(repr(float(v)) for v in root_in_body))
 
 
-def parse_urdf(path, source: str | None = None) -> ET.ElementTree:
+def parse_urdf(path) -> ET.ElementTree:
     """The URDF file ``path`` as an XML tree.
 
     Raises:
-        ConfigError: unreadable file or XML.
+        ConfigError: unreadable file or XML (source: the URDF's path).
     """
     try:
         return ET.parse(path)
     except (OSError, ET.ParseError) as exc:
-        raise ConfigError(f"cannot read URDF {path}: {exc}", source, "robot.urdf") from None
+        raise ConfigError(f"cannot read the URDF: {exc}", str(path)) from None
 
 
-def urdf_with_body_frame(path, rpy, source: str | None = None) -> str:
-    """The URDF's text with the body frame of ``rpy`` added (:func:`add_body_frame`)."""
-    tree = parse_urdf(path, source)
-    add_body_frame(tree.getroot(), rpy)
-    return ET.tostring(tree.getroot(), encoding="unicode")
-
-
-def build_model(path, rpy, *root_joint, source: str | None = None) -> pin.Model:
+def build_model(path, rpy, *root_joint) -> pin.Model:
     """Pinocchio's model of the URDF file ``path`` (with ``root_joint``, e.g. ``pin.JointModelFreeFlyer()``),
     whose root frame is the body frame of ``rpy``: the file as it is when ``rpy`` is zero.
 
+    The XML is checked before Pinocchio reads it and the model against it after
+    (:mod:`gaitfix.robot.urdf_check`); urdfdom's messages are captured, not printed
+    (:func:`gaitfix.native_stderr.quiet_native`).
+
     Raises:
-        ConfigError: unreadable XML (for the body frame). Pinocchio's own errors pass through.
+        ConfigError: unreadable XML, a URDF fault, Pinocchio failing or urdfdom complaining (source: the
+            URDF's path).
     """
+    tree = parse_urdf(path)
+    inertias = check_urdf(tree.getroot(), str(path))
     if is_identity(rpy):
-        return pin.buildModelFromUrdf(str(path), *root_joint)
-    return pin.buildModelFromXML(urdf_with_body_frame(path, rpy, source), *root_joint)
+        def build():
+            return pin.buildModelFromUrdf(str(path), *root_joint)
+    else:
+        add_body_frame(tree.getroot(), rpy)
+        text = ET.tostring(tree.getroot(), encoding="unicode")
+
+        def build():
+            return pin.buildModelFromXML(text, *root_joint)
+    model = quiet_native(build, "Pinocchio cannot read the URDF", str(path))
+    check_model(model, inertias, str(path))
+    return model

@@ -74,12 +74,10 @@ def _read_urdf(urdf: Path, body_rpy=(0.0, 0.0, 0.0)):
     source = str(urdf)
     if not urdf.is_file():
         raise InputError(f"{urdf}: URDF not found")
+    model = build_model(urdf, body_rpy)  # first: the URDF checked (gaitfix.robot.urdf_check) before yourdfpy reads it
     try:
         parsed = yourdfpy.URDF.load(source, build_scene_graph=False, load_meshes=False, load_collision_meshes=False)
-        model = build_model(urdf, body_rpy, source=source)
-    except ConfigError:
-        raise
-    except Exception as exc:  # lxml, yourdfpy and Pinocchio raise their own types on bad files
+    except Exception as exc:  # lxml and yourdfpy raise their own types on bad files
         raise ConfigError(f"cannot read the URDF: {type(exc).__name__}: {exc}", source) from None
     return parsed, model
 
@@ -109,7 +107,7 @@ def guess_config(urdf: str | os.PathLike, out: str | os.PathLike) -> RobotGuess:
         legs["left"].named,
     )
     if not is_identity(axes.rpy):  # the legs and soles again, in the body frame
-        model = build_model(urdf, axes.rpy, source=str(urdf))  # read once already: only the body frame is new
+        model = build_model(urdf, axes.rpy)  # read once already: only the body frame is new
         legs = find_legs(model, child_link, str(urdf))
         data = model.createData()
         pin.framesForwardKinematics(model, data, pin.neutral(model))

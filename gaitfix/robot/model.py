@@ -88,7 +88,7 @@ def _build_model(config: RobotConfig) -> pin.Model:
     if not config.urdf.is_file():
         raise ConfigError(f"URDF {config.urdf} not found", source, "robot.urdf")
     try:
-        fixed = build_model(config.urdf, config.body_rpy, source=source)
+        fixed = build_model(config.urdf, config.body_rpy)
     except ConfigError:
         raise
     except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError on bad XML.
@@ -102,7 +102,7 @@ def _build_model(config: RobotConfig) -> pin.Model:
             source,
             "robot.root_joint",
         )
-    return build_model(config.urdf, config.body_rpy, pin.JointModelFreeFlyer(), source=source)
+    return build_model(config.urdf, config.body_rpy, pin.JointModelFreeFlyer())
 
 
 class Robot:
