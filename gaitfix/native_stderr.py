@@ -26,6 +26,8 @@ T = TypeVar("T")
 
 GIST_LENGTH = 300
 """Longest gist [characters]; a longer one is cut with an ellipsis."""
+GIST_MESSAGES = 2
+"""How many of the captured messages a gist quotes."""
 _NOISE = re.compile(r"^\s*(at line \d+ in \S+|in .*\.(cpp|cc|c|h|hpp)(:\d+)?)\s*$")
 """Lines that only say where in the C++ sources a message comes from."""
 _PREFIX = re.compile(r"^\s*(Error|Warning|WARNING|ERROR)\s*:\s*")
@@ -67,13 +69,18 @@ def captured_stderr():
 
 
 def gist(text: str) -> str:
-    """One line of a library's captured messages: their first message, without the ``Error:`` prefix and
-    the C++ source locations, whitespace collapsed, at most :data:`GIST_LENGTH` characters."""
+    """One line of a library's captured messages: the first :data:`GIST_MESSAGES` (the cause, then what it
+    was in: urdfdom names the link or joint second), without ``Error:`` prefixes and the C++ source
+    locations (:func:`one_line`)."""
     lines = [line for line in text.splitlines() if line.strip() and not _NOISE.match(line)]
-    if not lines:
-        return ""
-    first = " ".join(_PREFIX.sub("", lines[0]).split())
-    return first if len(first) <= GIST_LENGTH else first[: GIST_LENGTH - 1] + "…"
+    return one_line("; ".join(_PREFIX.sub("", line) for line in lines[:GIST_MESSAGES]))
+
+
+def one_line(text: str) -> str:
+    """``text`` without an ``Error:`` prefix, whitespace (newlines too) collapsed, at most
+    :data:`GIST_LENGTH` characters."""
+    line = " ".join(_PREFIX.sub("", text.strip()).split())
+    return line if len(line) <= GIST_LENGTH else line[: GIST_LENGTH - 1] + "…"
 
 
 def quiet_native(call: Callable[[], T], what: str, source: str) -> T:
@@ -97,7 +104,7 @@ def quiet_native(call: Callable[[], T], what: str, source: str) -> T:
             failure = exc
     said = gist(captured.text)
     if failure is not None:
-        detail = said or " ".join(str(failure).split()) or type(failure).__name__
+        detail = said or one_line(str(failure)) or type(failure).__name__
         raise ConfigError(f"{what}: {detail}", source) from None
     if said:
         raise ConfigError(f"{what}: {said}", source)

@@ -20,6 +20,8 @@ on the new body the same way. With ``body_rpy`` zero the URDF is read as it is.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -91,29 +93,62 @@ def parse_urdf(path) -> ET.ElementTree:
         raise ConfigError(f"cannot read the URDF: {exc}", str(path)) from None
 
 
+@dataclass(frozen=True)
+class CheckedUrdf:
+    """A URDF file read and checked once (:func:`read_urdf`), to build Pinocchio models of.
+
+    Attributes:
+        path: The file.
+        text: The URDF's text with the body frame added, or None: the file as it is (``rpy`` zero).
+        inertias: Per link its inertia, as :func:`gaitfix.robot.urdf_check.check_urdf` read it.
+    """
+
+    path: Path
+    text: str | None
+    inertias: dict
+
+    def build(self, *root_joint) -> pin.Model:
+        """Pinocchio's model (with ``root_joint``, e.g. ``pin.JointModelFreeFlyer()``), checked against the
+        XML (:func:`gaitfix.robot.urdf_check.check_model`); urdfdom's messages are captured, not printed
+        (:func:`gaitfix.native_stderr.quiet_native`).
+
+        Raises:
+            ConfigError: Pinocchio failing or urdfdom complaining, a model that is not the XML's (source:
+                the URDF's path).
+        """
+        if self.text is None:
+            def build():
+                return pin.buildModelFromUrdf(str(self.path), *root_joint)
+        else:
+            def build():
+                return pin.buildModelFromXML(self.text, *root_joint)
+        model = quiet_native(build, "Pinocchio cannot read the URDF", str(self.path))
+        check_model(model, self.inertias, str(self.path))
+        return model
+
+
+def read_urdf(path, rpy) -> CheckedUrdf:
+    """The URDF file ``path``, its XML checked (:func:`gaitfix.robot.urdf_check.check_urdf`), with the body
+    frame of ``rpy`` added when not zero (:func:`add_body_frame`).
+
+    Raises:
+        ConfigError: unreadable XML, a URDF fault (source: the URDF's path).
+    """
+    tree = parse_urdf(path)
+    inertias = check_urdf(tree.getroot(), str(path))
+    if is_identity(rpy):
+        return CheckedUrdf(Path(path), None, inertias)
+    add_body_frame(tree.getroot(), rpy)
+    return CheckedUrdf(Path(path), ET.tostring(tree.getroot(), encoding="unicode"), inertias)
+
+
 def build_model(path, rpy, *root_joint) -> pin.Model:
     """Pinocchio's model of the URDF file ``path`` (with ``root_joint``, e.g. ``pin.JointModelFreeFlyer()``),
-    whose root frame is the body frame of ``rpy``: the file as it is when ``rpy`` is zero.
-
-    The XML is checked before Pinocchio reads it and the model against it after
-    (:mod:`gaitfix.robot.urdf_check`); urdfdom's messages are captured, not printed
-    (:func:`gaitfix.native_stderr.quiet_native`).
+    whose root frame is the body frame of ``rpy``: the file as it is when ``rpy`` is zero; checked
+    before and after Pinocchio reads it (:func:`read_urdf`, :meth:`CheckedUrdf.build`).
 
     Raises:
         ConfigError: unreadable XML, a URDF fault, Pinocchio failing or urdfdom complaining (source: the
             URDF's path).
     """
-    tree = parse_urdf(path)
-    inertias = check_urdf(tree.getroot(), str(path))
-    if is_identity(rpy):
-        def build():
-            return pin.buildModelFromUrdf(str(path), *root_joint)
-    else:
-        add_body_frame(tree.getroot(), rpy)
-        text = ET.tostring(tree.getroot(), encoding="unicode")
-
-        def build():
-            return pin.buildModelFromXML(text, *root_joint)
-    model = quiet_native(build, "Pinocchio cannot read the URDF", str(path))
-    check_model(model, inertias, str(path))
-    return model
+    return read_urdf(path, rpy).build(*root_joint)

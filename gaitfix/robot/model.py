@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.errors import ConfigError, NameNotFound
-from gaitfix.robot.body_frame import build_model
+from gaitfix.robot.body_frame import read_urdf
 from gaitfix.robot.config import SIDES, LegConfig, RobotConfig, load_config
 
 STRAIGHT_LEG_HEIGHT_FRACTION = 0.92
@@ -87,12 +87,8 @@ def _build_model(config: RobotConfig) -> pin.Model:
     source = str(config.source)
     if not config.urdf.is_file():
         raise ConfigError(f"URDF {config.urdf} not found", source, "robot.urdf")
-    try:
-        fixed = build_model(config.urdf, config.body_rpy)
-    except ConfigError:
-        raise
-    except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError on bad XML.
-        raise ConfigError(f"cannot read URDF {config.urdf}: {exc}", source, "robot.urdf") from None
+    urdf = read_urdf(config.urdf, config.body_rpy)  # checked: gaitfix.robot.urdf_check
+    fixed = urdf.build()
     has_floating_root = fixed.njoints > 1 and fixed.joints[1].shortname() == "JointModelFreeFlyer"
     if has_floating_root:
         return fixed  # the URDF's own floating root; never add a second one
@@ -102,7 +98,7 @@ def _build_model(config: RobotConfig) -> pin.Model:
             source,
             "robot.root_joint",
         )
-    return build_model(config.urdf, config.body_rpy, pin.JointModelFreeFlyer())
+    return urdf.build(pin.JointModelFreeFlyer())
 
 
 class Robot:

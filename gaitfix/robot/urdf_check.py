@@ -32,6 +32,7 @@ well defined; MuJoCo's compiler rejects it (one line, exit 2) when replayed.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import xml.etree.ElementTree as ET
@@ -53,6 +54,8 @@ MOVING = ("continuous", "planar", "prismatic", "revolute")
 """Joint types whose axis matters (a zero axis is no motion)."""
 INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+_VECTOR = re.compile(r"\s*{0}\s+{0}\s+{0}\s*".format(_NUMBER.pattern))
+_SHAPE_NUMBERS = {"cylinder": ("radius", "length"), "sphere": ("radius",), "capsule": ("radius", "length")}
 _NUMERIC = {  # element tag → its numeric attributes, wherever it is in a link or joint
     "limit": ("lower", "upper", "effort", "velocity"),
     "dynamics": ("damping", "friction"),
@@ -60,6 +63,24 @@ _NUMERIC = {  # element tag → its numeric attributes, wherever it is in a link
     "calibration": ("rising", "falling"),
     "mimic": ("multiplier", "offset"),
 }
+
+
+@functools.lru_cache(maxsize=4096)
+def _scalar(text: str) -> float | None:
+    """A finite decimal number (white space around it allowed), or None (cached: URDFs repeat "0")."""
+    if not _NUMBER.fullmatch(text.strip()):
+        return None
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
+@functools.lru_cache(maxsize=4096)
+def _vector(text: str) -> tuple[float, float, float] | None:
+    """Three finite decimal numbers separated by white space, or None (URDFs repeat "0 0 0": cached)."""
+    if not _VECTOR.fullmatch(text):
+        return None
+    values = tuple(float(part) for part in text.split())
+    return values if all(math.isfinite(v) for v in values) else None
 
 
 class _Where:
@@ -75,26 +96,28 @@ class _Where:
         """The attribute ``key`` of ``element`` as a finite float (``text`` None: missing)."""
         if text is None:
             raise self.error(owner, f"<{element}> has no {key} attribute")
+        value = _scalar(text)
+        if value is not None:
+            return value
         if not _NUMBER.fullmatch(text.strip()):
             raise self.error(owner, f'<{element} {key}="{text}">: not a number')
-        value = float(text)
-        if not math.isfinite(value):
-            raise self.error(owner, f'<{element} {key}="{text}">: not finite')
-        return value
+        raise self.error(owner, f'<{element} {key}="{text}">: not finite')
 
-    def vector(self, owner: str, element: str, key: str, text: str | None, default: str) -> tuple[float, ...]:
-        """The attribute ``key`` of ``element`` as three finite floats (missing: ``default``)."""
+    def vector(self, owner: str, element: str, key: str, text: str | None, default: str | None) -> tuple[float, ...]:
+        """The attribute ``key`` of ``element`` as three finite floats (missing: ``default``; None: required)."""
         text = default if text is None else text
+        if text is None:
+            raise self.error(owner, f"<{element}> has no {key} attribute")
+        values = _vector(text)
+        if values is not None:
+            return values
         parts = text.split()
         if len(parts) != 3:
             raise self.error(owner, f'<{element} {key}="{text}">: {len(parts)} numbers, not 3')
         for part in parts:
             if not _NUMBER.fullmatch(part):
                 raise self.error(owner, f'<{element} {key}="{text}">: {part!r} is not a number')
-        values = tuple(float(p) for p in parts)
-        if not all(math.isfinite(v) for v in values):
-            raise self.error(owner, f'<{element} {key}="{text}">: not finite')
-        return values
+        raise self.error(owner, f'<{element} {key}="{text}">: not finite')
 
     def origin(self, owner: str, element: ET.Element | None, tag: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """``xyz`` [m] and ``rpy`` [rad] of an ``<origin>`` (None or missing: zeros); ``tag`` names it."""
@@ -113,18 +136,17 @@ class LinkInertia:
     com: np.ndarray
     at_com: np.ndarray
 
-    def about_origin(self, placement: pin.SE3) -> tuple[float, np.ndarray, np.ndarray]:
-        """Mass [kg], first moment m·c [kg·m] (3,) and rotational inertia about the origin [kg·m²] (3, 3) of
-        a frame in which the link's frame is at ``placement``: I_o = R I_c Rᵀ + m (|c|² 1 − c cᵀ)."""
-        return _about_origin(self.mass, placement.act(self.com), placement.rotation @ self.at_com @ placement.rotation.T)
-
 
 ZERO = LinkInertia(0.0, np.zeros(3), np.zeros((3, 3)))
 """A link without ``<inertial>``."""
 
 
-def _about_origin(mass: float, com: np.ndarray, at_com: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    return mass, mass * com, at_com + mass * (float(com @ com) * np.eye(3) - np.outer(com, com))
+def _about_origin(mass: np.ndarray, com: np.ndarray, at_com: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mass [kg] (N,), first moment m·c [kg·m] (N, 3) and rotational inertia about the origin
+    I_o = I_c + m (|c|² 1 − c cᵀ) [kg·m²] (N, 3, 3) of N bodies whose centres of mass ``com`` and
+    inertias about them ``at_com`` are given in one frame."""
+    parallel = np.einsum("n,ij->nij", np.einsum("ni,ni->n", com, com), np.eye(3)) - np.einsum("ni,nj->nij", com, com)
+    return mass, mass[:, None] * com, at_com + mass[:, None, None] * parallel
 
 
 def check_urdf(robot: ET.Element, source: str) -> dict[str, LinkInertia]:
@@ -143,9 +165,9 @@ def check_urdf(robot: ET.Element, source: str) -> dict[str, LinkInertia]:
     links = _links(robot, where)
     _check_joints(robot, links, where)
     inertias = {name: _inertia(name, link, where) for name, link in links.items()}
-    moments = {name: np.linalg.eigvalsh(inertia.at_com) for name, inertia in inertias.items()}
-    scale = max((float(np.abs(m).max()) for m in moments.values()), default=0.0)
-    for name, moment in moments.items():
+    moments = np.linalg.eigvalsh(np.array([inertia.at_com for inertia in inertias.values()]))  # ascending
+    scale = float(np.abs(moments).max())
+    for name, moment in zip(inertias, moments):
         if moment[0] < -NEGATIVE_MOMENT * scale:
             tensor = links[name].find("inertial").find("inertia")
             values = " ".join(f'{key}="{tensor.get(key)}"' for key in INERTIA_KEYS)
@@ -167,9 +189,23 @@ def _links(robot: ET.Element, where: _Where) -> dict[str, ET.Element]:
         links[name] = link
         for part in link:
             where.origin(f"link {name!r}", part.find("origin"), f"{part.tag}><origin")
+            geometry = part.find("geometry")
+            for shape in [] if geometry is None else geometry:
+                _check_shape(f"link {name!r}", part.tag, shape, where)
     if not links:
         raise where.error("", "no <link>")
     return links
+
+
+def _check_shape(owner: str, part: str, shape: ET.Element, where: _Where) -> None:
+    """The numbers of a ``<visual>`` or ``<collision>`` shape (urdfdom drops the link's part otherwise)."""
+    tag = f"{part}><geometry><{shape.tag}"
+    for key in _SHAPE_NUMBERS.get(shape.tag, ()):
+        where.number(owner, tag, key, shape.get(key))
+    if shape.tag == "box":
+        where.vector(owner, tag, "size", shape.get("size"), None)
+    if shape.tag == "mesh" and shape.get("scale") is not None:
+        where.vector(owner, tag, "scale", shape.get("scale"), None)
 
 
 def _inertia(name: str, link: ET.Element, where: _Where) -> LinkInertia:
@@ -287,24 +323,35 @@ def check_model(model: pin.Model, inertias: dict[str, LinkInertia], source: str)
         ConfigError: a link without a body frame; a joint whose inertia is not its links' sum, or not finite.
     """
     where = _Where(source)
-    expected = [[0.0, np.zeros(3), np.zeros((3, 3))] for _ in range(model.njoints)]
-    names = defaultdict(list)
-    for name, inertia in inertias.items():
+    names = list(inertias)
+    frames = []
+    for name in names:
         if not model.existFrame(name, pin.FrameType.BODY):
             raise where.error(f"link {name!r}", "not in Pinocchio's model of the URDF")
-        frame = model.frames[model.getFrameId(name, pin.FrameType.BODY)]
-        total = expected[frame.parentJoint]
-        for i, part in enumerate(inertia.about_origin(frame.placement)):
-            total[i] = total[i] + part
-        names[frame.parentJoint].append(name)
-    for joint, (mass, first, rotational) in enumerate(expected):
-        built = model.inertias[joint]
-        got = _about_origin(float(built.mass), np.asarray(built.lever), np.asarray(built.inertia))
-        scale = max(mass, float(np.abs(rotational).max()), float(np.abs(first).max()), 1e-12)
-        errors = [abs(got[0] - mass), np.abs(got[1] - first).max(), np.abs(got[2] - rotational).max()]
-        if not (np.all(np.isfinite(got[2])) and max(errors) <= MODEL_TOLERANCE * scale):
-            raise where.error(
-                f"joint {model.names[joint]!r}",
-                f"Pinocchio's model carries {built.mass:.6g} kg, the URDF's links "
-                f"{', '.join(map(repr, names[joint])) or '(none)'} {mass:.6g} kg (or another inertia)",
-            )
+        frames.append(model.frames[model.getFrameId(name, pin.FrameType.BODY)])
+    joint = np.array([frame.parentJoint for frame in frames], dtype=int)
+    rotation = np.array([frame.placement.rotation for frame in frames])
+    translation = np.array([frame.placement.translation for frame in frames])
+    links = [inertias[name] for name in names]
+    com = np.einsum("nij,nj->ni", rotation, np.array([link.com for link in links])) + translation
+    at_com = np.einsum("nij,njk,nlk->nil", rotation, np.array([link.at_com for link in links]), rotation)
+    expected = np.zeros((model.njoints, 13))  # per joint: mass, first moment, rotational inertia
+    np.add.at(expected, joint, _flat(*_about_origin(np.array([link.mass for link in links]), com, at_com)))
+    carried = list(model.inertias)
+    built = _flat(*_about_origin(np.array([i.mass for i in carried]), np.array([i.lever for i in carried]),
+                                 np.array([i.inertia for i in carried])))
+    scale = np.maximum(np.abs(expected).max(axis=1), 1e-12)
+    wrong = ~(np.abs(built - expected).max(axis=1) <= MODEL_TOLERANCE * scale)  # also NaN
+    if np.any(wrong):
+        j = int(np.flatnonzero(wrong)[0])
+        links_of_j = [name for name, k in zip(names, joint) if k == j]
+        raise where.error(
+            f"joint {model.names[j]!r}",
+            f"Pinocchio's model carries {carried[j].mass:.6g} kg, the URDF's links "
+            f"{', '.join(map(repr, links_of_j)) or '(none)'} {expected[j, 0]:.6g} kg (or another inertia)",
+        )
+
+
+def _flat(mass: np.ndarray, first: np.ndarray, rotational: np.ndarray) -> np.ndarray:
+    """Per body, its mass, first moment and rotational inertia in one row, shape (N, 13)."""
+    return np.concatenate([mass[:, None], first, rotational.reshape(-1, 9)], axis=1)
