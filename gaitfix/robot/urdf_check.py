@@ -53,7 +53,7 @@ JOINT_TYPES = ("continuous", "fixed", "floating", "planar", "prismatic", "revolu
 MOVING = ("continuous", "planar", "prismatic", "revolute")
 """Joint types whose axis matters (a zero axis is no motion)."""
 INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")  # ASCII digits: "١٢" is no URDF number
 _VECTOR = re.compile(r"\s*{0}\s+{0}\s+{0}\s*".format(_NUMBER.pattern))
 _SHAPE_NUMBERS = {"cylinder": ("radius", "length"), "sphere": ("radius",), "capsule": ("radius", "length")}
 _NUMERIC = {  # element tag → its numeric attributes, wherever it is in a link or joint
