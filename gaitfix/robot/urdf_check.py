@@ -7,8 +7,9 @@ then another robot than the file, silently. So the URDF's XML is read here
 first (:func:`check_urdf`) and every fault is one line naming the link or
 joint, the element and attribute, and the value:
 
-- every number (origins, axes, limits, dynamics, masses, inertias) is a
-  decimal number, finite; vectors have three of them;
+- every number (origins, axes, limits, dynamics, shapes, masses, inertias)
+  is a decimal number, finite; vectors have three of them
+  (:mod:`gaitfix.robot.urdf_numbers`);
 - a link's ``<inertial>`` has a ``<mass value>`` ≥ 0 and an ``<inertia>``
   with all six moments; the inertia matrix is positive semi-definite up to
   :data:`NEGATIVE_MOMENT` times the URDF's largest principal moment (a
@@ -32,9 +33,6 @@ well defined; MuJoCo's compiler rejects it (one line, exit 2) when replayed.
 
 from __future__ import annotations
 
-import functools
-import math
-import re
 import xml.etree.ElementTree as ET
 from collections import defaultdict
 from dataclasses import dataclass
@@ -42,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.errors import ConfigError
+from gaitfix.robot.urdf_numbers import UrdfFaults
 
 NEGATIVE_MOMENT = 1e-6
 """A principal moment of inertia below −NEGATIVE_MOMENT × the URDF's largest principal moment is not
@@ -53,8 +51,6 @@ JOINT_TYPES = ("continuous", "fixed", "floating", "planar", "prismatic", "revolu
 MOVING = ("continuous", "planar", "prismatic", "revolute")
 """Joint types whose axis matters (a zero axis is no motion)."""
 INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")  # ASCII digits: "١٢" is no URDF number
-_VECTOR = re.compile(r"\s*{0}\s+{0}\s+{0}\s*".format(_NUMBER.pattern))
 _SHAPE_NUMBERS = {"cylinder": ("radius", "length"), "sphere": ("radius",), "capsule": ("radius", "length")}
 _NUMERIC = {  # element tag → its numeric attributes, wherever it is in a link or joint
     "limit": ("lower", "upper", "effort", "velocity"),
@@ -63,68 +59,6 @@ _NUMERIC = {  # element tag → its numeric attributes, wherever it is in a link
     "calibration": ("rising", "falling"),
     "mimic": ("multiplier", "offset"),
 }
-
-
-@functools.lru_cache(maxsize=4096)
-def _scalar(text: str) -> float | None:
-    """A finite decimal number (white space around it allowed), or None (cached: URDFs repeat "0")."""
-    if not _NUMBER.fullmatch(text.strip()):
-        return None
-    value = float(text)
-    return value if math.isfinite(value) else None
-
-
-@functools.lru_cache(maxsize=4096)
-def _vector(text: str) -> tuple[float, float, float] | None:
-    """Three finite decimal numbers separated by white space, or None (URDFs repeat "0 0 0": cached)."""
-    if not _VECTOR.fullmatch(text):
-        return None
-    values = tuple(float(part) for part in text.split())
-    return values if all(math.isfinite(v) for v in values) else None
-
-
-class _Where:
-    """Formats the faults of one URDF file (``source``) as ConfigErrors."""
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def error(self, owner: str, message: str) -> ConfigError:
-        return ConfigError(f"{owner}: {message}" if owner else message, self.source)
-
-    def number(self, owner: str, element: str, key: str, text: str | None) -> float:
-        """The attribute ``key`` of ``element`` as a finite float (``text`` None: missing)."""
-        if text is None:
-            raise self.error(owner, f"<{element}> has no {key} attribute")
-        value = _scalar(text)
-        if value is not None:
-            return value
-        if not _NUMBER.fullmatch(text.strip()):
-            raise self.error(owner, f'<{element} {key}="{text}">: not a number')
-        raise self.error(owner, f'<{element} {key}="{text}">: not finite')
-
-    def vector(self, owner: str, element: str, key: str, text: str | None, default: str | None) -> tuple[float, ...]:
-        """The attribute ``key`` of ``element`` as three finite floats (missing: ``default``; None: required)."""
-        text = default if text is None else text
-        if text is None:
-            raise self.error(owner, f"<{element}> has no {key} attribute")
-        values = _vector(text)
-        if values is not None:
-            return values
-        parts = text.split()
-        if len(parts) != 3:
-            raise self.error(owner, f'<{element} {key}="{text}">: {len(parts)} numbers, not 3')
-        for part in parts:
-            if not _NUMBER.fullmatch(part):
-                raise self.error(owner, f'<{element} {key}="{text}">: {part!r} is not a number')
-        raise self.error(owner, f'<{element} {key}="{text}">: not finite')
-
-    def origin(self, owner: str, element: ET.Element | None, tag: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """``xyz`` [m] and ``rpy`` [rad] of an ``<origin>`` (None or missing: zeros); ``tag`` names it."""
-        if element is None:
-            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-        return (self.vector(owner, tag, "xyz", element.get("xyz"), "0 0 0"),
-                self.vector(owner, tag, "rpy", element.get("rpy"), "0 0 0"))
 
 
 @dataclass(frozen=True)
@@ -159,7 +93,7 @@ def check_urdf(robot: ET.Element, source: str) -> dict[str, LinkInertia]:
         ConfigError: the first fault, one line naming the link or joint, the attribute and its value;
             ``source`` (the URDF's path) is the error's source.
     """
-    where = _Where(source)
+    where = UrdfFaults(source)
     if robot.tag != "robot":
         raise where.error("", f"the root element is <{robot.tag}>, not <robot>: not a URDF")
     links = _links(robot, where)
@@ -178,7 +112,7 @@ def check_urdf(robot: ET.Element, source: str) -> dict[str, LinkInertia]:
     return inertias
 
 
-def _links(robot: ET.Element, where: _Where) -> dict[str, ET.Element]:
+def _links(robot: ET.Element, where: UrdfFaults) -> dict[str, ET.Element]:
     links: dict[str, ET.Element] = {}
     for link in robot.findall("link"):
         name = link.get("name")
@@ -197,7 +131,7 @@ def _links(robot: ET.Element, where: _Where) -> dict[str, ET.Element]:
     return links
 
 
-def _check_shape(owner: str, part: str, shape: ET.Element, where: _Where) -> None:
+def _check_shape(owner: str, part: str, shape: ET.Element, where: UrdfFaults) -> None:
     """The numbers of a ``<visual>`` or ``<collision>`` shape (urdfdom drops the link's part otherwise)."""
     tag = f"{part}><geometry><{shape.tag}"
     for key in _SHAPE_NUMBERS.get(shape.tag, ()):
@@ -208,7 +142,7 @@ def _check_shape(owner: str, part: str, shape: ET.Element, where: _Where) -> Non
         where.vector(owner, tag, "scale", shape.get("scale"), None)
 
 
-def _inertia(name: str, link: ET.Element, where: _Where) -> LinkInertia:
+def _inertia(name: str, link: ET.Element, where: UrdfFaults) -> LinkInertia:
     """The link's spatial inertia in its frame, from its ``<inertial>`` (none: zero)."""
     owner = f"link {name!r}"
     inertial = link.find("inertial")
@@ -232,7 +166,7 @@ def _inertia(name: str, link: ET.Element, where: _Where) -> LinkInertia:
     return LinkInertia(mass, np.array(xyz), tensor)
 
 
-def _check_joints(robot: ET.Element, links: dict[str, ET.Element], where: _Where) -> None:
+def _check_joints(robot: ET.Element, links: dict[str, ET.Element], where: UrdfFaults) -> None:
     """Joint names, types, numbers and links; the links' tree."""
     parent_of: dict[str, tuple[str, str]] = {}  # child link → (joint, parent link)
     names: set[str] = set()
@@ -278,7 +212,7 @@ def _get(element: ET.Element | None, key: str) -> str | None:
     return None if element is None else element.get(key)
 
 
-def _check_tree(links: dict[str, ET.Element], parent_of: dict[str, tuple[str, str]], where: _Where) -> None:
+def _check_tree(links: dict[str, ET.Element], parent_of: dict[str, tuple[str, str]], where: UrdfFaults) -> None:
     """Every link reached from one root (a link nobody's child), through the joints."""
     children = defaultdict(list)
     for child, (_, parent) in parent_of.items():
@@ -322,7 +256,7 @@ def check_model(model: pin.Model, inertias: dict[str, LinkInertia], source: str)
     Raises:
         ConfigError: a link without a body frame; a joint whose inertia is not its links' sum, or not finite.
     """
-    where = _Where(source)
+    where = UrdfFaults(source)
     names = list(inertias)
     frames = []
     for name in names:
