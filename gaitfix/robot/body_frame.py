@@ -116,12 +116,11 @@ class CheckedUrdf:
             ConfigError: Pinocchio failing or urdfdom complaining, a model that is not the XML's (source:
                 the URDF's path).
         """
-        if self.text is None:
-            def build():
+        def build() -> pin.Model:
+            if self.text is None:
                 return pin.buildModelFromUrdf(str(self.path), *root_joint)
-        else:
-            def build():
-                return pin.buildModelFromXML(self.text, *root_joint)
+            return pin.buildModelFromXML(self.text, *root_joint)
+
         model = quiet_native(build, "Pinocchio cannot read the URDF", str(self.path))
         check_model(model, self.inertias, str(self.path))
         return model
