@@ -44,28 +44,40 @@ def captured_stderr():
     """Redirect file descriptor 2 to a temporary file for the block; yield a :class:`Captured`.
 
     Python's ``sys.stderr`` is flushed first so nothing of gaitfix's own is
-    captured. Without a usable fd 2 (closed), the block runs uncaptured.
+    captured; fd 2 is restored however the block ends. Without a usable fd 2
+    (closed) or a temporary file (full or read-only temporary folder), the
+    block runs uncaptured.
     """
     captured = Captured()
+    redirect = _redirect()
+    if redirect is None:
+        yield captured
+        return
+    saved, sink = redirect
+    with sink:
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            captured.text = sink.read().decode("utf-8", errors="replace")
+
+
+def _redirect():
+    """fd 2 pointed to a new temporary file: ``(a duplicate of the old fd 2, the file)``, or None."""
+    try:
+        sink = tempfile.TemporaryFile()
+    except OSError:
+        return None
     try:
         saved = os.dup(2)
     except OSError:
-        saved = None
-    if saved is None:
-        yield captured
-        return
-    try:
-        with tempfile.TemporaryFile() as sink:
-            sys.stderr.flush()
-            os.dup2(sink.fileno(), 2)
-            try:
-                yield captured
-            finally:
-                os.dup2(saved, 2)
-                sink.seek(0)
-                captured.text = sink.read().decode("utf-8", errors="replace")
-    finally:
-        os.close(saved)
+        sink.close()
+        return None
+    sys.stderr.flush()
+    os.dup2(sink.fileno(), 2)
+    return saved, sink
 
 
 def gist(text: str) -> str:

@@ -64,3 +64,15 @@ def test_a_call_that_fails_is_a_config_error_with_its_message_or_the_exceptions(
 
 def test_a_quiet_call_returns_its_result():
     assert quiet_native(lambda: 42, "x", "y") == 42
+
+
+def test_without_a_temporary_file_the_call_runs_uncaptured(monkeypatch, capfd):
+    """A full or read-only temporary folder does not stop a robot from loading."""
+    import tempfile
+
+    def no_space():
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(tempfile, "TemporaryFile", no_space)
+    assert quiet_native(lambda: os.write(2, b"shown\n") and 42, "x", "y") == 42
+    assert capfd.readouterr().err == "shown\n"
