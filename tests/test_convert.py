@@ -76,7 +76,7 @@ def test_mcap_to_csv_says_which_metadata_is_not_kept(run, tmp_path, pattern):
     ("missing.csv", "out.mcap", "missing.csv: cannot read"),
     ("nota.mcap", "out.csv", "nota.mcap: not an MCAP file"),
     ("ragged.csv", "out.mcap", "ragged.csv, row 2: row has 2 cells, the header has 1"),
-    ("walk.csv", "nofolder/out.mcap", "cannot write"),
+    ("walk.csv", "walk.json/out.mcap", "walk.json is not a folder"),  # a file as folder
 ])
 def test_bad_extension_or_input_is_exit_2_one_line_nothing_written(run, tmp_path, pattern, source, target, words):
     write_pattern(pattern, tmp_path / "walk.csv")

@@ -182,11 +182,10 @@ def test_extension_is_case_insensitive(tmp_path, pattern):
     assert_identical(pattern, read_pattern(tmp_path / "WALK.CSV"))
 
 
-def test_write_to_missing_folder_is_an_input_error(tmp_path, pattern):
+def test_write_to_missing_folder_creates_it(tmp_path, pattern):
     path = tmp_path / "no" / "such" / "walk.csv"
-    with pytest.raises(InputError, match="cannot write") as info:
-        write_pattern(pattern, path)
-    assert str(info.value).startswith(str(path))
+    write_pattern(pattern, path)
+    assert read_pattern(path).columns.keys() == pattern.columns.keys()
 
 
 # -- atomic_write -------------------------------------------------------------

@@ -277,12 +277,13 @@ def test_unknown_extension_at_the_call(tmp_path, name):
 
 @pytest.mark.parametrize("suffix", [".csv", ".mcap"])
 def test_os_errors_are_input_errors_like_write_pattern(tmp_path, pattern, suffix):
-    missing = tmp_path / "no" / "such" / f"walk{suffix}"
+    (tmp_path / "file").write_text("a file, not a folder")
+    missing = tmp_path / "file" / "such" / f"walk{suffix}"
     with pytest.raises(InputError) as streamed, open_pattern_writer(missing) as writer:
         writer.write(pattern)
     with pytest.raises(InputError) as whole:
         write_pattern(pattern, missing)
-    assert str(streamed.value) == str(whole.value) == f"{missing}: cannot write: No such file or directory"
+    assert str(streamed.value) == str(whole.value) == f"{missing}: cannot write: {tmp_path / 'file'} is not a folder"
 
     path = tmp_path / f"full{suffix}"
     full = OSError(28, "No space left on device")

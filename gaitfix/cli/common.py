@@ -57,17 +57,17 @@ def given_options() -> dict:
 
 
 def write_json(path: str, obj: dict) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically, creating its folder."""
-    from pathlib import Path
+    """Write ``obj`` as indented JSON to ``path`` atomically (its folder created), joining the command's
+    publication (:func:`gaitfix.io.atomic.publication`).
 
-    from gaitfix.errors import InputError
+    NaN and infinities are refused (``allow_nan=False``: not JSON): a ValueError, a bug of whoever let one
+    through, and no file, not half of one.
+
+    Raises:
+        InputError: ``PATH: cannot write: <reason>``.
+    """
     from gaitfix.io.atomic import atomic_write
 
-    try:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        with atomic_write(path) as f:
-            json.dump(obj, f, indent=2)
-            f.write("\n")
-    except OSError as error:
-        raise InputError(f"{path}: cannot write: {error.strerror or error}") from None
-
+    with atomic_write(path) as f:
+        json.dump(obj, f, indent=2, allow_nan=False)
+        f.write("\n")

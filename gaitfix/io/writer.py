@@ -20,8 +20,7 @@ from typing import IO, TypeVar
 
 import numpy as np
 
-from gaitfix.errors import InputError
-from gaitfix.io.atomic import atomic_write
+from gaitfix.io.atomic import atomic_write, cannot_write
 from gaitfix.pattern import CONTACT_COLUMNS, GaitPattern
 
 ROWS = 4096
@@ -42,11 +41,6 @@ def format_cells(name: str, values: np.ndarray) -> list[str]:
     if name in CONTACT_COLUMNS:
         return [str(int(v)) for v in values.tolist()]
     return list(map(repr, values.tolist()))
-
-
-def cannot_write(path: str | os.PathLike, error: OSError) -> InputError:
-    """The InputError for an OSError while writing ``path``."""
-    return InputError(f"{path}: cannot write: {error.strerror or error}")
 
 
 class BlockWriter:
@@ -158,15 +152,13 @@ def open_block_writer(path: str | os.PathLike, mode: str, make: Callable[[IO], W
             (the OSError's message); an OSError raised by the code inside
             the ``with`` itself passes unchanged.
     """
-    inside = False
-    try:
-        with atomic_write(path, mode) as stream:
+    with atomic_write(path, mode) as stream:
+        try:
             writer = make(stream)
-            inside = True
-            yield writer
-            inside = False
+        except OSError as error:
+            raise cannot_write(path, error) from None
+        yield writer
+        try:
             writer.close()
-    except OSError as error:
-        if inside:
-            raise
-        raise cannot_write(path, error) from None
+        except OSError as error:
+            raise cannot_write(path, error) from None

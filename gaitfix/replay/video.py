@@ -86,16 +86,26 @@ class VideoRecorder:
         self.next_time += 1.0 / FPS
 
     def close(self) -> Path:
-        """Encode the frames to :attr:`path` (its folder created); returns it."""
+        """Encode the frames to :attr:`path` (atomically, with the command's other outputs:
+        :func:`~gaitfix.io.atomic.atomic_path`; its folder created); returns it.
+
+        Raises:
+            InputError: ``PATH: cannot write: <reason>``.
+        """
         import imageio_ffmpeg
 
+        from gaitfix.io.atomic import atomic_path, cannot_write
+
         self.renderer.close()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         height, width = SIZE
-        writer = imageio_ffmpeg.write_frames(str(self.path), (width, height), fps=FPS, macro_block_size=16,
-                                             output_params=["-loglevel", "error"])
-        writer.send(None)
-        for frame in self.frames:
-            writer.send(np.ascontiguousarray(frame))
-        writer.close()
+        with atomic_path(self.path, ".mp4") as temp:
+            try:
+                writer = imageio_ffmpeg.write_frames(str(temp), (width, height), fps=FPS, macro_block_size=16,
+                                                     output_params=["-loglevel", "error"])
+                writer.send(None)
+                for frame in self.frames:
+                    writer.send(np.ascontiguousarray(frame))
+                writer.close()
+            except OSError as error:  # ffmpeg could not write (a full disk: a broken pipe)
+                raise cannot_write(self.path, error) from None
         return self.path

@@ -173,12 +173,8 @@ def write_html(path, text: str) -> Path:
         InputError: the path cannot be written.
     """
     path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_write(path) as stream:
-            stream.write(text)
-    except OSError as error:
-        raise InputError(f"{path}: cannot write: {error.strerror or error}") from None
+    with atomic_write(path) as stream:
+        stream.write(text)
     return path
 
 

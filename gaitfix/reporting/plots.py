@@ -189,7 +189,6 @@ def compensation_plots(result, robot) -> list[Plot]:
 def write_plots(plots: list[Plot], folder) -> list[Path]:
     """Write each plot as ``<folder>/<name>.png`` (the folder created if needed); returns the paths."""
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     written = []
     for plot in plots:
         path = folder / f"{plot.name}.png"
