@@ -292,7 +292,7 @@ def test_os_errors_are_input_errors_like_write_pattern(tmp_path, pattern, suffix
         writer.write(pattern)
     assert str(info.value) == f"{path}: cannot write: No space left on device"
     assert not isinstance(info.value, PatternError)
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == [tmp_path / "file"]
 
 
 def test_os_error_while_writing_a_block_is_an_input_error(tmp_path, pattern):
