@@ -103,7 +103,8 @@ def plan_jobs(sources: Sequence[str], out_dir: str, robot: str, options: dict, j
     one input), plots in ``plots/<NAME>`` (``plots`` itself for one input); NAME from :func:`output_names`.
 
     Raises:
-        InputError: two inputs with the same file name, or an output that would replace its input.
+        InputError: two inputs with the same file name (an output replacing an input, or another output:
+            :func:`gaitfix.io.outputs.check_outputs`, the command's).
     """
     seen: dict[str, str] = {}
     for source in sources:
@@ -112,9 +113,6 @@ def plan_jobs(sources: Sequence[str], out_dir: str, robot: str, options: dict, j
             raise InputError(f"{seen[name]} and {source} both have the file name {name}, so both would be "
                              f"written to {Path(out_dir) / name}; rename one or give them separate --out-dir runs")
         seen[name] = source
-        if (Path(out_dir) / name).resolve() == Path(source).resolve():
-            raise InputError(f"{source}: --out-dir {out_dir} would replace the input with its output; "
-                             "choose another folder")
     names = output_names(sources)
     return [Job(source=source, target=str(Path(out_dir) / Path(source).name), robot=robot, options=options,
                 joints=joints, report=report or str(Path(out_dir) / f"{name}.report.json"),
@@ -126,24 +124,27 @@ def plan_jobs(sources: Sequence[str], out_dir: str, robot: str, options: dict, j
 def compensate_file(job: Job, robot):
     """Read, compensate and write one file with its report, plots and HTML; the :class:`Compensation`.
 
-    On divergence the report, plots and HTML are written up to that time, no pattern.
+    The outputs are published together at the end (:func:`gaitfix.io.atomic.publication`), or none on
+    any error. On divergence the report, plots and HTML are published up to that time, no pattern.
 
     Raises:
         GaitfixError: as ``gaitfix compensate`` (InputError, DivergenceError, ...).
     """
     from gaitfix.cli.common import write_json
     from gaitfix.io import read_pattern
+    from gaitfix.io.atomic import publication
 
     pattern = read_pattern(job.source, robot)
-    Path(job.target).parent.mkdir(parents=True, exist_ok=True)
-    try:
-        result = (_compensate_in_windows if in_windows(job) else _compensate_whole)(job, robot, pattern)
-    except DivergenceError as error:
-        _side_outputs(job, robot, getattr(error, "result", None), getattr(error, "summary", None))
-        raise
-    if job.report:
-        write_json(job.report, result.summary())
-    _side_outputs(job, robot, result, None)
+    with publication() as outputs:  # the file's pattern, report, plots and HTML: all of them or none
+        try:
+            result = (_compensate_in_windows if in_windows(job) else _compensate_whole)(job, robot, pattern)
+        except DivergenceError as error:
+            _side_outputs(job, robot, getattr(error, "result", None), getattr(error, "summary", None))
+            outputs.commit()  # a divergence's complete outputs: published, then the error
+            raise
+        if job.report:
+            write_json(job.report, result.summary())
+        _side_outputs(job, robot, result, None)
     return result
 
 

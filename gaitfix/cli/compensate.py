@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 import click
 
@@ -69,22 +70,40 @@ def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path,
     if report_path is not None and len(inputs) > 1:
         raise InputError("--report takes one input; with --out-dir every report is written as DIR/NAME.report.json")
     from gaitfix.batch import Job, compensate_file, plan_jobs
+    from gaitfix.cli.paths import Use, check_outputs, robot_inputs
     from gaitfix.robot import load_robot
 
+    given = given_options() if html_path else {}
+    if output is None:
+        jobs = plan_jobs(inputs, out_dir, robot_path, {}, joints, report_path, plots_dir, html_path, given)
+    else:
+        jobs = [Job(inputs[0], output, robot_path, {}, joints, report_path, plots_dir, html_path, given=given)]
+    report_option = "--report" if report_path else "--out-dir"
+    check_outputs([*(Use("INPUT", source) for source in inputs), *robot_inputs(robot_path)],
+                  [use for job in jobs for use in _outputs(job, "-o" if output else "--out-dir", report_option)])
     robot = load_robot(robot_path)
     knee_option = (pattern_model or robot.config.compensation.pattern_model) if knee == "on" else False
     options = {"ff": ff, "fb": fb == "on", "refine": refine, "knee": knee_option}
-    given = given_options() if html_path else {}
+    jobs = [replace(job, options=options) for job in jobs]
     if output is None:
-        _batch(plan_jobs(inputs, out_dir, robot_path, options, joints, report_path, plots_dir, html_path, given),
-               workers, robot, quiet)
+        _batch(jobs, workers, robot, quiet)
         return
     from gaitfix.reporting.table import format_stages
 
-    result = compensate_file(Job(inputs[0], output, robot_path, options, joints, report_path, plots_dir, html_path,
-                                 given=given), robot)
+    result = compensate_file(jobs[0], robot)
     click.echo(f"{inputs[0]} -> {output}")
     click.echo(format_stages(result.summary()))
+
+
+def _outputs(job, target_option: str, report_option: str) -> list:
+    """Every file ``job`` writes, with the option naming it (pattern, report, each plot, HTML)."""
+    from gaitfix.cli.paths import given, plot_outputs
+    from gaitfix.reporting.html import html_path
+    from gaitfix.reporting.plots import COMPENSATION_PLOTS
+
+    html = None if job.html is None else html_path(job.html, job.source, job.html_count)
+    return [*given((target_option, job.target), (report_option, job.report)),
+            *plot_outputs("--plots", job.plots, COMPENSATION_PLOTS), *given(("--html", html))]
 
 
 def _stderr_is_terminal() -> bool:

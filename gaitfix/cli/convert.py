@@ -17,8 +17,10 @@ def convert(source, target):
     Exit 2 on an unknown extension (checked before reading) or unreadable input.
     """
     from gaitfix.io import pattern_format, read_metadata, read_pattern, write_pattern
+    from gaitfix.io.outputs import Use, check_outputs
 
     source_format, target_format = pattern_format(source), pattern_format(target)
+    check_outputs([Use("SOURCE", source)], [Use("TARGET", target)])
     pattern = read_pattern(source)
     metadata = read_metadata(source) if source_format == ".mcap" else {}
     if target_format == ".csv":

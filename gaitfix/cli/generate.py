@@ -34,6 +34,7 @@ def walk(robot_path, speed, steps, dt, step_time, turn, output):
     from gaitfix.io import write_pattern
     from gaitfix.robot import load_robot
 
+    _check_output(robot_path, output)
     robot = load_robot(robot_path)
     pattern = generate_walk(robot, speed_kmh=speed, steps=steps, dt=dt, step_time=step_time, turn=math.radians(turn))
     options = {"generator": "walk", "speed_kmh": speed, "steps": steps, "dt": dt}
@@ -61,8 +62,16 @@ def run(robot_path, speed, steps, dt, output):
     from gaitfix.io import write_pattern
     from gaitfix.robot import load_robot
 
+    _check_output(robot_path, output)
     robot = load_robot(robot_path)
     pattern = generate_run(robot, speed_kmh=speed, steps=steps, dt=dt)
     options = {"generator": "run", "speed_kmh": speed, "steps": steps, "dt": dt}
     write_pattern(pattern, output, metadata={"robot": robot.name, "options": options})
     click.echo(f"wrote {output}: {len(pattern)} samples, {pattern.duration:.3f} s")
+
+
+def _check_output(robot_path: str, output: str) -> None:
+    """Refuse an -o that is the robot config, its URDF or a mesh (before any work)."""
+    from gaitfix.cli.paths import Use, check_outputs, robot_inputs
+
+    check_outputs(robot_inputs(robot_path), [Use("-o", output)])

@@ -20,8 +20,10 @@ def init_robot(urdf, output, force):
     writes them with a comment on every guess; lines marked CHECK need a look.
     The config is loaded (names, knees, standard posture) before it is written.
     """
+    from gaitfix.cli.paths import Use, check_outputs, urdf_inputs
     from gaitfix.robot.init_config import write_config
 
+    check_outputs(urdf_inputs(urdf, "URDF", "URDF's mesh"), [Use("-o", output)])
     guess = write_config(urdf, output, force=force)
     click.echo(f"wrote {output}\n{guess.summary()}")
     for warning in guess.warnings:

@@ -46,27 +46,34 @@ def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, 
 
             raise InputError(f"--video: MuJoCo cannot render offscreen with MUJOCO_GL={os.environ['MUJOCO_GL']} "
                              f"({error}); try MUJOCO_GL=osmesa, or replay without --video") from None
+    from gaitfix.cli.paths import Use, check_outputs, given, plot_outputs, robot_inputs
     from gaitfix.io import read_pattern
+    from gaitfix.io.atomic import publication
     from gaitfix.replay import replay as run_replay, replay_settings
     from gaitfix.replay.checks import failures, format_summary, parse_checks
+    from gaitfix.replay.plots import REPLAY_PLOTS
     from gaitfix.robot import load_robot
 
     checks = parse_checks(fail_on)
+    check_outputs([Use("PATTERN", pattern_path), *robot_inputs(robot_path)],
+                  [*given(("--json", json_path)), *plot_outputs("--plots", plots_dir, REPLAY_PLOTS),
+                   *given(("--video", video_path))])
     robot = load_robot(robot_path)
     pattern = read_pattern(pattern_path, robot)
     settings = replace(replay_settings(robot), stabilizer=stabilizer)
     if torque_feedforward is not None:
         settings = replace(settings, torque_feedforward=torque_feedforward)
-    result = run_replay(pattern, robot, settings, video=video_path)
-    if json_path:
-        from gaitfix.io.schema import validate
+    with publication():  # the video, the JSON and the plots: all of them or none
+        result = run_replay(pattern, robot, settings, video=video_path)
+        if json_path:
+            from gaitfix.io.schema import validate
 
-        validate(result.summary, "replay")
-        write_json(json_path, result.summary)
-    if plots_dir:
-        from gaitfix.replay.plots import plot_replay
+            validate(result.summary, "replay")
+            write_json(json_path, result.summary)
+        if plots_dir:
+            from gaitfix.replay.plots import plot_replay
 
-        plot_replay(result.replay, pattern, robot, plots_dir, result.model_zmp)
+            plot_replay(result.replay, pattern, robot, plots_dir, result.model_zmp)
     click.echo(format_summary(result.summary))
     failed = failures(result.summary, checks)
     if failed:

@@ -41,29 +41,36 @@ def report(pattern_path, robot_path, json_path, fail_above, min_force, plots_dir
     samples draw each of 4000 buckets' extremes (the envelope of every
     line), not every sample.
     """
+    from gaitfix.cli.paths import Use, check_outputs, given, plot_outputs, robot_inputs
     from gaitfix.io import read_pattern
+    from gaitfix.io.atomic import publication
+    from gaitfix.reporting.plots import REPORT_PLOTS
     from gaitfix.reporting.stream import stream_report
     from gaitfix.reporting.table import format_report
     from gaitfix.robot import load_robot
 
+    check_outputs([Use("PATTERN", pattern_path), *robot_inputs(robot_path)],
+                  [*given(("--json", json_path)), *plot_outputs("--plots", plots_dir, REPORT_PLOTS),
+                   *given(("--html", html_path))])
     robot = load_robot(robot_path)
     pattern = read_pattern(pattern_path, robot)
     result = stream_report(pattern, robot, min_force=min_force, plots=bool(plots_dir or html_path))
-    if json_path:
-        from gaitfix.io.schema import validate
+    with publication():  # the JSON, the plots and the HTML: all of them or none
+        if json_path:
+            from gaitfix.io.schema import validate
 
-        validate(result.summary, "report")
-        write_json(json_path, result.summary)
-    if plots_dir or html_path:
-        from gaitfix.reporting.html import write_report_html
-        from gaitfix.reporting.plots import report_plots, write_plots
+            validate(result.summary, "report")
+            write_json(json_path, result.summary)
+        if plots_dir or html_path:
+            from gaitfix.reporting.html import write_report_html
+            from gaitfix.reporting.plots import report_plots, write_plots
 
-        plots = report_plots(result.plot_pattern, result.plot_report, robot)
-        if plots_dir:
-            write_plots(plots, plots_dir)
-        if html_path:
-            write_report_html(html_path, pattern_path, result.plot_pattern, result.plot_report, robot,
-                              given_options(), plots=plots)
+            plots = report_plots(result.plot_pattern, result.plot_report, robot)
+            if plots_dir:
+                write_plots(plots, plots_dir)
+            if html_path:
+                write_report_html(html_path, pattern_path, result.plot_pattern, result.plot_report, robot,
+                                  given_options(), plots=plots)
     click.echo(format_report(result.summary))
     if fail_above is not None and result.max_error_mm > fail_above:
         raise CheckFailed(f"max ZMP error {result.max_error_mm:.2f} mm exceeds --fail-above {fail_above:g} mm")

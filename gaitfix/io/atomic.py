@@ -241,6 +241,13 @@ class Publication:
             _remove_quietly(backup)
         self._staged.clear()
         self._closed = True
+        self._remove_empty_folders()
+
+    def _remove_empty_folders(self) -> None:
+        """Remove the folders this publication created that hold nothing (a failed output's)."""
+        for folder in reversed(self._folders):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
 
     @staticmethod
     def _backup(target: Path) -> Path | None:
@@ -267,9 +274,7 @@ class Publication:
         for temp in self._staged.values():
             temp.discard()
         self._staged.clear()
-        for folder in reversed(self._folders):
-            with contextlib.suppress(OSError):
-                folder.rmdir()
+        self._remove_empty_folders()
 
 
 @contextlib.contextmanager

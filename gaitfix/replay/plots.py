@@ -17,6 +17,9 @@ from gaitfix.reporting.plots import pyplot, render, shade_phases, write_plots
 from gaitfix.robot.config import SIDES
 from gaitfix.robot.dynamics import GRAVITY
 
+REPLAY_PLOTS = ("replay_zmp", "replay_contact")
+"""The names of the plots :func:`plot_replay` writes (NAME.png), in order."""
+
 
 def _mark_fall(ax, replay) -> None:
     if replay.fell:

@@ -20,7 +20,6 @@ from html import escape
 from pathlib import Path
 
 from gaitfix import __version__
-from gaitfix.errors import InputError
 from gaitfix.io.atomic import atomic_write
 from gaitfix.reporting.plots import Plot
 from gaitfix.reporting.table import STAGE_HEADER, padding_note, report_rows, stage_rows

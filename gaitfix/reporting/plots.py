@@ -27,6 +27,16 @@ from gaitfix.io.atomic import atomic_write
 
 DPI = 110
 
+REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top")
+"""The names of :func:`report_plots`, in order (``--plots`` of ``gaitfix report`` writes NAME.png each)."""
+COMPENSATION_PLOTS = ("zmp_error", "models", "moment_force", "zmp_top")
+"""The names of :func:`compensation_plots`, in order."""
+
+
+def plot_path(folder, name: str) -> Path:
+    """Where :func:`write_plots` writes the plot ``name``: ``folder/name.png``."""
+    return Path(folder) / f"{name}.png"
+
 
 @dataclass(frozen=True)
 class Plot:
@@ -191,7 +201,7 @@ def write_plots(plots: list[Plot], folder) -> list[Path]:
     folder = Path(folder)
     written = []
     for plot in plots:
-        path = folder / f"{plot.name}.png"
+        path = plot_path(folder, plot.name)
         with atomic_write(path, "wb") as stream:
             stream.write(plot.png)
         written.append(path)

@@ -1,0 +1,76 @@
+"""Output paths that would replace an input, or each other: refused before a command does any work.
+
+A command lists every file it reads (pattern, robot config, the URDF it
+names, mesh files) and every file it will write (pattern, report JSON, HTML,
+each plot file, video), each with the option that names it;
+:func:`check_outputs` compares them and raises one
+:class:`~gaitfix.errors.InputError` naming both options and the path for the
+first output that is the same file as an input or as an earlier output.
+
+Two paths are the same file when they are, through any spelling (symlinks,
+``..``, relative or absolute, hard links):
+
+- both exist: the same ``(st_dev, st_ino)`` (``os.stat``, following symlinks);
+- otherwise: the same ``os.path.realpath`` (symlinks of the existing part
+  resolved, ``..`` and ``.`` removed, made absolute).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from gaitfix.errors import InputError
+
+
+@dataclass(frozen=True)
+class Use:
+    """One file a command reads or writes.
+
+    Attributes:
+        option: How the user names it: ``-o``, ``--report``, ``INPUT``, ``--robot``,
+            ``--robot's URDF``, …
+        path: The path as given (or derived: ``DIR/NAME.report.json``, ``PLOTS/zmp_error.png``).
+    """
+
+    option: str
+    path: str | os.PathLike
+
+
+def identity(path: str | os.PathLike) -> tuple:
+    """What makes two paths the same file: ``("inode", dev, ino)`` of an existing file, else
+    ``("path", realpath)`` (see the module docstring)."""
+    try:
+        status = os.stat(path)
+    except (OSError, ValueError):  # missing, a name too long, a NUL byte: compared by its resolved path
+        return ("path", os.path.realpath(os.fspath(path)))
+    return ("inode", status.st_dev, status.st_ino)
+
+
+def check_outputs(inputs: Iterable[Use], outputs: Iterable[Use]) -> None:
+    """Refuse an output that is the same file as an input or as another output.
+
+    Args:
+        inputs: Every file the command reads.
+        outputs: Every file it writes, in the order the user gave them.
+
+    Raises:
+        InputError: ``OPTION PATH would replace the input INPUT-OPTION PATH (the same file); …`` or
+            ``OPTION PATH and OTHER-OPTION PATH are the same file; …``, for the first collision.
+    """
+    read = {}
+    for use in inputs:
+        read.setdefault(identity(use.path), use)
+    written: dict[tuple, Use] = {}
+    for use in outputs:
+        key = identity(use.path)
+        if key in read:
+            source = read[key]
+            raise InputError(f"{use.option} {use.path} would replace the input {source.option} {source.path} "
+                             f"(the same file); choose another {use.option}")
+        if key in written:
+            other = written[key]
+            raise InputError(f"{use.option} {use.path} and {other.option} {other.path} are the same file; "
+                             "give each output its own path")
+        written[key] = use
