@@ -13,15 +13,24 @@ Two paths are the same file when they are, through any spelling (symlinks,
 - both exist: the same ``(st_dev, st_ino)`` (``os.stat``, following symlinks);
 - otherwise: the same ``os.path.realpath`` (symlinks of the existing part
   resolved, ``..`` and ``.`` removed, made absolute).
+
+It also refuses, before any work, an output that cannot be created whatever
+the disk: one under a file (``a.csv/out.json``), or a name longer than the
+file system's NAME_MAX or a path longer than its PATH_MAX. Other faults (a
+full or read-only disk) show when the file is written
+(:mod:`gaitfix.io.atomic`).
 """
 
 from __future__ import annotations
 
+import errno
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 
 from gaitfix.errors import InputError
+from gaitfix.io.atomic import cannot_write
 
 
 @dataclass(frozen=True)
@@ -48,8 +57,20 @@ def identity(path: str | os.PathLike) -> tuple:
     return ("inode", status.st_dev, status.st_ino)
 
 
+def _creatable(path: str | os.PathLike) -> None:
+    """Raise OSError if ``path`` can never be created: under a file, or a name or path too long."""
+    absolute = Path(os.path.abspath(path))
+    existing = next(parent for parent in Path(path).parents if os.path.exists(parent))
+    if not existing.is_dir():
+        raise OSError(errno.ENOTDIR, f"{existing} is not a folder")
+    name_max = os.pathconf(existing, "PC_NAME_MAX")
+    path_max = os.pathconf(existing, "PC_PATH_MAX")
+    if any(len(os.fsencode(part)) > name_max for part in absolute.parts) or len(os.fsencode(absolute)) >= path_max:
+        raise OSError(errno.ENAMETOOLONG, os.strerror(errno.ENAMETOOLONG))
+
+
 def check_outputs(inputs: Iterable[Use], outputs: Iterable[Use]) -> None:
-    """Refuse an output that is the same file as an input or as another output.
+    """Refuse an output that is the same file as an input or as another output, or that cannot be created.
 
     Args:
         inputs: Every file the command reads.
@@ -57,13 +78,18 @@ def check_outputs(inputs: Iterable[Use], outputs: Iterable[Use]) -> None:
 
     Raises:
         InputError: ``OPTION PATH would replace the input INPUT-OPTION PATH (the same file); …`` or
-            ``OPTION PATH and OTHER-OPTION PATH are the same file; …``, for the first collision.
+            ``OPTION PATH and OTHER-OPTION PATH are the same file; …``, for the first collision;
+            ``PATH: cannot write: <reason>`` for an output under a file or with a name too long.
     """
     read = {}
     for use in inputs:
         read.setdefault(identity(use.path), use)
     written: dict[tuple, Use] = {}
     for use in outputs:
+        try:
+            _creatable(use.path)
+        except OSError as error:
+            raise cannot_write(use.path, error) from None
         key = identity(use.path)
         if key in read:
             source = read[key]
