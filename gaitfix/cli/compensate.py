@@ -101,7 +101,7 @@ def _outputs(job, target_option: str, report_option: str) -> list:
     from gaitfix.reporting.html import html_path
     from gaitfix.reporting.plots import COMPENSATION_PLOTS
 
-    html = None if job.html is None else html_path(job.html, job.source, job.html_count)
+    html = job.html if job.html is None or job.html_count == 1 else html_path(job.html, job.source, job.html_count)
     return [*given((target_option, job.target), (report_option, job.report)),
             *plot_outputs("--plots", job.plots, COMPENSATION_PLOTS), *given(("--html", html))]
 
