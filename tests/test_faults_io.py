@@ -229,8 +229,9 @@ def test_replay_with_failing_plots_writes_no_json(tmp_path, walk):
     (["--plots", "/".join(["d" * 200] * 21)], "/".join(["d" * 200] * 21) + "/zmp_error.png: cannot write: "
                                                                          "File name too long"),
 ])
-def test_impossible_output_paths_are_refused_before_any_work(tmp_path, walk, args, line):
-    (tmp_path / "in.csv").write_bytes(walk.read_bytes())
+def test_impossible_output_paths_are_refused_before_any_work(tmp_path, args, line):
+    """The input is not a pattern: only a check before reading it names the output."""
+    (tmp_path / "in.csv").write_text("not a pattern\n")
     before = files(tmp_path)
     result = gaitfix(tmp_path, "report", "in.csv", *ROBOT, *args)
     assert_one_line(result, line)
