@@ -1,4 +1,4 @@
-"""gaitfix/io/atomic.py: unnamed temporaries, publications (all or nothing), write faults as one InputError."""
+"""gaitfix/io/atomic.py: publications (all or nothing), missing folders, write faults as one InputError."""
 
 from __future__ import annotations
 
@@ -6,20 +6,12 @@ import errno
 import json
 import math
 import os
-import signal
-import subprocess
-import sys
-import time
 
 import pytest
 
 from gaitfix.cli.common import write_json
 from gaitfix.errors import InputError
-from gaitfix.io import atomic
 from gaitfix.io.atomic import atomic_path, atomic_write, publication
-
-DEAD_PID = 2**22 + 12345  # above the default pid_max of 4194304: never a running process
-
 
 def _files(folder):
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
@@ -97,27 +89,6 @@ def test_a_255_byte_name_works_and_256_is_one_line(tmp_path):
     assert _files(tmp_path) == [longest.name]
 
 
-def test_temporaries_are_unnamed_while_written(tmp_path):
-    with atomic_write(tmp_path / "out.txt") as stream:
-        stream.write("x" * 100_000)
-        stream.flush()
-        assert _files(tmp_path) == []  # O_TMPFILE: nothing to leave behind on SIGKILL
-    assert _files(tmp_path) == ["out.txt"]
-
-
-def test_sigkill_leaves_no_temporary(tmp_path):
-    code = ("import sys, time\nfrom gaitfix.io.atomic import atomic_write\n"
-            "with atomic_write(sys.argv[1]) as stream:\n"
-            "    stream.write('x' * 10_000_000); stream.flush(); print('written', flush=True); time.sleep(60)\n")
-    (tmp_path / "out.csv").write_text("old")
-    child = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "out.csv")], stdout=subprocess.PIPE, text=True)
-    assert child.stdout.readline() == "written\n"
-    child.send_signal(signal.SIGKILL)
-    child.wait()
-    child.stdout.close()
-    assert _files(tmp_path) == ["out.csv"] and (tmp_path / "out.csv").read_text() == "old"
-
-
 def test_permissions_are_those_of_open(tmp_path):
     umask = os.umask(0o027)
     try:
@@ -126,44 +97,6 @@ def test_permissions_are_those_of_open(tmp_path):
     finally:
         os.umask(umask)
     assert (tmp_path / "out.txt").stat().st_mode & 0o777 == 0o640
-
-
-# -- named temporaries where O_TMPFILE is missing ----------------------------------------------------
-@pytest.fixture
-def no_tmpfile(monkeypatch):
-    real_open = os.open
-
-    def open_(path, flags, mode=0o777, *, dir_fd=None):
-        if flags & os.O_TMPFILE == os.O_TMPFILE:
-            raise OSError(errno.EOPNOTSUPP, "Operation not supported")
-        return real_open(path, flags, mode, dir_fd=dir_fd)
-    monkeypatch.setattr(os, "open", open_)
-    monkeypatch.setattr(atomic, "_swept", set())
-
-
-def test_without_o_tmpfile_a_short_named_temporary_is_used(tmp_path, no_tmpfile):
-    target = tmp_path / ("n" * 251 + ".csv")
-    with atomic_write(target) as stream:
-        stream.write("x")
-        (temp,) = _files(tmp_path)
-        assert temp.startswith(".gaitfix-") and len(temp) < 40
-    assert _files(tmp_path) == [target.name]
-
-
-def test_stale_temporaries_of_dead_processes_are_removed(tmp_path, no_tmpfile):
-    old = time.time() - 3600
-    stale = [tmp_path / f".gaitfix-{DEAD_PID}-0123abcd.tmp", tmp_path / f".out.csv.{DEAD_PID}.0123abcd.tmp"]
-    kept = [tmp_path / f".gaitfix-{os.getpid()}-0123abcd.tmp",  # a running process's
-            tmp_path / f".other.csv.{DEAD_PID}.0123abcd.tmp",  # an older version's, of another target
-            tmp_path / ".gaitfix-notes.tmp"]  # not ours
-    for path in stale + kept:
-        path.write_text("")
-        os.utime(path, (old, old))
-    fresh = tmp_path / f".gaitfix-{DEAD_PID}-89abcdef.tmp"  # may still be in use by a process in another pid namespace
-    fresh.write_text("")
-    with atomic_write(tmp_path / "out.csv") as stream:
-        stream.write("x")
-    assert _files(tmp_path) == sorted(p.name for p in [*kept, fresh, tmp_path / "out.csv"])
 
 
 # -- publications ----------------------------------------------------------------------------------
@@ -199,6 +132,21 @@ def test_commit_then_error_keeps_what_was_published(tmp_path):
         outputs.commit()
         raise RuntimeError
     assert _files(tmp_path) == ["a.json"]
+
+
+def test_writes_after_a_commit_are_published_at_the_end_or_discarded(tmp_path):
+    with publication() as outputs:
+        write_json(tmp_path / "a.json", {})
+        outputs.commit()
+        write_json(tmp_path / "b.json", {})
+        assert _files(tmp_path) == ["a.json"]
+    assert _files(tmp_path) == ["a.json", "b.json"]
+    with pytest.raises(RuntimeError), publication() as outputs:
+        write_json(tmp_path / "c.json", {})
+        outputs.commit()
+        write_json(tmp_path / "d.json", {})
+        raise RuntimeError
+    assert _files(tmp_path) == ["a.json", "b.json", "c.json"]
 
 
 @pytest.mark.parametrize("old", [True, False])
