@@ -243,3 +243,10 @@ def test_a_255_byte_output_name_works(tmp_path, walk):
     result = gaitfix(tmp_path, "convert", walk, name)
     assert result.returncode == 0, result.stderr
     assert list(files(tmp_path)) == [name]
+
+
+def test_a_folder_in_place_of_a_batch_report_is_refused_before_any_work(tmp_path):
+    (tmp_path / "in.csv").write_text("not a pattern\n")
+    (tmp_path / "out" / "in.report.json").mkdir(parents=True)
+    result = gaitfix(tmp_path, "compensate", "in.csv", *ROBOT, "--out-dir", "out")
+    assert_one_line(result, "out/in.report.json: cannot write: Is a directory")

@@ -14,9 +14,9 @@ Two paths are the same file when they are, through any spelling (symlinks,
 - otherwise: the same ``os.path.realpath`` (symlinks of the existing part
   resolved, ``..`` and ``.`` removed, made absolute).
 
-It also refuses, before any work, an output that cannot be created whatever
-the disk: one under a file (``a.csv/out.json``), or a name longer than the
-file system's NAME_MAX or a path longer than its PATH_MAX. Other faults (a
+It also refuses, before any work, an output that cannot be written whatever
+the disk: an existing folder, one under a file (``a.csv/out.json``), a name
+longer than the file system's NAME_MAX or a path longer than its PATH_MAX. Other faults (a
 full or read-only disk) show when the file is written
 (:mod:`gaitfix.io.atomic`).
 """
@@ -58,14 +58,15 @@ def identity(path: str | os.PathLike) -> tuple:
 
 
 def _creatable(path: str | os.PathLike) -> None:
-    """Raise OSError if ``path`` can never be created: under a file, or a name or path too long."""
-    absolute = Path(os.path.abspath(path))
-    existing = next(parent for parent in Path(path).parents if os.path.exists(parent))
+    """Raise OSError if ``path`` can never be written: a folder, under a file, or a name or path too long."""
+    spelled = Path(path)
+    if spelled.is_dir():
+        raise OSError(errno.EISDIR, os.strerror(errno.EISDIR))
+    existing = next(parent for parent in spelled.parents if os.path.exists(parent))
     if not existing.is_dir():
         raise OSError(errno.ENOTDIR, f"{existing} is not a folder")
-    name_max = os.pathconf(existing, "PC_NAME_MAX")
-    path_max = os.pathconf(existing, "PC_PATH_MAX")
-    if any(len(os.fsencode(part)) > name_max for part in absolute.parts) or len(os.fsencode(absolute)) >= path_max:
+    name_max, path_max = os.pathconf(existing, "PC_NAME_MAX"), os.pathconf(existing, "PC_PATH_MAX")
+    if any(len(os.fsencode(part)) > name_max for part in spelled.parts) or len(os.fsencode(path)) >= path_max:
         raise OSError(errno.ENAMETOOLONG, os.strerror(errno.ENAMETOOLONG))
 
 
