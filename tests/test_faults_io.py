@@ -76,6 +76,18 @@ def walk(biped130, tmp_path_factory):
     return path
 
 
+@pytest.fixture(scope="module")
+def standing(biped130, tmp_path_factory):
+    """Standing still for 0.3 s (a quick replay)."""
+    from robots import standing_pattern_of
+
+    from gaitfix.io import write_pattern
+
+    path = tmp_path_factory.mktemp("standing") / "standing.csv"
+    write_pattern(standing_pattern_of(biped130, 0.3), path)
+    return path
+
+
 def gaitfix(folder: Path, *args, fault: str | None = None):
     """Run gaitfix in ``folder`` with ``fault`` in ``folder/bad`` (created, empty)."""
     (folder / "bad").mkdir(exist_ok=True)
@@ -213,12 +225,24 @@ def test_init_robot_on_a_read_only_disk(tmp_path):
     assert files(tmp_path) == {}
 
 
-def test_replay_with_failing_plots_writes_no_json(tmp_path, walk):
+@pytest.mark.parametrize("video", [False, True])
+def test_replay_with_failing_plots_writes_no_json_nor_video(tmp_path, standing, video):
     before = old_outputs(tmp_path, "out/r.json")
-    result = gaitfix(tmp_path, "replay", walk, *ROBOT, "--json", "out/r.json", "--plots", "bad", fault="full")
+    args = ["--video", "out/v.mp4"] if video else []
+    result = gaitfix(tmp_path, "replay", standing, *ROBOT, *args, "--json", "out/r.json", "--plots", "bad", fault="full")
+    if video and "cannot render offscreen" in result.stderr:
+        pytest.skip(f"no offscreen OpenGL here: {result.stderr.strip()}")
     assert_one_line(result, "bad/replay_zmp.png: cannot write: No space left on device")
     assert files(tmp_path) == before
     no_temporaries(tmp_path)
+
+
+def test_replay_video_on_a_read_only_disk(tmp_path, standing):
+    result = gaitfix(tmp_path, "replay", standing, *ROBOT, "--video", "bad/v.mp4", fault="readonly")
+    if "cannot render offscreen" in result.stderr:
+        pytest.skip(f"no offscreen OpenGL here: {result.stderr.strip()}")
+    assert_one_line(result, "bad/v.mp4: cannot write: Read-only file system")
+    assert files(tmp_path) == {}
 
 
 # -- faults found before any work ----------------------------------------------------------------------
