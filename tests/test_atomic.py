@@ -209,3 +209,4 @@ def test_json_refuses_nan_and_leaves_no_half_file(tmp_path, value):
     with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
         write_json(tmp_path / "r.json", {"a": [1.0] * 5000, "b": value})
     assert _files(tmp_path) == ["r.json"] and (tmp_path / "r.json").read_text() == "old"
+

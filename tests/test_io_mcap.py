@@ -370,3 +370,9 @@ def test_reading_holds_a_block_not_the_file(tmp_path):
         tracemalloc.stop()
     _assert_same_columns(got, {name: pattern.columns[name] for name in pattern.columns})
     assert peak < 28e6, f"{peak / 1e6:.1f} MB"
+
+
+def test_mcap_metadata_refuses_nan_and_leaves_no_file(tmp_path, pattern):
+    with pytest.raises(ValueError, match="not JSON compliant"):
+        write_pattern(pattern, tmp_path / "w.mcap", metadata={"options": {"speed_kmh": np.nan}})
+    assert list(tmp_path.iterdir()) == []

@@ -155,11 +155,12 @@ def _tf_fields(columns: dict[str, np.ndarray], cells: dict[str, list[str]], log_
 
 
 def _metadata_record(metadata: dict | None) -> dict[str, str]:
-    """The ``gaitfix`` record: version first, then the caller's entries as strings."""
+    """The ``gaitfix`` record: version first, then the caller's entries as strings (JSON; a NaN or an
+    infinity in one is a ValueError: not JSON, a bug of whoever let it through)."""
     record = {"version": gaitfix.__version__}
     for key, value in (metadata or {}).items():
         if key != "version":
-            record[str(key)] = value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+            record[str(key)] = value if isinstance(value, str) else json.dumps(value, sort_keys=True, allow_nan=False)
     return record
 
 
