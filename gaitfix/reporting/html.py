@@ -20,7 +20,6 @@ from html import escape
 from pathlib import Path
 
 from gaitfix import __version__
-from gaitfix.errors import InputError
 from gaitfix.io.atomic import atomic_write
 from gaitfix.reporting.plots import Plot
 from gaitfix.reporting.table import STAGE_HEADER, padding_note, report_rows, stage_rows
@@ -173,12 +172,8 @@ def write_html(path, text: str) -> Path:
         InputError: the path cannot be written.
     """
     path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_write(path) as stream:
-            stream.write(text)
-    except OSError as error:
-        raise InputError(f"{path}: cannot write: {error.strerror or error}") from None
+    with atomic_write(path) as stream:
+        stream.write(text)
     return path
 
 

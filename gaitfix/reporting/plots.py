@@ -27,6 +27,16 @@ from gaitfix.io.atomic import atomic_write
 
 DPI = 110
 
+REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top")
+"""The names of :func:`report_plots`, in order (``--plots`` of ``gaitfix report`` writes NAME.png each)."""
+COMPENSATION_PLOTS = ("zmp_error", "models", "moment_force", "zmp_top")
+"""The names of :func:`compensation_plots`, in order."""
+
+
+def plot_path(folder, name: str) -> Path:
+    """Where :func:`write_plots` writes the plot ``name``: ``folder/name.png``."""
+    return Path(folder) / f"{name}.png"
+
 
 @dataclass(frozen=True)
 class Plot:
@@ -189,10 +199,9 @@ def compensation_plots(result, robot) -> list[Plot]:
 def write_plots(plots: list[Plot], folder) -> list[Path]:
     """Write each plot as ``<folder>/<name>.png`` (the folder created if needed); returns the paths."""
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     written = []
     for plot in plots:
-        path = folder / f"{plot.name}.png"
+        path = plot_path(folder, plot.name)
         with atomic_write(path, "wb") as stream:
             stream.write(plot.png)
         written.append(path)
