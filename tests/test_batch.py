@@ -251,6 +251,7 @@ def test_a_killed_worker_costs_only_its_own_file(long_walk, smalls, tmp_path, ki
         assert stderr == (f"gaitfix: {victim}: worker killed by SIGKILL, also when run again alone (as the "
                           "out-of-memory killer does: try fewer --jobs)\n")
         assert not (out / "long.csv").exists()
+    assert _no_temporaries(out)  # a SIGKILLed worker's temporaries are unnamed (gaitfix/io/temporaries.py)
 
 
 def test_a_lost_file_is_killed_for_a_signal_from_outside_an_internal_error_for_a_crash():

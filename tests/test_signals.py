@@ -3,7 +3,6 @@ with every temporary removed and no output half-written; real processes."""
 
 from __future__ import annotations
 
-import json
 import signal
 import subprocess
 import sys
@@ -33,29 +32,13 @@ def test_a_signal_mid_run_exits_128_plus_it_in_one_line_and_leaves_nothing(long_
     out.mkdir()
     process = start_gaitfix(*COMMANDS[command](long_walk, out))
     wait_for_handlers(process)
-    wait_until(lambda: any(out.iterdir()), timeout=1.5)  # writing its first output, or well on its way
+    # Outputs are published together at the end (gaitfix/io/atomic.py): none shows while the command works.
+    assert not wait_until(lambda: any(out.iterdir()), timeout=1.5)
     process.send_signal(signum)
     stdout, stderr = process.communicate(timeout=30)
     assert (process.returncode, stderr) == (code, f"gaitfix: interrupted ({signal.Signals(signum).name})\n")
-    left = [p for p in out.rglob("*") if p.is_file()]
-    assert [p.name for p in left if p.name.startswith(".") or p.name.endswith(".tmp")] == []  # no temporary
-    for path in left:  # and what is there was written whole (which outputs of a command: gaitfix/io/atomic.py)
-        assert _complete(path), path
+    assert sorted(out.rglob("*")) == []  # all or nothing: no output, no temporary, no folder it made
     assert sorted(long_walk.parent.iterdir()) == [long_walk]  # nothing beside the input either
-
-
-def _complete(path) -> bool:
-    """Whether an output file is whole: JSON that parses, a pattern that reads, a PNG up to its IEND, HTML to its end."""
-    if path.suffix == ".json":
-        json.loads(path.read_text())
-        return True
-    if path.suffix in (".csv", ".mcap"):
-        from gaitfix.io import read_pattern
-
-        return len(read_pattern(path).t) > 0
-    if path.suffix == ".png":
-        return path.read_bytes().endswith(b"IEND\xaeB`\x82")
-    return path.suffix == ".html" and path.read_text().rstrip().endswith("</html>")
 
 
 def _python(code: str) -> subprocess.CompletedProcess:
