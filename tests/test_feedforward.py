@@ -19,7 +19,7 @@ import pytest
 from gaitfix.compensation import compiled_loop, feedforward
 from gaitfix.compensation.feedforward import LoopInputs, LoopResult, LoopState, run_loop
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
-from gaitfix.compensation.limiter import limit_force, limit_planes
+from gaitfix.compensation.limiter import limit_force, limit_support
 from gaitfix.compensation.limits import (
     PreparedPolygon,
     friction_boxes,
@@ -398,9 +398,9 @@ def test_divergence_partial_last_row_complete():
 
 
 def reference_limit_both(f, m, h, fz, mu_fz, zmp, polygon):
-    """FF-3's limiter of both planes called as itself: limit_planes for every supported sample (lists
+    """FF-3's limiter of both planes called as itself: limit_support for every supported sample (lists
     [sagittal, lateral])."""
-    f_s, m_s, f_l, m_l = limit_planes(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1],
+    f_s, m_s, f_l, m_l = limit_support(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1],
                                       PreparedPolygon(polygon))
     return [f_s, f_l], [m_s, m_l]
 
@@ -566,25 +566,33 @@ def limiter_cases(rng, count):
 
 def test_fast_path_is_case_1(monkeypatch):
     """FF-3's limiter returns its inputs, untouched and without the geometry, exactly when the asked ZMP is in
-    the polygon and the force in its friction box (limit_planes' case 1); the geometry runs otherwise."""
+    the polygon and the force in its friction box (limit_support's and limit_planes' case 1); the friction
+    box's geometry (zmp_target) runs exactly when the asked force is outside its box; in between (the force
+    inside, the ZMP outside) the force is the asked one and the ZMP the polygon's nearest point."""
     from gaitfix.compensation import limiter, nearest
 
     calls = []
     monkeypatch.setattr(limiter, "zmp_target", lambda *args: calls.append(args) or nearest.zmp_target(*args))
     rng = np.random.default_rng(11)
-    fast = limited = 0
+    fast = limited = cut = 0
     for f, m, h, fz, mu_fz, zmp, polygon in limiter_cases(rng, 6000):
         before = len(calls)
         prepared = PreparedPolygon(polygon)
         got = feedforward._limit_both(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1], prepared)
         z = (zmp[0] - m[0] / fz, zmp[1] - m[1] / fz)
-        half = friction_boxes(f[0], f[1], mu_fz)  # with z in P, N = F
-        case_1 = (all(-half[j] <= f[j] <= half[j] for j in range(2))
-                  and nearest.nearest_point(prepared.vertices, prepared.area2, *z) == z)
-        assert (len(calls) == before) == case_1
+        half = friction_boxes(f[0], f[1], mu_fz)
+        in_box = all(-half[j] <= f[j] <= half[j] for j in range(2))
+        near = nearest.nearest_point(prepared.vertices or [tuple(zmp)], prepared.area2, *z)
+        case_1 = in_box and near == z
+        assert (len(calls) > before) == (not in_box)
         if case_1:
             assert bits(got).tolist() == bits([f[0], m[0], f[1], m[1]]).tolist()
             fast += 1
         else:
             limited += 1
-    assert fast > 1000 and limited > 3000  # both ways taken, many times
+        if in_box and not case_1:
+            assert bits([got[0], got[2]]).tolist() == bits(f).tolist()  # the pendulum's force as asked
+            assert zmp[0] - got[1] / fz == pytest.approx(near[0], abs=1e-12)
+            assert zmp[1] - got[3] / fz == pytest.approx(near[1], abs=1e-12)
+            cut += 1
+    assert fast > 1000 and limited > 3000 and cut > 500  # every way taken, many times

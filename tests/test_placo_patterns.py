@@ -9,8 +9,10 @@ Two parts:
   move), measured by tests/placo_acceptance.py. On main's code it fails on every pattern (the
   limiter throws the ZMP to a far corner of the polygon: 93–161 mm more than needed; G1's turning
   walk diverges). With the 2-D limiter (nearest point of the polygon) biped130's and Talos's walks
-  pass (11–24 mm). G1's do not yet (86.3 and 95.0 mm): they are strict expected failures
-  (:data:`NOT_YET`), so the day they pass the suite says so.
+  pass (11–24 mm); G1's (86.3 and 95.0 mm: right after each lift-off PlaCo's ZMP is 92–105 mm outside
+  G1's 50 mm-wide sole for 35–45 ms, and the pendulum that absorbed the limited moment gave it back
+  where the input is inside the hull) pass since the flywheel takes what the polygon cuts
+  (:func:`gaitfix.compensation.limiter.limit_support`).
 """
 
 from __future__ import annotations
@@ -140,21 +142,8 @@ def test_the_acceptance_measure_passes_on_gaitfix_own_walk(biped130, tmp_path):
     assert measure.max_outside_mm == 0.0 and 10.0 < measure.max_excess_mm < 50.0
 
 
-NOT_YET = {
-    "g1_straight_com": "86.3 mm more than needed", "g1_turning_com": "95.0 mm more than needed",
-}
-"""Patterns that do not meet the 50 mm bound yet, and by how much. The limiter moves the ZMP no further
-than to the polygon (excess 0 at every limited sample); the excess comes after: right after each lift-off
-PlaCo's ZMP is still at the double-support knot, G1's feet's midpoint, 92–105 mm outside its 50 mm-wide
-sole for 35–45 ms; the pendulum absorbs the limited moment, and its recovery in the next double support
-moves the ZMP 86–95 mm where the input is inside the hull (tests/placo/sweep_placo_parameters.py: only
-30 knots per single support, which PlaCo's defaults and examples do not use, bring it under 50 mm)."""
-
-
 def acceptance_cases():
-    return [pytest.param(path, id=path.stem, marks=pytest.mark.xfail(
-                strict=True, reason=f"issue 14 item 1 not reached on {path.stem}: {NOT_YET[path.stem]}"))
-            if path.stem in NOT_YET else pytest.param(path, id=path.stem) for path in PATTERNS]
+    return [pytest.param(path, id=path.stem) for path in PATTERNS]
 
 
 @pytest.mark.acceptance

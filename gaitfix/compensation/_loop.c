@@ -278,7 +278,7 @@ static double needed(double force, double z, double near, double slope, double f
     return near == z || slope == 0.0 ? force : force + (z - near) * fz / slope;
 }
 
-/* feedforward._limit_both (limiter.limit_planes): 0 where it raises ValueError */
+/* limiter.limit_planes: 0 where it raises ValueError */
 static int limit_both(double *f_s, double *m_s, double *f_l, double *m_l, double h_s, double h_l, double fz,
                       double mu_fz, double p_s, double p_l, const Polygon *polygon) {
     if (!(isfinite(*f_s) && isfinite(*m_s) && isfinite(*f_l) && isfinite(*m_l))) return 0;
@@ -304,6 +304,26 @@ static int limit_both(double *f_s, double *m_s, double *f_l, double *m_l, double
     pushed = h_l == 0.0 ? *f_l : *f_l + (z_l - reached) * fz / h_l;
     *f_l = clamp(pushed, -half_l, half_l);
     if (q_l != z_l) *m_l = (p_l - q_l) * fz;
+    return 1;
+}
+
+/* feedforward._limit_both (limiter.limit_support): 0 where it raises ValueError */
+static int limit_support(double *f_s, double *m_s, double *f_l, double *m_l, double h_s, double h_l, double fz,
+                         double mu_fz, double p_s, double p_l, const Polygon *polygon) {
+    if (!(isfinite(*f_s) && isfinite(*m_s) && isfinite(*f_l) && isfinite(*m_l))) return 0;
+    if (!(0.0 <= mu_fz && mu_fz < INFINITY)) return 0;
+    double half_s, half_l;
+    friction_boxes(*f_s, *f_l, mu_fz, &half_s, &half_l);
+    if (!(-half_s <= *f_s && *f_s <= half_s && -half_l <= *f_l && *f_l <= half_l))
+        return limit_both(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon);
+    double z_s = p_s - *m_s / fz, z_l = p_l - *m_l / fz;
+    const double desired[2] = {p_s, p_l};
+    const double *v = polygon->count > 0 ? polygon->vertices : desired;
+    Py_ssize_t count = polygon->count > 0 ? polygon->count : 1;
+    double near_s, near_l;
+    nearest_point(v, count, polygon->area2, z_s, z_l, &near_s, &near_l);
+    if (near_s != z_s) *m_s = (p_s - near_s) * fz;
+    if (near_l != z_l) *m_l = (p_l - near_l) * fz;
     return 1;
 }
 
@@ -361,10 +381,10 @@ static int run_samples(const double *params, const double *inputs, const int64_t
         double f_s = stab_s / h_s + bias_s, f_l = stab_l / h_l + bias_l; /* Eq. 7 */
         double m_s = b_s + stab_s + wheel_s, m_l = b_l + stab_l + wheel_l; /* Fig. 9 */
 
-        if (ff3) { /* Fig. 10 */
+        if (ff3) { /* Fig. 10 (limiter.limit_support) */
             if (polygon == NULL) {
                 f_s = m_s = f_l = m_l = 0.0;
-            } else if (!limit_both(&f_s, &m_s, &f_l, &m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon)) {
+            } else if (!limit_support(&f_s, &m_s, &f_l, &m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon)) {
                 status = 2;
                 break;
             }

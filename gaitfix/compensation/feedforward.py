@@ -9,7 +9,8 @@ sample k, with the pendulum at x (rate ẋ) and the flywheel at θ (rate θ̇):
     F_unltd      = M_pend_stab / h + F_bias                          (Eq. 7)
     M_unltd      = M_base + M_pend_stab + M_wheel_stab               (Fig. 9)
     FF-1: nothing limited;  FF-2: F clamped (Eq. 8), no flywheel;
-    FF-3: (F, M) of both planes limited together (Fig. 10 in 2-D, limiter.limit_planes)
+    FF-3: (F, M) of both planes limited together (limiter.limit_support: Fig. 10 in 2-D where
+          friction binds; else the force as asked, the flywheel taking what the polygon cuts)
     M_pend_stab_ltd  = h (F_ltd − F_bias)                            (Eq. 8)
     M_wheel_stab_ltd = M_ltd − M_base − M_pend_stab_ltd              (Eq. 14)
     M_pend  = −M_err + M_pend_stab_ltd,  M_wheel = M_wheel_stab_ltd   (Eq. 9, 10)
@@ -33,7 +34,7 @@ import numpy as np
 
 from gaitfix.compensation import compiled_loop
 from gaitfix.compensation.compiled_loop import PolygonTable, polygon_table
-from gaitfix.compensation.limiter import check_slope, limit_force, limit_planes
+from gaitfix.compensation.limiter import check_slope, limit_force, limit_support
 from gaitfix.compensation.limits import friction_boxes, prepare_polygons
 from gaitfix.compensation.models import PlaneState, Stabilizer
 from gaitfix.compensation.planes import PLANES
@@ -213,7 +214,7 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
             f_s, f_l = stab_s / h_s + bias_s, stab_l / h_l + bias_l  # Eq. 7
             m_s, m_l = b_s + stab_s + wheel_s, b_l + stab_l + wheel_l  # Fig. 9
 
-            if ff3:  # Fig. 10
+            if ff3:  # Fig. 10 (limiter.limit_support)
                 if polygon is None:
                     f_s = m_s = f_l = m_l = 0.0
                 else:
@@ -257,7 +258,7 @@ def run_loop(inputs: LoopInputs, models, config, variant: str = "ff3", stage: st
 
 
 def _limit_both(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon):
-    """FF-3's limiter for both planes (supported sample): :func:`~gaitfix.compensation.limiter.limit_planes`.
+    """FF-3's limiter for both planes (supported sample): :func:`~gaitfix.compensation.limiter.limit_support`.
 
     Args:
         f_s, m_s, f_l, m_l: Unlimited sagittal and lateral force [N] and moment [N·m].
@@ -270,7 +271,7 @@ def _limit_both(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon):
     Returns:
         ``(F_s, M_s, F_l, M_l)`` limited.
     """
-    return limit_planes(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon)
+    return limit_support(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon)
 
 
 def _state(xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l) -> LoopState:

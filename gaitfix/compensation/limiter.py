@@ -15,6 +15,10 @@ the others: one plane): plain Python floats and :mod:`math`, no numpy. Forces ar
   support polygon: the ZMP moves to the point of the polygon nearest the asked one
   that the pendulum reaches within friction (its geometry in
   :mod:`gaitfix.compensation.nearest`).
+- :func:`limit_support` is FF-3's limiter as the loop runs it: where the asked force is within
+  friction, the ZMP goes to the polygon's nearest point with the force as asked, so that the
+  flywheel, not the pendulum, takes the moment the polygon cuts; else :func:`limit_planes`.
+  That departs from Fig. 10 (README, "How the compensation works").
 """
 
 from __future__ import annotations
@@ -181,10 +185,7 @@ def limit_planes(
     Raises:
         ValueError: A non-finite force or moment, or a friction radius that is not finite and ``≥ 0``.
     """
-    if not all(map(math.isfinite, (force_s, moment_s, force_l, moment_l))):
-        raise ValueError(f"forces and moments must be finite, got ({force_s}, {moment_s}, {force_l}, {moment_l})")
-    if not 0.0 <= mu_fz < math.inf:
-        raise ValueError(f"the friction limit mu F_z must be finite and >= 0, got {mu_fz}")
+    _check_limiter_inputs(force_s, moment_s, force_l, moment_l, mu_fz)
     z_s, z_l = zmp_s - moment_s / fz, zmp_l - moment_l / fz
     vertices, area2 = polygon.vertices or [(zmp_s, zmp_l)], polygon.area2
     near_s, near_l = nearest_point(vertices, area2, z_s, z_l)
@@ -203,6 +204,53 @@ def limit_planes(
         pushed = force if slope == 0.0 else force + (z - reached) * fz / slope
         out += [_clamp(pushed, -half, half), float(moment) if q == z else (p - q) * fz]
     return out[0], out[1], out[2], out[3]
+
+
+def limit_support(
+    force_s: float, moment_s: float, force_l: float, moment_l: float, slope_s: float, slope_l: float,
+    fz: float, mu_fz: float, zmp_s: float, zmp_l: float, polygon,
+) -> tuple[float, float, float, float]:
+    """FF-3's limiter of both planes as the loop runs it: the flywheel takes what the polygon cuts.
+
+    With ``z``, P, its point ``n`` nearest to z and the friction box ``|F_j| ≤ half_j`` of the asked
+    force F (:func:`~gaitfix.compensation.limits.friction_boxes` of F: it holds F exactly when the
+    disc ``|F| ≤ μ F_z`` does, to rounding) as in :func:`limit_planes`:
+
+    1. F in its friction box: the output is ``F_j`` (as asked) and ``M_j = (p_j − n_j) F_z`` (the
+       asked ``M_j`` where ``n_j = z_j``): the ZMP moves to the point of P nearest the asked one, and
+       the pendulum's moment stays the unlimited ``M_pend_stab`` (Eq. 8 with ``F_ltd = F_unltd``),
+       so the flywheel takes the whole cut, ``M_wheel_stab_ltd = M_wheel_stab + F_z (z_j − n_j)``
+       (Eq. 14). Where z is in P this is :func:`limit_planes`' case 1, the inputs unchanged.
+    2. Otherwise (friction binds): :func:`limit_planes`.
+
+    Fig. 10 moves a polygon-limited moment along the pendulum's line, ``ΔM = h ΔF``. The pendulum is
+    unstable (``g / h``): what it absorbs while the ZMP is held at the polygon grows until its
+    stabiliser gives it back, later, as a ZMP shift where the asked ZMP may be well inside the
+    support (on G1's PlaCo walks up to 86–95 mm beyond the input's distance outside the soles). The
+    flywheel (Eq. 4) is a double integrator whose PD gives back only the impulse taken. Its
+    divergence bound ``max_flywheel`` still applies.
+
+    Args and raises: as :func:`limit_planes`.
+
+    Returns:
+        ``(F_s, M_s, F_l, M_l)`` limited.
+    """
+    _check_limiter_inputs(force_s, moment_s, force_l, moment_l, mu_fz)
+    half_s, half_l = friction_boxes(force_s, force_l, mu_fz)
+    if not (-half_s <= force_s <= half_s and -half_l <= force_l <= half_l):
+        return limit_planes(force_s, moment_s, force_l, moment_l, slope_s, slope_l, fz, mu_fz, zmp_s, zmp_l, polygon)
+    z_s, z_l = zmp_s - moment_s / fz, zmp_l - moment_l / fz
+    near_s, near_l = nearest_point(polygon.vertices or [(zmp_s, zmp_l)], polygon.area2, z_s, z_l)
+    return (float(force_s), float(moment_s) if near_s == z_s else (zmp_s - near_s) * fz,
+            float(force_l), float(moment_l) if near_l == z_l else (zmp_l - near_l) * fz)
+
+
+def _check_limiter_inputs(force_s: float, moment_s: float, force_l: float, moment_l: float, mu_fz: float) -> None:
+    """Raise ValueError for a non-finite force or moment, or a friction radius that is not finite and ``≥ 0``."""
+    if not all(map(math.isfinite, (force_s, moment_s, force_l, moment_l))):
+        raise ValueError(f"forces and moments must be finite, got ({force_s}, {moment_s}, {force_l}, {moment_l})")
+    if not 0.0 <= mu_fz < math.inf:
+        raise ValueError(f"the friction limit mu F_z must be finite and >= 0, got {mu_fz}")
 
 
 def _needed(force: float, z: float, near: float, slope: float, fz: float) -> float:
