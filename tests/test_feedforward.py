@@ -259,6 +259,21 @@ def test_ff3_first_sample_closed_form():
     np.testing.assert_allclose(result.pendulum[:, 0], 0.0, atol=1e-15)  # the sagittal force asked nothing
 
 
+def test_ff3_gives_what_the_polygon_cuts_to_the_flywheel():
+    """Friction never binding (μ = 10⁶) and the square binding: FF-3's ZMP stays in the square, on its edge
+    where it binds, with the force as asked, so its pendulum is FF-1's (which limits nothing) and the
+    flywheel alone takes the cut (limiter.limit_support). Fig. 10 would push the pendulum instead, which
+    gives the cut back later, wherever the asked ZMP then is."""
+    inputs = scenario(friction=1e6)
+    ff1, ff3 = (run_loop(inputs, MODELS, CONFIG, variant) for variant in ("ff1", "ff3"))
+    assert zmp_depth(inputs, ff1).min() < -1e-3  # unlimited, the ZMP leaves the square
+    depth = zmp_depth(inputs, ff3)
+    assert np.all(depth >= -1e-12) and depth.min() == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(ff3.pendulum, ff1.pendulum, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(ff3.force, ff1.force, rtol=1e-12, atol=1e-12)
+    assert np.abs(ff3.flywheel[:, 0]).max() > 1e-3
+
+
 # --- no limit binding: the three variants agree -----------------------------------------------
 
 

@@ -9,11 +9,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import assume, given, settings
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from gaitfix.compensation.limiter import limit_planes
+from gaitfix.compensation.limiter import limit_planes, limit_support
 from gaitfix.compensation.limits import PreparedPolygon, shrink_polygon
 from gaitfix.compensation.nearest import box_gap, zmp_target
 
@@ -260,6 +260,39 @@ def test_limit_planes_keeps_friction_and_polygon_and_the_least_flywheel(data):
         polygon.tolist(), fz, mu_fz, slope, force, p.tolist(), z.tolist(), (f_s, m_s, f_l, m_l))
     if all(abs(force[j]) <= half[j] for j in range(2)) and inside(polygon, z):
         assert (f_s, m_s, f_l, m_l) == (force[0], moment[0], force[1], moment[1])
+
+
+@PROPERTY
+@given(data=st.data())
+def test_limit_support_gives_the_cut_to_the_flywheel_where_friction_allows(data):
+    """FF-3's limiter as the loop runs it: where the asked force is in its friction box, the force is the
+    asked one (the pendulum's moment unchanged) and the ZMP P's nearest point (brute force, 1e-9 m), the
+    flywheel taking the whole cut F_z (z − n); where it is not, limit_planes' answer bit for bit."""
+    from gaitfix.compensation.limits import friction_boxes
+
+    polygon = data.draw(polygons())
+    fz = data.draw(st.floats(50.0, 1500.0))
+    mu_fz = data.draw(st.floats(0.0, 800.0))
+    slope = [data.draw(st.sampled_from([0.0, 0.6, 0.8, 1.1])) for _ in range(2)]
+    force = [data.draw(st.floats(-600.0, 600.0)) for _ in range(2)]
+    p = polygon.mean(axis=0) + [data.draw(st.floats(-0.05, 0.05)), data.draw(st.floats(-0.05, 0.05))]
+    z = polygon.mean(axis=0) + [data.draw(st.floats(-0.3, 0.3)), data.draw(st.floats(-0.3, 0.3))]
+    moment = ((p - z) * fz).tolist()
+    prepared = PreparedPolygon(polygon)
+    args = (force[0], moment[0], force[1], moment[1], *slope, fz, mu_fz, *p.tolist(), prepared)
+    got = limit_support(*args)
+    half = friction_boxes(force[0], force[1], mu_fz)
+    if not all(-half[j] <= force[j] <= half[j] for j in range(2)):
+        event("friction binds")
+        assert got == limit_planes(*args)
+        return
+    event("friction free")
+    assert [got[0], got[2]] == force
+    q = p - np.array([got[1], got[3]]) / fz
+    near = brute_nearest(polygon, z)
+    assert np.hypot(*(q - near)) <= TOL
+    wheel = np.array([got[1], got[3]]) - moment  # M_ltd − M_u, the pendulum's share unchanged
+    np.testing.assert_allclose(wheel, (z - near) * fz, atol=fz * TOL)
 
 
 def test_the_straight_walks_rounded_edge_is_not_a_corner():
