@@ -26,7 +26,9 @@ else the robot config's ``[compensation] pattern_model``, else ``auto``):
   by a quarter and raises the RMS by 5 %, and without it the output slips 33 mm in the MuJoCo replay
   (``tests/test_other_robots.py``). The error alone does not decide: the knee stage can lower the
   error and raise the output's largest shift (PlaCo's CoM walks, README "Which knee reference"), so
-  both runs are needed. Cost: the pipeline runs twice. A pattern longer than :data:`DECIDE_ROWS` is
+  both runs are needed. Cost: the pipeline runs twice, sharing its input stage
+  (:mod:`~gaitfix.compensation.input_stage`), and of the run not kept only the output's report is
+  computed. A pattern longer than :data:`DECIDE_ROWS` is
   decided on its first :data:`DECIDE_ROWS` rows (both candidates run on them as a first window runs
   them, :func:`~gaitfix.compensation.windows.decide_on_head`), then run once with that.
 
@@ -76,14 +78,16 @@ class KneeChoice:
         Raises:
             DivergenceError: both runs diverged (the telescopic one's).
         """
+        from gaitfix.compensation.input_stage import shared
         from gaitfix.errors import DivergenceError
 
         results = {}
-        for name, option in (("telescopic", KneeChoice("telescopic")), ("whole-body", False)):
-            try:
-                results[name] = run(option)
-            except DivergenceError as error:
-                results[name] = error
+        with shared():  # both run the same rows: their input stage once
+            for name, option in (("telescopic", KneeChoice("telescopic")), ("whole-body", False)):
+                try:
+                    results[name] = run(option)
+                except DivergenceError as error:
+                    results[name] = error
         knee, off = results["telescopic"], results["whole-body"]
         if isinstance(knee, DivergenceError) and isinstance(off, DivergenceError):
             self.model = "telescopic"
@@ -92,9 +96,8 @@ class KneeChoice:
             self.model = "whole-body" if isinstance(knee, DivergenceError) else "telescopic"
             self.measured = {"diverged": "telescopic" if self.model == "whole-body" else "off"}
         else:
-            first, second = knee.summary(), off.summary()
-            errors = [_pair(first["stages"][stage]["zmp_error"]) for stage in ("input", "knee")]
-            shifts = [_pair(summary["output"]["zmp_shift"]) for summary in (first, second)]
+            errors = [_pair(_report(knee, stage)["zmp_error"]) for stage in ("input", "knee")]
+            shifts = [_pair(_report(result)["zmp_shift"]) for result in (knee, off)]
             self.model = "telescopic" if keeps_telescopic(*errors, *shifts) else "whole-body"
             self.measured = {"input_mm": errors[0], "knee_mm": errors[1], "shift_knee_mm": shifts[0],
                              "shift_off_mm": shifts[1]}
@@ -108,6 +111,13 @@ class KneeChoice:
         or ``none``: the pattern passed through) and, for ``auto``, what it decided on ([max, RMS] mm)."""
         entry = {"pattern_model": self.declared, "reference": "telescopic" if self.model == "telescopic" else "none"}
         return entry if self.measured is None else {**entry, "auto": self.measured}
+
+
+def _report(result, stage: str | None = None) -> dict:
+    """A candidate's report JSON of ``stage`` (None: its output), without computing the other stages' reports
+    (a :class:`~gaitfix.compensation.stages.Compensation` computes each when asked; a windowed result has them)."""
+    entry = result.stages[stage if stage is not None else list(result.stages)[-1]]
+    return entry if isinstance(entry, dict) else entry.report.summary
 
 
 def _pair(entry: dict) -> list[float]:

@@ -33,11 +33,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gaitfix.compensation.apply import HeightHold, Modification, apply_modification, declared_zmp
-from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, prepare_loop_polygons, run_loop
+from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, run_loop
+from gaitfix.compensation.input_stage import input_stage
 from gaitfix.compensation.identify import identify
 from gaitfix.compensation.knee import compensate_knee
 from gaitfix.compensation.knee_choice import DECIDE_ROWS, KneeChoice
-from gaitfix.compensation.limits import shrink_polygon
 from gaitfix.compensation.local_frame import frame_offset, shifted_compensation, shifted_pattern
 from gaitfix.compensation.planes import moments_to_planes, world_to_heading
 from gaitfix.compensation.refine import refine_step
@@ -46,7 +46,7 @@ from gaitfix.errors import DivergenceError, InputError
 from gaitfix.pattern import GaitPattern
 from gaitfix.reporting.metrics import Report
 from gaitfix.robot.dynamics import Dynamics, evaluate, evaluate_blocks
-from gaitfix.robot.support import check_soles_on_ground, support_polygons
+from gaitfix.robot.support import check_soles_on_ground
 from gaitfix.robot.trajectory import configurations
 from gaitfix.timing import section, timed
 
@@ -78,30 +78,6 @@ REFINE_TOLERANCE_MM = 0.5
 MAX_REFINE_PASSES = 8
 FB_PASSES = 2
 """FB runs its linearised loop this many times, each on the residual of the previous one."""
-
-
-def _heading_polygons(pattern: GaitPattern, margin: float, support: list) -> list:
-    """Per sample the support polygon (``support``) shrunk by ``margin`` [m], in heading coordinates (or None).
-
-    Each polygon is shrunk once and turned once per distinct yaw, all the yaws of its samples
-    in one go (a turning walk has a yaw per sample).
-    """
-    yaw = pattern.columns["body_yaw"]
-    groups: dict[int, list[int]] = {}  # samples per polygon object (the support list holds them)
-    for k, polygon in enumerate(support):
-        if polygon is not None:
-            groups.setdefault(id(polygon), []).append(k)
-    out: list = [None] * len(support)
-    for samples in groups.values():
-        polygon = support[samples[0]]
-        small = shrink_polygon(polygon, margin)
-        small = small if len(small) else polygon.mean(axis=0, keepdims=True)  # narrower than 2 margins: its centre
-        angles, which = np.unique(yaw[samples], return_inverse=True)
-        corners = np.repeat(small[None], len(angles), axis=0).reshape(-1, 2)
-        turned = list(world_to_heading(corners, np.repeat(angles, len(small))).reshape(len(angles), len(small), 2))
-        for k, i in zip(samples, which.reshape(-1).tolist()):
-            out[k] = turned[i]
-    return out
 
 
 def _loop_inputs(robot, pattern, dynamics: Dynamics, declared: np.ndarray, polygons, prepared, mu: float) -> LoopInputs:
@@ -381,9 +357,8 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee: "KneeChoice | bool 
     n = len(pattern)
     total = Modification(np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)))
     with section("stage.input"):
-        support = support_polygons(robot, pattern)  # the stages move the body, not the feet
-        polygons = _heading_polygons(pattern, config.margin, support)
-        dynamics = evaluate(robot, pattern)
+        first = input_stage(robot, pattern, config.margin)  # shared by auto's candidates (input_stage.shared)
+        support, polygons, dynamics = first.support, first.polygons, first.dynamics
         stages = {"input": Stage(pattern, dynamics, total, robot, support)}
     hold = None  # where the last CoM height hold ended, for the next to start from
     if knee is True or getattr(knee, "model", None) == "telescopic":  # FF and FB then work on the knee-compensated pattern
@@ -399,7 +374,7 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee: "KneeChoice | bool 
     if refine:
         passes += [("refine", "ff3")] * MAX_REFINE_PASSES
     refined = []
-    prepared = prepare_loop_polygons(polygons) if passes else None  # once for all passes
+    prepared = first.prepared if passes else None  # once for all passes
     for index, (name, variant) in enumerate(passes):
         with section(f"stage.{name}"):
             inputs = _loop_inputs(robot, pattern, about_input, total.moment, polygons, prepared, mu)
