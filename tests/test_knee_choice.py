@@ -67,6 +67,42 @@ def test_auto_returns_the_candidate_it_keeps(knee, off, expected):
     assert knee_note(chosen.knee).startswith(f"(knee: {'telescopic' if expected == 'telescopic' else 'none'}")
 
 
+@pytest.mark.parametrize("head_max, off_runs", [(20.0001, False), (25.0, False), (20.00005, True), (20.0, True),
+                                                (12.0, True), (None, True)])
+def test_a_head_that_shifts_further_spares_the_second_run(head_max, off_runs):
+    """The telescopic run passes (error 40 / 9 against 50 / 10, shift 20 mm): a head of the run without the knee
+    stage shifting at least 20 mm plus the report's rounding unit keeps it without running the rest; a head
+    that shifts less, or no head, leaves the decision to the whole second run."""
+    knee, off = _result((50, 10), (40, 9), (20, 5)), _result((50, 10), None, (30, 6))
+    calls = []
+
+    def run(option):
+        calls.append(bool(option))
+        return knee if option else off
+
+    choice = KneeChoice("auto")
+    chosen = choice.choose(run, lambda kept: None if head_max is None else ((head_max, 4.0), 321))
+    assert calls == ([True, False] if off_runs else [True])
+    assert chosen.knee["reference"] == "telescopic" and chosen.stages is knee.stages
+    if off_runs:
+        assert chosen.knee["auto"]["shift_off_mm"] == [30, 6] and "shift_off_rows" not in chosen.knee["auto"]
+    else:
+        assert chosen.knee["auto"]["shift_off_mm"] == [round(head_max, 4), 4.0]
+        assert chosen.knee["auto"]["shift_off_rows"] == 321
+        assert "on its first 321 rows" in knee_note(chosen.knee)
+
+
+def test_no_head_when_the_telescopic_error_fails():
+    """The knee stage raises the error: the run without it is the result, so it runs whole; the head is not asked."""
+    knee, off = _result((50, 10), (60, 9), (20, 5)), _result((50, 10), None, (30, 6))
+
+    def head(kept):
+        raise AssertionError("the head was asked")
+
+    chosen = KneeChoice("auto").choose(_runs(knee, off), head)
+    assert chosen.knee["reference"] == "none" and chosen.stages is off.stages
+
+
 def test_auto_raises_the_telescopic_divergence_when_both_diverge():
     knee, off = (DivergenceError(f"{name} ran away", 1.0, "ff", "pendulum") for name in ("knee", "off"))
     with pytest.raises(DivergenceError, match="knee ran away"):

@@ -151,11 +151,15 @@ def test_the_shortest_rest_is_run_from_row_0_only(biped130, walk_pattern, monkey
 
 
 def test_auto_runs_each_candidate_once(biped130, walk_pattern, monkeypatch):
-    """The default knee choice (auto) runs the pipeline with the knee stage and without it, each once
-    with its rest (knee_choice)."""
+    """The default knee choice (auto) runs the pipeline with the knee stage once with its rest, then the run
+    without it either on a head of at most half the input (no rest: knee_choice's head) or once with its rest."""
     lengths = rows_run(monkeypatch)
-    compensate(walk_pattern, biped130)
-    assert lengths == [len(walk_pattern) + round(REST_TRIES[0] / walk_pattern.dt) + BEYOND] * 2
+    result = compensate(walk_pattern, biped130)
+    whole = len(walk_pattern) + round(REST_TRIES[0] / walk_pattern.dt) + BEYOND
+    assert lengths[0] == whole and len(lengths) == 2
+    head = result.knee["auto"].get("shift_off_rows")
+    assert lengths[1] == (whole if head is None else head + windows.MARGIN)
+    assert head is None or lengths[1] <= len(walk_pattern) // 2
 
 
 def test_a_divergence_in_a_continuation_is_raised_by_a_run_from_row_0():

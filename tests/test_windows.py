@@ -116,3 +116,25 @@ def test_memory_does_not_grow_with_the_length(biped130, walk_pattern):
     """Windows bound the memory: three walks need no more working memory than one (the input aside)."""
     one, three = traced_peak(walk_pattern, biped130), traced_peak(laps(walk_pattern, 3), biped130)
     assert three < 1.25 * one, (one, three)
+
+
+def test_the_head_of_the_run_without_the_knee_stage_is_the_whole_runs(biped130, walk_pattern):
+    """auto's head (windows.head_shift): the run without the knee stage on the rows up to 64 after a given
+    peak gives those rows' shifts as the whole run does (causal stages; to rounding); the decision on the
+    sample walk is taken on that head, and the whole run without the knee stage shifts at least as far."""
+    from gaitfix.compensation.identify import identify
+    from gaitfix.compensation.windows import HEAD_BEYOND, head_shift, output_shift
+
+    off = compensate(walk_pattern, biped130, knee=False)
+    whole = output_shift(off.pattern)
+    peak = 300
+    (largest, rms), rows = head_shift(biped130, walk_pattern, identify(biped130), "ff3", True,
+                                      np.eye(1, len(walk_pattern), peak)[0])
+    assert rows == peak + HEAD_BEYOND
+    assert largest == pytest.approx(np.max(whole[:rows]) * 1e3, abs=1e-9)
+    assert rms == pytest.approx(np.sqrt(np.mean(whole[:rows] ** 2)) * 1e3, abs=1e-9)
+    assert head_shift(biped130, walk_pattern, identify(biped130), "ff3", True,
+                      np.eye(1, len(walk_pattern), len(walk_pattern) // 2)[0]) is None  # more than half: none
+    auto = compensate(walk_pattern, biped130).knee["auto"]
+    if "shift_off_rows" in auto:
+        assert auto["shift_knee_mm"][0] <= auto["shift_off_mm"][0] <= off.summary()["output"]["zmp_shift"]["max_mm"]

@@ -26,9 +26,13 @@ else the robot config's ``[compensation] pattern_model``, else ``auto``):
   by a quarter and raises the RMS by 5 %, and without it the output slips 33 mm in the MuJoCo replay
   (``tests/test_other_robots.py``). The error alone does not decide: the knee stage can lower the
   error and raise the output's largest shift (PlaCo's CoM walks, README "Which knee reference"), so
-  both runs are needed. Cost: the pipeline runs twice, sharing its input stage
-  (:mod:`~gaitfix.compensation.input_stage`), and of the run not kept only the output's report is
-  computed. A pattern longer than :data:`DECIDE_ROWS` is
+  both runs are needed, but not always whole: the telescopic run goes first; when its error passes,
+  the run without the knee stage runs on a head of the pattern up to just after the telescopic
+  output's largest shift (the stages are causal: those rows are the whole run's,
+  :func:`~gaitfix.compensation.windows.head_shift`), and if it already shifts further there (by the
+  report's rounding unit) the telescopic run is kept without the rest; else it runs whole. The two
+  share their input stage (:mod:`~gaitfix.compensation.input_stage`), and of the run not kept only
+  the output's report is computed. A pattern longer than :data:`DECIDE_ROWS` is
   decided on its first :data:`DECIDE_ROWS` rows (both candidates run on them as a first window runs
   them, :func:`~gaitfix.compensation.windows.decide_on_head`), then run once with that.
 
@@ -39,11 +43,15 @@ above them, which raises the ZMP error 2–3 times on every walk measured (READM
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 PATTERN_MODELS = ("auto", "telescopic", "whole-body")
 """The approximate models a pattern may be declared as (``--pattern-model``, ``[compensation] pattern_model``)."""
+SHIFT_UNIT_MM = 1e-4
+"""[mm] The report's rounding of a shift (:func:`~gaitfix.reporting.sections.mm`): a head's largest shift this much
+above the telescopic output's rounded one keeps the whole run's rounded one at least as large."""
 DECIDE_ROWS = 4096
 """``auto`` decides on at most this many first rows of a pattern (the windows' size, 20 s at 200 Hz)."""
 
@@ -70,10 +78,18 @@ class KneeChoice:
         if self.declared != "auto":
             self.model = self.declared
 
-    def choose(self, run: Callable):
+    def choose(self, run: Callable, head: Callable | None = None):
         """``auto``: ``run(knee)`` (a compensation of the pattern with ``knee`` = a telescopic
         :class:`KneeChoice`, then False) for both candidates, the kept one (module docstring) returned
         with this choice in its options and ``knee`` entry.
+
+        ``head(kept)``, if given, is a cheap sufficient test run between the two: for the telescopic
+        result ``kept``, the output ZMP shift ``(max, RMS)`` [mm, unrounded] and the rows of a head of
+        the pattern that the run without the knee stage computes as its whole run does (the stages are
+        causal), or None. When the telescopic run's error passes and that head's largest shift is at
+        least the telescopic output's plus the report's rounding unit (:data:`SHIFT_UNIT_MM`), the run
+        without the knee stage shifts at least as far over the whole pattern: the telescopic run is
+        kept without it (its ``auto`` entry then has the head's shift and ``shift_off_rows``).
 
         Raises:
             DivergenceError: both runs diverged (the telescopic one's).
@@ -88,11 +104,15 @@ class KneeChoice:
                     results[name] = run(option)
                 except DivergenceError as error:
                     results[name] = error
-        knee, off = results["telescopic"], results["whole-body"]
-        if isinstance(knee, DivergenceError) and isinstance(off, DivergenceError):
+                if name == "telescopic" and head is not None and self._proved_by_head(results[name], head):
+                    break
+        knee, off = results["telescopic"], results.get("whole-body")
+        if off is None:  # decided by the head (self.measured set)
+            pass
+        elif isinstance(knee, DivergenceError) and isinstance(off, DivergenceError):
             self.model = "telescopic"
             raise knee
-        if isinstance(knee, DivergenceError) or isinstance(off, DivergenceError):
+        elif isinstance(knee, DivergenceError) or isinstance(off, DivergenceError):
             self.model = "whole-body" if isinstance(knee, DivergenceError) else "telescopic"
             self.measured = {"diverged": "telescopic" if self.model == "whole-body" else "off"}
         else:
@@ -105,6 +125,27 @@ class KneeChoice:
         options = {**kept.options, "knee": True, "pattern_model": self.declared,
                    "knee_reference": self.summary()["reference"]}
         return replace(kept, options=options, knee=self.summary())
+
+    def _proved_by_head(self, knee, head: Callable) -> bool:
+        """Whether ``head`` proves the telescopic result ``knee`` kept (:meth:`choose`); if so, decided."""
+        from gaitfix.errors import DivergenceError
+
+        if isinstance(knee, DivergenceError):
+            return False
+        errors = [_pair(_report(knee, stage)["zmp_error"]) for stage in ("input", "knee")]
+        shift = _pair(_report(knee)["zmp_shift"])
+        if not keeps_telescopic(*errors, shift, (math.inf, math.inf)):
+            return False  # the run without the knee stage is the result: it runs
+        try:
+            bound = head(knee)
+        except DivergenceError:  # the whole run says so
+            return False
+        if bound is None or not bound[0][0] >= shift[0] + SHIFT_UNIT_MM:
+            return False
+        self.model = "telescopic"
+        self.measured = {"input_mm": errors[0], "knee_mm": errors[1], "shift_knee_mm": shift,
+                         "shift_off_mm": [round(value, 4) for value in bound[0]], "shift_off_rows": bound[1]}
+        return True
 
     def summary(self) -> dict:
         """The compensation JSON's ``knee`` entry: the declared model, the reference used (``telescopic``,
@@ -146,6 +187,8 @@ def knee_note(entry: dict) -> str:
     (e_in, r_in), (e_k, r_k) = measured["input_mm"], measured["knee_mm"]
     (s_k, q_k), (s_o, q_o) = measured["shift_knee_mm"], measured["shift_off_mm"]
     verdict = "kept" if entry["reference"] == "telescopic" else "not kept"
+    rows = measured.get("shift_off_rows")
+    without = "without it" if rows is None else f"without it on its first {rows} rows (at least as much on all)"
     return (f"(knee: {text}; pattern model auto: telescopic {verdict}, its error {e_k:.2f} / {r_k:.2f} mm "
             f"against the input's {e_in:.2f} / {r_in:.2f}, its shift {s_k:.2f} / {q_k:.2f} mm against "
-            f"{s_o:.2f} / {q_o:.2f} without it; max / RMS)")
+            f"{s_o:.2f} / {q_o:.2f} {without}; max / RMS)")

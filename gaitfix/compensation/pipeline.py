@@ -145,9 +145,13 @@ def compensate(
         models = models or identify(robot)
     choice = knee_choice(robot, knee)
     if choice is not None and choice.model is None:  # auto: the candidates' runs decide (knee_choice)
+        from gaitfix.compensation.windows import decide_on_head, head_shift, output_shift
+
         if len(pattern) <= DECIDE_ROWS:
-            return choice.choose(lambda option: compensate(pattern, robot, ff, fb, refine, option, models))
-        from gaitfix.compensation.windows import decide_on_head
+            def head(kept):  # refine is not causal: no head stands for its whole run
+                return None if refine else head_shift(robot, pattern, models, ff, fb, output_shift(kept.pattern))
+
+            return choice.choose(lambda option: compensate(pattern, robot, ff, fb, refine, option, models), head)
 
         decide_on_head(robot, pattern, models, ff, fb, choice)  # a long pattern: on its head, then run with that
     offset = frame_offset(pattern)  # the stages run near the origin (local_frame), their results moved back

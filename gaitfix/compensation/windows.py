@@ -49,6 +49,9 @@ WINDOW = 4096
 """Rows per window: bounds the memory (about 10 kB per row and stage)."""
 MARGIN = 16
 """Rows computed on each side of a window beyond the rows it keeps (each pass needs two)."""
+HEAD_BEYOND = 64
+"""Rows ``auto``'s head of the run without the knee stage goes beyond the telescopic output's largest shift
+(:func:`head_shift`)."""
 
 
 @dataclass
@@ -196,7 +199,12 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
                 return compensate_windows(pattern, robot, lambda *block: kept.append(block), ff, fb, option,
                                           models, window)
 
-            chosen = choice.choose(candidate)
+            def head(kept) -> tuple | None:  # the telescopic output's rows are those kept
+                shifts = [output_shift(block[0]) for block in rows[True]]
+                return head_shift(robot, pattern, models, ff, fb,
+                                  None if not shifts or any(shift is None for shift in shifts) else np.concatenate(shifts))
+
+            chosen = choice.choose(candidate, head)
             for block in rows[choice.model == "telescopic"]:
                 on_rows(*block)
             return chosen
@@ -232,6 +240,37 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
         on_rows(final.pattern.rows(a - lo, keep), final.dynamics.rows(a - lo, keep))
     return WindowedCompensation(summaries(), rest_kept, with_knee(options, choice),
                                 None if choice is None else choice.summary(), at_rest)
+
+
+def output_shift(pattern: GaitPattern) -> np.ndarray | None:
+    """Per sample of a compensated pattern ``|p − p₀|`` [m] (the report's ZMP shift), None for an uncompensated one."""
+    if "zmp0_x" not in pattern.columns:
+        return None
+    return np.linalg.norm(pattern.zmp[:, :2] - pattern.stack("zmp0_x", "zmp0_y"), axis=1)
+
+
+def head_shift(robot, pattern: GaitPattern, models, ff: str, fb: bool, shift_knee: np.ndarray | None
+               ) -> tuple[tuple[float, float], int] | None:
+    """``auto``'s head (:meth:`~gaitfix.compensation.knee_choice.KneeChoice.choose`): the output ZMP shift
+    ``(max, RMS)`` [mm, unrounded] of the pipeline without the knee stage on the first ``rows`` rows of
+    ``pattern``, and ``rows``.
+
+    ``rows`` ends :data:`HEAD_BEYOND` rows after the largest of ``shift_knee`` (the telescopic output's
+    per-sample shift [m]); the run goes :data:`MARGIN` rows further, as a first window does, so that
+    every one of those rows is the whole run's (the stages are causal; to rounding). None where the
+    head would take more than half the pattern (the whole run then costs little more) or nothing was
+    compensated.
+    """
+    if shift_knee is None:
+        return None
+    rows = int(np.argmax(shift_knee)) + HEAD_BEYOND
+    if rows + MARGIN > len(pattern) // 2:
+        return None
+    stages, _ = _run_window(robot, pattern, models, (ff, fb, False, None), 0, 0, rows + MARGIN, rows, None)
+    shift = output_shift(list(stages.values())[-1].pattern.rows(0, rows))
+    if shift is None:
+        return None
+    return (float(np.max(shift)) * 1e3, float(np.sqrt(np.mean(shift * shift))) * 1e3), rows
 
 
 def decide_on_head(robot, pattern: GaitPattern, models, ff: str, fb: bool, choice, window: int = WINDOW) -> None:
