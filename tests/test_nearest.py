@@ -222,12 +222,9 @@ def test_the_target_minimises_the_flywheel_then_the_move(data):
             assert move >= distance_to(meet, z) - TOL
 
 
-@PROPERTY
-@given(data=st.data())
-def test_limit_planes_keeps_friction_and_polygon_and_the_least_flywheel(data):
-    """The limiter's outputs: F in the friction disc (its box along the force N that puts the ZMP at P's
-    nearest point), the ZMP p − M / F_z in P, the flywheel moment ‖M − M_u − h (F − F_u)‖ equal to F_z d*
-    (brute) to within F_z ε; the ZMP at P's nearest point when N is in the disc; unchanged when nothing binds."""
+def limiter_case(data):
+    """A limiter's inputs: polygon, F_z [N], μ F_z [N], slopes [m], asked force [N], desired ZMP p and asked
+    ZMP z [m] (the moments are ``(p − z) F_z``)."""
     polygon = data.draw(polygons())
     fz = data.draw(st.floats(50.0, 1500.0))
     mu_fz = data.draw(st.floats(0.0, 800.0))
@@ -235,6 +232,16 @@ def test_limit_planes_keeps_friction_and_polygon_and_the_least_flywheel(data):
     force = [data.draw(st.floats(-600.0, 600.0)) for _ in range(2)]
     p = polygon.mean(axis=0) + [data.draw(st.floats(-0.05, 0.05)), data.draw(st.floats(-0.05, 0.05))]
     z = polygon.mean(axis=0) + [data.draw(st.floats(-0.3, 0.3)), data.draw(st.floats(-0.3, 0.3))]
+    return polygon, fz, mu_fz, slope, force, p, z
+
+
+@PROPERTY
+@given(data=st.data())
+def test_limit_planes_keeps_friction_and_polygon_and_the_least_flywheel(data):
+    """The limiter's outputs: F in the friction disc (its box along the force N that puts the ZMP at P's
+    nearest point), the ZMP p − M / F_z in P, the flywheel moment ‖M − M_u − h (F − F_u)‖ equal to F_z d*
+    (brute) to within F_z ε; the ZMP at P's nearest point when N is in the disc; unchanged when nothing binds."""
+    polygon, fz, mu_fz, slope, force, p, z = limiter_case(data)
     moment = ((p - z) * fz).tolist()  # Python floats, as the loop has them
     prepared = PreparedPolygon(polygon)
     f_s, m_s, f_l, m_l = limit_planes(force[0], moment[0], force[1], moment[1], *slope, fz, mu_fz, *p.tolist(),
@@ -270,13 +277,7 @@ def test_limit_support_gives_the_cut_to_the_flywheel_where_friction_allows(data)
     flywheel taking the whole cut F_z (z − n); where it is not, limit_planes' answer bit for bit."""
     from gaitfix.compensation.limits import friction_boxes
 
-    polygon = data.draw(polygons())
-    fz = data.draw(st.floats(50.0, 1500.0))
-    mu_fz = data.draw(st.floats(0.0, 800.0))
-    slope = [data.draw(st.sampled_from([0.0, 0.6, 0.8, 1.1])) for _ in range(2)]
-    force = [data.draw(st.floats(-600.0, 600.0)) for _ in range(2)]
-    p = polygon.mean(axis=0) + [data.draw(st.floats(-0.05, 0.05)), data.draw(st.floats(-0.05, 0.05))]
-    z = polygon.mean(axis=0) + [data.draw(st.floats(-0.3, 0.3)), data.draw(st.floats(-0.3, 0.3))]
+    polygon, fz, mu_fz, slope, force, p, z = limiter_case(data)
     moment = ((p - z) * fz).tolist()
     prepared = PreparedPolygon(polygon)
     args = (force[0], moment[0], force[1], moment[1], *slope, fz, mu_fz, *p.tolist(), prepared)
