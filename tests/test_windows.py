@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gaitfix.compensation import pipeline
+from gaitfix.compensation import pipeline, windows
 from gaitfix.compensation.pipeline import compensate
 from gaitfix.compensation.windows import compensate_windows, window_bounds
 from gaitfix.errors import UnreachableError
@@ -133,8 +133,9 @@ def test_the_head_of_the_run_without_the_knee_stage_is_the_whole_runs(biped130, 
     assert rows == peak + HEAD_BEYOND
     assert largest == pytest.approx(np.max(whole[:rows]) * 1e3, abs=1e-9)
     assert rms == pytest.approx(np.sqrt(np.mean(whole[:rows] ** 2)) * 1e3, abs=1e-9)
-    assert head_shift(biped130, walk_pattern, identify(biped130), "ff3", True,
-                      np.eye(1, len(walk_pattern), len(walk_pattern) // 2)[0]) is None  # more than half: none
+    _, rows = head_shift(biped130, walk_pattern, identify(biped130), "ff3", True,
+                         np.eye(1, len(walk_pattern), len(walk_pattern) - 1)[0])
+    assert rows == len(walk_pattern) // 2 - windows.MARGIN  # the head runs at most half the pattern
     auto = compensate(walk_pattern, biped130).knee["auto"]
     if "shift_off_rows" in auto:
         assert auto["shift_knee_mm"][0] <= auto["shift_off_mm"][0] <= off.summary()["output"]["zmp_shift"]["max_mm"]

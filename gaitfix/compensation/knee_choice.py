@@ -28,7 +28,7 @@ else the robot config's ``[compensation] pattern_model``, else ``auto``):
   error and raise the output's largest shift (PlaCo's CoM walks, README "Which knee reference"), so
   both runs are needed, but not always whole: the telescopic run goes first; when its error passes,
   the run without the knee stage runs on a head of the pattern up to just after the telescopic
-  output's largest shift (the stages are causal: those rows are the whole run's,
+  output's largest shift, at most half the pattern (the stages are causal: those rows are the whole run's,
   :func:`~gaitfix.compensation.windows.head_shift`), and if it already shifts further there (by the
   report's rounding unit) the telescopic run is kept without the rest; else it runs whole. The two
   share their input stage (:mod:`~gaitfix.compensation.input_stage`), and of the run not kept only

@@ -256,15 +256,15 @@ def head_shift(robot, pattern: GaitPattern, models, ff: str, fb: bool, shift_kne
     ``pattern``, and ``rows``.
 
     ``rows`` ends :data:`HEAD_BEYOND` rows after the largest of ``shift_knee`` (the telescopic output's
-    per-sample shift [m]); the run goes :data:`MARGIN` rows further, as a first window does, so that
-    every one of those rows is the whole run's (the stages are causal; to rounding). None where the
-    head would take more than half the pattern (the whole run then costs little more) or nothing was
-    compensated.
+    per-sample shift [m]), but the run, which goes :data:`MARGIN` rows further as a first window does
+    so that every one of those rows is the whole run's (the stages are causal; to rounding), takes at
+    most half the pattern: where the head does not decide, the whole run follows. None where nothing
+    was compensated or the pattern is too short for a head.
     """
     if shift_knee is None:
         return None
-    rows = int(np.argmax(shift_knee)) + HEAD_BEYOND
-    if rows + MARGIN > len(pattern) // 2:
+    rows = min(int(np.argmax(shift_knee)) + HEAD_BEYOND, len(pattern) // 2 - MARGIN)
+    if rows < 1:
         return None
     stages, _ = _run_window(robot, pattern, models, (ff, fb, False, None), 0, 0, rows + MARGIN, rows, None)
     shift = output_shift(list(stages.values())[-1].pattern.rows(0, rows))
