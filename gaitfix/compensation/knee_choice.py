@@ -188,7 +188,7 @@ def knee_note(entry: dict) -> str:
     (s_k, q_k), (s_o, q_o) = measured["shift_knee_mm"], measured["shift_off_mm"]
     verdict = "kept" if entry["reference"] == "telescopic" else "not kept"
     rows = measured.get("shift_off_rows")
-    without = "without it" if rows is None else f"without it on its first {rows} rows (at least as much on all)"
+    without = "without it" if rows is None else f"without it on its first {rows} rows (its max no less on all)"
     return (f"(knee: {text}; pattern model auto: telescopic {verdict}, its error {e_k:.2f} / {r_k:.2f} mm "
             f"against the input's {e_in:.2f} / {r_in:.2f}, its shift {s_k:.2f} / {q_k:.2f} mm against "
             f"{s_o:.2f} / {q_o:.2f} {without}; max / RMS)")
