@@ -19,7 +19,7 @@ import pytest
 from gaitfix.compensation import compiled_loop, feedforward
 from gaitfix.compensation.feedforward import LoopInputs, LoopResult, LoopState, run_loop
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
-from gaitfix.compensation.limiter import limit_force, limit_planes
+from gaitfix.compensation.limiter import limit_force, limit_support
 from gaitfix.compensation.limits import (
     PreparedPolygon,
     friction_boxes,
@@ -259,6 +259,21 @@ def test_ff3_first_sample_closed_form():
     np.testing.assert_allclose(result.pendulum[:, 0], 0.0, atol=1e-15)  # the sagittal force asked nothing
 
 
+def test_ff3_gives_what_the_polygon_cuts_to_the_flywheel():
+    """Friction never binding (μ = 10⁶) and the square binding: FF-3's ZMP stays in the square, on its edge
+    where it binds, with the force as asked, so its pendulum is FF-1's (which limits nothing) and the
+    flywheel alone takes the cut (limiter.limit_support). Fig. 10 would push the pendulum instead, which
+    gives the cut back later, wherever the asked ZMP then is."""
+    inputs = scenario(friction=1e6)
+    ff1, ff3 = (run_loop(inputs, MODELS, CONFIG, variant) for variant in ("ff1", "ff3"))
+    assert zmp_depth(inputs, ff1).min() < -1e-3  # unlimited, the ZMP leaves the square
+    depth = zmp_depth(inputs, ff3)
+    assert np.all(depth >= -1e-12) and depth.min() == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(ff3.pendulum, ff1.pendulum, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(ff3.force, ff1.force, rtol=1e-12, atol=1e-12)
+    assert np.abs(ff3.flywheel[:, 0]).max() > 1e-3
+
+
 # --- no limit binding: the three variants agree -----------------------------------------------
 
 
@@ -398,9 +413,9 @@ def test_divergence_partial_last_row_complete():
 
 
 def reference_limit_both(f, m, h, fz, mu_fz, zmp, polygon):
-    """FF-3's limiter of both planes called as itself: limit_planes for every supported sample (lists
+    """FF-3's limiter of both planes called as itself: limit_support for every supported sample (lists
     [sagittal, lateral])."""
-    f_s, m_s, f_l, m_l = limit_planes(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1],
+    f_s, m_s, f_l, m_l = limit_support(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1],
                                       PreparedPolygon(polygon))
     return [f_s, f_l], [m_s, m_l]
 
@@ -566,25 +581,33 @@ def limiter_cases(rng, count):
 
 def test_fast_path_is_case_1(monkeypatch):
     """FF-3's limiter returns its inputs, untouched and without the geometry, exactly when the asked ZMP is in
-    the polygon and the force in its friction box (limit_planes' case 1); the geometry runs otherwise."""
+    the polygon and the force in its friction box (limit_support's and limit_planes' case 1); the friction
+    box's geometry (zmp_target) runs exactly when the asked force is outside its box; in between (the force
+    inside, the ZMP outside) the force is the asked one and the ZMP the polygon's nearest point."""
     from gaitfix.compensation import limiter, nearest
 
     calls = []
     monkeypatch.setattr(limiter, "zmp_target", lambda *args: calls.append(args) or nearest.zmp_target(*args))
     rng = np.random.default_rng(11)
-    fast = limited = 0
+    fast = limited = cut = 0
     for f, m, h, fz, mu_fz, zmp, polygon in limiter_cases(rng, 6000):
         before = len(calls)
         prepared = PreparedPolygon(polygon)
         got = feedforward._limit_both(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1], prepared)
         z = (zmp[0] - m[0] / fz, zmp[1] - m[1] / fz)
-        half = friction_boxes(f[0], f[1], mu_fz)  # with z in P, N = F
-        case_1 = (all(-half[j] <= f[j] <= half[j] for j in range(2))
-                  and nearest.nearest_point(prepared.vertices, prepared.area2, *z) == z)
-        assert (len(calls) == before) == case_1
+        half = friction_boxes(f[0], f[1], mu_fz)
+        in_box = all(-half[j] <= f[j] <= half[j] for j in range(2))
+        near = nearest.nearest_point(prepared.vertices or [tuple(zmp)], prepared.area2, *z)
+        case_1 = in_box and near == z
+        assert (len(calls) > before) == (not in_box)
         if case_1:
             assert bits(got).tolist() == bits([f[0], m[0], f[1], m[1]]).tolist()
             fast += 1
         else:
             limited += 1
-    assert fast > 1000 and limited > 3000  # both ways taken, many times
+        if in_box and not case_1:
+            assert bits([got[0], got[2]]).tolist() == bits(f).tolist()  # the pendulum's force as asked
+            assert zmp[0] - got[1] / fz == pytest.approx(near[0], abs=1e-12)
+            assert zmp[1] - got[3] / fz == pytest.approx(near[1], abs=1e-12)
+            cut += 1
+    assert fast > 1000 and limited > 3000 and cut > 500  # every way taken, many times
