@@ -19,12 +19,14 @@ from typing import IO, Any
 
 import numpy as np
 from mcap.reader import SeekingReader
-from mcap.records import Channel, McapRecord, Message, Metadata
+from mcap.records import Channel, Chunk, McapRecord, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC
 
 from gaitfix.errors import InputError, PatternError
 from gaitfix.io.csvfile import BLOCK, to_pattern
+from gaitfix.io.inputs import open_regular
+from gaitfix.io.mcap_chunks import ChunkOpener, record_budget
 from gaitfix.io.mcapfile import METADATA_NAME, PATTERN_TOPIC
 from gaitfix.pattern import GaitPattern
 
@@ -70,18 +72,21 @@ def _records(path: str | os.PathLike) -> Iterator[McapRecord]:
 
     mcap's :class:`~mcap.stream_reader.StreamReader` on the open file (CRCs
     checked; a record cannot be longer than the file, so a damaged length
-    field fails fast): it holds one chunk and its records at a time
-    (~1 MiB uncompressed, :class:`~gaitfix.io.mcapfile.McapWriter`), whatever the file's size.
+    field fails fast), its chunks opened by
+    :class:`~gaitfix.io.mcap_chunks.ChunkOpener` (within the file's record
+    budget, records one at a time): it holds one chunk at a time (~1 MiB
+    uncompressed, :class:`~gaitfix.io.mcapfile.McapWriter`), whatever the
+    file's size or claims.
 
     Raises:
         InputError: The file cannot be read.
         PatternError: Not an MCAP file or truncated (before the first
-            record); damaged (when the damage is reached: the caller has
-            seen the records before it).
+            record); damaged or a chunk beyond bounds (when it is reached:
+            the caller has seen the records before it).
     """
     source = str(path)
     try:
-        with open(path, "rb") as stream:
+        with open_regular(path) as stream:
             size = os.fstat(stream.fileno()).st_size
             head, tail = stream.read(len(MCAP0_MAGIC)), b""
             if size >= 2 * len(MCAP0_MAGIC):
@@ -92,11 +97,17 @@ def _records(path: str | os.PathLike) -> Iterator[McapRecord]:
             if tail != MCAP0_MAGIC:
                 raise PatternError("truncated MCAP file (no end magic; was the writer interrupted?)", source)
             stream.seek(0)
-            reader = StreamReader(_FileBytes(stream, size), validate_crcs=True, record_size_limit=size)
+            reader = StreamReader(_FileBytes(stream, size), emit_chunks=True, validate_crcs=True,
+                                  record_size_limit=size)
+            chunks = ChunkOpener(source, size)
             try:
-                yield from reader.records
-            except OSError:
-                raise  # cannot read, below
+                for record in reader.records:
+                    if isinstance(record, Chunk):
+                        yield from chunks.records(record, stream.tell())
+                    else:
+                        yield record
+            except (OSError, PatternError):
+                raise  # cannot read, below; a chunk beyond bounds (ChunkOpener)
             except Exception as error:  # mcap, zstd, lz4, struct and unicode errors on damaged input
                 raise PatternError(f"truncated or damaged MCAP file ({type(error).__name__}: {error})",
                                    source) from None
@@ -111,6 +122,8 @@ def _pattern_records(path: str | os.PathLike, ids: set[int]) -> Iterator[Message
 
 MESSAGE_RECORD_BYTES = 31
 """Least bytes of a Message record: opcode 1, length 8, channel id 2, sequence 4, two times 8 + 8."""
+FIELD_BYTES = 6
+"""Least bytes of a JSON object's member: ``"k":0`` and a comma (an object of F fields is at least 6 F bytes)."""
 
 
 def _summary_count(path: str | os.PathLike) -> int | None:
@@ -120,8 +133,10 @@ def _summary_count(path: str | os.PathLike) -> int | None:
     summary section only, on :class:`_FileBytes`: a damaged field length
     allocates no more than the file). Trusted if the statistics add up
     (``message_count`` is the sum of ``channel_message_counts``) and the
-    count fits the file: ``count * 31 <= file size + sum of the chunks'
-    uncompressed sizes`` [bytes] (:data:`MESSAGE_RECORD_BYTES`). It only
+    count fits the file: ``count * 31 <= min(file size + sum of the chunks'
+    uncompressed sizes, record budget)`` [bytes] (:data:`MESSAGE_RECORD_BYTES`,
+    :func:`~gaitfix.io.mcap_chunks.record_budget`: what the chunks claim is
+    not believed beyond what the file's bytes can hold). It only
     sizes the columns (they grow when it is short, are cut when it is
     long), so a wrong count costs memory or time, never a different result.
 
@@ -130,7 +145,7 @@ def _summary_count(path: str | os.PathLike) -> int | None:
         file that cannot be read (:func:`_records` then says why).
     """
     try:
-        with open(path, "rb") as stream:
+        with open_regular(path) as stream:
             size = os.fstat(stream.fileno()).st_size
             summary = SeekingReader(_FileBytes(stream, size), record_size_limit=size).get_summary()
     except Exception:  # OSError, and anything mcap raises on a damaged footer or summary
@@ -139,10 +154,19 @@ def _summary_count(path: str | os.PathLike) -> int | None:
         return None
     counts = summary.statistics.channel_message_counts
     count = sum(counts.get(cid, 0) for cid, ch in summary.channels.items() if ch.topic == PATTERN_TOPIC)
-    room = size + sum(index.uncompressed_size for index in summary.chunk_indexes)
+    room = min(size + sum(index.uncompressed_size for index in summary.chunk_indexes), record_budget(size))
     if summary.statistics.message_count != sum(counts.values()) or count * MESSAGE_RECORD_BYTES > room:
         return None
     return count
+
+
+def _room(path: str | os.PathLike) -> int:
+    """The most bytes of records the file can hold (:func:`~gaitfix.io.mcap_chunks.record_budget` of its size;
+    of an empty file if it cannot be read: :func:`_records` then says why)."""
+    try:
+        return record_budget(os.stat(path).st_size)
+    except OSError:
+        return record_budget(0)
 
 
 def _pattern_channels(channels: dict[int, Channel], source: str) -> set[int]:
@@ -194,7 +218,10 @@ class _SampleColumns:
     decoded (a JSON object with the first sample's fields, numbers) and
     moved into the columns: the Python objects held are one block's. The
     columns are allocated once for ``capacity`` rows, doubled if a row lies
-    beyond. A bad sample does not raise at once (the file may yet turn out
+    beyond, never for more samples than the file can hold: a sample of F
+    fields is a message of at least ``31 + 6 F`` bytes
+    (:data:`MESSAGE_RECORD_BYTES`, :data:`FIELD_BYTES`), and the file holds
+    at most ``room`` bytes of records. A bad sample does not raise at once (the file may yet turn out
     damaged, an error that comes first; rows out of file order may bring a
     lower bad row later): the error of the lowest bad row is kept, higher
     rows are no longer decoded, and :meth:`columns` raises it.
@@ -202,13 +229,17 @@ class _SampleColumns:
     Args:
         source: File name for errors.
         capacity: Rows to allocate.
+        room: The most bytes of records the file holds
+            (:func:`~gaitfix.io.mcap_chunks.record_budget` of its size).
         names: The fields in column order; None: those of the first sample
             added, which must be row 0.
     """
 
-    def __init__(self, source: str, capacity: int, names: list[str] | None = None):
+    def __init__(self, source: str, capacity: int, room: int, names: list[str] | None = None):
         self.source = source
         self._capacity = capacity
+        self._room = room
+        self._most = capacity
         self._names: list[str] = []
         self._fields: set[str] = set()
         self._arrays: list[np.ndarray] | None = None
@@ -220,6 +251,8 @@ class _SampleColumns:
 
     def _start(self, names: list[str]) -> None:
         self._names, self._fields = names, set(names)
+        self._most = max(1, self._room // (MESSAGE_RECORD_BYTES + FIELD_BYTES * len(names)))
+        self._capacity = min(self._capacity, self._most)
         self._arrays = [np.empty(self._capacity) for _ in names]
 
     def add(self, row: int, data: bytes) -> None:
@@ -283,8 +316,17 @@ class _SampleColumns:
             column[at] = block[:, j]
 
     def _grow(self, need: int) -> None:
-        """At least double the capacity, one column at a time."""
-        capacity = max(need, 2 * self._capacity)
+        """At least double the capacity, one column at a time, up to the samples the file can hold.
+
+        Raises:
+            PatternError: ``need`` samples of the first one's fields cannot fit in the file.
+        """
+        if need > self._most:
+            size = MESSAGE_RECORD_BYTES + FIELD_BYTES * len(self._names)
+            raise PatternError(f"{need} samples of {len(self._names)} fields would take at least {need * size} "
+                               f"bytes of records, more than the {self._room} bytes the file can hold "
+                               "(a decompression bomb or a damaged file)", self.source, need)
+        capacity = min(max(need, 2 * self._capacity), self._most)
         for j in range(len(self._arrays)):
             grown = np.empty(capacity)
             grown[: self._capacity] = self._arrays[j]
@@ -329,7 +371,7 @@ def _sorted_columns(path: str | os.PathLike, ids: set[int], source: str) -> dict
     rank = np.empty(len(order), dtype=np.intp)
     rank[order] = np.arange(len(order))
     del order, times
-    samples = _SampleColumns(source, len(rank), list(_decode_sample(first, source, 1)))
+    samples = _SampleColumns(source, len(rank), _room(path), list(_decode_sample(first, source, 1)))
     for row, message in zip(rank.tolist(), _pattern_records(path, ids)):
         samples.add(row, message.data)
     return samples.columns(len(rank))
@@ -367,7 +409,7 @@ def read_mcap_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """
     source = str(path)
     capacity = _summary_count(path)
-    samples: _SampleColumns | None = _SampleColumns(source, BLOCK if capacity is None else capacity)
+    samples: _SampleColumns | None = _SampleColumns(source, BLOCK if capacity is None else capacity, _room(path))
     channels: dict[int, Channel] = {}
     current: set[int] = set()  # /gait/pattern channel ids so far
     taken: set[int] = set()  # channel ids of the messages taken as samples ...
