@@ -9,6 +9,7 @@ flags are written as ``0``/``1``. Lines end with ``"\\n"``.
 from __future__ import annotations
 
 import csv
+import io
 import os
 from collections.abc import Iterator
 from contextlib import AbstractContextManager
@@ -17,6 +18,7 @@ from typing import IO
 import numpy as np
 
 from gaitfix.errors import InputError, PatternError
+from gaitfix.io.inputs import open_regular
 from gaitfix.io.writer import BlockWriter, format_cells, open_block_writer
 from gaitfix.pattern import GaitPattern
 
@@ -57,12 +59,18 @@ def read_csv(path: str | os.PathLike) -> GaitPattern:
 
 
 def read_csv_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """The columns of a CSV file, in file order, before the contract checks (errors as :func:`read_csv`)."""
+    """The columns of a CSV file, in file order, before the contract checks (errors as :func:`read_csv`).
+
+    Lines end in ``"\\n"``, ``"\\r\\n"`` or ``"\\r"`` (as :mod:`csv` reads them); the file is opened once
+    (:func:`~gaitfix.io.inputs.open_regular`: a FIFO or a device is an InputError).
+    """
     source = str(path)
     try:
-        capacity = _line_count(path)
-        with open(path, newline="", encoding="utf-8-sig") as stream:
-            columns = _parse(csv.reader(stream), source, capacity)
+        with open_regular(path) as binary:
+            capacity, size = _line_count(binary), os.fstat(binary.fileno()).st_size
+            binary.seek(0)
+            with io.TextIOWrapper(binary, encoding="utf-8-sig", newline="") as stream:
+                columns = _parse(csv.reader(_lines(stream, source)), source, capacity, size)
     except UnicodeDecodeError as error:
         raise InputError(f"{source}: not a UTF-8 text file ({error.reason})") from None
     except OSError as error:
@@ -72,18 +80,41 @@ def read_csv_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return columns
 
 
-def _line_count(path: str | os.PathLike) -> int:
-    """Lines in the file (at least the rows it can have): the columns are allocated once, never grown."""
+MAX_LINE_CHARS = 1 << 20
+"""Characters a line may have (a pattern's row has tens of numbers of ~20 characters): a longer one is no
+gait pattern, and is not held whole."""
+
+
+def _lines(stream: IO[str], source: str) -> Iterator[str]:
+    """The lines of ``stream`` (its line ends kept), each at most :data:`MAX_LINE_CHARS` long."""
+    number = 0
+    while line := stream.readline(MAX_LINE_CHARS + 1):
+        number += 1
+        if len(line) > MAX_LINE_CHARS:
+            raise PatternError(f"line {number} of the file is longer than {MAX_LINE_CHARS} characters: "
+                               "not a gait pattern CSV", source)
+        yield line
+
+
+def _line_count(stream: IO[bytes]) -> int:
+    """Lines in the file, ended by ``\\n``, ``\\r\\n`` or ``\\r`` (at least the rows it can have): the columns are
+    allocated once, never grown."""
     count, last = 0, b"\n"
-    with open(path, "rb") as stream:
-        for chunk in iter(lambda: stream.read(1 << 20), b""):
-            count, last = count + chunk.count(b"\n"), chunk[-1:]
-    return count + (last != b"\n")
+    for chunk in iter(lambda: stream.read(1 << 20), b""):
+        count += chunk.count(b"\n") + chunk.count(b"\r") - chunk.count(b"\r\n")
+        count -= last == b"\r" and chunk[:1] == b"\n"  # a "\r\n" across two chunks
+        last = chunk[-1:]
+    return count + (last not in (b"\n", b"\r"))
 
 
-def _parse(rows: Iterator[list[str]], source: str, capacity: int) -> dict[str, np.ndarray]:
-    """Header and cells to float64 columns (no contract checks yet), at most ``capacity`` rows."""
+def _parse(rows: Iterator[list[str]], source: str, capacity: int, size: int) -> dict[str, np.ndarray]:
+    """Header and cells to float64 columns (no contract checks yet), at most ``capacity`` rows.
+
+    A row of ``n`` cells takes at least ``n`` of the file's ``size`` bytes (``n - 1`` separators and a line
+    end), so at most ``size // n + 1`` rows are allocated, however many columns the header names.
+    """
     header = _read_header(rows, source)
+    capacity = min(capacity, size // len(header) + 1)
     columns = [np.empty(capacity) for _ in header]
     block: list[list[str]] = []  # rows of cells not yet converted, at most BLOCK
     row = filled = 0

@@ -27,9 +27,9 @@ def not_regular(mode: int) -> str | None:
     return next((kind for test, kind in _KINDS if test(mode)), "not a regular file")
 
 
-def not_regular_message(path: str | os.PathLike, kind: str) -> str:
-    """The one line for an input ``path`` that is ``kind`` (:func:`not_regular`)."""
-    return f"{path}: not a regular file ({kind}); gaitfix reads inputs more than once, give a file"
+def not_regular_message(kind: str) -> str:
+    """What to say of an input that is ``kind`` (:func:`not_regular`), after its name."""
+    return f"not a regular file ({kind}); gaitfix reads its inputs more than once: give a file"
 
 
 def open_regular(path: str | os.PathLike) -> BinaryIO:
@@ -45,7 +45,7 @@ def open_regular(path: str | os.PathLike) -> BinaryIO:
     try:
         kind = not_regular(os.fstat(fd).st_mode)
         if kind is not None:
-            raise InputError(not_regular_message(path, kind))
+            raise InputError(f"{path}: {not_regular_message(kind)}")
         os.set_blocking(fd, True)
         return os.fdopen(fd, "rb")
     except BaseException:

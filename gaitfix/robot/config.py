@@ -16,6 +16,7 @@ from pathlib import Path
 import jsonschema
 
 from gaitfix.errors import ConfigError
+from gaitfix.io.inputs import check_regular, not_regular_message
 from gaitfix.io.schema import load_schema
 
 SIDES = ("left", "right")
@@ -191,10 +192,12 @@ def load_config(path: str | os.PathLike) -> RobotConfig:
     """Read and check a robot config TOML file.
 
     Raises:
-        ConfigError: unreadable TOML, unknown or missing key, wrong type.
+        ConfigError: unreadable TOML, unknown or missing key, wrong type; the config or its URDF not a
+            regular file (a FIFO, a device: :mod:`gaitfix.io.inputs`).
     """
     path = Path(path)
     source = str(path)
+    check_regular(path, lambda kind: ConfigError(not_regular_message(kind), source))
     try:
         raw = tomllib.loads(path.read_text())
     except FileNotFoundError:
@@ -214,6 +217,8 @@ def load_config(path: str | os.PathLike) -> RobotConfig:
     urdf_path = (
         resolve_package_uri(urdf, package_dirs, source) if urdf.startswith("package://") else (base / urdf).resolve()
     )
+    check_regular(urdf_path, lambda kind: ConfigError(f"URDF {urdf_path}: {not_regular_message(kind)}", source,
+                                                      "robot.urdf"))
     legs = {side: _leg(raw["legs"][side]) for side in SIDES}
     standard = raw.get("standard", {})
     return RobotConfig(

@@ -30,6 +30,7 @@ import pinocchio as pin
 
 from gaitfix import __version__
 from gaitfix.errors import ConfigError, InputError
+from gaitfix.io.inputs import check_regular, not_regular_message
 from gaitfix.robot.body_frame import build_model, is_identity
 from gaitfix.robot.config import DEFAULT_FRICTION, SIDES, LegConfig, RobotConfig
 from gaitfix.robot.model import STRAIGHT_LEG_HEIGHT_FRACTION, Robot, joint_axis
@@ -72,6 +73,7 @@ def _read_urdf(urdf: Path, body_rpy=(0.0, 0.0, 0.0)):
     import yourdfpy
 
     source = str(urdf)
+    check_regular(urdf, lambda kind: InputError(f"{urdf}: {not_regular_message(kind)}"))
     if not urdf.is_file():
         raise InputError(f"{urdf}: URDF not found")
     try:
