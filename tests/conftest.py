@@ -12,6 +12,7 @@ import pytest
 from hypothesis import strategies as st
 from mcap.writer import Writer
 
+import gaitfix.pattern as pattern_module
 from gaitfix.pattern import REQUIRED_COLUMNS, GaitPattern
 
 pytest_plugins = ["robots"]
@@ -148,8 +149,10 @@ def patterns():
 
     Random finite floats, subnormal and huge ones included, within the
     contract (points within 5 m of each other about a random horizontal origin
-    up to 10 000 km away, rolls and pitches within 90°, feet in contact within
-    2 mm of the ground), random q_/x_ columns, time uniform from a random start.
+    up to 10 000 km away, rolls and pitches within 90°, headings turning
+    within pattern.MAX_YAW_RATE give or take whole turns, feet in contact within
+    2 mm of the ground), random q_ (within 4π) and x_ columns, time uniform from a
+    random start.
     """
     return random_patterns
 
@@ -158,6 +161,23 @@ _POSITION = st.floats(-2.5, 2.5, allow_nan=False)  # about the origin: every spa
 _ORIGIN = st.floats(-1e7, 1e7, allow_nan=False)
 _TILT = st.floats(-0.5 * np.pi, 0.5 * np.pi)
 _ANY = st.floats(allow_nan=False, allow_infinity=False)
+_JOINT_ANGLE = st.floats(-pattern_module.MAX_JOINT_ANGLE, pattern_module.MAX_JOINT_ANGLE)
+
+
+@st.composite
+def _headings(draw, n: int, dt: float) -> dict[str, np.ndarray]:
+    """The yaw columns: one heading from any start within pattern.MAX_YAW / 2, turning at most
+    pattern.MAX_YAW_RATE between samples, each column within 0.7 rad of it (the soles and the body within
+    90° of each other), give or take whole turns (a heading wrapped into [-π, π) or not)."""
+    start = draw(st.floats(-0.5 * pattern_module.MAX_YAW, 0.5 * pattern_module.MAX_YAW))
+    most = 0.99 * pattern_module.MAX_YAW_RATE * dt
+    turns = draw(st.lists(st.floats(-most, most), min_size=n - 1, max_size=n - 1))
+    heading = start + np.concatenate([[0.0], np.cumsum(turns)])
+    columns = {}
+    for name in pattern_module.YAW_COLUMNS:
+        wraps = draw(st.lists(st.integers(-1, 1), min_size=n - 1, max_size=n - 1))
+        columns[name] = heading + draw(st.floats(-0.7, 0.7)) + 2 * np.pi * np.concatenate([[0], np.cumsum(wraps)])
+    return columns
 _SOLE = st.floats(-0.002, 0.002, allow_nan=False)
 _EXTRA = st.lists(
     st.tuples(st.sampled_from(["q_", "x_"]),
@@ -173,6 +193,7 @@ def random_patterns(draw, min_t: float = -100.0) -> GaitPattern:
     dt = draw(st.floats(1e-3, 0.1))
     cols = {"t": t0 + dt * np.arange(n)}
     origin = {"x": draw(_ORIGIN), "y": draw(_ORIGIN), "z": 0.0}
+    headings = draw(_headings(n, dt))
     for name in REQUIRED_COLUMNS[1:]:
         if name.endswith("_contact"):
             cols[name] = np.array(draw(st.lists(st.sampled_from([0.0, 1.0]), min_size=n, max_size=n)))
@@ -180,6 +201,8 @@ def random_patterns(draw, min_t: float = -100.0) -> GaitPattern:
             cols[name] = origin[name[-1]] + np.array(draw(st.lists(_POSITION, min_size=n, max_size=n)))
         elif name.endswith(("_roll", "_pitch")):
             cols[name] = np.array(draw(st.lists(_TILT, min_size=n, max_size=n)))
+        elif name.endswith("_yaw"):
+            cols[name] = headings[name]
         else:
             cols[name] = np.array(draw(st.lists(_ANY, min_size=n, max_size=n)))
     for foot in ("lfoot", "rfoot"):
@@ -188,7 +211,8 @@ def random_patterns(draw, min_t: float = -100.0) -> GaitPattern:
     if draw(st.booleans()):
         cols["fz"] = np.array(draw(st.lists(_ANY, min_size=n, max_size=n)))
     for prefix, rest in draw(_EXTRA):
-        cols[prefix + rest] = np.array(draw(st.lists(_ANY, min_size=n, max_size=n)))
+        values = _JOINT_ANGLE if prefix == "q_" else _ANY
+        cols[prefix + rest] = np.array(draw(st.lists(values, min_size=n, max_size=n)))
     return GaitPattern.from_columns(cols, source="<hypothesis>")
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 import pytest
-from conftest import N_SAMPLES, assert_identical, assert_names, rows_of, standing_columns
+from conftest import N_SAMPLES, RATE_HZ, assert_identical, assert_names, rows_of, standing_columns
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
@@ -23,7 +23,7 @@ from gaitfix.io import mcap_reader, read_metadata, read_pattern, write_pattern
 from gaitfix.io.mcap_reader import read_mcap_columns
 from gaitfix.io.mcapfile import FRAME_TRANSFORMS_SCHEMA, rpy_to_quaternion
 from gaitfix.io.schema import load_schema, validate
-from gaitfix.pattern import GaitPattern
+from gaitfix.pattern import MAX_YAW_RATE, GaitPattern
 
 SCHEMA_FILE = Path(__file__).parents[1] / "schemas" / "gait_sample.schema.json"
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -39,9 +39,13 @@ def _messages(path: Path, topic: str) -> list:
 def moving(columns) -> GaitPattern:
     """The standing pattern with random orientations, a nonzero start time and extras."""
     rng = np.random.default_rng(7)
+    # one heading from anywhere, turning within pattern.MAX_YAW_RATE; each frame's within 0.7 rad of it
+    heading = rng.uniform(-np.pi, np.pi) + np.cumsum(rng.uniform(-0.9, 0.9, N_SAMPLES) * MAX_YAW_RATE / RATE_HZ)
     for frame in ("body", "lfoot", "rfoot"):
-        for angle, bound in (("roll", 0.5 * np.pi), ("pitch", 0.5 * np.pi), ("yaw", np.pi)):  # tilts within 90°
-            columns[f"{frame}_{angle}"] = rng.uniform(-bound, bound, N_SAMPLES)
+        for angle in ("roll", "pitch"):  # tilts within 90°
+            columns[f"{frame}_{angle}"] = rng.uniform(-0.5 * np.pi, 0.5 * np.pi, N_SAMPLES)
+        yaw = heading + rng.uniform(-0.7, 0.7)
+        columns[f"{frame}_yaw"] = np.remainder(yaw + np.pi, 2 * np.pi) - np.pi  # wrapped into [-π, π)
     columns["t"] = columns["t"] + 3.25
     columns["lfoot_contact"][20:30] = 0.0
     columns["lfoot_z"][20:30] = 0.05

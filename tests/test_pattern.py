@@ -10,7 +10,16 @@ import pytest
 from conftest import N_SAMPLES, RATE_HZ, assert_names, standing_columns
 
 from gaitfix.errors import InputError, PatternError
-from gaitfix.pattern import OPTIONAL_COLUMNS, POINT_COLUMNS, REQUIRED_COLUMNS, TILT_COLUMNS, GaitPattern
+from gaitfix.pattern import (
+    MAX_TIME_STEP,
+    MIN_TIME_STEP,
+    OPTIONAL_COLUMNS,
+    POINT_COLUMNS,
+    REQUIRED_COLUMNS,
+    TILT_COLUMNS,
+    YAW_COLUMNS,
+    GaitPattern,
+)
 
 SCHEMA = Path(__file__).parents[1] / "schemas" / "gait_sample.schema.json"
 
@@ -186,3 +195,156 @@ def test_then_joins_the_samples_and_their_rows(pattern):
     assert list(joined.row_numbers()) == list(range(1, len(pattern) + 1))
     window = pattern.rows(20)
     assert list(window.rows(0, 5).then(window.rows(25)).row_numbers()) == [21, 22, 23, 24, 25, *range(46, 51)]
+
+
+# -- time steps, degrees and magnitudes beyond any gait (issue 15) ---------------------------------
+def _timed(dt: float, n: int = N_SAMPLES, t0: float = 0.0) -> dict:
+    cols = standing_columns(n)
+    cols["t"] = t0 + dt * np.arange(n)
+    return cols
+
+
+@pytest.mark.parametrize("dt, unit", [(5e-12, "another unit than seconds"), (5e-303, "another unit than seconds"),
+                                      (5e-5, "another unit than seconds"), (5.0, "milliseconds"),
+                                      (0.2, "milliseconds")])
+def test_a_time_step_outside_the_range_is_rejected_with_the_reason(dt, unit):
+    """dt = 5e-12 s (main: 'Unable to allocate 4.37 TiB' in report) or 5e-303 s (main: report exit 0 with NaN
+    in its JSON): one PatternError naming the first row whose step is out of range."""
+    with pytest.raises(PatternError) as info:
+        GaitPattern.from_columns(_timed(dt), source="walk.csv")
+    assert_names(info.value, "walk.csv", 2, "t", f"time step {float(dt * 1)!r} s is outside [0.0001, 0.1] s")
+    assert str(info.value).endswith(f"t is in seconds (is it in {unit}?)")
+
+
+@pytest.mark.parametrize("dt", [MIN_TIME_STEP, MAX_TIME_STEP, 0.005, 1 / 3000])
+@pytest.mark.parametrize("t0", [0.0, -3.2, 1234.5])
+def test_time_steps_within_the_range_are_taken(dt, t0):
+    GaitPattern.from_columns(_timed(dt, t0=t0))
+
+
+def test_a_time_step_out_of_range_in_a_uniform_time_is_blamed_on_its_row():
+    """One doubled step in a 10 Hz pattern: non-uniform, named at its row (not the range)."""
+    cols = _timed(MAX_TIME_STEP)
+    cols["t"][20:] += MAX_TIME_STEP
+    with pytest.raises(PatternError, match="non-uniform time step") as info:
+        GaitPattern.from_columns(cols)
+    assert info.value.row == 21
+
+
+def _turning(deg_per_step: float, steps: int, in_degrees: bool, step_time: float = 0.5) -> dict:
+    """A pattern whose body and soles turn ``deg_per_step`` degrees a step, smoothly, for ``steps`` steps,
+    its yaws written in degrees or radians."""
+    n = int(round(steps * step_time * RATE_HZ))
+    cols = standing_columns(n)
+    heading = np.radians(deg_per_step) * np.arange(n) / (step_time * RATE_HZ)
+    for prefix in ("body", "lfoot", "rfoot"):
+        cols[f"{prefix}_yaw"] = np.degrees(heading) if in_degrees else heading
+    return cols
+
+
+@pytest.mark.parametrize("name", YAW_COLUMNS)
+@pytest.mark.parametrize("deg_per_step", [10.0, -30.0])
+def test_yaws_in_degrees_are_rejected(name, deg_per_step):
+    """A walk turning 10° a step in degrees (main: accepted, then a misleading exit 3): its yaw turns
+    faster than any body or sole between two samples."""
+    cols = _turning(deg_per_step, 8, in_degrees=False)
+    cols[name] = np.degrees(cols[name])
+    with pytest.raises(PatternError, match=r"rad/s \(three turns a second\); angles are in radians \(is this "
+                                           r"file in degrees\?\)$") as info:
+        GaitPattern.from_columns(cols, source="walk.csv")
+    assert info.value.column == name and info.value.row == 2
+
+
+@pytest.mark.parametrize("deg_per_step", [10.0, 2.0, -5.0])
+def test_yaws_in_degrees_from_a_generated_turning_walk_are_rejected(tmp_path, deg_per_step):
+    """``generate walk --turn 10`` with its yaws written in degrees: rejected at once, not exit 3."""
+    from gaitfix.io import read_pattern, write_pattern
+    from gaitfix.robot import load_robot
+
+    from gaitfix.generate.walk import generate_walk
+
+    robot = load_robot(Path(__file__).parents[1] / "samples" / "robots" / "biped130" / "biped130.toml")
+    walk = generate_walk(robot, speed_kmh=2.0, steps=8, turn=np.radians(deg_per_step))
+    columns = {name: np.degrees(v) if name in YAW_COLUMNS else v for name, v in walk.columns.items()}
+    path = tmp_path / "degrees.csv"
+    write_pattern(GaitPattern(columns, "degrees"), path)
+    with pytest.raises(PatternError, match=r"yaw .* rad/s .*is this file in degrees") as info:
+        read_pattern(path)
+    assert info.value.column in YAW_COLUMNS
+
+
+@pytest.mark.parametrize("deg_per_step, steps", [(10.0, 400), (-45.0, 100), (90.0, 40)])
+def test_headings_accumulating_past_two_pi_are_taken(deg_per_step, steps):
+    """A long turning walk in radians: its heading may grow to any number of turns."""
+    cols = _turning(deg_per_step, steps, in_degrees=False)
+    assert np.abs(cols["body_yaw"]).max() > 4 * np.pi
+    GaitPattern.from_columns(cols)
+
+
+def test_headings_wrapped_into_minus_pi_pi_are_taken():
+    """A planner that wraps its heading: a 2π step between samples is no turn."""
+    cols = _turning(30.0, 60, in_degrees=False)
+    for name in YAW_COLUMNS:
+        cols[name] = np.remainder(cols[name] + np.pi, 2 * np.pi) - np.pi
+    assert np.abs(np.diff(cols["body_yaw"])).max() > 6
+    GaitPattern.from_columns(cols)
+
+
+@pytest.mark.parametrize("name", sorted(Path(__file__).parent.joinpath("data", "placo").glob("*.csv")),
+                         ids=lambda p: p.stem)
+def test_placo_patterns_are_taken(name):
+    """PlaCo's walks (straight and turning, three robots): none taken for degrees."""
+    from gaitfix.io.csvfile import read_csv_columns
+
+    columns = read_csv_columns(name)
+    if "com_x" in columns:  # the CoM in place of the root: its checks are those of a pattern with the body
+        columns = {n.replace("com_", "body_"): v for n, v in columns.items()}
+    GaitPattern.from_columns(columns)
+
+
+@pytest.mark.parametrize("value", [1e308, -1e308, 1e9, 100.0, 4 * np.pi + 1e-9])
+def test_joint_angles_beyond_two_turns_are_rejected(value):
+    """A q_ column of 1e308 (main: exit 4 or 3 downstream) or in degrees."""
+    cols = standing_columns()
+    cols["q_l_elbow"] = np.full(N_SAMPLES, -0.3)
+    cols["q_l_elbow"][7] = value
+    with pytest.raises(PatternError) as info:
+        GaitPattern.from_columns(cols, source="walk.csv")
+    assert_names(info.value, "walk.csv", 8, "q_l_elbow", f"joint angle {value!r} rad is beyond 4π rad (two turns)")
+
+
+@pytest.mark.parametrize("name", ["lfoot_x", "rfoot_y", "body_x", "zmp_x"])
+@pytest.mark.parametrize("value", [1e308, -1e300, 2e8])
+def test_positions_beyond_any_world_are_rejected(name, value):
+    """The whole pattern moved to 1e308 m (main: every relative check passes, then inf downstream)."""
+    cols = _moved(standing_columns(), value) if name == "lfoot_x" else standing_columns()
+    cols[name] = cols[name] + (0.0 if name == "lfoot_x" else value)
+    with pytest.raises(PatternError, match=r"m from the world origin \(2\.5 times around the Earth\)") as info:
+        GaitPattern.from_columns(cols)
+    assert info.value.column in POINT_COLUMNS
+
+
+def test_soles_and_body_facing_apart_are_taken_for_degrees():
+    """Soles (or the body and the soles) more than 90° apart, however slowly they turn."""
+    cols = standing_columns()
+    cols["rfoot_yaw"] = cols["rfoot_yaw"] + 2.0
+    with pytest.raises(PatternError, match=r"rad from the left sole's heading, beyond 90 degrees; angles are in "
+                                           r"radians \(is this file in degrees\?\)$"):
+        GaitPattern.from_columns(cols)
+    cols = standing_columns()
+    cols["body_yaw"] = cols["body_yaw"] - 2.0
+    with pytest.raises(PatternError, match=r"rad from the soles' mean heading, beyond 90 degrees"):
+        GaitPattern.from_columns(cols)
+    for name in YAW_COLUMNS:  # all three facing the same way, 2π apart: one heading
+        cols[name] = np.full(N_SAMPLES, {"body_yaw": 0.5, "lfoot_yaw": 0.5 + 2 * np.pi, "rfoot_yaw": 0.5 - 4 * np.pi}[name])
+    GaitPattern.from_columns(cols)
+
+
+@pytest.mark.parametrize("value", [1e308, -1e7])
+def test_yaws_beyond_any_heading_are_rejected(value):
+    cols = standing_columns()
+    for name in YAW_COLUMNS:
+        cols[name] = cols[name] + value
+    with pytest.raises(PatternError, match=r"rad is beyond 1e\+06 rad \(159155 turns\): no heading") as info:
+        GaitPattern.from_columns(cols)
+    assert info.value.column == "body_yaw"

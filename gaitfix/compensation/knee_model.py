@@ -319,11 +319,11 @@ def _columns(value, where):
 
 def _standing(robot) -> GaitPattern:
     """Two samples of the standard posture as a pattern (for the constants K)."""
-    from gaitfix.pattern import FOOT_PREFIX, REQUIRED_COLUMNS
+    from gaitfix.pattern import FOOT_PREFIX, MAX_TIME_STEP, REQUIRED_COLUMNS
 
     standard = robot.standard
     cols = {name: np.zeros(2) for name in REQUIRED_COLUMNS}
-    cols["t"] = np.array([0.0, 1.0])
+    cols["t"] = np.array([0.0, MAX_TIME_STEP])  # at rest: any valid step
     for a, value in zip("xyz", standard.body_position):
         cols[f"body_{a}"] = np.full(2, value)
     for side, prefix in FOOT_PREFIX.items():
