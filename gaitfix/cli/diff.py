@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import click
 
+from gaitfix.cli.types import FiniteFloat
+
 ATOL = 1e-9
 """Default absolute tolerance [column units]: far below any physical meaning, above float noise."""
 
@@ -19,9 +21,9 @@ def _split_columns(ctx, param, values: tuple[str, ...]) -> list[str] | None:
 @click.command()
 @click.argument("first", metavar="A", type=click.Path(dir_okay=False))
 @click.argument("second", metavar="B", type=click.Path(dir_okay=False))
-@click.option("--atol", type=float, default=ATOL, show_default=True, metavar="ABS",
+@click.option("--atol", type=FiniteFloat(), default=ATOL, show_default=True, metavar="ABS",
               help="Absolute tolerance, in each column's units [s, m, rad, N, N·m].")
-@click.option("--rtol", type=float, default=0.0, show_default=True, metavar="REL",
+@click.option("--rtol", type=FiniteFloat(), default=0.0, show_default=True, metavar="REL",
               help="Relative tolerance, a fraction of |b| (the value in B).")
 @click.option("--columns", multiple=True, metavar="NAMES", callback=_split_columns,
               help="Compare only these columns (comma-separated or repeated); default all, t included.")

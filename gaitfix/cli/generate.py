@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from gaitfix.cli.common import GaitfixGroup, robot_option
+from gaitfix.cli.types import FiniteFloat
 
 
 @click.group(cls=GaitfixGroup)
@@ -14,12 +15,12 @@ def generate():
 
 @generate.command()
 @robot_option
-@click.option("--speed", type=float, required=True, metavar="KMH", help="Walking speed [km/h].")
+@click.option("--speed", type=FiniteFloat(unit="km/h"), required=True, metavar="KMH", help="Walking speed [km/h].")
 @click.option("--steps", type=int, required=True, metavar="N", help="Number of steps.")
-@click.option("--dt", type=float, default=0.005, show_default=True, help="Sample period [s].")
-@click.option("--step-time", type=float, metavar="S",
+@click.option("--dt", type=FiniteFloat(unit="s"), default=0.005, show_default=True, help="Sample period [s].")
+@click.option("--step-time", type=FiniteFloat(unit="s"), metavar="S",
               help="Step time [s]; default: the cadence rule, shortened to the legs' reach.")
-@click.option("--turn", type=float, default=0.0, show_default=True, metavar="DEG",
+@click.option("--turn", type=FiniteFloat(unit="deg"), default=0.0, show_default=True, metavar="DEG",
               help="Heading change per step [deg], positive to the left (none on the first and last steps).")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
 def walk(robot_path, speed, steps, dt, step_time, turn, output):
@@ -47,9 +48,9 @@ def walk(robot_path, speed, steps, dt, step_time, turn, output):
 
 @generate.command()
 @robot_option
-@click.option("--speed", type=float, required=True, metavar="KMH", help="Running speed [km/h].")
+@click.option("--speed", type=FiniteFloat(unit="km/h"), required=True, metavar="KMH", help="Running speed [km/h].")
 @click.option("--steps", type=int, required=True, metavar="N", help="Number of running steps (stance + flight).")
-@click.option("--dt", type=float, default=0.005, show_default=True, help="Sample period [s].")
+@click.option("--dt", type=FiniteFloat(unit="s"), default=0.005, show_default=True, help="Sample period [s].")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
 def run(robot_path, speed, steps, dt, output):
     """A run with flight phases, from a point mass at the CoM (no knees).

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from gaitfix.cli.common import given_options, robot_option, write_json
+from gaitfix.cli.types import FiniteFloat
 from gaitfix.errors import CheckFailed
 
 
@@ -12,10 +13,10 @@ from gaitfix.errors import CheckFailed
 @click.argument("pattern_path", metavar="PATTERN", type=click.Path(dir_okay=False))
 @robot_option
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the report as JSON here.")
-@click.option("--fail-above", type=float, metavar="MM", help="Exit 1 when the max ZMP error exceeds MM millimetres.")
+@click.option("--fail-above", type=FiniteFloat(unit="mm"), metavar="MM", help="Exit 1 when the max ZMP error exceeds MM millimetres.")
 @click.option(
     "--min-force",
-    type=float,
+    type=FiniteFloat(),
     default=0.1,
     show_default=True,
     metavar="FRACTION",

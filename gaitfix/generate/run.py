@@ -69,7 +69,13 @@ from scipy.linalg import solve_banded
 from gaitfix.errors import InputError
 from gaitfix.generate.footsteps import Step, foot_trajectory, smooth_step
 from gaitfix.generate.preview import GRAVITY
-from gaitfix.generate.walk import REACH_LIMIT, body_to_com_at_rest, leg_extension
+from gaitfix.generate.walk import (
+    REACH_LIMIT,
+    body_to_com_at_rest,
+    check_generator_numbers,
+    check_sample_count,
+    leg_extension,
+)
 from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
 
 STAND_BEFORE = 1.6  # [s] standing before the ZMP moves to the first stance foot
@@ -261,6 +267,8 @@ def generate_run(
     Raises:
         InputError: bad arguments, or the legs cannot reach (run slower or shorten the stance).
     """
+    check_generator_numbers("generate run", speed_kmh=speed_kmh, dt=dt, stance_time=stance_time,
+                            flight_time=flight_time, swing_height=swing_height)
     if not (speed_kmh > 0 and steps >= 2 and dt > 0 and swing_height >= 0):
         raise InputError("generate run needs speed > 0, steps ≥ 2, dt > 0, swing_height ≥ 0")
     if first_swing not in FOOT_PREFIX:
@@ -272,6 +280,7 @@ def generate_run(
     if not (stance_time >= 3 * dt and flight_time >= dt):
         raise InputError(f"stance_time ({stance_time!r} s) must be at least 3 samples, flight_time "
                          f"({flight_time!r} s) at least 1 (dt = {dt!r} s)")
+    check_sample_count("generate run", steps * (stance_time + flight_time), dt)
     columns = run_columns(robot, speed, steps, dt, stance_time, flight_time, swing_height, first_swing)
     extension = leg_extension(robot, columns)
     if extension > REACH_LIMIT:

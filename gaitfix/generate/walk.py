@@ -56,7 +56,7 @@ import pinocchio as pin
 from gaitfix.errors import InputError
 from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, zmp_reference
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
-from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern, time_step_problem
 from gaitfix.robot.lie import rpy_matrix
 from gaitfix.robot.com_input import body_to_com_at_rest
 from gaitfix.robot.model import hip_centre
@@ -163,9 +163,44 @@ def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, r
     return columns
 
 
+MAX_SAMPLES = 1_000_000
+"""Samples a generator makes at most (83 minutes at 200 Hz; 190 MB of columns)."""
+MAX_SPEED_KMH = 100.0
+"""[km/h] Faster than any legged robot or human runs (Bolt: 44 km/h)."""
+MAX_PHASE_TIME = 10.0
+"""[s] Longest step, stance or flight time a generator takes."""
+
+
+def check_generator_numbers(command: str, **values: float | None) -> None:
+    """Raise InputError naming the first argument that is not a finite number (None: not given), ``dt``
+    outside the range patterns take (:func:`~gaitfix.pattern.time_step_problem`), ``speed_kmh`` above
+    :data:`MAX_SPEED_KMH` or a phase time (``*_time``) above :data:`MAX_PHASE_TIME`: before anything is
+    computed from them (``dt = 5e-12`` asked 4.37 TiB, ``speed = 1e300`` overflowed)."""
+    for name, value in values.items():
+        if value is not None and not math.isfinite(value):
+            raise InputError(f"{command}: {name} must be a finite number, got {value!r}")
+    if values.get("dt") is not None and time_step_problem(values["dt"]) is not None:
+        raise InputError(f"{command}: dt: {time_step_problem(values['dt'])}")
+    if values.get("speed_kmh") is not None and values["speed_kmh"] > MAX_SPEED_KMH:
+        raise InputError(f"{command}: speed {values['speed_kmh']!r} km/h is faster than any legged robot "
+                         f"(at most {MAX_SPEED_KMH:g} km/h)")
+    for name, value in values.items():
+        if name.endswith("_time") and value is not None and value > MAX_PHASE_TIME:
+            raise InputError(f"{command}: {name} {value!r} s is longer than {MAX_PHASE_TIME:g} s")
+
+
+def check_sample_count(command: str, seconds: float, dt: float) -> None:
+    """Raise InputError if ``seconds`` [s] of pattern at ``dt`` [s] are more than :data:`MAX_SAMPLES` samples."""
+    if seconds / dt > MAX_SAMPLES:
+        raise InputError(f"{command}: {seconds:.6g} s at {dt:g} s a sample is more than {MAX_SAMPLES} samples; "
+                         "generate fewer steps or use a longer dt")
+
+
 def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_swing, horizon,
             turn) -> tuple[float, dict]:
     """Step time [s] and columns: ``step_time`` if given, else the cadence rule shortened to reach."""
+    check_generator_numbers("generate walk", speed_kmh=speed_kmh, dt=dt, step_time=step_time,
+                            double_support_ratio=ratio, swing_height=swing_height, horizon=horizon, turn=turn)
     if not (speed_kmh > 0 and steps >= 2 and dt > 0 and 0 < ratio < 1 and swing_height >= 0):
         raise InputError(
             "generate walk needs speed > 0, steps ≥ 2, dt > 0, 0 < double_support_ratio < 1, swing_height ≥ 0"
@@ -179,6 +214,7 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
         raise InputError(f"turn must be a number of at most {limit} per step, got {turn!r}")
     options, speed = (ratio, swing_height, first_swing, horizon, turn), speed_kmh / 3.6
     period = step_time or cadence_step_time(speed, float(robot.standard.com[2]))
+    check_sample_count("generate walk", steps * period, dt)
     while True:
         columns = walk_columns(robot, speed, steps, dt, period, *options)
         extension = leg_extension(robot, columns)
