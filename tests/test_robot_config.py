@@ -97,6 +97,16 @@ def test_non_finite_numbers_name_the_key(tmp_path, edit, key, value):
     assert info.value.key == key
 
 
+@pytest.mark.parametrize("key, value, bound", [("pendulum_frequency", "1e300", 1000), ("flywheel_frequency", "1e160", 1000),
+                                               ("pendulum_integral", "1001", 1000), ("pendulum_damping", "1e300", 100),
+                                               ("flywheel_damping", "101", 100)])
+def test_stabiliser_gains_beyond_any_use_name_the_key(tmp_path, key, value, bound):
+    """pendulum_frequency = 1e300 (main: gains overflowed to NaN, exit 4): one ConfigError naming the key."""
+    with pytest.raises(ConfigError, match=rf"is greater than the maximum of {bound}$") as info:
+        load_config(write_config(tmp_path, MINIMAL + f"\n[compensation]\n{key} = {value}\n"))
+    assert info.value.key == f"compensation.{key}"
+
+
 def test_unknown_key_lists_the_valid_ones(tmp_path):
     with pytest.raises(ConfigError, match="valid keys here: friction"):
         load_config(write_config(tmp_path, MINIMAL + "\n[contact]\nfrictoin = 0.5\n"))
