@@ -221,3 +221,14 @@ def assert_identical(a: GaitPattern, b: GaitPattern) -> None:
     assert list(a.columns) == list(b.columns)
     for name in a.columns:
         assert a.columns[name].tobytes() == b.columns[name].tobytes(), name
+
+
+def traced_peak(call):
+    """``call()``'s result and the peak of the memory traced by tracemalloc [bytes] while it ran."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        return call(), tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()

@@ -7,11 +7,10 @@ naming the file, in memory bounded by the file's size.
 from __future__ import annotations
 
 import tempfile
-import tracemalloc
 from pathlib import Path
 
 import pytest
-from conftest import assert_identical, standing_columns
+from conftest import assert_identical, standing_columns, traced_peak
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -53,16 +52,14 @@ def test_cr_only_lines_across_the_counting_blocks(tmp_path):
 
 
 def _peak(read) -> tuple[BaseException | None, float]:
-    tracemalloc.start()
-    try:
+    """The error ``read()`` raises (None if it returns) and the memory peak [bytes] while it ran."""
+    def error_of():
         try:
             read()
-            error = None
         except (PatternError, InputError) as caught:
-            error = caught
-        return error, tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+            return caught
+        return None
+    return traced_peak(error_of)
 
 
 def test_a_huge_line_is_not_held(tmp_path):

@@ -14,13 +14,12 @@ import subprocess
 import sys
 import tempfile
 import time
-import tracemalloc
 import zlib
 from pathlib import Path
 
 import mcap.writer
 import pytest
-from conftest import standing_columns
+from conftest import standing_columns, traced_peak
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mcap.data_stream import RecordBuilder
@@ -105,12 +104,7 @@ def test_a_summary_claiming_more_samples_than_the_file_holds_is_not_believed(tmp
     """2**34 samples claimed (main: 'Unable to allocate 128 GiB', exit 4): read as the file is, in its size."""
     pattern = _pattern()
     path = _claiming(tmp_path / "claims.mcap", pattern, count)
-    tracemalloc.start()
-    try:
-        got = read_pattern(path)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    got, peak = traced_peak(lambda: read_pattern(path))
     assert list(got.columns) == list(pattern.columns)
     for name, values in pattern.columns.items():
         assert got.columns[name].tobytes() == values.tobytes(), name
@@ -260,17 +254,19 @@ def test_hostile_edits_raise_only_pattern_errors(compression, crcs, count, cut, 
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "walk.mcap"
         path.write_bytes(bytes(data[: len(data) - cut]))
-        tracemalloc.start()
-        try:
-            for read in (read_pattern, read_metadata):
-                try:
-                    read(path)
-                except PatternError as error:
-                    assert str(error).startswith(str(path)) and "\n" not in str(error)
-            peak = tracemalloc.get_traced_memory()[1]
-        finally:
-            tracemalloc.stop()
-    assert peak < 64e6
+        for read in (read_pattern, read_metadata):
+            error, peak = traced_peak(lambda: _error_of(read, path))
+            if error is not None:
+                assert str(error).startswith(str(path)) and "\n" not in str(error)
+            assert peak < 64e6
+
+
+def _error_of(read, path: Path) -> PatternError | None:
+    try:
+        read(path)
+    except PatternError as error:
+        return error
+    return None
 
 
 def test_a_chunk_record_running_past_its_end(tmp_path):
