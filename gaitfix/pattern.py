@@ -84,8 +84,9 @@ MAX_YAW_RATE = 6 * np.pi
 turning walks turn at most 2.5 rad/s) is taken for an angle in degrees: a walk turning 10° a step in degrees
 turns its soles at 60–140 "rad/s", its body at 23–56. Scale-free in that it measures no heading (a yaw may
 have any value and accumulate past 2π over a long walk; a step of 2π between samples is no turn)."""
-YAW_COLUMNS: tuple[str, ...] = tuple(f"{p}_yaw" for p in ("body", "lfoot", "rfoot"))
-"""Columns of headings [rad], checked for turning rates that look like degrees."""
+YAW_COLUMNS: tuple[str, ...] = tuple(f"{p}_yaw" for p in ("lfoot", "rfoot", "body"))
+"""Columns of headings [rad], checked for turning rates that look like degrees (the soles first: a swing
+turns them faster than the body)."""
 MAX_YAW = 1e6
 """[rad] No heading is larger (159155 turns): beyond it a yaw has lost the precision of an angle."""
 MAX_JOINT_ANGLE = 4 * np.pi

@@ -347,4 +347,4 @@ def test_yaws_beyond_any_heading_are_rejected(value):
         cols[name] = cols[name] + value
     with pytest.raises(PatternError, match=r"rad is beyond 1e\+06 rad \(159155 turns\): no heading") as info:
         GaitPattern.from_columns(cols)
-    assert info.value.column == "body_yaw"
+    assert info.value.column == "lfoot_yaw"
