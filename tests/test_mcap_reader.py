@@ -8,7 +8,6 @@ naming the file (and the chunk).
 from __future__ import annotations
 
 import functools
-import resource
 import struct
 import subprocess
 import sys
@@ -131,15 +130,20 @@ def test_samples_beyond_what_the_file_holds_are_a_pattern_error(tmp_path, monkey
 
 
 # -- decompression bombs ---------------------------------------------------------------------------
+_MEASURED = ("import atexit, resource, runpy, sys; atexit.register(lambda: print('maxrss', "
+             "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)); sys.argv[0] = 'gaitfix'; "
+             "runpy.run_module('gaitfix.cli', run_name='__main__')")
+"""``python -m gaitfix.cli`` printing its own peak resident memory [kB] on stdout as it exits."""
+
+
 def _run_reader(path: Path, timeout: float) -> tuple[subprocess.CompletedProcess, float, float]:
     """``gaitfix convert path out.csv`` in a child: its result, seconds and peak resident memory [MB]."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     start = time.monotonic()
-    done = subprocess.run([sys.executable, "-m", "gaitfix.cli", "convert", str(path), str(path.with_suffix(".csv"))],
+    done = subprocess.run([sys.executable, "-c", _MEASURED, "convert", str(path), str(path.with_suffix(".csv"))],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT)
     seconds = time.monotonic() - start
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return done, seconds, max(peak, before) / 1024
+    peak = float(done.stdout.split("maxrss")[-1]) / 1024
+    return done, seconds, peak
 
 
 def test_a_64_kB_zip_bomb_is_rejected_at_once(tmp_path):
@@ -147,13 +151,14 @@ def test_a_64_kB_zip_bomb_is_rejected_at_once(tmp_path):
     the file and the chunk, in seconds and without inflating it."""
     path = _bomb(tmp_path / "bomb.mcap")
     assert path.stat().st_size < 70_000
-    done, seconds, _ = _run_reader(path, timeout=60)
+    done, seconds, peak = _run_reader(path, timeout=60)
     assert done.returncode == 2, done.stderr
     lines = done.stderr.splitlines()
     assert len(lines) == 1, done.stderr
     assert lines[0].startswith(f"gaitfix: {path}: chunk 1 (ending at byte ")
     assert "claims 2147483648 decompressed bytes" in lines[0] and "decompression bomb" in lines[0]
     assert seconds < 20
+    assert peak < 200, f"{peak:.0f} MB"
 
 
 def test_bombs_within_the_budget_cost_bounded_time_and_memory(tmp_path):
@@ -167,7 +172,7 @@ def test_bombs_within_the_budget_cost_bounded_time_and_memory(tmp_path):
     assert done.returncode == 2, done.stderr
     assert len(done.stderr.splitlines()) == 1 and "decompression bomb" in done.stderr, done.stderr
     assert seconds < 60
-    assert peak < 600, f"{peak:.0f} MB"
+    assert peak < 200, f"{peak:.0f} MB"
 
 
 def test_the_budget():
