@@ -130,10 +130,11 @@ def test_samples_beyond_what_the_file_holds_are_a_pattern_error(tmp_path, monkey
 
 
 # -- decompression bombs ---------------------------------------------------------------------------
-_MEASURED = ("import atexit, resource, runpy, sys; atexit.register(lambda: print('maxrss', "
-             "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)); sys.argv[0] = 'gaitfix'; "
+_MEASURED = ("import atexit, re, runpy, sys; atexit.register(lambda: print('peak', re.search(r'VmHWM:\\s*(\\d+)', "
+             "open('/proc/self/status').read()).group(1))); sys.argv[0] = 'gaitfix'; "
              "runpy.run_module('gaitfix.cli', run_name='__main__')")
-"""``python -m gaitfix.cli`` printing its own peak resident memory [kB] on stdout as it exits."""
+"""``python -m gaitfix.cli`` printing its own peak resident memory [kB] on stdout as it exits (VmHWM: of
+this program alone; ``ru_maxrss`` keeps the forking parent's across exec)."""
 
 
 def _run_reader(path: Path, timeout: float) -> tuple[subprocess.CompletedProcess, float, float]:
@@ -142,7 +143,7 @@ def _run_reader(path: Path, timeout: float) -> tuple[subprocess.CompletedProcess
     done = subprocess.run([sys.executable, "-c", _MEASURED, "convert", str(path), str(path.with_suffix(".csv"))],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT)
     seconds = time.monotonic() - start
-    peak = float(done.stdout.split("maxrss")[-1]) / 1024
+    peak = float(done.stdout.split("peak")[-1]) / 1024
     return done, seconds, peak
 
 
