@@ -20,7 +20,7 @@ USAGE_ERRORS = {
     "out of range": (["compensate", WALK_4KMH, *ROBOT, "--out-dir", "{tmp}", "--jobs", "0"], "gaitfix compensate",
                      "Invalid value for '--jobs': 0 is not in the range x>=1."),
     "not a number": (["report", WALK_4KMH, *ROBOT, "--fail-above", "ten"], "gaitfix report",
-                     "Invalid value for '--fail-above': 'ten' is not a valid float."),
+                     "Invalid value for '--fail-above': 'ten' is not a number."),
     "missing argument": (["report", *ROBOT], "gaitfix report", "Missing argument 'PATTERN'."),
     "unknown option": (["report", WALK_4KMH, *ROBOT, "--jsn", "x.json"], "gaitfix report",
                        "No such option '--jsn'. Did you mean '--json'?"),

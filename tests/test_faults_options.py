@@ -61,19 +61,21 @@ def test_every_float_option_is_a_finite_float():
 @pytest.mark.parametrize("command, option", FLOAT_OPTIONS)
 def test_a_non_finite_float_option_is_one_line_exit_2(tmp_path, command, option, value):
     args = [str(a).format(tmp=tmp_path) for a in VALID_ARGS[command]]
-    result = CliRunner().invoke(cli, [*command.split(), *args, f"{option}={value}"])
+    result = CliRunner().invoke(cli, [*command.split(), *args, f"{option}={value}"], prog_name="gaitfix")
     assert result.exit_code == 2, (result.output, result.exception)
     lines = result.stderr.splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"gaitfix: {option}: {value!r} is not a finite number; "
-                                                   "give a finite number"), result.stderr
+    assert len(lines) == 1 and lines[0].startswith(
+        f"gaitfix {command}: Invalid value for '{option}': {value!r} is not a finite number; give a finite number"
+    ), result.stderr
     assert not list(tmp_path.iterdir())  # nothing written
 
 
 def test_fail_above_nan_cannot_pass_a_walk():
     """The CI gate of the issue: --fail-above nan on a 145 mm walk exited 0."""
-    result = CliRunner().invoke(cli, ["report", str(WALK), "--robot", str(ROBOT), "--fail-above", "nan"])
+    result = CliRunner().invoke(cli, ["report", str(WALK), "--robot", str(ROBOT), "--fail-above", "nan"], prog_name="gaitfix")
     assert result.exit_code == 2
-    assert result.stderr == "gaitfix: --fail-above: 'nan' is not a finite number; give a finite number [mm]\n"
+    assert result.stderr == ("gaitfix report: Invalid value for '--fail-above': 'nan' is not a finite number; "
+                             "give a finite number [mm]. Try 'gaitfix report --help' for help.\n")
 
 
 _ABSURD = [

@@ -22,16 +22,20 @@ def urdf_inputs(urdf: str | os.PathLike, option: str, mesh_option: str, package_
     resolved from ``package_dirs``, the URDF's ancestor folders and ROS_PACKAGE_PATH; relative ones from
     the URDF's folder).
 
-    A URDF that cannot be parsed or a mesh that cannot be found adds nothing: reading the robot reports it.
+    A URDF that is not a regular file (a FIFO would block the parse), cannot be parsed, or a mesh that
+    cannot be found adds nothing: reading the robot reports it.
     """
     import xml.etree.ElementTree as ElementTree
 
+    from gaitfix.errors import InputError
+    from gaitfix.io.inputs import open_regular
     from gaitfix.robot.urdf_soles import MeshResolver
 
     uses = [Use(option, urdf)]
     try:
-        meshes = {mesh.get("filename") for mesh in ElementTree.parse(urdf).getroot().iter("mesh")}
-    except (OSError, ElementTree.ParseError):
+        with open_regular(urdf) as stream:
+            meshes = {mesh.get("filename") for mesh in ElementTree.parse(stream).getroot().iter("mesh")}
+    except (OSError, InputError, ElementTree.ParseError):
         return uses
     ros = tuple(Path(d) for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d)
     resolver = MeshResolver(Path(urdf), (*package_dirs, *ros))
