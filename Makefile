@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test install clean samples golden figures bench placo-patterns portability
 
-$(STAMP): pyproject.toml gaitfix/compensation/_loop.c
+$(STAMP): pyproject.toml gaitfix/compensation/loop/_loop.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'

@@ -20,12 +20,12 @@ from importlib import import_module
 __version__ = "0.1.0"
 
 _LAZY = {
-    "GaitPattern": "gaitfix.pattern",
-    "read_pattern": "gaitfix.io",
+    "GaitPattern": "gaitfix.pattern.gait_pattern",
+    "load_pattern": "gaitfix.kinematics.com_input",
     "write_pattern": "gaitfix.io",
-    "load_robot": "gaitfix.robot",
-    "Robot": "gaitfix.robot",
-    "evaluate": "gaitfix.robot.dynamics",
+    "load_robot": "gaitfix.model",
+    "Robot": "gaitfix.model",
+    "evaluate": "gaitfix.dynamics.centroidal",
     "report": "gaitfix.reporting",
     "Report": "gaitfix.reporting",
     "stream_report": "gaitfix.reporting.stream",
@@ -34,7 +34,15 @@ _LAZY = {
     "identify": "gaitfix.compensation.identify",
 }
 
-__all__ = ["__version__", *_LAZY]
+__all__ = ["__version__", "read_pattern", *_LAZY]
+
+
+def read_pattern(path, robot=None):
+    """Read a pattern file: :func:`gaitfix.io.read_pattern`, or with ``robot``
+    :func:`gaitfix.kinematics.com_input.load_pattern` (a file giving the CoM converted to the root)."""
+    if robot is None:
+        return import_module("gaitfix.io").read_pattern(path)
+    return import_module("gaitfix.kinematics.com_input").load_pattern(path, robot)
 
 
 def __getattr__(name: str):

@@ -12,8 +12,8 @@ import pytest
 from hypothesis import strategies as st
 from mcap.writer import Writer
 
-import gaitfix.pattern as pattern_module
-from gaitfix.pattern import REQUIRED_COLUMNS, GaitPattern
+import gaitfix.pattern.gait_pattern as pattern_module
+from gaitfix.pattern.gait_pattern import REQUIRED_COLUMNS, GaitPattern
 
 pytest_plugins = ["robots"]
 """The robot fixtures (``biped130``, ``standing_pattern``, ...) live in tests/robots.py."""

@@ -4,7 +4,7 @@ For each pattern ``gaitfix compensate`` runs with default options; on its output
 
 - **excess ZMP move** [m] per sample: how far the desired ZMP moved, ``|p − p₀|`` (xy; ``p₀`` the
   input's, ``zmp0_*``), minus how far ``p₀`` lies outside the support polygon of the soles in
-  contact (0 inside; :func:`gaitfix.robot.support.support_polygons` and ``margins``, as the report
+  contact (0 inside; :func:`gaitfix.dynamics.support.support_polygons` and ``margins``, as the report
   measures its margins). A ZMP that must come back into the polygon moves at least that far; the
   issue asks for at most 50 mm more, at every sample;
 - the output's ``gaitfix report``: max ZMP error (≤ 1 mm), friction violations, desired and
@@ -72,8 +72,8 @@ def zmp_moves(output, robot) -> tuple[np.ndarray, np.ndarray]:
 
     Their difference is the excess move of the module docstring.
     """
-    from gaitfix.robot.support import margins, support_polygons
-
+    from gaitfix.dynamics.support import support_polygons
+    from gaitfix.geometry.polygons import margins
     input_zmp = output.stack("zmp0_x", "zmp0_y")
     moved = np.linalg.norm(output.zmp[:, :2] - input_zmp, axis=1)
     (margin,) = margins(support_polygons(robot, output), input_zmp)

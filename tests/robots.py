@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import shutil
-
-import numpy as np
 import xml.etree.ElementTree as ET
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 BIPED130_DIR = ROOT / "samples" / "robots" / "biped130"
@@ -129,11 +129,13 @@ def moved_pattern(pattern, angle: float, shift=(0.0, 0.0)):
 # -- fixtures (re-exported by conftest.py) ------------------------------------
 import pytest  # noqa: E402
 
+from gaitfix.kinematics.standard_posture import standard_posture
+
 
 @pytest.fixture(scope="session")
 def biped130():
     """The sample robot."""
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     return load_robot(BIPED130)
 
@@ -141,7 +143,7 @@ def biped130():
 @pytest.fixture(scope="session")
 def massless_legs_robot(tmp_path_factory):
     """biped130 with every leg link's mass and inertia scaled by 1e-6."""
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     folder = tmp_path_factory.mktemp("massless")
     return load_robot(copy_biped130(folder, scale_leg_masses(1e-6)))
@@ -149,9 +151,9 @@ def massless_legs_robot(tmp_path_factory):
 
 def standing_pattern_of(robot, duration: float = 0.5, dt: float = 0.005):
     """The robot standing still at its standard posture, ZMP under the CoM."""
-    from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+    from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
 
-    standard = robot.standard
+    standard = standard_posture(robot)
     n = int(round(duration / dt)) + 1
     cols = {"t": np.arange(n) * dt, "zmp_x": np.full(n, standard.com[0]), "zmp_y": np.full(n, standard.com[1])}
     pose = dict(zip(POSE_SUFFIXES, [*standard.body_position, 0.0, 0.0, 0.0]))
@@ -181,7 +183,7 @@ def walk_pattern():
 @pytest.fixture(scope="session")
 def knee_walk(biped130, walk_pattern):
     """The shipped 4 km/h sample walk, knee-compensated."""
-    from gaitfix.compensation.knee import compensate_knee
+    from gaitfix.compensation.knee.stage import compensate_knee
 
     return compensate_knee(biped130, walk_pattern)
 
@@ -201,7 +203,7 @@ PLACO = ROOT / "tests" / "data" / "placo"
 def init_robot_config(folder: Path, urdf: Path) -> Path:
     """The config ``gaitfix init-robot URDF`` writes, unedited, in ``folder`` (Romeo and Alexander of
     example-robot-data need no edit: their URDFs are x forward, z up, with 6-joint legs)."""
-    from gaitfix.robot.init_config import write_config
+    from gaitfix.init_robot.config_writer import write_config
 
     config = folder / f"{urdf.stem}.toml"
     write_config(urdf, config)

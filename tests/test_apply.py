@@ -12,8 +12,8 @@ from gaitfix.compensation.apply import (
     modified_body,
 )
 from gaitfix.compensation.identify import identify
-from gaitfix.robot.batch_kinematics import UnsupportedModel
-from gaitfix.robot.dynamics import evaluate
+from gaitfix.dynamics.centroidal import evaluate
+from gaitfix.kinematics.tree import UnsupportedModel
 
 
 @pytest.fixture(scope="module")

@@ -13,6 +13,7 @@ from gaitfix.cli.common import write_json
 from gaitfix.errors import InputError
 from gaitfix.io.atomic import atomic_path, atomic_write, publication
 
+
 def _files(folder):
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
 

@@ -1,4 +1,4 @@
-"""Batch compensation (gaitfix/batch.py, compensate --out-dir --jobs): same bytes as single runs, failures apart."""
+"""Batch compensation (gaitfix/cli/batch.py, compensate --out-dir --jobs): same bytes as single runs, failures apart."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ from click.testing import CliRunner
 from processes import alive, bytes_read, start_gaitfix, wait_until, workers
 from robots import BIPED130, PATTERNS, sha256
 
-from gaitfix.batch import FileResult, Job, output_names, run_job
 from gaitfix.cli import cli
+from gaitfix.cli.batch import FileResult, Job, output_names, run_job
 from gaitfix.reporting.table import format_batch
 
 ROBOT = ["--robot", str(BIPED130)]
@@ -255,8 +255,8 @@ def test_a_killed_worker_costs_only_its_own_file(long_walk, smalls, tmp_path, ki
 
 
 def test_a_lost_file_is_killed_for_a_signal_from_outside_an_internal_error_for_a_crash():
-    from gaitfix.batch import lost_result
-    from gaitfix.pool import WorkerLost
+    from gaitfix.cli.batch import lost_result
+    from gaitfix.cli.pool import WorkerLost
 
     job = Job("a.csv", "o/a.csv", str(BIPED130), {})
     killed, crashed, exited = (lost_result(job, WorkerLost(code)) for code in (-signal.SIGKILL, -signal.SIGSEGV, 1))

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 from kinematic_models import centred_model, odd_axes_model, random_states, twin_chains_model
 
-from gaitfix.robot.batch_kinematics import BatchKinematics, UnsupportedModel, for_robot
+from gaitfix.kinematics.tree import BatchKinematics, UnsupportedModel, for_robot
 
 
 @pytest.fixture(scope="module")

@@ -1,12 +1,12 @@
-"""Many small linear systems at once, samples last: gaitfix.robot.batch_solve."""
+"""Many small linear systems at once, samples last: gaitfix.numerics.batch_solve."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from gaitfix.robot import batch_solve
-from gaitfix.robot.batch_solve import pivot_order, solve
+from gaitfix.numerics import batch_solve
+from gaitfix.numerics.batch_solve import pivot_order, solve
 
 
 def _columns(a: np.ndarray) -> np.ndarray:

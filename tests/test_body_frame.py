@@ -14,14 +14,14 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from robots import BIPED130_DIR, copy_biped130, turn_root_frame
 
 import gaitfix
 from gaitfix.errors import ConfigError
-from gaitfix.robot import load_robot
-from gaitfix.robot.body_frame import BODY_LINK, body_rotation, moving_link
-from gaitfix.robot.init_config import write_config
+from gaitfix.init_robot.config_writer import write_config
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.model import load_robot
+from gaitfix.model.body_frame import BODY_LINK, body_rotation, moving_link
 
 TURNS = {
     "yaw 180": pin.rpy.rpyToMatrix(0.0, 0.0, math.pi),
@@ -93,7 +93,7 @@ def test_frames_are_the_original_ones_for_the_same_body_pose(turned, original):
 def test_walk_report_and_compensation_are_the_original_ones(turned, original):
     """Same standard posture, generated walk, report and compensated pattern (1e-6: sole_rpy's 5 digits)."""
     _, robot = turned
-    np.testing.assert_allclose(robot.standard.q, original.standard.q, atol=1e-6)
+    np.testing.assert_allclose(standard_posture(robot).q, standard_posture(original).q, atol=1e-6)
     walks = [gaitfix.generate_walk(r, speed_kmh=2.0, steps=4) for r in (robot, original)]
     for name in walks[1].columns:
         np.testing.assert_allclose(walks[0].columns[name], walks[1].columns[name], atol=1e-6, err_msg=name)
@@ -118,7 +118,7 @@ def test_the_mujoco_scene_is_the_original_one(turned, original):
     _, robot = turned
     scenes = [build_scene(r, replay_settings(r)) for r in (robot, original)]
     assert mujoco.mj_id2name(scenes[0].model, mujoco.mjtObj.mjOBJ_BODY, scenes[0].root_body) == BODY_LINK
-    q = original.standard.q
+    q = standard_posture(original).q
     sites = []
     for scene in scenes:
         data = mujoco.MjData(scene.model)
@@ -127,7 +127,7 @@ def test_the_mujoco_scene_is_the_original_one(turned, original):
         sites.append(np.array([data.site_xpos[scene.sole_sites[s]] for s in ("left", "right")]))
         assert scene.model.body_mass.sum() == pytest.approx(original.mass, rel=1e-9)
     np.testing.assert_allclose(sites[0], sites[1], atol=1e-6)
-    np.testing.assert_allclose(sites[1], [original.standard.feet[s] for s in ("left", "right")], atol=1e-9)
+    np.testing.assert_allclose(sites[1], [standard_posture(original).feet[s] for s in ("left", "right")], atol=1e-9)
 
 
 def test_a_replay_is_the_original_one(tmp_path, original):

@@ -2,15 +2,16 @@
 
 import numpy as np
 
-from gaitfix.robot.trajectory import joint_trajectory
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.kinematics.trajectory import joint_trajectory
 
 
 def test_both_legs_in_one_pass_solve_as_each_leg_alone(biped130, walk_pattern):
     """solve_legs stacks the mirrored legs into one Newton iteration: each target's angles, residual and
     steps are those of its own leg's solve_many, bit for bit, whatever the chunks."""
-    from gaitfix.robot import both_legs as module
-    from gaitfix.robot.both_legs import legs_stack, solve_legs
-    from gaitfix.robot.ik import leg_ik
+    from gaitfix.kinematics import both_legs as module
+    from gaitfix.kinematics.both_legs import legs_stack, solve_legs
+    from gaitfix.kinematics.ik import leg_ik
 
     assert legs_stack(biped130) is not None  # biped130's legs stack
     q = joint_trajectory(biped130, walk_pattern.head(400))
@@ -19,7 +20,7 @@ def test_both_legs_in_one_pass_solve_as_each_leg_alone(biped130, walk_pattern):
     for side, leg in biped130.legs.items():
         poses = [biped130.sole_in_body(qk, side) for qk in q]
         guess = q[:, leg.idx_q] + rng.normal(scale=0.05, size=(len(q), 6))  # a few steps from each target
-        guess[::7] = biped130.standard.q[leg.idx_q]  # and some from the standard posture
+        guess[::7] = standard_posture(biped130).q[leg.idx_q]  # and some from the standard posture
         targets[side] = (np.array([p.rotation for p in poses]), np.array([p.translation for p in poses]), guess)
     alone = {side: leg_ik(biped130, side).solve_many(*target) for side, target in targets.items()}
     for chunk in (module.CHUNK, 256):
@@ -36,7 +37,7 @@ def test_both_legs_in_one_pass_solve_as_each_leg_alone(biped130, walk_pattern):
 
 
 def test_legs_of_different_target_counts_are_solved_apart(biped130, walk_pattern):
-    from gaitfix.robot.both_legs import solve_legs
+    from gaitfix.kinematics.both_legs import solve_legs
 
     q = joint_trajectory(biped130, walk_pattern.head(20))
     targets = {}
@@ -51,9 +52,9 @@ def test_legs_of_different_target_counts_are_solved_apart(biped130, walk_pattern
 
 
 def test_both_legs_posed_and_solved_in_one_pass_as_each_alone(biped130):
-    from gaitfix.robot import batch_solve
-    from gaitfix.robot.both_legs import legs_pose, legs_solve
-    from gaitfix.robot.ik import leg_ik
+    from gaitfix.kinematics.both_legs import legs_pose, legs_solve
+    from gaitfix.kinematics.ik import leg_ik
+    from gaitfix.numerics import batch_solve
 
     rng = np.random.default_rng(9)
     angles = {side: rng.uniform(-0.5, 0.5, (6, 200)) for side in biped130.legs}
@@ -72,9 +73,9 @@ def test_both_legs_posed_and_solved_in_one_pass_as_each_alone(biped130):
 def test_legs_solved_at_some_columns_as_each_leg_alone(biped130):
     """legs_solve with ``where`` (a mask or indices over a leg's columns) solves those columns of each
     leg's Jacobian: each leg's result is batch_solve.solve on them, bit for bit, stacked or not."""
-    from gaitfix.robot import batch_solve
-    from gaitfix.robot.both_legs import LegPoses, legs_pose, legs_solve
-    from gaitfix.robot.ik import leg_ik
+    from gaitfix.kinematics.both_legs import LegPoses, legs_pose, legs_solve
+    from gaitfix.kinematics.ik import leg_ik
+    from gaitfix.numerics import batch_solve
 
     rng = np.random.default_rng(11)
     angles = {side: rng.uniform(-0.5, 0.5, (6, 200)) for side in biped130.legs}

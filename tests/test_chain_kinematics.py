@@ -10,9 +10,10 @@ import pinocchio as pin
 import pytest
 from kinematic_models import SAMPLES, odd_axes_model
 
-from gaitfix.robot.batch_kinematics import BatchKinematics
-from gaitfix.robot.chain_kinematics import ChainKinematics, stack_chains
-from gaitfix.robot.ik import LegIK, leg_ik
+from gaitfix.kinematics.chain import ChainKinematics, stack_chains
+from gaitfix.kinematics.ik import LegIK, leg_ik
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.kinematics.tree import BatchKinematics
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +63,7 @@ def test_batched_ik_takes_the_same_newton_steps_as_one_sample_at_a_time(biped130
     """Same guesses, same iterations and angles as LegIK.solve; polished, the residual is at rounding."""
     ik, leg = LegIK(biped130, "left"), biped130.legs["left"]
     rng = np.random.default_rng(4)
-    start = biped130.standard.q[leg.idx_q]
+    start = standard_posture(biped130).q[leg.idx_q]
     guesses = start + rng.uniform(-0.3, 0.3, size=(40, 6))
     targets = [biped130.sole_in_body(_with_leg(biped130, leg, start + rng.uniform(-0.4, 0.4, 6)), "left")
                for _ in range(40)]
@@ -91,7 +92,7 @@ def test_a_samples_pose_does_not_depend_on_the_others(biped130):
     rng = np.random.default_rng(6)
     leg = biped130.legs["left"]
     chain = LegIK(biped130, "left").chain()
-    angles = np.ascontiguousarray((biped130.standard.q[leg.idx_q] + rng.uniform(-0.3, 0.3, (997, 6))).T)
+    angles = np.ascontiguousarray((standard_posture(biped130).q[leg.idx_q] + rng.uniform(-0.3, 0.3, (997, 6))).T)
     whole = chain.pose(angles)
     for part in (slice(0, 1), slice(7, 8), slice(1, 500), slice(990, 997)):
         some = chain.pose(np.ascontiguousarray(angles[:, part]))

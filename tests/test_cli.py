@@ -6,10 +6,10 @@ import sys
 
 import pytest
 from click.testing import CliRunner
+from robots import BIPED130, WALK_4KMH
 
 from gaitfix import __version__
 from gaitfix.cli import cli
-from robots import BIPED130, WALK_4KMH
 
 ROBOT = ["--robot", str(BIPED130)]
 
@@ -141,7 +141,7 @@ def short_walk(tmp_path_factory):
     """A 4-step walk at 3 km/h, in CSV and MCAP."""
     from gaitfix.generate.walk import generate_walk
     from gaitfix.io import write_pattern
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     folder = tmp_path_factory.mktemp("short")
     pattern = generate_walk(load_robot(BIPED130), speed_kmh=3.0, steps=4)
@@ -151,7 +151,7 @@ def short_walk(tmp_path_factory):
 
 
 def test_compensate_writes_pattern_table_and_report(run, tmp_path, short_walk):
-    from gaitfix.io import read_pattern, read_metadata
+    from gaitfix.io import read_metadata, read_pattern
     from gaitfix.io.schema import validate
 
     out, report_json = tmp_path / "out.mcap", tmp_path / "report.json"

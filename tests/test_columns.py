@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gaitfix.robot.columns import cross_columns, dot, in_order, right_times, rotated, times_columns, transposed_times
+from gaitfix.geometry.columns import cross_columns, dot, in_order, right_times, rotated, times_columns, transposed_times
 
 EPS = np.finfo(float).eps
 

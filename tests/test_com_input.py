@@ -1,4 +1,4 @@
-"""CoM input (gaitfix/robot/com_input.py): com_x, com_y, com_z in place of the root position."""
+"""CoM input (gaitfix/kinematics/com_input.py): com_x, com_y, com_z in place of the root position."""
 
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ from tolerances import REPLAY_UNITS, REPORT_UNITS, assert_summaries_close
 from gaitfix.cli import cli
 from gaitfix.errors import PatternError
 from gaitfix.io import read_pattern, write_pattern
-from gaitfix.pattern import FOOT_PREFIX
-from gaitfix.robot.com_input import body_to_com_at_rest
+from gaitfix.kinematics.com_input import body_to_com_at_rest, load_pattern
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.pattern.gait_pattern import FOOT_PREFIX
 
 ROBOT = ["--robot", str(BIPED130)]
 FAST = ["--knee", "off", "--fb", "off"]
@@ -50,7 +51,7 @@ def invoke(*args):
 def test_com_csv_and_mcap_read_as_the_body_pattern(biped130, turning_walk, write_raw_csv, write_raw_mcap):
     folder, body, com = turning_walk
     for path in (write_raw_csv(folder / "com.csv", com), write_raw_mcap(folder / "com.mcap", rows_of(com))):
-        got = read_pattern(path, biped130)
+        got = load_pattern(path, biped130)
         assert list(got.columns) == list(body.columns)  # body_* where com_* were
         for name in body.columns:
             np.testing.assert_allclose(got.columns[name], body.columns[name], rtol=0, atol=1e-12, err_msg=name)
@@ -86,9 +87,9 @@ def test_compensating_com_file_equals_compensating_body_file(turning_walk, write
 
 def test_detailed_model_com_is_the_given_com_standing_turned(biped130, write_raw_csv, tmp_path):
     """Exact at the standard posture standing still, whatever the heading (the offset turns with the yaw)."""
-    from gaitfix.robot.dynamics import evaluate
+    from gaitfix.dynamics.centroidal import evaluate
 
-    standard, offset, yaw, n = biped130.standard, body_to_com_at_rest(biped130), 0.7, 20
+    standard, offset, yaw, n = standard_posture(biped130), body_to_com_at_rest(biped130), 0.7, 20
     turn = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
     given = np.array([0.3, -0.2, standard.body_position[2] - offset[2]])
     centre = 0.5 * (standard.feet["left"] + standard.feet["right"])
@@ -100,7 +101,7 @@ def test_detailed_model_com_is_the_given_com_standing_turned(biped130, write_raw
         cols.update({f"{prefix}_x": np.full(n, foot[0]), f"{prefix}_y": np.full(n, foot[1]),
                      f"{prefix}_z": np.zeros(n), f"{prefix}_roll": np.zeros(n), f"{prefix}_pitch": np.zeros(n),
                      f"{prefix}_yaw": np.full(n, yaw), f"{prefix}_contact": np.ones(n)})
-    pattern = read_pattern(write_raw_csv(tmp_path / "standing.csv", cols), biped130)
+    pattern = load_pattern(write_raw_csv(tmp_path / "standing.csv", cols), biped130)
     dynamics = evaluate(biped130, pattern)
     np.testing.assert_allclose(dynamics.com, np.tile(given, (n, 1)), rtol=0, atol=1e-6)
     assert np.nanmax(np.abs(dynamics.zmp_error)) < 1e-6
@@ -126,7 +127,7 @@ def test_mixed_or_partial_com_columns_are_rejected(biped130, standing_com, write
     path = write_raw_csv(tmp_path / "bad.csv", standing_com)
     for robot in (biped130, None):
         with pytest.raises(PatternError, match=words) as error:
-            read_pattern(path, robot)
+            load_pattern(path, robot)
         assert error.value.column == column and str(error.value).startswith(str(path))
     result = invoke("report", path, *ROBOT)
     assert result.exit_code == 2 and words in result.stderr
@@ -142,5 +143,5 @@ def test_errors_name_the_com_column(biped130, standing_com, write_raw_csv, tmp_p
     standing_com["com_y"] = standing_com["com_y"].copy()
     standing_com["com_y"][4] = np.nan
     with pytest.raises(PatternError, match="not a finite number") as error:
-        read_pattern(write_raw_csv(tmp_path / "nan.csv", standing_com), biped130)
+        load_pattern(write_raw_csv(tmp_path / "nan.csv", standing_com), biped130)
     assert (error.value.row, error.value.column) == (5, "com_y")

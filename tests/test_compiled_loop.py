@@ -1,4 +1,4 @@
-"""The compiled loop (``gaitfix/compensation/_loop.c``) gives the Python loop's floats (to tolerances.LOOP_RTOL:
+"""The compiled loop (``gaitfix/compensation/loop/_loop.c``) gives the Python loop's floats (to tolerances.LOOP_RTOL:
 bit for bit as pyproject.toml builds it, to rounding where a build contracts into fused multiply-adds).
 
 ``test_feedforward.py`` runs every loop test on both (its ``engine`` fixture); here: the limiter
@@ -18,17 +18,25 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_feedforward import CONFIG, MODELS, limiter_cases, loop_cases, square
 from test_nearest import polygons
-from tolerances import LIMITER_ATOL, LIMITER_RTOL, LOOP_ATOL, LOOP_RTOL, assert_loop_close, assert_patterns_close, assert_states_close
+from tolerances import (
+    LIMITER_ATOL,
+    LIMITER_RTOL,
+    LOOP_ATOL,
+    LOOP_RTOL,
+    assert_loop_close,
+    assert_patterns_close,
+    assert_states_close,
+)
 
-from gaitfix.compensation import compiled_loop
-from gaitfix.compensation.feedforward import LoopInputs, LoopState, run_loop
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
-from gaitfix.compensation.limits import PreparedPolygon
-from gaitfix.compensation.models import PlaneState
+from gaitfix.compensation.loop import compiled as compiled_loop
+from gaitfix.compensation.loop.feedforward import LoopInputs, LoopState, run_loop
+from gaitfix.compensation.loop.limits import PreparedPolygon
+from gaitfix.compensation.loop.models import PlaneState
 from gaitfix.errors import DivergenceError
 
 pytestmark = pytest.mark.skipif(compiled_loop._loop is None,
-                                reason="the C extension (gaitfix/compensation/_loop.c) was not built")
+                                reason="the C extension (gaitfix/compensation/loop/_loop.c) was not built")
 FIELDS = ("pendulum", "flywheel", "moment", "force")
 
 
@@ -55,8 +63,7 @@ def assert_same(python, compiled, limiter=False):
 
 def test_the_compiled_loop_runs(monkeypatch):
     """Not the Python loop under another name: the compiled run does not touch the Python limiter."""
-    from gaitfix.compensation import feedforward
-
+    from gaitfix.compensation.loop import feedforward
     monkeypatch.setattr(compiled_loop, "ENABLED", True)
     monkeypatch.setattr(feedforward, "_limit_both", None)  # the Python loop would call it
     result = run_loop(loop_cases()["binding"], MODELS, CONFIG, "ff3")

@@ -10,11 +10,11 @@ from click.testing import CliRunner
 from conftest import assert_identical
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from robots import WALK_4KMH
 
 import gaitfix
 from gaitfix.cli import cli
 from gaitfix.io import read_metadata, read_pattern, write_pattern
-from robots import WALK_4KMH
 
 METADATA = {"robot": "biped130", "options": {"ff": "ff3", "knee": True}, "padded_s": 2.5}
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-import pytest
 from conftest import assert_identical, standing_columns, traced_peak
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -17,7 +16,7 @@ from hypothesis import strategies as st
 from gaitfix.errors import InputError, PatternError
 from gaitfix.io import read_pattern, write_pattern
 from gaitfix.io.csvfile import MAX_LINE_CHARS, read_csv_columns
-from gaitfix.pattern import GaitPattern
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 ROOT = Path(__file__).parents[1]
 WALK = ROOT / "samples" / "patterns" / "biped130_walk_4kmh.csv"

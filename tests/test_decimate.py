@@ -4,15 +4,15 @@ one's keep each bucket's extremes of every plotted series, a number of samples b
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from robots import BIPED130
+from test_stream import there_and_back
 
 from gaitfix.cli import cli
+from gaitfix.dynamics.centroidal import PER_SAMPLE
 from gaitfix.reporting.decimate import PLOT_BUCKETS, PlotSamples, plotted_series
 from gaitfix.reporting.metrics import BlockSamples, report
 from gaitfix.reporting.plots import report_plots
 from gaitfix.reporting.stream import stream_report
-from gaitfix.robot.dynamics import PER_SAMPLE
-from robots import BIPED130
-from test_stream import there_and_back
 
 FIELDS = ("considered", "real_zmp", "desired_margin", "real_margin")
 

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from robots import BIPED130
 
 from gaitfix.cli import cli
-from robots import BIPED130
 
 ROBOT = ["--robot", str(BIPED130)]
 SHORT = ["--speed", "3", "--steps", "2", "--dt", "0.02"]
@@ -42,7 +42,7 @@ def inputs(tmp_path_factory) -> Path:
     """A folder with the same short walk as walk.csv and walk.mcap."""
     from gaitfix.generate.walk import generate_walk
     from gaitfix.io import write_pattern
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     folder = tmp_path_factory.mktemp("inputs")
     pattern = generate_walk(load_robot(BIPED130), speed_kmh=3.0, steps=2, dt=0.02)

@@ -1,4 +1,4 @@
-"""Pattern comparison (gaitfix.pattern_diff) and the ``gaitfix diff`` command: tolerances,
+"""Pattern comparison (gaitfix.pattern.diff) and the ``gaitfix diff`` command: tolerances,
 first/worst reporting, column restriction, exit codes 0/1/2."""
 
 from __future__ import annotations
@@ -9,13 +9,13 @@ from click.testing import CliRunner
 from conftest import N_SAMPLES, standing_columns
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from robots import WALK_4KMH
 
 from gaitfix.cli import cli
 from gaitfix.errors import InputError
 from gaitfix.io import write_pattern
-from gaitfix.pattern import GaitPattern
-from gaitfix.pattern_diff import compare_patterns
-from robots import WALK_4KMH
+from gaitfix.pattern.diff import compare_patterns
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 
 @pytest.fixture

@@ -4,8 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gaitfix.robot.batch_kinematics import moving_part
-from gaitfix.robot.dynamics import (
+from gaitfix.dynamics.centroidal import (
     GRAVITY,
     PER_SAMPLE,
     central_velocities,
@@ -16,7 +15,8 @@ from gaitfix.robot.dynamics import (
     moment_about,
     pad_at_rest,
 )
-from gaitfix.robot.trajectory import joint_trajectory, still_entries
+from gaitfix.kinematics.trajectory import joint_trajectory, still_entries
+from gaitfix.kinematics.tree import moving_part
 
 
 def test_point_mass_accelerating_forward_moves_zmp_back_by_z_a_over_g():

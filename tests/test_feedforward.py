@@ -15,28 +15,29 @@ import math
 
 import numpy as np
 import pytest
+from tolerances import LIMITER_ATOL, LIMITER_RTOL, LOOP_ATOL, LOOP_RTOL, assert_loop_close, assert_states_close
 
-from gaitfix.compensation import compiled_loop, feedforward
-from gaitfix.compensation.feedforward import LoopInputs, LoopResult, LoopState, run_loop
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
-from gaitfix.compensation.limiter import limit_force, limit_support
-from gaitfix.compensation.limits import (
+from gaitfix.compensation.loop import compiled as compiled_loop
+from gaitfix.compensation.loop import feedforward
+from gaitfix.compensation.loop.feedforward import LoopInputs, LoopResult, LoopState, run_loop
+from gaitfix.compensation.loop.limiter import limit_force, limit_support
+from gaitfix.compensation.loop.limits import (
     PreparedPolygon,
     friction_boxes,
 )
-from gaitfix.compensation.models import PlaneState, Stabilizer, pendulum_acceleration
+from gaitfix.compensation.loop.models import PlaneState, Stabilizer, pendulum_acceleration
 from gaitfix.errors import DivergenceError
-from gaitfix.robot.config import CompensationConfig
-from gaitfix.robot.support import signed_distance
-from tolerances import LIMITER_ATOL, LIMITER_RTOL, LOOP_ATOL, LOOP_RTOL, assert_loop_close, assert_states_close
+from gaitfix.geometry.polygons import signed_distance
+from gaitfix.model.config import CompensationConfig
 
 ENGINES = ["python", pytest.param("compiled", marks=pytest.mark.skipif(
-    compiled_loop._loop is None, reason="the C extension (gaitfix/compensation/_loop.c) was not built"))]
+    compiled_loop._loop is None, reason="the C extension (gaitfix/compensation/loop/_loop.c) was not built"))]
 
 
 @pytest.fixture(autouse=True, params=ENGINES)
 def engine(request, monkeypatch):
-    """Every test here runs on the Python loop and on the compiled one (:mod:`gaitfix.compensation.compiled_loop`)."""
+    """Every test here runs on the Python loop and on the compiled one (:mod:`gaitfix.compensation.loop.compiled`)."""
     monkeypatch.setattr(compiled_loop, "ENABLED", request.param == "compiled")
     return request.param
 
@@ -584,8 +585,8 @@ def test_fast_path_is_case_1(monkeypatch):
     the polygon and the force in its friction box (limit_support's and limit_planes' case 1); the friction
     box's geometry (zmp_target) runs exactly when the asked force is outside its box; in between (the force
     inside, the ZMP outside) the force is the asked one and the ZMP the polygon's nearest point."""
-    from gaitfix.compensation import limiter, nearest
-
+    from gaitfix.compensation.loop import limiter
+    from gaitfix.geometry import nearest
     calls = []
     monkeypatch.setattr(limiter, "zmp_target", lambda *args: calls.append(args) or nearest.zmp_target(*args))
     rng = np.random.default_rng(11)

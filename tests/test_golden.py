@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from gaitfix.cli import cli
 from gaitfix.io import read_pattern
-from gaitfix.pattern_diff import compare_patterns
+from gaitfix.pattern.diff import compare_patterns
 
 GOLDEN = Path(__file__).parent / "golden"
 CASES = sorted(p.parent.name for p in GOLDEN.glob("*/case.toml"))

@@ -4,11 +4,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gaitfix.robot.batch_kinematics import for_robot
-from gaitfix.robot.height_hold import DIRECTIONS, hold_height
-from gaitfix.robot.ik import TOLERANCE, leg_ik
-from gaitfix.robot.leg_masses import leg_masses
-from gaitfix.robot.trajectory import joint_templates, joint_trajectory
+from gaitfix.kinematics.height_hold import DIRECTIONS, hold_height
+from gaitfix.kinematics.ik import TOLERANCE, leg_ik
+from gaitfix.kinematics.leg_masses import leg_masses
+from gaitfix.kinematics.trajectory import joint_templates, joint_trajectory
+from gaitfix.kinematics.tree import for_robot
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +16,7 @@ def padded_robot(tmp_path_factory):
     """biped130 with a 0.9 kg pad on a joint of its own hanging from the left thigh (a branch of the leg)."""
     from robots import add_thigh_pad, copy_biped130
 
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     return load_robot(copy_biped130(tmp_path_factory.mktemp("pad"), add_thigh_pad))
 
@@ -225,8 +225,8 @@ def test_a_sample_out_of_reach_is_reported_not_converged(biped130, walk_pattern)
 
 
 def test_models_without_batched_kinematics_are_refused(biped130, monkeypatch):
-    from gaitfix.robot import leg_masses as module
-    from gaitfix.robot.batch_kinematics import UnsupportedModel
+    from gaitfix.kinematics import leg_masses as module
+    from gaitfix.kinematics.tree import UnsupportedModel
 
     assert for_robot(biped130) is not None
     monkeypatch.setattr(module, "for_robot", lambda robot: None)

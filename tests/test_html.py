@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from matplotlib.image import imread
+from robots import BIPED130, sha256, standing_pattern_of
 
 from gaitfix import __version__
 from gaitfix.cli import cli
 from gaitfix.reporting.html import html_path
 from gaitfix.reporting.table import STAGE_HEADER, report_rows, stage_rows
-from robots import BIPED130, sha256, standing_pattern_of
 
 URDF = BIPED130.parent / "biped130.urdf"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

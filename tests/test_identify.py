@@ -5,12 +5,13 @@ import math
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from robots import BIPED130, copy_biped130, standing_pattern_of
 
 from gaitfix.cli import cli
 from gaitfix.compensation.identify import PARAMETERS, identify
-from gaitfix.robot import load_robot
-from gaitfix.robot.dynamics import GRAVITY, evaluate, pad_at_rest
-from robots import BIPED130, copy_biped130, standing_pattern_of
+from gaitfix.dynamics.centroidal import GRAVITY, evaluate, pad_at_rest
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.model import load_robot
 
 # plane: (body position column, body angle column, sign of θ in that column, horizontal axis)
 PLANES = {"sagittal": ("body_x", "body_pitch", 1.0, 0), "lateral": ("body_y", "body_roll", -1.0, 1)}
@@ -36,7 +37,7 @@ def plane_moment(dynamics, plane: str) -> np.ndarray:
 def bump(pattern):
     """s(t) = sin²(π t / T), 0 → 1 → 0 with zero rate at both ends, and s̈ by evaluate()'s own stencils.
 
-    s̈ at sample k is taken exactly as gaitfix.robot.dynamics differentiates the padded pattern:
+    s̈ at sample k is taken exactly as gaitfix.dynamics.centroidal differentiates the padded pattern:
     ``c̈`` by the 3-point stencil (for the pendulum's force term), ``L̇`` as the central difference of
     central-difference rates (the 5-point-wide stencil, for the flywheel). Inside the pattern they
     agree with 2π²/T² cos(2π t/T); only at the two ends, where the padding at rest makes s̈ jump,
@@ -59,7 +60,7 @@ def test_biped130_parameters_are_physical(biped130, models):
         plane = models.plane(name)
         assert all(math.isfinite(getattr(plane, key)) for key in PARAMETERS)
         # h: the moment per force of a body shift, the CoM height plus the legs' angular momentum.
-        assert biped130.standard.com[2] < plane.h < biped130.standard.com[2] + 0.15
+        assert standard_posture(biped130).com[2] < plane.h < standard_posture(biped130).com[2] + 0.15
         assert 0 < plane.m_p <= biped130.mass
         assert plane.I > 0
         # Inclining forward (+pitch; lateral: −roll, towards +y) moves the upper body's CoM
@@ -90,7 +91,7 @@ def test_pendulum_matches_the_detailed_model(biped130, models, long_standing, pl
     force = shifted.force[:, axis] - base.force[:, axis]
 
     assert relative_error(delta, predicted) < 0.01
-    com_height_only = model.m_p * (biped130.standard.com[2] * amplitude * narrow - GRAVITY * amplitude * s)
+    com_height_only = model.m_p * (standard_posture(biped130).com[2] * amplitude * narrow - GRAVITY * amplitude * s)
     assert relative_error(delta, com_height_only + leg_rate) < 0.005
     assert relative_error(force, model.m_p * amplitude * narrow) < 0.01
 

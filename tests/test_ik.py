@@ -5,8 +5,9 @@ import pinocchio as pin
 import pytest
 
 from gaitfix.errors import UnreachableError
-from gaitfix.robot.ik import TOLERANCE, LegIK, knee_bent_as_standard
-from gaitfix.robot.trajectory import joint_trajectory, poses_to_se3
+from gaitfix.kinematics.ik import TOLERANCE, LegIK
+from gaitfix.kinematics.standard_posture import knee_bent_as_standard, standard_posture
+from gaitfix.kinematics.trajectory import joint_trajectory, poses_to_se3
 
 
 def sole_world_poses(robot, q, side):
@@ -33,7 +34,7 @@ def test_random_reachable_poses_are_found_from_the_standard_posture(biped130, si
     rng = np.random.default_rng(7)
     ik = LegIK(biped130, side)
     leg = biped130.legs[side]
-    standard = biped130.standard.q[leg.idx_q]
+    standard = standard_posture(biped130).q[leg.idx_q]
     for _ in range(20):
         angles = standard + rng.uniform(-0.25, 0.25, 6)
         q = biped130.nominal_q.copy()
@@ -49,7 +50,7 @@ def test_knee_stays_bent_to_the_standard_side(biped130, walk_pattern):
     q = joint_trajectory(biped130, walk_pattern)
     for side, leg in biped130.legs.items():
         knee = q[:, leg.idx_q[leg.knee_index]]
-        assert np.all(knee * biped130.standard.knee_sign[side] > 0)
+        assert np.all(knee * standard_posture(biped130).knee_sign[side] > 0)
         angles = q[:, leg.idx_q]
         assert knee_bent_as_standard(biped130, side, angles).all()
         angles[::3, leg.knee_index] = 0.0  # straight counts as bent to the standard side
@@ -68,7 +69,7 @@ def test_unreachable_foot_names_time_foot_and_distance(biped130, standing_patter
     assert error.t == pytest.approx(pattern.t[n // 2])
     assert error.foot == "left"
     reach = biped130.straight_leg_height
-    expected = biped130.standard.body_position[2] + 0.15 - reach
+    expected = standard_posture(biped130).body_position[2] + 0.15 - reach
     assert error.excess == pytest.approx(expected, abs=2e-3)
     assert "out of the leg's reach" in str(error) and f"row {n // 2 + 1}" in str(error)
     assert "move the foot closer to the body" in str(error)  # a step too high, not a pattern of another scale
@@ -77,7 +78,7 @@ def test_unreachable_foot_names_time_foot_and_distance(biped130, standing_patter
 def test_a_body_far_beyond_the_legs_asks_for_the_unit(biped130, standing_pattern):
     """Every position doubled (a pattern for a robot twice as tall): the hip-to-ankle distance against the straight
     leg says so, at the first row."""
-    from gaitfix.pattern import POINT_COLUMNS
+    from gaitfix.pattern.gait_pattern import POINT_COLUMNS
 
     doubled = standing_pattern.with_columns(**{name: 2.0 * v for name, v in standing_pattern.columns.items()
                                                if name in POINT_COLUMNS})
@@ -93,7 +94,7 @@ def test_a_body_far_beyond_the_legs_asks_for_the_unit(biped130, standing_pattern
 def test_the_leg_ik_is_built_once_per_leg_and_solves_as_a_new_one(biped130, walk_pattern):
     """joint_trajectory uses the cached leg_ik (its chain and pivots built once); it solves bit for bit as a
     LegIK built afresh."""
-    from gaitfix.robot.ik import leg_ik
+    from gaitfix.kinematics.ik import leg_ik
 
     assert leg_ik(biped130, "left") is leg_ik(biped130, "left")
     assert leg_ik(biped130, "left") is not leg_ik(biped130, "right")
@@ -103,7 +104,7 @@ def test_the_leg_ik_is_built_once_per_leg_and_solves_as_a_new_one(biped130, walk
         targets = [biped130.sole_in_body(qk, side) for qk in q]
         rotation = np.array([t.rotation for t in targets])
         translation = np.array([t.translation for t in targets])
-        guess = np.tile(biped130.standard.q[leg.idx_q], (len(q), 1))
+        guess = np.tile(standard_posture(biped130).q[leg.idx_q], (len(q), 1))
         cached = leg_ik(biped130, side).solve_many(rotation, translation, guess)
         fresh = LegIK(biped130, side).solve_many(rotation, translation, guess)
         np.testing.assert_array_equal(cached.angles, fresh.angles)

@@ -14,15 +14,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from click.testing import CliRunner
-
 from robots import BIPED130, BIPED130_DIR, copy_biped130, standing_pattern_of
 
 from gaitfix.cli import cli
 from gaitfix.errors import ConfigError, InputError
-from gaitfix.robot import load_config, load_robot
-from gaitfix.robot.init_config import guess_config, write_config
-from gaitfix.robot.urdf_legs import name_side
-from gaitfix.robot.urdf_soles import inscribed_rectangle
+from gaitfix.init_robot.config_writer import guess_config, write_config
+from gaitfix.init_robot.legs import name_side
+from gaitfix.init_robot.soles import inscribed_rectangle
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.model import load_config, load_robot
 
 URDF = BIPED130_DIR / "biped130.urdf"
 MM = 1e-3
@@ -132,7 +132,7 @@ def test_talos_guess_works_with_the_rest(published):
     out = folder / "talos.toml"
     write_config(robots / other.TALOS_URDF, out)
     robot = load_robot(out)
-    standard = robot.standard
+    standard = standard_posture(robot)
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, standard.q)
     for side, leg in robot.legs.items():
@@ -167,7 +167,7 @@ def test_icub_unedited_walks_and_compensates(published, tmp_path):
     frame turned 180° about z, the feet 0.136 m apart with the left one on +y, soles long forward."""
     import json
 
-    from gaitfix.robot.body_frame import body_rotation
+    from gaitfix.model.body_frame import body_rotation
 
     robots, _, _ = published
     config, walk, output = tmp_path / "icub.toml", tmp_path / "walk.csv", tmp_path / "walk_fixed.csv"
@@ -182,7 +182,7 @@ def test_icub_unedited_walks_and_compensates(published, tmp_path):
         x0, x1, y0, y1 = robot.config.legs[side].sole_rect
         assert x1 - x0 > 0.1 and 0.04 < y1 - y0 < 0.06  # long axis forward
         assert x1 > 2 * -x0  # the toes ahead, the heel short behind the sole frame
-    standard = robot.standard
+    standard = standard_posture(robot)
     assert standard.feet["left"][1] - standard.feet["right"][1] == pytest.approx(robot.config.foot_spacing)
     result = runner.invoke(cli, ["generate", "walk", "--robot", str(config), "--speed", "1", "--steps", "8",
                                  "-o", str(walk)])
@@ -272,7 +272,7 @@ def test_forward_from_the_toes_when_the_names_do_not_tell_and_the_root_is_turned
     0.08 m behind), left = up × forward, so the +y leg of the original is still the left one."""
     from robots import turn_root_frame
 
-    from gaitfix.robot.body_frame import body_rotation
+    from gaitfix.model.body_frame import body_rotation
 
     turn = pin.rpy.rpyToMatrix(0.0, 0.0, np.pi)
     tree = ET.parse(URDF)
@@ -295,7 +295,7 @@ def test_a_collada_mesh_is_read_with_its_up_axis(tmp_path, up_axis, expected):
     """A box 0.3 x 0.1 x 0.02 m in the file's axes: its y (Y_UP, the Collada default) or x (X_UP) is up."""
     import trimesh
 
-    from gaitfix.robot.urdf_soles import MeshResolver, geometry_points
+    from gaitfix.init_robot.soles import MeshResolver, geometry_points
 
     text = trimesh.exchange.dae.export_collada(trimesh.creation.box(extents=[0.3, 0.1, 0.02])).decode()
     text = re.sub(r"<up_axis>.*?</up_axis>", f"<up_axis>{up_axis}</up_axis>" if up_axis else "", text)

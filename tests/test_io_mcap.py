@@ -23,7 +23,7 @@ from gaitfix.io import mcap_reader, read_metadata, read_pattern, write_pattern
 from gaitfix.io.mcap_reader import read_mcap_columns
 from gaitfix.io.mcapfile import FRAME_TRANSFORMS_SCHEMA, rpy_to_quaternion
 from gaitfix.io.schema import load_schema, validate
-from gaitfix.pattern import MAX_YAW_RATE, GaitPattern
+from gaitfix.pattern.gait_pattern import MAX_YAW_RATE, GaitPattern
 
 SCHEMA_FILE = Path(__file__).parents[1] / "schemas" / "gait_sample.schema.json"
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from kinematic_models import random_states, twin_chains_model
 
-from gaitfix.robot.batch_kinematics import BatchKinematics, for_robot
-from gaitfix.robot.lie import sin_cos
+from gaitfix.geometry.lie import sin_cos
+from gaitfix.kinematics.tree import BatchKinematics, for_robot
 
 
 def test_joints_alike_are_stacked_and_give_the_same_bits_as_one_by_one(biped130):

@@ -1,4 +1,4 @@
-"""Knee bending compensation (Takenaka 2009, Sec. V, Eq. 15/16): gaitfix.compensation.knee."""
+"""Knee bending compensation (Takenaka 2009, Sec. V, Eq. 15/16): gaitfix.compensation.knee.stage."""
 
 from __future__ import annotations
 
@@ -9,12 +9,13 @@ import pytest
 from robots import moved_pattern
 from scipy.optimize import least_squares
 
-from gaitfix.compensation import knee as knee_module
-from gaitfix.compensation import knee_solve
-from gaitfix.compensation.knee import compensate_knee
-from gaitfix.compensation.knee_model import KneeModel
+from gaitfix.compensation.knee import solve as knee_solve
+from gaitfix.compensation.knee import stage as knee_module
+from gaitfix.compensation.knee.model import KneeModel
+from gaitfix.compensation.knee.stage import compensate_knee
 from gaitfix.errors import InputError, PatternError, UnreachableError
-from gaitfix.pattern import GaitPattern
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 BODY = knee_module.UNKNOWNS
 ROTATION = math.radians(30.0)
@@ -49,7 +50,7 @@ def test_only_the_body_pose_changes(knee_walk, walk_pattern):
 
 def test_residuals_below_the_tolerance_over_the_walk(biped130, walk_pattern, knee_walk):
     tol, (unit15, unit16) = knee_walk.tolerance, knee_walk.scale
-    assert tol == 1e-9 and unit15 == pytest.approx(biped130.mass * biped130.standard.com[2])
+    assert tol == 1e-9 and unit15 == pytest.approx(biped130.mass * standard_posture(biped130).com[2])
     assert np.max(np.abs(knee_walk.translational)) <= tol * unit15
     assert np.max(np.abs(knee_walk.rotational)) <= tol * unit16
     # The output pattern's own pose satisfies Eq. 15/16, evaluated afresh (IK from other starts).
@@ -134,7 +135,7 @@ def test_non_convergence_names_the_time(biped130, walk_pattern, monkeypatch):
 
 def test_each_sample_is_solved_on_its_own(biped130, walk_pattern, knee_walk, monkeypatch):
     """In chunks (memory) or started from other legs, the samples give the same poses; polished far below tol."""
-    from gaitfix.robot.trajectory import joint_trajectory
+    from gaitfix.kinematics.trajectory import joint_trajectory
 
     monkeypatch.setattr(knee_module, "CHUNK", 97)
     chunked = compensate_knee(biped130, walk_pattern, legs=joint_trajectory(biped130, walk_pattern))
@@ -154,8 +155,8 @@ def _pinocchio_residual(robot, knee: KneeModel, pattern: GaitPattern, k: int, u:
     the groups by their joints' subtrees. The telescopic model and constants are the knee model's."""
     import pinocchio as pin
 
-    from gaitfix.robot.ik import LegIK
-    from gaitfix.robot.trajectory import joint_templates
+    from gaitfix.kinematics.ik import LegIK
+    from gaitfix.kinematics.trajectory import joint_templates
 
     model, data, batch = robot.model, robot.model.createData(), knee.batch(pattern)
     x, y, pitch, roll, z = u
@@ -166,7 +167,7 @@ def _pinocchio_residual(robot, knee: KneeModel, pattern: GaitPattern, k: int, u:
     for side, leg in robot.legs.items():
         foot = pattern.foot(side)
         sole = pin.SE3(pin.rpy.rpyToMatrix(*foot.rpy[k]), foot.position[k])
-        q[leg.idx_q] = LegIK(robot, side).solve(body.actInv(sole), robot.standard.q[leg.idx_q]).angles
+        q[leg.idx_q] = LegIK(robot, side).solve(body.actInv(sole), standard_posture(robot).q[leg.idx_q]).angles
     pin.forwardKinematics(model, data, q)
 
     def carried(j):
@@ -211,7 +212,7 @@ def test_a_branch_hanging_from_a_leg_moves_with_it(tmp_path, walk_pattern):
     thigh group, carried by the hip's and knee's motions but held at the pattern's angle."""
     from robots import add_thigh_pad, copy_biped130
 
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     robot = load_robot(copy_biped130(tmp_path, add_thigh_pad))
     knee = KneeModel(robot)
@@ -226,7 +227,7 @@ def test_a_branch_hanging_from_a_leg_moves_with_it(tmp_path, walk_pattern):
 
 def test_a_samples_equations_do_not_depend_on_the_batch_around_it(biped130, walk_pattern):
     """Bit for bit: a sample evaluated alone or among others (the pipeline's windows rely on it)."""
-    from gaitfix.robot.trajectory import joint_trajectory
+    from gaitfix.kinematics.trajectory import joint_trajectory
 
     knee = KneeModel(biped130)
     batch = knee.batch(walk_pattern)

@@ -1,4 +1,4 @@
-"""What the knee stage compensates (issue 14, item 3): gaitfix.compensation.knee_choice.
+"""What the knee stage compensates (issue 14, item 3): gaitfix.compensation.knee.choice.
 
 The default (``auto``) must, on walking patterns of every robot and generator (gaitfix's own walks of
 biped130, Talos, G1, Romeo and Alexander; PlaCo's with CoM input and with whole-body IK), leave the
@@ -11,9 +11,12 @@ from __future__ import annotations
 import pytest
 from robots import BIPED130, PATTERNS, WALK_4KMH, knee_inputs
 
-from gaitfix.compensation.knee_choice import PATTERN_MODELS, KneeChoice, keeps_telescopic, knee_note
+from gaitfix.compensation.knee.choice import KneeChoice, keeps_telescopic
+from gaitfix.compensation.options import PATTERN_MODELS
 from gaitfix.compensation.windows import WindowedCompensation
 from gaitfix.errors import ConfigError, DivergenceError, InputError
+from gaitfix.kinematics.com_input import load_pattern
+from gaitfix.reporting.table import knee_note
 
 
 # -- the criterion -----------------------------------------------------------------------------------
@@ -127,7 +130,7 @@ def test_the_robot_schema_lists_the_pattern_models():
 def test_the_robot_config_declares_the_pattern_model(tmp_path):
     from robots import copy_biped130
 
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     text = BIPED130.read_text()
     assert "[compensation]" not in text
@@ -184,11 +187,10 @@ def _pair(entry: dict) -> tuple[float, float]:
 def test_the_default_knee_stage_never_raises_the_error_nor_the_shift(inputs, name):
     from gaitfix import load_robot
     from gaitfix.compensation.pipeline import compensate
-    from gaitfix.io import read_pattern
 
     path, config = inputs[name]
     robot = load_robot(config)
-    pattern = read_pattern(path, robot)
+    pattern = load_pattern(path, robot)
     knee_only = compensate(pattern, robot, ff="off", fb=False).summary()  # the default knee stage alone
     before, after = _pair(knee_only["stages"]["input"]["zmp_error"]), _pair(knee_only["output"]["zmp_error"])
     assert after[0] <= before[0] and after[1] <= before[1], (name, before, after)
@@ -205,12 +207,12 @@ def test_whole_body_ik_patterns_pass_through_and_alexanders_walk_too(inputs):
     Alexander: a light pelvis on heavy legs), so the default leaves them as they are."""
     from gaitfix import load_robot
     from gaitfix.compensation.pipeline import compensate
-    from gaitfix.io import read_pattern
+
 
     for name in ("placo talos_straight_wbik", "alexander walk"):
         path, config = inputs[name]
         robot = load_robot(config)
-        pattern = read_pattern(path, robot)
+        pattern = load_pattern(path, robot)
         telescopic = compensate(pattern, robot, ff="off", fb=False, knee="telescopic").summary()
         assert telescopic["output"]["zmp_error"]["max_mm"] > telescopic["stages"]["input"]["zmp_error"]["max_mm"]
         default = compensate(pattern, robot, ff="off", fb=False).summary()
@@ -223,11 +225,11 @@ def test_the_knee_error_alone_does_not_decide(inputs):
     run without the knee stage, and keeps it."""
     from gaitfix import load_robot
     from gaitfix.compensation.pipeline import compensate
-    from gaitfix.io import read_pattern
+
 
     path, config = inputs["placo g1_turning_com"]
     robot = load_robot(config)
-    pattern = read_pattern(path, robot)
+    pattern = load_pattern(path, robot)
     telescopic = compensate(pattern, robot, knee="telescopic").summary()
     before, after = (_pair(telescopic["stages"][stage]["zmp_error"]) for stage in ("input", "knee"))
     assert after[0] < before[0] and after[1] < before[1], (before, after)

@@ -1,4 +1,4 @@
-"""The knee equations' analytic Jacobian (gaitfix.compensation.knee_jacobian) against central differences,
+"""The knee equations' analytic Jacobian (gaitfix.compensation.knee.jacobian) against central differences,
 and the legs' IK steps it carries for legs taken as given."""
 
 from __future__ import annotations
@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 from test_knee import OFFSET
 
-from gaitfix.compensation.knee_model import KneeModel
+from gaitfix.compensation.knee.model import KneeModel
 
 
 def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):
     """Analytic Jacobian and the legs' rates against central differences (step 1e-6 m / rad)."""
-    from gaitfix.robot.trajectory import joint_trajectory
+    from gaitfix.kinematics.trajectory import joint_trajectory
 
     knee = KneeModel(biped130)
     batch = knee.batch(walk_pattern)
@@ -42,7 +42,7 @@ def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):
 def _off_the_pattern(robot, pattern):
     """The knee model, the walk's samples, every 97th, the body ``OFFSET`` from its pose there, and side to the
     legs' angles (n, 6) of the pattern's joint trajectory (a start for their IK at that body)."""
-    from gaitfix.robot.trajectory import joint_trajectory
+    from gaitfix.kinematics.trajectory import joint_trajectory
 
     knee = KneeModel(robot)
     batch = knee.batch(pattern)

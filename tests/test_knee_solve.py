@@ -1,4 +1,4 @@
-"""Newton's method on the knee equations (gaitfix.compensation.knee_solve): body and legs together against
+"""Newton's method on the knee equations (gaitfix.compensation.knee.solve): body and legs together against
 the nested solve, the check of the legs at the end, and the rates handed to the CoM height hold."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaitfix.compensation import knee_solve
-from gaitfix.compensation.knee_model import KneeModel
+from gaitfix.compensation.knee import solve as knee_solve
+from gaitfix.compensation.knee.model import KneeModel
 
 
 @pytest.mark.parametrize("name", ["biped130_walk_4kmh", "biped130_run_6kmh"])
@@ -17,7 +17,7 @@ def test_body_and_legs_together_is_the_nested_solve(biped130, name):
     from pathlib import Path
 
     from gaitfix.io import read_pattern
-    from gaitfix.robot.trajectory import joint_trajectory
+    from gaitfix.kinematics.trajectory import joint_trajectory
 
     pattern = read_pattern(Path(__file__).parent.parent / "samples" / "patterns" / f"{name}.csv")
     knee = KneeModel(biped130)
@@ -54,8 +54,8 @@ def test_held_rates_are_those_of_the_height_hold(biped130, knee_walk):
     """KneeResult.held, the solution's rates with the CoM height held, against the height hold's own
     rates at the knee-compensated pattern (the knee's are from its last Jacobian, an iterate before)."""
     from gaitfix.compensation.apply import hold_com_height
-    from gaitfix.robot.dynamics import center_of_mass
-    from gaitfix.robot.trajectory import configurations
+    from gaitfix.dynamics.centroidal import center_of_mass
+    from gaitfix.kinematics.trajectory import configurations
 
     rows = np.arange(0, len(knee_walk.pattern), 37)
     pattern = knee_walk.pattern.take(rows)

@@ -1,13 +1,14 @@
-"""The legs' IK start bent in the sagittal plane (gaitfix.robot.leg_start)."""
+"""The legs' IK start bent in the sagittal plane (gaitfix.kinematics.leg_start)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from gaitfix.robot import trajectory
-from gaitfix.robot.ik import leg_ik
-from gaitfix.robot.leg_start import leg_start
+from gaitfix.kinematics import trajectory
+from gaitfix.kinematics.ik import leg_ik
+from gaitfix.kinematics.leg_start import leg_start
+from gaitfix.kinematics.standard_posture import standard_posture
 
 
 def _targets(robot, pattern, side):
@@ -36,7 +37,7 @@ def test_the_start_is_near_the_solution_over_a_walk(biped130, walk_pattern):
         start = leg_start(biped130, side).angles(rotation, translation)
         assert np.abs(start - solution).max() < 0.1
         assert np.abs(start[:, leg.knee_index] - solution[:, leg.knee_index]).max() < 0.03
-        assert np.abs(biped130.standard.q[leg.idx_q] - solution).max() > 0.5
+        assert np.abs(standard_posture(biped130).q[leg.idx_q] - solution).max() > 0.5
 
 
 def test_fewer_newton_steps_to_the_same_solution(biped130, walk_pattern, monkeypatch):

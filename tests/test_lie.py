@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gaitfix.robot.lie import (
+from gaitfix.geometry.lie import (
     free_flyer_difference,
     log3,
     log6,

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
-from gaitfix.compensation.limiter import limit_force, limit_force_moment
+from gaitfix.compensation.loop.limiter import limit_force, limit_force_moment
 
 RECT = (-100.0, 100.0, -10.0, 10.0)  # F_min, F_max [N], M_min, M_max [N·m]
 
@@ -343,8 +343,8 @@ def test_limit_planes_in_one_plane_is_fig_10(force, moment, slope, half, x0, wid
     """A rectangle, the lateral ZMP inside it and no lateral force: the friction box is ±μF_z × {0}, the
     sagittal plane is limit_force_moment's (its ZMP within the ties' ε, its force to rounding), the lateral
     one unchanged to rounding."""
-    from gaitfix.compensation.limiter import limit_planes
-    from gaitfix.compensation.limits import PreparedPolygon
+    from gaitfix.compensation.loop.limiter import limit_planes
+    from gaitfix.compensation.loop.limits import PreparedPolygon
 
     x1, y0, y1 = x0 + width, -0.05, 0.03
     polygon = PreparedPolygon(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
@@ -364,8 +364,8 @@ ISSUE_SOLE = np.array([[-0.1, -0.08], [0.1, -0.08], [0.1, -0.020000000000000004]
 
 def limited_zmp(polygon, asked, desired=(0.0, -0.05), fz=600.0, force=(0.0, 0.0), mu=0.8, slope=0.8):
     """The ZMP FF-3's limiter gives for the ``asked`` one (heading frame [m]), friction not binding."""
-    from gaitfix.compensation import feedforward
-    from gaitfix.compensation.limits import PreparedPolygon
+    from gaitfix.compensation.loop import feedforward
+    from gaitfix.compensation.loop.limits import PreparedPolygon
 
     p = np.asarray(desired, dtype=float)
     m = (p - np.asarray(asked, dtype=float)) * fz
@@ -387,8 +387,7 @@ def polygon_distance(polygon, point):
 def test_a_zmp_beside_a_straight_walks_sole_moves_straight_in(outside, x):
     """Issue 14: asked mid-foot in x and 9–24 mm laterally outside the shrunk sole (whose top edge is not
     level by rounding), the ZMP moves onto the edge by that distance, not to a corner (96 mm before)."""
-    from gaitfix.compensation.limits import shrink_polygon
-
+    from gaitfix.geometry.polygons import shrink_polygon
     polygon = shrink_polygon(ISSUE_SOLE, 0.005)
     assert {-0.02500000000000001, -0.025000000000000005} <= set(polygon[:, 1].tolist())
     asked = np.array([x, -0.025 + outside])
@@ -403,8 +402,7 @@ def test_a_zmp_beside_a_straight_walks_sole_moves_straight_in(outside, x):
 def test_a_zmp_beside_a_yawed_sole_moves_to_its_nearest_point(yaw_deg, outside, along):
     """A turning walk's sole is yawed against the heading: the ZMP asked ``outside`` of its long edge moves
     by the distance to the polygon (to 1e-9 m), not to a far vertex (208–249 mm before)."""
-    from gaitfix.compensation.limits import shrink_polygon
-
+    from gaitfix.geometry.polygons import shrink_polygon
     yaw = math.radians(yaw_deg)
     turn = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
     sole = np.array([[-0.1, -0.035], [0.1, -0.035], [0.1, 0.035], [-0.1, 0.035]]) @ turn + [0.02, -0.1]
@@ -424,8 +422,7 @@ def test_a_zmp_laterally_beside_a_yawed_sole_moves_to_its_nearest_point(yaw_deg,
     """As on a turning walk (issue 14): the ZMP asked ``outside`` beyond the yawed sole's lateral extreme in
     the heading frame, about mid-foot in x: it moves by the distance to the polygon, not to the extreme vertex
     (where the lateral clamp's chord through it was a single point)."""
-    from gaitfix.compensation.limits import shrink_polygon
-
+    from gaitfix.geometry.polygons import shrink_polygon
     yaw = math.radians(yaw_deg)
     turn = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
     polygon = shrink_polygon(np.array([[-0.1, -0.035], [0.1, -0.035], [0.1, 0.035], [-0.1, 0.035]]) @ turn
@@ -442,8 +439,7 @@ def test_a_sagittal_force_does_not_pin_the_lateral_move(yaw_deg):
     *its* direction would leave the pendulum ~1 N laterally, and the ZMP 14 mm outside a yawed sole would
     slide ~107 mm along it to where that box meets the sole; the box along the force that reaches the
     nearest point holds it (friction does not bind), and the ZMP moves by the distance to the polygon."""
-    from gaitfix.compensation.limits import shrink_polygon
-
+    from gaitfix.geometry.polygons import shrink_polygon
     yaw = math.radians(yaw_deg)
     turn = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
     polygon = shrink_polygon(np.array([[-0.08, -0.06], [0.14, -0.06], [0.14, 0.06], [-0.08, 0.06]]) @ turn

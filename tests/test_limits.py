@@ -10,15 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from gaitfix.compensation.limits import (
-    SLACK,
-    PreparedPolygon,
-    chord,
-    friction_boxes,
-    polygon_shape,
-    shrink_polygon,
-)
-from gaitfix.robot.support import signed_distance
+from gaitfix.compensation.loop.limits import SLACK, PreparedPolygon, friction_boxes, polygon_shape
+from gaitfix.geometry.polygons import chord, shrink_polygon, signed_distance
 
 FAST = settings(max_examples=150, deadline=None)
 # Physical magnitudes (no subnormals: μF_z·|F| / |F| underflows for |F| ~ 1e-185 N).
@@ -313,7 +306,7 @@ def test_shrink_a_point_or_a_segment_is_empty():
 
 
 def test_prepare_polygons_once_per_value():
-    from gaitfix.compensation.limits import prepare_polygons
+    from gaitfix.compensation.loop.limits import prepare_polygons
 
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     same_square, triangle = square.copy(), np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])

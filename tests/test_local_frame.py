@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from robots import BIPED130, WALK_4KMH, moved_pattern
 
 from gaitfix.compensation.local_frame import GRID, POINTS, frame_offset, shifted_pattern
 from gaitfix.compensation.pipeline import compensate
 from gaitfix.compensation.windows import compensate_windows
 from gaitfix.io import read_pattern, write_pattern
-from robots import BIPED130, WALK_4KMH, moved_pattern
 
 GAITFIX = str(Path(sys.executable).with_name("gaitfix"))
 POSITION_TOLERANCE = 1e-6

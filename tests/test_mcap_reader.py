@@ -23,14 +23,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mcap.data_stream import RecordBuilder
 from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Schema
-from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
+from mcap.writer import MCAP0_MAGIC, CompressionType
 
-from gaitfix.errors import InputError, PatternError
+from gaitfix.errors import PatternError
 from gaitfix.io import mcap_reader, read_metadata, read_pattern, write_pattern
 from gaitfix.io.mcap_chunks import BUDGET_FLOOR, MAX_COMPRESSION_RATIO, record_budget
 from gaitfix.io.mcap_reader import read_mcap_columns
 from gaitfix.io.mcapfile import open_mcap_writer
-from gaitfix.pattern import GaitPattern
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 ROOT = Path(__file__).parents[1]
 

@@ -2,7 +2,7 @@
 
 The models are stepped with :meth:`PlaneState.advance` (Störmer–Verlet,
 ``x_{k+1} = 2 x_k − x_{k−1} + Δt² a_k``), exactly as
-:func:`gaitfix.compensation.feedforward.run_loop` steps them; the reference
+:func:`gaitfix.compensation.loop.feedforward.run_loop` steps them; the reference
 solutions are analytic (cosh/sinh, parabola, matrix exponential of the
 closed loop's companion matrix).
 """
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from gaitfix.compensation.models import PlaneState, Stabilizer, pendulum_acceleration
+from gaitfix.compensation.loop.models import PlaneState, Stabilizer, pendulum_acceleration
 
 G = 9.81  # [m/s²]
 M_P, H = 40.0, 0.7  # pendulum mass [kg], height [m]

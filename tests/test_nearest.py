@@ -1,4 +1,4 @@
-"""FF-3's 2-D limiter geometry (gaitfix.compensation.nearest) and its rule (limiter.limit_planes), against
+"""FF-3's 2-D limiter geometry (gaitfix.geometry.nearest) and its rule (limiter.limit_planes), against
 brute force: exact enumeration over the polygon's edges (its nearest point), the polygon clipped by the
 box (P ∩ B), vertex-to-edge distances (the least flywheel distance d*) and dense samples of the edges
 (the least move among the pairs at d*), on random convex polygons, yawed soles, two-foot hulls, shrunk
@@ -13,9 +13,10 @@ from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from gaitfix.compensation.limiter import limit_planes, limit_support
-from gaitfix.compensation.limits import PreparedPolygon, shrink_polygon
-from gaitfix.compensation.nearest import box_gap, zmp_target
+from gaitfix.compensation.loop.limiter import limit_planes, limit_support
+from gaitfix.compensation.loop.limits import PreparedPolygon
+from gaitfix.geometry.nearest import box_gap, zmp_target
+from gaitfix.geometry.polygons import shrink_polygon
 
 PROPERTY = settings(max_examples=400, deadline=None)
 TOL = 1e-9  # [m] against brute force
@@ -275,7 +276,7 @@ def test_limit_support_gives_the_cut_to_the_flywheel_where_friction_allows(data)
     """FF-3's limiter as the loop runs it: where the asked force is in its friction box, the force is the
     asked one (the pendulum's moment unchanged) and the ZMP P's nearest point (brute force, 1e-9 m), the
     flywheel taking the whole cut F_z (z − n); where it is not, limit_planes' answer bit for bit."""
-    from gaitfix.compensation.limits import friction_boxes
+    from gaitfix.compensation.loop.limits import friction_boxes
 
     polygon, fz, mu_fz, slope, force, p, z = limiter_case(data)
     moment = ((p - z) * fz).tolist()

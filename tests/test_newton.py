@@ -1,12 +1,12 @@
-"""Newton's method over many independent systems: gaitfix.compensation.newton."""
+"""Newton's method over many independent systems: gaitfix.numerics.newton."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from gaitfix.compensation import newton
-from gaitfix.compensation.newton import NewtonSettings, solve_all
+from gaitfix.numerics import newton
+from gaitfix.numerics.newton import NewtonSettings, solve_all
 
 SETTINGS = NewtonSettings(tolerance=1e-9, max_iterations=30)
 

@@ -30,8 +30,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from robots import moved_pattern, standing_pattern_of
+
+from gaitfix.kinematics.standard_posture import standard_posture
 
 SPEED_KMH = 1.5
 STEPS = 6
@@ -215,7 +216,7 @@ def test_g1_sole_matches_the_contact_spheres(robots_dir):
 
 def test_package_dirs_resolve_every_mesh(case):
     """package_dirs point where every package:// mesh URI of the URDF resolves."""
-    from gaitfix.robot.config import resolve_package_uri
+    from gaitfix.model.config import resolve_package_uri
 
     uris = {m.get("filename") for m in ET.parse(case.urdf).getroot().iter("mesh")}
     assert uris and all(u.startswith("package://") for u in uris)
@@ -243,7 +244,7 @@ def test_knee_is_named_or_found(case):
 
 
 def test_standard_posture_soles_flat_at_spacing_knees_bent(case):
-    robot, standard = case.robot, case.robot.standard
+    robot, standard = case.robot, standard_posture(case.robot)
     model, data = robot.model, robot.model.createData()
     pin.forwardKinematics(model, data, standard.q)
     pin.updateFramePlacements(model, data)
@@ -284,7 +285,7 @@ def test_walk_is_generated(case):
 
 def test_ik_round_trip_over_the_walk(case):
     """FK of the IK solution puts both soles on the pattern's foot poses (1e-8)."""
-    from gaitfix.robot.trajectory import poses_to_se3
+    from gaitfix.kinematics.trajectory import poses_to_se3
 
     robot, pattern, q = case.robot, case.pattern, case.report.dynamics.q
     model, data = robot.model, robot.model.createData()
@@ -365,7 +366,7 @@ def test_cli_generate_and_report(case, tmp_path):
 def test_reach_check_uses_a_hip_centre_fixed_in_the_body(case):
     """G1's hip is pitch-roll-yaw: the yaw joint sits mid-thigh, yet 0.25 m steps are reachable."""
     import gaitfix
-    from gaitfix.robot.trajectory import joint_trajectory
+    from gaitfix.kinematics.trajectory import joint_trajectory
 
     if case.name != "g1":
         pytest.skip("the pitch-roll-yaw hip is G1's")

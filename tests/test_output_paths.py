@@ -48,9 +48,9 @@ def world(tmp_path, monkeypatch):
     def reached(*args, **kwargs):
         raise InputError(REACHED)
     import gaitfix.io
-    import gaitfix.robot
+    import gaitfix.model
 
-    monkeypatch.setattr(gaitfix.robot, "load_robot", reached)
+    monkeypatch.setattr(gaitfix.model, "load_robot", reached)
     monkeypatch.setattr(gaitfix.io, "read_pattern", reached)
     return tmp_path
 

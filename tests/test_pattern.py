@@ -10,7 +10,7 @@ import pytest
 from conftest import N_SAMPLES, RATE_HZ, assert_names, standing_columns
 
 from gaitfix.errors import InputError, PatternError
-from gaitfix.pattern import (
+from gaitfix.pattern.gait_pattern import (
     MAX_TIME_STEP,
     MIN_TIME_STEP,
     OPTIONAL_COLUMNS,
@@ -180,7 +180,7 @@ def test_distinct_finds_the_samples_repeating_the_one_before(pattern):
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 7, 10, 1001])
 def test_time_step_median_is_numpys(n):
-    from gaitfix.pattern import _median
+    from gaitfix.pattern.gait_pattern import _median
 
     values = np.random.default_rng(n).random(n)
     assert _median(values) == float(np.median(values))
@@ -258,10 +258,9 @@ def test_yaws_in_degrees_are_rejected(name, deg_per_step):
 @pytest.mark.parametrize("deg_per_step", [10.0, 2.0, -5.0])
 def test_yaws_in_degrees_from_a_generated_turning_walk_are_rejected(tmp_path, deg_per_step):
     """``generate walk --turn 10`` with its yaws written in degrees: rejected at once, not exit 3."""
-    from gaitfix.io import read_pattern, write_pattern
-    from gaitfix.robot import load_robot
-
     from gaitfix.generate.walk import generate_walk
+    from gaitfix.io import read_pattern, write_pattern
+    from gaitfix.model import load_robot
 
     robot = load_robot(Path(__file__).parents[1] / "samples" / "robots" / "biped130" / "biped130.toml")
     walk = generate_walk(robot, speed_kmh=2.0, steps=8, turn=np.radians(deg_per_step))

@@ -2,15 +2,15 @@
 
 import numpy as np
 import pytest
+from robots import copy_biped130, moved_pattern
 
 from gaitfix.compensation.identify import identify
 from gaitfix.compensation.pipeline import _cut_ends, compensate, output_pattern, run_stages
+from gaitfix.dynamics.centroidal import PER_SAMPLE, evaluate
 from gaitfix.errors import DivergenceError, InputError
 from gaitfix.io import read_pattern, write_pattern
+from gaitfix.model import load_robot
 from gaitfix.reporting import report
-from gaitfix.robot import load_robot
-from gaitfix.robot.dynamics import PER_SAMPLE, evaluate
-from robots import copy_biped130, moved_pattern
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ Two parts:
   pass (11–24 mm); G1's (86.3 and 95.0 mm: right after each lift-off PlaCo's ZMP is 92–105 mm outside
   G1's 50 mm-wide sole for 35–45 ms, and the pendulum that absorbed the limited moment gave it back
   where the input is inside the hull) pass since the flywheel takes what the polygon cuts
-  (:func:`gaitfix.compensation.limiter.limit_support`).
+  (:func:`gaitfix.compensation.loop.limiter.limit_support`).
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ import json
 import math
 
 import numpy as np
+import placo_acceptance as acceptance
 import pytest
 from click.testing import CliRunner
 
-import placo_acceptance as acceptance
 from gaitfix.cli import cli
 
 PATTERNS = acceptance.pattern_files()
@@ -87,10 +87,10 @@ def test_pattern_is_a_placo_walk(path, robots):
 @pytest.mark.parametrize("path", [p for p in PATTERNS if p.stem.endswith("_wbik")], ids=lambda p: p.stem)
 def test_whole_body_variant_has_placo_com(path, robots):
     """The detailed model on gaitfix's IK legs has PlaCo's CoM (``x_placo_com_*``) to 1e-8 m."""
-    import gaitfix
     import pinocchio as pin
 
-    from gaitfix.robot.trajectory import joint_trajectory
+    import gaitfix
+    from gaitfix.kinematics.trajectory import joint_trajectory
 
     robot = robots[acceptance.robot_of(path)]
     pattern = gaitfix.read_pattern(path, robot)

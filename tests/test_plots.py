@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from matplotlib.image import imread
+from robots import BIPED130, PATTERNS, WALK_4KMH
 
 from gaitfix.cli import cli
 from gaitfix.reporting import report
 from gaitfix.reporting.plots import DPI, compensation_plots, considered_error, report_plots, write_plots
-from robots import BIPED130, PATTERNS, WALK_4KMH
 
 RUN_6KMH = PATTERNS / "biped130_run_6kmh.csv"
 REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top")

@@ -1,4 +1,4 @@
-"""Worker processes (gaitfix/pool.py): results in order, a dead worker costs only its item (run again alone, in a
+"""Worker processes (gaitfix/cli/pool.py): results in order, a dead worker costs only its item (run again alone, in a
 fresh worker), an exception in the parent stops every worker; real processes running the functions below."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from processes import alive
 
-from gaitfix.pool import WorkerLost, map_in_processes
+from gaitfix.cli.pool import WorkerLost, map_in_processes
 
 
 def square(x: int) -> int:

@@ -10,20 +10,21 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from click.testing import CliRunner
+from robots import BIPED130, WALK_4KMH, standing_pattern_of
 
 from gaitfix.cli import cli
+from gaitfix.dynamics.centroidal import GRAVITY
 from gaitfix.errors import InputError
 from gaitfix.io import write_pattern
 from gaitfix.io.schema import validate
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.kinematics.trajectory import joint_trajectory
 from gaitfix.replay import replay, replay_settings
 from gaitfix.replay.checks import Check, failures, parse_checks
 from gaitfix.replay.contact import ContactLog, contact_forces_reference
 from gaitfix.replay.feedforward import feedforward_torques, split_wrench
 from gaitfix.replay.scene import build_scene, mj_to_pin_quaternion, pin_to_mj_quaternion
 from gaitfix.replay.simulate import _place_on_ground, actuator_targets, in_actuator_order
-from gaitfix.robot.dynamics import GRAVITY
-from gaitfix.robot.trajectory import joint_trajectory
-from robots import BIPED130, WALK_4KMH, standing_pattern_of
 
 
 def smootherstep(u: np.ndarray) -> np.ndarray:
@@ -114,7 +115,7 @@ def test_scene_of_published_urdfs_with_package_meshes(name, tmp_path):
     robots = example_robot_data_dir()
     if robots is None:
         pytest.skip("example-robot-data is not installed")
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     config = tmp_path / f"{name}.toml"
     config.write_text(ROBOTS[name][0](robots))
@@ -164,7 +165,7 @@ def test_standing_still_for_5_s(biped130):
     summary, measured = result.summary, result.replay
     assert not summary["fell"] and summary["t_fall_s"] is None
     assert summary["slip"]["max_mm"] < 0.1
-    com = biped130.standard.com[:2]
+    com = standard_posture(biped130).com[:2]
     assert np.max(np.linalg.norm(measured.zmp - com, axis=1)) < 0.002
     np.testing.assert_allclose(measured.force[:, 2], biped130.mass * GRAVITY, rtol=0.01)
     assert np.max(np.abs(measured.force[:, :2])) < 0.01 * biped130.mass * GRAVITY
@@ -220,7 +221,7 @@ def test_standing_stays_calibrated_with_feedforward_and_stabilizer(biped130):
     settings = replace(replay_settings(biped130), torque_feedforward=True, stabilizer=True)
     result = replay(standing_pattern_of(biped130, 2.0), biped130, settings)
     assert not result.summary["fell"] and result.summary["slip"]["max_mm"] < 0.1
-    assert np.max(np.linalg.norm(result.replay.zmp - biped130.standard.com[:2], axis=1)) < 0.002
+    assert np.max(np.linalg.norm(result.replay.zmp - standard_posture(biped130).com[:2], axis=1)) < 0.002
     np.testing.assert_allclose(result.replay.force[:, 2], biped130.mass * GRAVITY, rtol=0.01)
     assert result.summary["stabilizer"]["max_offset_mrad"] < 1.0
 
@@ -364,7 +365,7 @@ def test_replay_section_of_the_config_overrides_the_defaults(tmp_path):
     from robots import BIPED130_DIR, copy_biped130
 
     from gaitfix.errors import ConfigError
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
     from gaitfix.replay.settings import KV_PER_SQRT_KP
 
     shipped = (BIPED130_DIR / "biped130.toml").read_text()

@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from robots import PATTERNS, copy_biped130, standing_pattern_of
+from tolerances import assert_summaries_close
 
 from gaitfix.compensation.pipeline import compensate
 from gaitfix.errors import InputError, PatternError
 from gaitfix.io import read_pattern
-from gaitfix.pattern import GaitPattern
+from gaitfix.model import load_robot
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.metrics import DEFAULT_MIN_FORCE, ReportAccumulator, report
 from gaitfix.reporting.sections import MAX_LISTED_TIMES
-from gaitfix.robot import load_robot
 from gaitfix.timing import Timer
-from robots import PATTERNS, copy_biped130, standing_pattern_of
-from tolerances import assert_summaries_close
 
 
 def accumulated(case, cuts) -> ReportAccumulator:

@@ -4,12 +4,12 @@ import json
 
 import numpy as np
 import pytest
+from robots import copy_biped130
 
 from gaitfix.io.schema import validate
+from gaitfix.model import load_robot
 from gaitfix.reporting import report
 from gaitfix.reporting.table import format_report
-from gaitfix.robot import load_robot
-from robots import copy_biped130
 
 
 @pytest.fixture(scope="module")

@@ -6,18 +6,27 @@ import types
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from robots import BIPED130, PATTERNS, copy_biped130
 
 from gaitfix.cli import cli
 from gaitfix.compensation import pipeline, windows
 from gaitfix.compensation.apply import Modification
 from gaitfix.compensation.identify import identify
-from gaitfix.compensation.pipeline import (BEYOND, MAX_PAD, REST_TRIES, _at_rest, _rest_needed, _trimmed,
-                                           compensate, run_stages, run_with_rest)
+from gaitfix.compensation.pipeline import (
+    BEYOND,
+    MAX_PAD,
+    REST_TRIES,
+    _at_rest,
+    _rest_needed,
+    _trimmed,
+    compensate,
+    run_stages,
+    run_with_rest,
+)
 from gaitfix.errors import DivergenceError
-from gaitfix.reporting.table import padding_note
 from gaitfix.io import read_pattern
-from gaitfix.robot import load_robot
-from robots import BIPED130, PATTERNS, copy_biped130
+from gaitfix.model import load_robot
+from gaitfix.reporting.table import padding_note
 
 SLOW_PID = "\n[compensation]\npendulum_integral = {}\n"
 """Config text appended to biped130's: a slower integral pole, so that the models need more rest."""

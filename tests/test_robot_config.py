@@ -5,10 +5,11 @@ import shutil
 
 import pinocchio as pin
 import pytest
+from robots import BIPED130_DIR, copy_biped130
 
 from gaitfix.errors import ConfigError, NameNotFound
-from gaitfix.robot import load_config, load_robot
-from robots import BIPED130_DIR, copy_biped130
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.model import load_config, load_robot
 
 MINIMAL = """
 [robot]
@@ -47,14 +48,14 @@ def test_minimal_config_gets_the_documented_defaults(tmp_path):
     assert config.legs["left"].sole_offset == (0.0, 0.0, 0.0)
     assert robot.legs["left"].knee == "l_knee"  # found from the chain
     assert robot.name == "biped130"  # the URDF's name
-    standard = robot.standard
+    standard = standard_posture(robot)
     assert standard.body_position[2] == pytest.approx(0.92 * robot.straight_leg_height)
     spacing = standard.feet["left"][1] - standard.feet["right"][1]
     assert spacing == pytest.approx(robot.hip_position("left")[1] - robot.hip_position("right")[1])
 
 
 def test_standard_posture_has_flat_soles_under_the_hips_and_bent_knees(biped130):
-    standard = biped130.standard
+    standard = standard_posture(biped130)
     for side, leg in biped130.legs.items():
         sole = biped130.sole_in_body(standard.q, side)
         assert sole.translation + standard.body_position == pytest.approx(standard.feet[side], abs=1e-9)

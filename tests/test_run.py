@@ -3,15 +3,16 @@
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from robots import BIPED130, PATTERNS
 
 from gaitfix.cli import cli
+from gaitfix.dynamics.centroidal import evaluate
 from gaitfix.errors import InputError
 from gaitfix.generate.preview import GRAVITY
 from gaitfix.generate.run import generate_run, run_timing
 from gaitfix.generate.walk import body_to_com_at_rest
-from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES
-from gaitfix.robot.dynamics import evaluate
-from robots import BIPED130, PATTERNS
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES
 
 SPEED, STEPS = 6.0, 10  # [km/h], running steps
 RUN_6KMH = PATTERNS / "biped130_run_6kmh.csv"
@@ -69,7 +70,7 @@ def test_contact_schedule_has_the_steps_and_their_flights(run, biped130):
     flags, flight, dt = contacts(run), run.in_flight, run.dt
     flights = phases(flight)
     assert len(flights) == STEPS
-    stance_time, flight_time = run_timing(SPEED / 3.6, biped130.standard.body_position[2])
+    stance_time, flight_time = run_timing(SPEED / 3.6, standard_posture(biped130).body_position[2])
     assert (stance_time, flight_time) == (0.16, 0.08)
     assert all(round((b - a) * dt, 9) == flight_time for a, b in flights)
     stances = phases(single_support(run))
@@ -150,11 +151,11 @@ def test_feet_flat_and_still_in_contact_and_off_the_ground_in_flight(run):
 
 def test_starts_and_ends_at_rest_in_double_support(run, biped130):
     com, dt = approximate_com(biped130, run), run.dt
-    feet = biped130.standard.feet
+    feet = standard_posture(biped130).feet
     for k, j in ((0, 1), (-2, -1)):
         assert np.all(contacts(run)[k] == 1)
         assert np.max(np.abs(com[j] - com[k])) / dt < 1e-4
-    z0 = biped130.standard.body_position[2]
+    z0 = standard_posture(biped130).body_position[2]
     assert run.body_position[0, 2] == z0 and run.body_position[-1, 2] == z0
     assert np.allclose(run.zmp[0, :2], 0.5 * (feet["left"] + feet["right"])[:2])
     end = 0.5 * (run.foot("left").position[-1] + run.foot("right").position[-1])

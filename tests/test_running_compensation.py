@@ -3,12 +3,12 @@ with it they stay bounded and the output meets the stance, friction and flight t
 
 import numpy as np
 import pytest
+from robots import PATTERNS
 
 from gaitfix.compensation.pipeline import compensate
 from gaitfix.errors import DivergenceError
 from gaitfix.io import read_pattern
 from gaitfix.reporting import report
-from robots import PATTERNS
 
 RUN = PATTERNS / "biped130_run_6kmh.csv"
 

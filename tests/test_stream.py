@@ -5,16 +5,16 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from robots import PATTERNS
+from test_report_accumulator import arm_violations
 
 from gaitfix.compensation.pipeline import compensate, output_pattern
 from gaitfix.io import read_pattern
-from gaitfix.pattern import GaitPattern
+from gaitfix.kinematics.trajectory import joint_trajectory, still_entries
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting import stream
 from gaitfix.reporting.metrics import report
 from gaitfix.reporting.stream import WINDOW, stream_report
-from gaitfix.robot.trajectory import joint_trajectory, still_entries
-from robots import PATTERNS
-from test_report_accumulator import arm_violations
 
 
 def there_and_back(pattern: GaitPattern, laps: int) -> GaitPattern:

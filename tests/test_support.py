@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from gaitfix.robot.support import convex_hull, margins, signed_distance, support_polygons
+from gaitfix.dynamics.support import support_polygons
+from gaitfix.geometry.polygons import convex_hull, margins, signed_distance
+from gaitfix.kinematics.standard_posture import standard_posture
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
 
@@ -35,7 +37,7 @@ def test_signed_distance_inside_positive_outside_negative(point, expected):
 def test_double_support_polygon_spans_both_feet(biped130, standing_pattern):
     polygons = support_polygons(biped130, standing_pattern)
     x0, x1, y0, y1 = biped130.legs["left"].sole_rect
-    feet_y = biped130.standard.feet["left"][1]
+    feet_y = standard_posture(biped130).feet["left"][1]
     hull = polygons[0]
     assert hull[:, 0].min() == pytest.approx(x0) and hull[:, 0].max() == pytest.approx(x1)
     assert hull[:, 1].max() == pytest.approx(feet_y + y1)
@@ -59,8 +61,8 @@ def test_single_support_and_flight_polygons(biped130, standing_pattern):
 
 
 def test_tilted_foot_in_contact_is_rejected_with_row_and_column(biped130, standing_pattern):
+    from gaitfix.dynamics.support import check_soles_on_ground
     from gaitfix.errors import PatternError
-    from gaitfix.robot.support import check_soles_on_ground
 
     n = len(standing_pattern)
     pitch = np.zeros(n)
@@ -72,8 +74,7 @@ def test_tilted_foot_in_contact_is_rejected_with_row_and_column(biped130, standi
 
 
 def test_distances_match_a_dense_boundary_search():
-    from gaitfix.robot.support import signed_distances
-
+    from gaitfix.geometry.polygons import signed_distances
     rng = np.random.default_rng(3)
     points = rng.uniform(-1.0, 2.0, (200, 2))
     hexagon = convex_hull(np.array([[0, 0], [1, 0], [1.5, 0.6], [1, 1.2], [0, 1.2], [-0.4, 0.6]], float))
@@ -89,7 +90,7 @@ def test_distances_match_a_dense_boundary_search():
 
 
 def test_each_samples_polygon_is_its_own_hull_shared_by_the_samples_like_it(biped130, walk_pattern):
-    from gaitfix.robot.support import sole_corners_world
+    from gaitfix.dynamics.support import sole_corners_world
 
     polygons = support_polygons(biped130, walk_pattern)
     corners = {side: sole_corners_world(biped130, walk_pattern, side)[:, :, :2] for side in biped130.legs}
@@ -113,8 +114,7 @@ def test_margins_are_each_samples_own_signed_distances_bit_for_bit():
     """margins measures all the samples at once (by corner count, each point against its own polygon's edges):
     the floats of signed_distances of each point and polygon alone, the sign of a zero included (points on
     corners and edges), NaN in flight."""
-    from gaitfix.robot.support import signed_distances
-
+    from gaitfix.geometry.polygons import signed_distances
     rng = np.random.default_rng(5)
     hulls = [convex_hull(rng.normal(size=(m, 2))) for m in (3, 4, 4, 6, 9, 12)] + [SQUARE]
     polygons = [None if rng.random() < 0.1 else hulls[rng.integers(len(hulls))] for _ in range(600)]

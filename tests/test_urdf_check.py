@@ -15,12 +15,12 @@ import pinocchio as pin
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from robots import BIPED130, BIPED130_DIR, WALK_4KMH
+
 from gaitfix.errors import ConfigError
-from gaitfix.robot import load_robot
-from gaitfix.robot.body_frame import build_model
-from gaitfix.robot.urdf_check import check_model, check_urdf
+from gaitfix.model import load_robot
+from gaitfix.model.body_frame import build_model
+from gaitfix.model.urdf_check import check_model, check_urdf
 
 URDF_TEXT = (BIPED130_DIR / "biped130.urdf").read_text()
 THIGH_MASS = '<mass value="2.8" />'

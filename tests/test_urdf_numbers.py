@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from gaitfix.errors import ConfigError
-from gaitfix.robot.urdf_numbers import UrdfFaults
+from gaitfix.model.urdf_numbers import UrdfFaults
 
 FAULTS = UrdfFaults("robot.urdf")
 finite = st.floats(allow_nan=False, allow_infinity=False)

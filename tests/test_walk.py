@@ -6,11 +6,12 @@ import pytest
 
 from gaitfix.errors import InputError
 from gaitfix.generate import choose_step_time, generate_walk
-from gaitfix.generate.preview import GRAVITY
 from gaitfix.generate.footsteps import advance_fraction, heading_change
+from gaitfix.generate.preview import GRAVITY
 from gaitfix.generate.walk import REACH_LIMIT, body_to_com_at_rest, cadence_step_time, leg_extension, sole_clearance
-from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES
-from gaitfix.robot.trajectory import joint_trajectory
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.kinematics.trajectory import joint_trajectory
+from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES
 
 CASES = [(4.0, 12), (2.0, 10)]  # (speed [km/h], steps)
 COLUMNS = (
@@ -75,7 +76,7 @@ def test_columns_time_and_source(walk, biped130):
             assert np.all(pattern.columns[f"{prefix}_{s}"] == 0.0)
     for s in ("roll", "pitch", "yaw"):
         assert np.all(pattern.columns[f"body_{s}"] == 0.0)
-    assert np.all(pattern.columns["body_z"] == biped130.standard.body_position[2])
+    assert np.all(pattern.columns["body_z"] == standard_posture(biped130).body_position[2])
 
 
 def test_starts_and_ends_at_rest_in_double_support(walk, biped130):
@@ -88,11 +89,11 @@ def test_starts_and_ends_at_rest_in_double_support(walk, biped130):
     flags = contacts(pattern)
     assert np.all(flags[: k + 1] == 1.0) and np.all(flags[-k - 1 :] == 1.0)
     for side in FOOT_PREFIX:
-        assert np.array_equal(pattern.foot(side).position[0], biped130.standard.feet[side])
+        assert np.array_equal(pattern.foot(side).position[0], standard_posture(biped130).feet[side])
     left, right = pattern.foot("left").position[-1], pattern.foot("right").position[-1]
     assert left[0] == right[0]  # side by side
     # The detailed model stands with its CoM over the feet's midpoint: no dynamics error at rest.
-    standard = biped130.standard
+    standard = standard_posture(biped130)
     midpoint = 0.5 * (standard.feet["left"] + standard.feet["right"])
     q = joint_trajectory(biped130, pattern.head(2))
     com = pin.centerOfMass(biped130.model, biped130.model.createData(), q[0])
@@ -179,7 +180,7 @@ def test_deterministic(biped130):
 
 
 def test_cadence_rule_and_reach_limit(biped130, tmp_path):
-    z_c = float(biped130.standard.com[2])  # 0.682 m
+    z_c = float(standard_posture(biped130).com[2])  # 0.682 m
     assert cadence_step_time(4.0 / 3.6, z_c) == 0.30  # L = 0.333 m
     assert cadence_step_time(2.0 / 3.6, z_c) == 0.39
     assert choose_step_time(biped130, 4.0, 12) == 0.30
@@ -189,7 +190,7 @@ def test_cadence_rule_and_reach_limit(biped130, tmp_path):
 
     config = copy_biped130(tmp_path)
     config.write_text(config.read_text().replace("body_height = 0.62", "body_height = 0.675"))
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     assert choose_step_time(load_robot(config), 4.0, 12) < cadence_step_time(4.0 / 3.6, 0.731)
 
@@ -237,8 +238,8 @@ def yaws(pattern) -> dict:
 
 
 def test_turning_walk_validates(turning, biped130):
-    from gaitfix.pattern import GaitPattern
-    from gaitfix.robot.support import check_soles_on_ground
+    from gaitfix.dynamics.support import check_soles_on_ground
+    from gaitfix.pattern.gait_pattern import GaitPattern
 
     turn, pattern = turning
     assert list(pattern.columns) == COLUMNS
@@ -248,7 +249,7 @@ def test_turning_walk_validates(turning, biped130):
     assert len(touchdowns(pattern)) == TURN_STEPS
     for prefix in ("body", *FOOT_PREFIX.values()):
         assert np.all(pattern.columns[f"{prefix}_roll"] == 0.0) and np.all(pattern.columns[f"{prefix}_pitch"] == 0.0)
-    assert np.all(pattern.columns["body_z"] == biped130.standard.body_position[2])
+    assert np.all(pattern.columns["body_z"] == standard_posture(biped130).body_position[2])
     assert sole_clearance(biped130, pattern.columns)[0] > 0.02  # [m] soles apart in the ground plane
 
 
@@ -265,7 +266,7 @@ def test_turning_walk_turns_by_the_turning_steps_and_ends_side_by_side(turning, 
     # Side by side: the left foot the standard spacing to the left of the right, none ahead.
     left, right = pattern.foot("left").position[-1], pattern.foot("right").position[-1]
     forward, across = np.array([np.cos(total), np.sin(total)]), np.array([-np.sin(total), np.cos(total)])
-    spacing = biped130.standard.feet["left"][1] - biped130.standard.feet["right"][1]
+    spacing = standard_posture(biped130).feet["left"][1] - standard_posture(biped130).feet["right"][1]
     assert (left - right)[:2] @ forward == pytest.approx(0.0, abs=1e-12)
     assert (left - right)[:2] @ across == pytest.approx(spacing, abs=1e-12)
     # Each footprint turns by heading_change from the stance foot's yaw; the body turns smoothly along.
@@ -308,8 +309,8 @@ def test_turning_swing_yaw_keeps_pace_with_the_swing_position(turning):
 
 
 def test_turning_desired_zmp_inside_rotated_support_polygon(turning, biped130):
-    from gaitfix.robot.support import margins, support_polygons
-
+    from gaitfix.dynamics.support import support_polygons
+    from gaitfix.geometry.polygons import margins
     _, pattern = turning
     (margin,) = margins(support_polygons(biped130, pattern), pattern.zmp[:, :2])
     assert not np.isnan(margin).any()  # never in flight
@@ -327,7 +328,7 @@ def test_turning_legs_reach_by_ik(turning, biped130):
 def test_massless_legs_follow_the_turning_walk_exactly(massless_legs_robot, turn):
     """The CoM offset turns with the body: the cart-table is exact for massless legs (0.022 mm measured;
     an offset that did not turn would err by 7.9 mm)."""
-    from gaitfix.robot.dynamics import evaluate
+    from gaitfix.dynamics.centroidal import evaluate
 
     pattern = generate_walk(massless_legs_robot, TURN_SPEED, TURN_STEPS, turn=turn)
     d = evaluate(massless_legs_robot, pattern)
@@ -368,13 +369,13 @@ def test_turning_arguments_and_cli(biped130, tmp_path):
 
 
 def test_cli_step_time_gives_the_steps_and_is_recorded(biped130, tmp_path):
+    import json
+
     from click.testing import CliRunner
     from robots import BIPED130
 
     from gaitfix.cli import cli
     from gaitfix.io import read_pattern
-    import json
-
     from gaitfix.io.mcap_reader import read_metadata
 
     out = tmp_path / "walk.mcap"

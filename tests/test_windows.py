@@ -2,14 +2,15 @@
 
 import numpy as np
 import pytest
+from robots import PATTERNS
+from tolerances import assert_summaries_close
 
 from gaitfix.compensation import pipeline, windows
 from gaitfix.compensation.pipeline import compensate
-from gaitfix.compensation.windows import compensate_windows, window_bounds
+from gaitfix.compensation.windows import compensate_windows
 from gaitfix.errors import UnreachableError
 from gaitfix.io import read_pattern
-from robots import PATTERNS
-from tolerances import assert_summaries_close
+from gaitfix.numerics.chunks import chunk_bounds
 
 
 def windowed(pattern, robot, window, **options):
@@ -26,9 +27,9 @@ def largest_difference(columns: dict, pattern) -> dict:
 
 
 def test_windows_cover_the_samples_once():
-    assert window_bounds(10, 4) == [(0, 4), (4, 8), (8, 10)]
-    assert window_bounds(8, 4) == [(0, 4), (4, 8)]
-    assert window_bounds(3, 4) == [(0, 3)]
+    assert chunk_bounds(10, 4) == [(0, 4), (4, 8), (8, 10)]
+    assert chunk_bounds(8, 4) == [(0, 4), (4, 8)]
+    assert chunk_bounds(3, 4) == [(0, 3)]
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +87,7 @@ def test_an_error_in_a_later_window_names_the_file_row(biped130, walk_pattern):
 
 def laps(walk, count: int):
     """``count`` copies of the straight walk end to end (it starts and ends standing), centred on the origin."""
-    from gaitfix.pattern import GaitPattern
+    from gaitfix.pattern.gait_pattern import GaitPattern
 
     names = [f"{prefix}_x" for prefix in ("zmp", "body", "lfoot", "rfoot")]
     length = walk.columns["body_x"][-1] - walk.columns["body_x"][0]

@@ -39,7 +39,7 @@ rounding 1e-15 N·m), angles of ±1e-19 rad whose every bit changes with the rou
 2.4e-17 apart. The states otherwise reach 1e-3 – 1e-1."""
 
 LIMITER_ZMP_ATOL = 2e-9
-"""[m] the ZMP FF-3's 2-D limiter returns (:func:`~gaitfix.compensation.nearest.zmp_target`) from inputs that
+"""[m] the ZMP FF-3's 2-D limiter returns (:func:`~gaitfix.geometry.nearest.zmp_target`) from inputs that
 agree to rounding, along two paths (the compiled loop built with fused multiply-adds against the Python
 loop). Where friction binds and an edge of the polygon touches the box B of reachable ZMPs at one point,
 the ZMP slides along the edge to where ``gap = d* + ε`` (ε = 1e-14 m for soles within 1 m), found by
@@ -80,7 +80,7 @@ def assert_patterns_close(got, expected, atol: float = PATTERN_ATOL, rtol: float
     pendulum height of a pattern whose moments and forces (``mdfd_m*`` [N·m], ``mdfd_f*`` [N]) came
     through FF-3's 2-D limiter along two paths: a ZMP :data:`LIMITER_ZMP_ATOL` apart adds
     ``LIMITER_ZMP_ATOL · F_z`` to the moments' atol and ``LIMITER_ZMP_ATOL · F_z / h`` to the forces'."""
-    from gaitfix.pattern_diff import compare_patterns
+    from gaitfix.pattern.diff import compare_patterns
 
     assert list(got.columns) == list(expected.columns)
     others = [name for name in expected.columns if name != "t"]
@@ -106,7 +106,7 @@ def assert_loop_close(got, expected, err_msg: str = "", rtol: float = LOOP_RTOL,
 
 
 def assert_states_close(got, expected, rtol: float = LOOP_RTOL, atol: float = LOOP_ATOL) -> None:
-    """Two :class:`~gaitfix.compensation.feedforward.LoopState`: each plane state's three values as
+    """Two :class:`~gaitfix.compensation.loop.feedforward.LoopState`: each plane state's three values as
     :func:`assert_loop_close` compares arrays."""
     for kind in ("pendulums", "flywheels"):
         for a, b in zip(getattr(got, kind), getattr(expected, kind), strict=True):

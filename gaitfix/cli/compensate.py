@@ -8,7 +8,7 @@ from dataclasses import replace
 import click
 
 from gaitfix.cli.common import given_options, robot_option
-from gaitfix.compensation.knee_choice import PATTERN_MODELS
+from gaitfix.compensation.options import FF_VARIANTS, PATTERN_MODELS
 
 
 @click.command()
@@ -38,7 +38,7 @@ from gaitfix.compensation.knee_choice import PATTERN_MODELS
                    "(the paper's), whole-body (body from a whole-body IK, exact CoM: nothing), auto (telescopic if "
                    "it does not raise the ZMP error, else nothing). Default: the robot config's "
                    "[compensation] pattern_model, else auto.")
-@click.option("--ff", type=click.Choice(["ff1", "ff2", "ff3", "off"]), default="ff3", show_default=True,
+@click.option("--ff", type=click.Choice(FF_VARIANTS), default="ff3", show_default=True,
               help="Feedforward variant (Takenaka 2009, Sec. IV A-C).")
 @click.option("--fb", type=click.Choice(["on", "off"]), default="on", show_default=True,
               help="Feedback stage (Sec. IV E).")
@@ -69,9 +69,9 @@ def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path,
         raise InputError(f"-o takes one input, got {len(inputs)}; use --out-dir for several")
     if report_path is not None and len(inputs) > 1:
         raise InputError("--report takes one input; with --out-dir every report is written as DIR/NAME.report.json")
-    from gaitfix.batch import Job, compensate_file, plan_jobs
+    from gaitfix.cli.batch import Job, compensate_file, plan_jobs
     from gaitfix.cli.paths import Use, check_outputs, robot_inputs
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     given = given_options() if html_path else {}
     if output is None:
@@ -113,7 +113,7 @@ def _stderr_is_terminal() -> bool:
 
 def _batch(jobs, workers: int, robot, quiet: bool) -> None:
     """Run the jobs with a progress bar on stderr, print each failure and the summary table, exit with the worst code."""
-    from gaitfix.batch import run_jobs, worst_exit_code
+    from gaitfix.cli.batch import run_jobs, worst_exit_code
     from gaitfix.reporting.table import format_batch
 
     hidden = quiet or not _stderr_is_terminal()

@@ -39,7 +39,7 @@ def diff(first, second, atol, rtol, columns):
     """
     from gaitfix.errors import CheckFailed
     from gaitfix.io import read_pattern
-    from gaitfix.pattern_diff import compare_patterns
+    from gaitfix.pattern.diff import compare_patterns
 
     result = compare_patterns(read_pattern(first), read_pattern(second), atol=atol, rtol=rtol, columns=columns)
     click.echo(f"{first} vs {second}: {len(result.columns)} column(s) x {result.samples} samples, "

@@ -33,7 +33,7 @@ def walk(robot_path, speed, steps, dt, step_time, turn, output):
 
     from gaitfix.generate.walk import generate_walk
     from gaitfix.io import write_pattern
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     _check_output(robot_path, output)
     robot = load_robot(robot_path)
@@ -61,7 +61,7 @@ def run(robot_path, speed, steps, dt, output):
     """
     from gaitfix.generate.run import generate_run
     from gaitfix.io import write_pattern
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     _check_output(robot_path, output)
     robot = load_robot(robot_path)

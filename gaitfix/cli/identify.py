@@ -17,6 +17,6 @@ def identify(robot_path):
     """
     from gaitfix.compensation.identify import format_models
     from gaitfix.compensation.identify import identify as identify_models
-    from gaitfix.robot import load_robot
+    from gaitfix.model import load_robot
 
     click.echo(format_models(identify_models(load_robot(robot_path))))

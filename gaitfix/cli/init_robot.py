@@ -21,7 +21,7 @@ def init_robot(urdf, output, force):
     The config is loaded (names, knees, standard posture) before it is written.
     """
     from gaitfix.cli.paths import Use, check_outputs, urdf_inputs
-    from gaitfix.robot.init_config import write_config
+    from gaitfix.init_robot.config_writer import write_config
 
     check_outputs(urdf_inputs(urdf, "URDF", "URDF's mesh"), [Use("-o", output)])
     guess = write_config(urdf, output, force=force)

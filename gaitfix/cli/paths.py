@@ -28,8 +28,8 @@ def urdf_inputs(urdf: str | os.PathLike, option: str, mesh_option: str, package_
     import xml.etree.ElementTree as ElementTree
 
     from gaitfix.errors import InputError
+    from gaitfix.init_robot.soles import MeshResolver
     from gaitfix.io.inputs import open_regular
-    from gaitfix.robot.urdf_soles import MeshResolver
 
     uses = [Use(option, urdf)]
     try:
@@ -52,7 +52,7 @@ def robot_inputs(config_path: str | os.PathLike, option: str = "--robot") -> lis
     Raises:
         ConfigError: The config cannot be read (as loading the robot would).
     """
-    from gaitfix.robot.config import load_config
+    from gaitfix.model.config import load_config
 
     config = load_config(config_path)
     return [Use(option, config_path),

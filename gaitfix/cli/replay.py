@@ -47,19 +47,20 @@ def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, 
             raise InputError(f"--video: MuJoCo cannot render offscreen with MUJOCO_GL={os.environ['MUJOCO_GL']} "
                              f"({error}); try MUJOCO_GL=osmesa, or replay without --video") from None
     from gaitfix.cli.paths import Use, check_outputs, given, plot_outputs, robot_inputs
-    from gaitfix.io import read_pattern
     from gaitfix.io.atomic import publication
-    from gaitfix.replay import replay as run_replay, replay_settings
+    from gaitfix.kinematics.com_input import load_pattern
+    from gaitfix.model import load_robot
+    from gaitfix.replay import replay as run_replay
+    from gaitfix.replay import replay_settings
     from gaitfix.replay.checks import failures, format_summary, parse_checks
     from gaitfix.replay.plots import REPLAY_PLOTS
-    from gaitfix.robot import load_robot
 
     checks = parse_checks(fail_on)
     check_outputs([Use("PATTERN", pattern_path), *robot_inputs(robot_path)],
                   [*given(("--json", json_path)), *plot_outputs("--plots", plots_dir, REPLAY_PLOTS),
                    *given(("--video", video_path))])
     robot = load_robot(robot_path)
-    pattern = read_pattern(pattern_path, robot)
+    pattern = load_pattern(pattern_path, robot)
     settings = replace(replay_settings(robot), stabilizer=stabilizer)
     if torque_feedforward is not None:
         settings = replace(settings, torque_feedforward=torque_feedforward)

@@ -43,18 +43,18 @@ def report(pattern_path, robot_path, json_path, fail_above, min_force, plots_dir
     line), not every sample.
     """
     from gaitfix.cli.paths import Use, check_outputs, given, plot_outputs, robot_inputs
-    from gaitfix.io import read_pattern
     from gaitfix.io.atomic import publication
+    from gaitfix.kinematics.com_input import load_pattern
+    from gaitfix.model import load_robot
     from gaitfix.reporting.plots import REPORT_PLOTS
     from gaitfix.reporting.stream import stream_report
     from gaitfix.reporting.table import format_report
-    from gaitfix.robot import load_robot
 
     check_outputs([Use("PATTERN", pattern_path), *robot_inputs(robot_path)],
                   [*given(("--json", json_path)), *plot_outputs("--plots", plots_dir, REPORT_PLOTS),
                    *given(("--html", html_path))])
     robot = load_robot(robot_path)
-    pattern = read_pattern(pattern_path, robot)
+    pattern = load_pattern(pattern_path, robot)
     result = stream_report(pattern, robot, min_force=min_force, plots=bool(plots_dir or html_path))
     with publication():  # the JSON, the plots and the HTML: all of them or none
         if json_path:

@@ -20,13 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitfix.compensation.planes import heading_to_world, planes_to_moments
-from gaitfix.pattern import GaitPattern
-from gaitfix.robot.batch_kinematics import UnsupportedModel
-from gaitfix.robot.columns import dot, times_columns, transposed_times
-from gaitfix.robot.dynamics import Dynamics, center_of_mass, evaluate
-from gaitfix.robot.height_hold import DIRECTIONS, hold_height
-from gaitfix.robot.ik import knee_bent_as_standard
-from gaitfix.robot.lie import matrix_rpy_columns, rpy_matrix_columns
+from gaitfix.dynamics.centroidal import Dynamics, center_of_mass, evaluate
+from gaitfix.geometry.columns import dot, times_columns, transposed_times
+from gaitfix.geometry.lie import matrix_rpy_columns, rpy_matrix_columns
+from gaitfix.kinematics.height_hold import DIRECTIONS, hold_height
+from gaitfix.kinematics.standard_posture import knee_bent_as_standard
+from gaitfix.kinematics.trajectory import configurations, joint_templates, joint_trajectory, leg_guess
+from gaitfix.kinematics.tree import UnsupportedModel
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.timing import timed
 
 
@@ -93,10 +94,10 @@ class HeightHold:
     Attributes:
         lift: Body height moved [m] (N,): the held ``body_z`` minus the one asked for.
         body: The body's ``x, y`` [m], ``roll, pitch`` [rad] it was held at (4, N)
-            (:data:`~gaitfix.robot.height_hold.DIRECTIONS`).
+            (:data:`~gaitfix.kinematics.height_hold.DIRECTIONS`).
         legs: Side to the held legs' angles [rad] (N, 6).
         rates: The held solution's derivatives by ``body`` (13, 4, N)
-            (:attr:`~gaitfix.robot.height_hold.HeldPose.rates`; zero for a sample held by the fallback).
+            (:attr:`~gaitfix.kinematics.height_hold.HeldPose.rates`; zero for a sample held by the fallback).
     """
 
     lift: np.ndarray
@@ -120,7 +121,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     The pendulum and flywheel are horizontal models: shifting and inclining the body with the
     feet fixed also moves the CoM a little vertically, which would add a vertical force (in a
     flight phase, one that must be zero). Per sample the body height and both legs are solved
-    together (:func:`~gaitfix.robot.height_hold.hold_height`: Newton's method, the soles on their
+    together (:func:`~gaitfix.kinematics.height_hold.hold_height`: Newton's method, the soles on their
     targets and the CoM height within ``tolerance`` [m, rad], then one more step, which squares it),
     each sample on its own (its result does not depend on the other samples). It starts at the
     pattern's ``body_z`` with the legs at ``guess`` (N, nq) if given, or from ``start``, a
@@ -131,8 +132,6 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     Without ``rates`` (no stage follows) the hold's rates are not computed (zero).
     Returns the pattern, its joint trajectory (N, nq) and the :class:`HeightHold` reached.
     """
-    from gaitfix.robot.trajectory import configurations, joint_templates
-
     n, asked, sides = len(pattern), pattern.columns["body_z"], tuple(robot.legs)
     rpy = pattern.body_rpy
     body = np.stack([pattern.columns["body_x"], pattern.columns["body_y"], rpy[:, 0], rpy[:, 1]])
@@ -174,8 +173,6 @@ def _start(robot, pattern: GaitPattern, body: np.ndarray, guess: np.ndarray | No
     new one); else the pattern's ``body_z`` and the legs of ``guess`` (N, nq), or of the pattern's
     ``q_<joint>`` columns and the standard posture.
     """
-    from gaitfix.robot.trajectory import leg_guess
-
     asked = pattern.columns["body_z"]
     if start is None:
         return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None else leg_guess(robot, pattern, leg)
@@ -192,8 +189,6 @@ def _secant_hold(robot, pattern: GaitPattern, target: np.ndarray, tolerance: flo
     (which solves a difficult sample alone): from the pattern's ``body_z`` with slope 1, the legs from
     ``guess`` (N, nq) if given, then from the previous iterate; each sample stops on its own within
     ``tolerance`` [m]. Returns the body heights (N,) and configurations (N, nq)."""
-    from gaitfix.robot.trajectory import joint_trajectory
-
     z = pattern.columns["body_z"].copy()
     slope = np.ones(len(z))
     q = joint_trajectory(robot, pattern, guess)

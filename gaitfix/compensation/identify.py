@@ -24,7 +24,7 @@ config sets in ``[compensation.sagittal]`` / ``[compensation.lateral]``
 replaces the identified one; :attr:`CompensationModels.provenance` says where
 each number came from.
 
-Accuracy (tests/test_identify.py, against :func:`gaitfix.robot.dynamics.evaluate`):
+Accuracy (tests/test_identify.py, against :func:`gaitfix.dynamics.centroidal.evaluate`):
 the flywheel matches the detailed model to well under 1 %. The point-mass
 pendulum leaves out the legs' angular momentum when the body shifts with the
 feet fixed: ``ΔM = m_p (h ẍ − g x) + J ẍ``; on biped130 ``J / m_p ≈ 0.066 m``,
@@ -39,7 +39,8 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.errors import ConfigError
-from gaitfix.robot.ik import LegIK
+from gaitfix.kinematics.ik import LegIK
+from gaitfix.kinematics.standard_posture import standard_posture
 
 STEP = 1e-4
 """[m, rad] Central-difference step for body shifts and inclinations."""
@@ -79,7 +80,7 @@ class _Perturbation:
     """Configurations of the robot with the soles fixed at the standard posture and the body moved."""
 
     def __init__(self, robot):
-        self.robot, self.standard = robot, robot.standard
+        self.robot, self.standard = robot, standard_posture(robot)
         self.iks = {side: LegIK(robot, side) for side in robot.legs}
         self.data = robot.model.createData()
 
@@ -131,12 +132,12 @@ def _identify_plane(robot, name: str, moves: _Perturbation) -> tuple[dict[str, f
     I = float(moves.rates(C * e, w)[1] @ w)  # noqa: E741
     legs = f"feet fixed, legs by IK, central difference ±{STEP:g}"
     lever = float(l_shift @ w) / m_p
-    values = {"m_p": float(m_p), "h": float(robot.standard.com[2]) + lever, "I": I, "C": float(C)}
+    values = {"m_p": float(m_p), "h": float(standard_posture(robot).com[2]) + lever, "I": I, "C": float(C)}
     how = {
         "m_p": f"identified: total mass × ∂c_{x}/∂{x}_body = {m:.3f} kg × {dc_dx:.4f} ({legs} m)",
         # A body shift also turns the legs: their angular momentum adds L/(m_p ẋ) to the
         # detailed model's moment-per-force ratio, which a point mass at the CoM leaves out.
-        "h": f"identified: moment per force of a body shift = CoM height {robot.standard.com[2]:.4f} m + leg "
+        "h": f"identified: moment per force of a body shift = CoM height {standard_posture(robot).com[2]:.4f} m + leg "
              f"angular momentum per unit shift rate / m_p {lever:.4f} m ({legs} m)",
         "I": f"identified: L about the CoM per unit rate of inclining ({tilt}) by θ and shifting by C θ ({legs} rad)",
         "C": f"identified: −(∂c_{x}/∂θ) / (∂c_{x}/∂{x}_body) = −{dc_dtheta:.4f} m/rad / {dc_dx:.4f} ({legs} rad)",
@@ -145,7 +146,7 @@ def _identify_plane(robot, name: str, moves: _Perturbation) -> tuple[dict[str, f
 
 
 def identify(robot) -> CompensationModels:
-    """Compensation models of ``robot`` (a :class:`~gaitfix.robot.model.Robot`), config overrides applied.
+    """Compensation models of ``robot`` (a :class:`~gaitfix.model.robot.Robot`), config overrides applied.
 
     Raises:
         ConfigError: the standard posture cannot be perturbed, or a final ``m_p``, ``h`` or ``I`` is not positive.

@@ -3,7 +3,7 @@
 Per sample the soles' support polygon, the same shrunk by the margin in heading coordinates (the loops'
 limits), its prepared form for the loops, and the detailed model's dynamics of the rows as given (the
 legs' IK included). That is a fifth to a quarter of one run of the pipeline and it does not depend on the
-run's options, so the two candidates of an ``auto`` knee choice (:mod:`gaitfix.compensation.knee_choice`),
+run's options, so the two candidates of an ``auto`` knee choice (:mod:`gaitfix.compensation.knee.choice`),
 which run the same rows, share it: within :func:`shared`, :func:`input_stage` computes it once per
 distinct rows (by content: every column's bytes) and hands the same objects to the next run of the same
 rows. The stages only read them.
@@ -20,12 +20,12 @@ from functools import cached_property
 
 import numpy as np
 
-from gaitfix.compensation.feedforward import prepare_loop_polygons
-from gaitfix.compensation.limits import shrink_polygon
+from gaitfix.compensation.loop.feedforward import prepare_loop_polygons
 from gaitfix.compensation.planes import world_to_heading
-from gaitfix.pattern import GaitPattern
-from gaitfix.robot.dynamics import Dynamics, evaluate
-from gaitfix.robot.support import support_polygons
+from gaitfix.dynamics.centroidal import Dynamics, evaluate
+from gaitfix.dynamics.support import support_polygons
+from gaitfix.geometry.polygons import shrink_polygon
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 _memo: ContextVar[dict | None] = ContextVar("gaitfix_input_stages", default=None)
 
@@ -46,7 +46,7 @@ class InputStage:
 
     @cached_property
     def prepared(self):
-        """``polygons`` prepared for the loops, once (:func:`~gaitfix.compensation.feedforward.prepare_loop_polygons`)."""
+        """``polygons`` prepared for the loops, once (:func:`~gaitfix.compensation.loop.feedforward.prepare_loop_polygons`)."""
         return prepare_loop_polygons(self.polygons)
 
 

@@ -23,7 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from gaitfix.pattern import GaitPattern
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 GRID = 64.0
 """[m] The local frame's offset is a multiple of this (a power of two: ``x − o`` is then exact)."""
@@ -49,7 +49,7 @@ def shifted_pattern(pattern: GaitPattern, offset: np.ndarray) -> GaitPattern:
 
 
 def shifted_dynamics(dynamics, offset: np.ndarray):
-    """:class:`~gaitfix.robot.dynamics.Dynamics` with ``offset`` (2,) [m] added to the root position and
+    """:class:`~gaitfix.dynamics.centroidal.Dynamics` with ``offset`` (2,) [m] added to the root position and
     the CoM (the momentum, force and the moment about the ZMP, which moved along, are unchanged)."""
     if not np.any(offset):
         return dynamics

@@ -33,21 +33,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gaitfix.compensation.apply import HeightHold, Modification, apply_modification, declared_zmp
-from gaitfix.compensation.feedforward import VARIANTS, LoopInputs, run_loop
-from gaitfix.compensation.input_stage import input_stage
 from gaitfix.compensation.identify import identify
-from gaitfix.compensation.knee import compensate_knee
-from gaitfix.compensation.knee_choice import DECIDE_ROWS, KneeChoice
+from gaitfix.compensation.input_stage import input_stage
+from gaitfix.compensation.knee.choice import DECIDE_ROWS, KneeChoice
+from gaitfix.compensation.knee.stage import compensate_knee
 from gaitfix.compensation.local_frame import frame_offset, shifted_compensation, shifted_pattern
+from gaitfix.compensation.loop.feedforward import VARIANTS, LoopInputs, run_loop
 from gaitfix.compensation.planes import moments_to_planes, world_to_heading
 from gaitfix.compensation.refine import refine_step
 from gaitfix.compensation.stages import Compensation, Stage, diverged_summary
+from gaitfix.dynamics.centroidal import Dynamics, evaluate, evaluate_blocks
+from gaitfix.dynamics.support import check_soles_on_ground
 from gaitfix.errors import DivergenceError, InputError
-from gaitfix.pattern import GaitPattern
+from gaitfix.kinematics.trajectory import configurations
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.metrics import Report
-from gaitfix.robot.dynamics import Dynamics, evaluate, evaluate_blocks
-from gaitfix.robot.support import check_soles_on_ground
-from gaitfix.robot.trajectory import configurations
 from gaitfix.timing import section, timed
 
 if TYPE_CHECKING:
@@ -82,7 +82,7 @@ FB_PASSES = 2
 
 def _loop_inputs(robot, pattern, dynamics: Dynamics, declared: np.ndarray, polygons, prepared, mu: float) -> LoopInputs:
     """Loop inputs cancelling ``M_full − declared`` of ``dynamics`` (taken about the input's desired ZMP), with
-    the heading ``polygons`` and their :func:`~gaitfix.compensation.feedforward.prepare_loop_polygons`."""
+    the heading ``polygons`` and their :func:`~gaitfix.compensation.loop.feedforward.prepare_loop_polygons`."""
     yaw = pattern.body_rpy[:, 2]
     full = moments_to_planes(dynamics.moment, yaw)
     return LoopInputs(
@@ -126,13 +126,13 @@ def compensate(
 
     Args:
         pattern: The input gait pattern (not already compensated).
-        robot: The :class:`~gaitfix.robot.model.Robot`.
+        robot: The :class:`~gaitfix.model.robot.Robot`.
         ff: ``"ff1"``, ``"ff2"``, ``"ff3"`` (default, the paper's) or ``"off"``.
         fb: Run the FB stage after FF.
         refine: Repeat the FB pass on the residual until the max error is
             below 0.5 mm or stops improving (offline only; off by default).
         knee: Run the knee bending compensation (Takenaka 2009, Sec. V) before FF: False, or the
-            pattern's approximate model (:data:`~gaitfix.compensation.knee_choice.PATTERN_MODELS`;
+            pattern's approximate model (:data:`~gaitfix.compensation.options.PATTERN_MODELS`;
             True: the robot config's ``[compensation] pattern_model``, by default ``auto``).
         models: Compensation models (default: identified from the URDF).
 
@@ -182,7 +182,7 @@ def compensate(
 
 
 def knee_choice(robot, knee: "bool | str | KneeChoice") -> "KneeChoice | None":
-    """The knee stage's :class:`~gaitfix.compensation.knee_choice.KneeChoice` of a ``knee`` argument
+    """The knee stage's :class:`~gaitfix.compensation.knee.choice.KneeChoice` of a ``knee`` argument
     (:func:`compensate`), None without the stage."""
     if knee is False or knee == "off":
         return None
@@ -326,8 +326,8 @@ def _cut_ends(robot, stages: list, low: int, count: int) -> list[Dynamics]:
     Only the last two samples' derivatives see the cut (copies of the last sample after it):
     :func:`_trimmed` re-evaluates them from the four last samples (``low = count − 4``, fewer in a
     shorter pattern) and keeps the rows before. All the stages' end rows are evaluated in one
-    :func:`~gaitfix.robot.dynamics.evaluate_blocks` call, each block padded on its own: bit for bit
-    the :func:`~gaitfix.robot.dynamics.evaluate` of each stage's rows, for one call's fixed cost.
+    :func:`~gaitfix.dynamics.centroidal.evaluate_blocks` call, each block padded on its own: bit for bit
+    the :func:`~gaitfix.dynamics.centroidal.evaluate` of each stage's rows, for one call's fixed cost.
     """
     dt = stages[0].pattern.rows(low, count).dt  # the stages share their time column
     return evaluate_blocks(robot, [stage.dynamics.q[low:count] for stage in stages],
@@ -414,11 +414,11 @@ def run_stages(robot, pattern, models, ff, fb, refine, knee: "KneeChoice | bool 
 
 
 def _knee_compensated(robot, pattern: GaitPattern, q: np.ndarray) -> tuple[GaitPattern, np.ndarray, HeightHold]:
-    """:func:`~gaitfix.compensation.knee.compensate_knee` of ``pattern`` with its joint trajectory ``q`` (N, nq)
+    """:func:`~gaitfix.compensation.knee.stage.compensate_knee` of ``pattern`` with its joint trajectory ``q`` (N, nq)
     (the legs' IK starts from it).
 
     Returns the knee-compensated pattern; its joint trajectory: the root at its body, the solution's
-    legs (on their soles within :data:`~gaitfix.compensation.knee_solve.ON_SOLES`), the other joints as in
+    legs (on their soles within :data:`~gaitfix.compensation.knee.solve.ON_SOLES`), the other joints as in
     ``q``; and the solution as a CoM height hold (its rates with the height held), for FF's to start from.
     """
     solved = compensate_knee(robot, pattern, legs=q)

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitfix.compensation.limits import chord
 from gaitfix.compensation.planes import PLANES
+from gaitfix.geometry.polygons import chord
 
 FRICTION_WINDOW = 0.3
 """[s] Around a friction violation, λ is set to 0 over ± this."""
@@ -81,7 +81,7 @@ def refine_step(inputs, models, declared_force: np.ndarray) -> RefineStep | None
     """One non-causal pass (module docstring), or None when friction cannot be kept.
 
     Args:
-        inputs: :class:`~gaitfix.compensation.feedforward.LoopInputs` of the current pattern
+        inputs: :class:`~gaitfix.compensation.loop.feedforward.LoopInputs` of the current pattern
             (``moment_error`` its residual, ``moment_base`` its declared moment).
         models: The compensation models.
         declared_force: The current declared horizontal force (N, 2) [N].

@@ -13,10 +13,10 @@ from functools import cached_property
 import numpy as np
 
 from gaitfix.compensation.apply import Modification
-from gaitfix.pattern import GaitPattern
+from gaitfix.dynamics.centroidal import Dynamics
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.metrics import Report, report
 from gaitfix.reporting.sections import mm
-from gaitfix.robot.dynamics import Dynamics
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class Stage:
         dynamics: Its detailed-model dynamics (about its desired ZMP).
         modification: The total compensation motion up to this stage.
         robot: The robot.
-        support: Its support polygons (:func:`~gaitfix.robot.support.support_polygons`), if known.
+        support: Its support polygons (:func:`~gaitfix.dynamics.support.support_polygons`), if known.
     """
 
     pattern: GaitPattern
@@ -55,7 +55,7 @@ class Compensation:
         stages: Stage name (``input``, ``knee``, ``ff``, ``fb``, ``refine``) to its :class:`Stage`, in order.
         padded_s: Rest added at the end of the input [s] so that the models end at rest.
         options: The options that shaped the result.
-        knee: What the knee stage compensated (:meth:`~gaitfix.compensation.knee_choice.KneeChoice.summary`),
+        knee: What the knee stage compensated (:meth:`~gaitfix.compensation.knee.choice.KneeChoice.summary`),
             None without the knee stage.
         at_rest: Whether the models are at rest at the output's end (False: still moving after the most
             rest the pipeline adds, :data:`~gaitfix.compensation.pipeline.MAX_PAD`).

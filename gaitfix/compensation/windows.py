@@ -36,13 +36,16 @@ from types import MappingProxyType
 
 import numpy as np
 
+from gaitfix.compensation.identify import identify
+from gaitfix.compensation.knee.choice import DECIDE_ROWS
 from gaitfix.compensation.local_frame import frame_offset, shifted_pattern, shifted_stages
 from gaitfix.compensation.pipeline import ends_at_rest, run_stages, run_with_rest
 from gaitfix.compensation.stages import Compensation, diverged_summary, stage_summary
+from gaitfix.dynamics.centroidal import Dynamics
 from gaitfix.errors import DivergenceError
-from gaitfix.pattern import GaitPattern
+from gaitfix.numerics.chunks import chunk_bounds
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.metrics import ReportAccumulator
-from gaitfix.robot.dynamics import Dynamics
 from gaitfix.timing import timed
 
 WINDOW = 4096
@@ -99,13 +102,6 @@ class WindowedCompensation:
     def summary(self) -> dict:
         """As :meth:`Compensation.summary`."""
         return Compensation.summary_of(self.stages, self.padded_s, self.options, self.knee, self.at_rest)
-
-
-def window_bounds(samples: int, window: int = WINDOW) -> list[tuple[int, int]]:
-    """Windows ``[a, b)`` over ``samples`` rows, ``window`` rows each (the last one up to ``samples``, to which
-    the rest is added)."""
-    starts = list(range(0, samples, window))
-    return list(zip(starts, starts[1:] + [samples]))
 
 
 def _rows(pattern: GaitPattern, start: int, stop: int) -> GaitPattern:
@@ -171,18 +167,16 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
 
     Args:
         pattern: The input gait pattern.
-        robot: The :class:`~gaitfix.robot.model.Robot`.
+        robot: The :class:`~gaitfix.model.robot.Robot`.
         on_rows: Called with each window's output rows and their detailed-model dynamics, in order.
         ff, fb, knee, models: As :func:`~gaitfix.compensation.pipeline.compensate` (no ``refine``); an
-            ``auto`` knee stage is decided as there (:mod:`gaitfix.compensation.knee_choice`): a pattern of
+            ``auto`` knee stage is decided as there (:mod:`gaitfix.compensation.knee.choice`): a pattern of
             at most ``DECIDE_ROWS`` rows runs both candidates here, their rows held until one is kept.
         window: Rows per window.
 
     Raises:
         InputError, DivergenceError: as :func:`~gaitfix.compensation.pipeline.compensate`.
     """
-    from gaitfix.compensation.identify import identify
-    from gaitfix.compensation.knee_choice import DECIDE_ROWS
     from gaitfix.compensation.pipeline import check_input, knee_choice, with_knee
 
     check_input(pattern, robot, ff)
@@ -219,7 +213,7 @@ def compensate_windows(pattern: GaitPattern, robot, on_rows: Callable[[GaitPatte
         """Each stage's entry of the compensation JSON, from the rows added so far."""
         return {name: stage_summary(acc.summary(), *excursions[name]) for name, acc in accumulators.items()}
 
-    for a, b in window_bounds(n, window):
+    for a, b in chunk_bounds(n, window):
         lo = max(a - MARGIN, 0)
         try:
             if b < n:
@@ -251,7 +245,7 @@ def output_shift(pattern: GaitPattern) -> np.ndarray | None:
 
 def head_shift(robot, pattern: GaitPattern, models, ff: str, fb: bool, shift_knee: np.ndarray | None
                ) -> tuple[tuple[float, float], int] | None:
-    """``auto``'s head (:meth:`~gaitfix.compensation.knee_choice.KneeChoice.choose`): the output ZMP shift
+    """``auto``'s head (:meth:`~gaitfix.compensation.knee.choice.KneeChoice.choose`): the output ZMP shift
     ``(max, RMS)`` [mm, unrounded] of the pipeline without the knee stage on the first ``rows`` rows of
     ``pattern``, and ``rows``.
 
@@ -274,17 +268,16 @@ def head_shift(robot, pattern: GaitPattern, models, ff: str, fb: bool, shift_kne
 
 
 def decide_on_head(robot, pattern: GaitPattern, models, ff: str, fb: bool, choice, window: int = WINDOW) -> None:
-    """Decide an ``auto`` :class:`~gaitfix.compensation.knee_choice.KneeChoice` of a pattern longer than
-    :data:`~gaitfix.compensation.knee_choice.DECIDE_ROWS` on its first ``DECIDE_ROWS`` rows: each candidate
+    """Decide an ``auto`` :class:`~gaitfix.compensation.knee.choice.KneeChoice` of a pattern longer than
+    :data:`~gaitfix.compensation.knee.choice.DECIDE_ROWS` on its first ``DECIDE_ROWS`` rows: each candidate
     runs them window by window as :func:`compensate_windows` does (no rest: the pattern goes on), its
     reports of those rows."""
-    from gaitfix.compensation.knee_choice import DECIDE_ROWS
 
     def candidate(option) -> WindowedCompensation:
         accumulators: dict[str, ReportAccumulator] = {}
         excursions: dict[str, np.ndarray] = {}
         carried = None
-        for a, b in window_bounds(DECIDE_ROWS, window):
+        for a, b in chunk_bounds(DECIDE_ROWS, window):
             lo = max(a - MARGIN, 0)
             stages, carried = _run_window(robot, pattern, models, (ff, fb, False, option), lo, a, b + MARGIN, b,
                                           carried)

@@ -76,7 +76,8 @@ from gaitfix.generate.walk import (
     check_sample_count,
     leg_extension,
 )
-from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
 
 STAND_BEFORE = 1.6  # [s] standing before the ZMP moves to the first stance foot
 STAND_AFTER = 1.5  # [s] standing after the ZMP is back at the feet's midpoint
@@ -186,7 +187,7 @@ def solve_horizontal(a: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
 def run_columns(robot, speed: float, steps: int, dt: float, stance_time: float, flight_time: float,
                 swing_height: float, first_swing: str) -> dict:
     """The pattern's columns for speed [m/s], stance and flight times [s] (module docstring)."""
-    standard, mass = robot.standard, robot.mass
+    standard, mass = standard_posture(robot), robot.mass
     offset = body_to_com_at_rest(robot)
     z0 = float(standard.body_position[2] - offset[2])
     feet = {side: np.asarray(standard.feet[side], dtype=np.float64) for side in FOOT_PREFIX}
@@ -252,7 +253,7 @@ def generate_run(
     """A run straight along +x with flight phases, on a point mass at the CoM (module docstring).
 
     Args:
-        robot: The :class:`~gaitfix.robot.model.Robot`.
+        robot: The :class:`~gaitfix.model.robot.Robot`.
         speed_kmh: Running speed [km/h] of the full steps (L = v (T_s + T_f)).
         steps: Number of running steps (stance + flight), at least 2.
         dt: Sample period [s]; phases are whole samples.
@@ -274,7 +275,7 @@ def generate_run(
     if first_swing not in FOOT_PREFIX:
         raise InputError(f"first_swing must be 'left' or 'right', not {first_swing!r}")
     speed = speed_kmh / 3.6
-    rule = run_timing(speed, float(robot.standard.body_position[2]))
+    rule = run_timing(speed, float(standard_posture(robot).body_position[2]))
     stance_time = rule[0] if stance_time is None else stance_time
     flight_time = rule[1] if flight_time is None else flight_time
     if not (stance_time >= 3 * dt and flight_time >= dt):

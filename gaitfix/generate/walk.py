@@ -56,10 +56,11 @@ import pinocchio as pin
 from gaitfix.errors import InputError
 from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, zmp_reference
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
-from gaitfix.pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern, time_step_problem
-from gaitfix.robot.lie import rpy_matrix
-from gaitfix.robot.com_input import body_to_com_at_rest
-from gaitfix.robot.model import hip_centre
+from gaitfix.geometry.lie import rpy_matrix
+from gaitfix.kinematics.com_input import body_to_com_at_rest
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.model.robot import hip_centre
+from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern, time_step_problem
 
 STAND_BEFORE = 1.0  # [s] shortest standing before the first step (at least the horizon)
 STAND_AFTER = 1.5  # [s] shortest standing after the ZMP reference is back at the midpoint
@@ -94,14 +95,14 @@ def leg_extension(robot, columns: dict) -> float:
     upright, yaw 0), relative to the body and to the sole, turning with them.
     """
     data = robot.model.createData()
-    pin.forwardKinematics(robot.model, data, robot.standard.q)
-    body, worst = robot.standard.body_position, 0.0
+    pin.forwardKinematics(robot.model, data, standard_posture(robot).q)
+    body, worst = standard_posture(robot).body_position, 0.0
     for side, prefix in FOOT_PREFIX.items():
         leg = robot.legs[side]
         hip = hip_centre(robot, leg, data)
         knee, ankle = (data.oMi[leg.joint_ids[leg.knee_index + d]].translation for d in (0, 1))
         length = np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)
-        hip_in_body, ankle_in_sole = hip - body, ankle - robot.standard.feet[side]
+        hip_in_body, ankle_in_sole = hip - body, ankle - standard_posture(robot).feet[side]
         hips, ankles = _carried(columns, "body", hip_in_body), _carried(columns, prefix, ankle_in_sole)
         worst = max(worst, float(np.max(np.linalg.norm(hips - ankles, axis=1))) / length)
     return worst
@@ -130,7 +131,7 @@ def sampled_cart_zmp(x: np.ndarray, dt: float, com_height: float, g: float = GRA
 def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, ratio: float,
                  swing_height: float, first_swing: str, horizon: float, turn: float = 0.0) -> dict:
     """The pattern's columns for speed [m/s] and step time T [s] (module docstring)."""
-    standard = robot.standard
+    standard = standard_posture(robot)
     offset = body_to_com_at_rest(robot)
     com_height = float(standard.body_position[2] - offset[2])
     feet = {side: np.asarray(standard.feet[side], dtype=np.float64) for side in FOOT_PREFIX}
@@ -173,7 +174,7 @@ MAX_PHASE_TIME = 10.0
 
 def check_generator_numbers(command: str, **values: float | None) -> None:
     """Raise InputError naming the first argument that is not a finite number (None: not given), ``dt``
-    outside the range patterns take (:func:`~gaitfix.pattern.time_step_problem`), ``speed_kmh`` above
+    outside the range patterns take (:func:`~gaitfix.pattern.gait_pattern.time_step_problem`), ``speed_kmh`` above
     :data:`MAX_SPEED_KMH` or a phase time (``*_time``) above :data:`MAX_PHASE_TIME`: before anything is
     computed from them (``dt = 5e-12`` asked 4.37 TiB, ``speed = 1e300`` overflowed)."""
     for name, value in values.items():
@@ -213,7 +214,7 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
         limit = f"{MAX_TURN:.3g} rad ({math.degrees(MAX_TURN):.0f}°)"
         raise InputError(f"turn must be a number of at most {limit} per step, got {turn!r}")
     options, speed = (ratio, swing_height, first_swing, horizon, turn), speed_kmh / 3.6
-    period = step_time or cadence_step_time(speed, float(robot.standard.com[2]))
+    period = step_time or cadence_step_time(speed, float(standard_posture(robot).com[2]))
     check_sample_count("generate walk", steps * period, dt)
     while True:
         columns = walk_columns(robot, speed, steps, dt, period, *options)
@@ -252,7 +253,7 @@ def generate_walk(
     """A walk, straight along +x or turning, on the cart-table model, by preview control (module docstring).
 
     Args:
-        robot: The :class:`~gaitfix.robot.model.Robot`.
+        robot: The :class:`~gaitfix.model.robot.Robot`.
         speed_kmh: Walking speed [km/h] of the full steps (L = v T).
         steps: Number of swings, at least 2; the last brings the feet together.
         dt: Sample period [s].

@@ -24,7 +24,7 @@ from gaitfix.io.csvfile import open_csv_writer, read_csv_columns, to_pattern
 from gaitfix.io.mcap_reader import read_mcap_columns, read_metadata
 from gaitfix.io.mcapfile import open_mcap_writer
 from gaitfix.io.writer import BlockWriter
-from gaitfix.pattern import GaitPattern, gives_com
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 __all__ = ["EXTENSIONS", "open_pattern_writer", "pattern_format", "read_metadata", "read_pattern", "write_pattern"]
 
@@ -47,31 +47,33 @@ def pattern_format(path: str | os.PathLike) -> str:
     return suffix
 
 
-def read_pattern(path: str | os.PathLike, robot=None) -> GaitPattern:
-    """Read and validate a gait pattern file.
+def read_columns(path: str | os.PathLike) -> dict:
+    """The columns of a ``.csv`` or ``.mcap`` pattern file as read, before the contract is checked.
+
+    Raises:
+        InputError: An unknown extension or an unreadable file.
+        PatternError: A file whose rows or columns cannot be read (names file, row, column).
+    """
+    return read_csv_columns(path) if pattern_format(path) == ".csv" else read_mcap_columns(path)
+
+
+def read_pattern(path: str | os.PathLike) -> GaitPattern:
+    """Read and validate a gait pattern file (the contract of docs/gait-pattern.md).
+
+    A file giving the CoM (``com_x, com_y, com_z``) in place of the root position needs the robot:
+    :func:`gaitfix.kinematics.com_input.load_pattern`; here it is a PatternError.
 
     Args:
         path: A ``.csv`` or ``.mcap`` file.
-        robot: The :class:`~gaitfix.robot.model.Robot` the pattern is for: a
-            file giving the CoM (``com_x, com_y, com_z``) in place of the root
-            position is converted with it (:mod:`gaitfix.robot.com_input`);
-            without one, such a file is a PatternError.
 
     Returns:
         The pattern, with ``source`` set to ``str(path)``.
 
     Raises:
         InputError: An unknown extension or an unreadable file.
-        PatternError: A file that breaks the contract (names file, row,
-            column).
+        PatternError: A file that breaks the contract (names file, row, column).
     """
-    source = str(path)
-    columns = read_csv_columns(path) if pattern_format(path) == ".csv" else read_mcap_columns(path)
-    if robot is not None and gives_com(columns, source):
-        from gaitfix.robot.com_input import com_to_root
-
-        return com_to_root(robot, columns, source)
-    return to_pattern(columns, source)
+    return to_pattern(read_columns(path), str(path))
 
 
 def open_pattern_writer(

@@ -20,7 +20,7 @@ import numpy as np
 from gaitfix.errors import InputError, PatternError
 from gaitfix.io.inputs import open_regular
 from gaitfix.io.writer import BlockWriter, format_cells, open_block_writer
-from gaitfix.pattern import GaitPattern
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 BLOCK = 8192
 """Rows parsed at a time: bounds the Python floats held reading a long pattern (writing: ``writer.ROWS``)."""

@@ -28,7 +28,7 @@ from gaitfix.io.csvfile import BLOCK, to_pattern
 from gaitfix.io.inputs import open_regular
 from gaitfix.io.mcap_chunks import ChunkOpener, record_budget
 from gaitfix.io.mcapfile import METADATA_NAME, PATTERN_TOPIC
-from gaitfix.pattern import GaitPattern
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 
 def _cannot_read(source: str, error: OSError) -> InputError:

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitfix.dynamics.centroidal import evaluate
+from gaitfix.kinematics.trajectory import joint_trajectory
 from gaitfix.replay.metrics import summarize
 from gaitfix.replay.settings import ReplaySettings, replay_settings
 from gaitfix.replay.simulate import Replay, simulate
@@ -54,8 +56,6 @@ def replay(pattern, robot, settings: ReplaySettings | None = None, video=None) -
         UnreachableError, PatternError: the pattern's joint trajectory cannot be built.
         InputError, GaitfixError: the video cannot be made (path, imageio-ffmpeg, OpenGL).
     """
-    from gaitfix.robot.dynamics import evaluate
-    from gaitfix.robot.trajectory import joint_trajectory
 
     started = time.perf_counter()
     q = joint_trajectory(robot, pattern)

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from gaitfix.errors import GaitfixError
-from gaitfix.robot.config import SIDES
+from gaitfix.model.config import SIDES
 
 MAX_CONTACTS_PER_SOLE = 4
 """MuJoCo's box–plane collision returns at most four contacts."""

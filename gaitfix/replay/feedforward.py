@@ -1,7 +1,7 @@
 """Joint torques the detailed model needs to follow a pattern, fed forward to the servos.
 
 Per sample, with the velocities and accelerations of
-:mod:`gaitfix.robot.dynamics` (central differences of ``q`` with
+:mod:`gaitfix.dynamics.centroidal` (central differences of ``q`` with
 ``pin.difference``, the pattern padded at rest), ``pin.rnea`` gives the
 generalised forces of the whole motion; its free-flyer rows are the
 ground-reaction wrench ``(F, M)`` the motion needs. That wrench is shared by
@@ -27,8 +27,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.robot.config import SIDES
-from gaitfix.robot.dynamics import pad_at_rest
+from gaitfix.dynamics.centroidal import pad_at_rest
+from gaitfix.model.config import SIDES
 
 MOMENT_SCALE = 0.02
 """[m] ρ: a moment of ρ·f about a sole costs as much as a force f in the double-support split."""

@@ -7,7 +7,7 @@
   ``settings.touchdown_window_s`` after a touchdown; those touchdown samples
   are summarised apart in ``zmp_tracking.touchdown`` (impacts dominate the
   maximum). ``model_zmp_tracking`` is the same against the detailed model's
-  ZMP (desired + ``zmp_error`` of :func:`~gaitfix.robot.dynamics.evaluate`):
+  ZMP (desired + ``zmp_error`` of :func:`~gaitfix.dynamics.centroidal.evaluate`):
   how closely the simulation reproduces the commanded motion.
 - ``slip``: per contact phase (a run of samples whose flag is 1), the largest
   horizontal distance of the sole frame from where it was at the phase's
@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from gaitfix import __version__
-from gaitfix.robot.config import SIDES
-from gaitfix.robot.dynamics import GRAVITY
+from gaitfix.dynamics.centroidal import GRAVITY
+from gaitfix.model.config import SIDES
 
 
 def _pattern_name(source: str) -> str:

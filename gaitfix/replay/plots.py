@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitfix.dynamics.centroidal import GRAVITY
+from gaitfix.model.config import SIDES
 from gaitfix.reporting.plots import pyplot, render, shade_phases, write_plots
-from gaitfix.robot.config import SIDES
-from gaitfix.robot.dynamics import GRAVITY
 
 REPLAY_PLOTS = ("replay_zmp", "replay_contact")
 """The names of the plots :func:`plot_replay` writes (NAME.png), in order."""

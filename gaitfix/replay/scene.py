@@ -37,12 +37,12 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.dynamics.centroidal import GRAVITY
 from gaitfix.errors import ConfigError
+from gaitfix.model.body_frame import add_body_frame, is_identity, parse_urdf
+from gaitfix.model.urdf_check import check_urdf
 from gaitfix.native_stderr import quiet_native
 from gaitfix.replay.settings import ReplaySettings
-from gaitfix.robot.body_frame import add_body_frame, is_identity, parse_urdf
-from gaitfix.robot.dynamics import GRAVITY
-from gaitfix.robot.urdf_check import check_urdf
 
 GROUND = "gaitfix_ground"
 """Name of the ground plane geom."""
@@ -75,7 +75,7 @@ def mj_to_pin_quaternion(wxyz: np.ndarray) -> np.ndarray:
 
 def _urdf_without_geometry(path, body_rpy=(0.0, 0.0, 0.0)) -> str:
     """The URDF's text with every visual and collision element removed, and the body frame of
-    ``body_rpy`` added above the root link when it is not zero (:mod:`gaitfix.robot.body_frame`)."""
+    ``body_rpy`` added above the root link when it is not zero (:mod:`gaitfix.model.body_frame`)."""
     robot = parse_urdf(path).getroot()
     check_urdf(robot, str(path))
     for link in robot.findall("link"):
@@ -138,7 +138,7 @@ def build_scene(robot, settings: ReplaySettings, visuals: bool = False) -> Scene
     for videos (:func:`gaitfix.replay.video.add_stick_figure`: massless, colliding with nothing).
 
     Raises:
-        ConfigError: The URDF fails :func:`gaitfix.robot.urdf_check.check_urdf`, MuJoCo cannot read or compile
+        ConfigError: The URDF fails :func:`gaitfix.model.urdf_check.check_urdf`, MuJoCo cannot read or compile
             it (one line: MuJoCo's own messages on stderr are captured), or a joint type has no MuJoCo
             hinge/slide match.
     """

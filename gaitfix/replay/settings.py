@@ -149,7 +149,7 @@ def replay_settings(robot, kp: float | None = None) -> ReplaySettings:
     then its config's ``[replay]`` keys.
 
     Args:
-        robot: A :class:`~gaitfix.robot.model.Robot`.
+        robot: A :class:`~gaitfix.model.robot.Robot`.
         kp: Servo stiffness [N·m/rad]; default ``[replay] kp``, else ``KP_PER_KG · robot.mass``.
             kv follows it (``KV_PER_SQRT_KP · sqrt(kp)``) unless ``[replay] kv`` is given.
     """

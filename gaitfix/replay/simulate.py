@@ -1,7 +1,7 @@
 """Replay of a gait pattern in MuJoCo, open loop by default, measured per physics step.
 
 :func:`simulate` drives every joint of the :mod:`~gaitfix.replay.scene`
-toward the pattern's joint trajectory (:func:`~gaitfix.robot.trajectory.joint_trajectory`,
+toward the pattern's joint trajectory (:func:`~gaitfix.kinematics.trajectory.joint_trajectory`,
 the same leg IK as the detailed-model evaluation), linearly interpolated
 between samples, with the interpolation's velocity fed forward: the servo
 torque is ``kp (q* − q) + kv (q̇* − q̇) + τ*`` (``ctrl = q* + kv/kp · q̇* +
@@ -37,10 +37,13 @@ import numpy as np
 import pinocchio as pin
 
 from gaitfix.errors import GaitfixError
+from gaitfix.kinematics.trajectory import joint_trajectory
+from gaitfix.model.config import SIDES
 from gaitfix.replay.contact import ContactLog
+from gaitfix.replay.feedforward import feedforward_torques
 from gaitfix.replay.scene import Scene, build_scene
 from gaitfix.replay.settings import ReplaySettings, replay_settings
-from gaitfix.robot.config import SIDES
+from gaitfix.replay.stabilizer import FootDamping
 
 
 @dataclass(frozen=True)
@@ -126,7 +129,6 @@ def _servo_inputs(robot, pattern, scene: Scene, settings: ReplaySettings, q: np.
     targets = actuator_targets(scene, q)
     torques = None
     if settings.torque_feedforward:
-        from gaitfix.replay.feedforward import feedforward_torques
 
         tau = feedforward_torques(robot, pattern, q)
         joints = [robot.model.idx_vs[robot.model.getJointId(name)] for name in scene.joint_names]
@@ -175,8 +177,8 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     """Replay ``pattern`` on ``robot`` in MuJoCo (see the module docstring).
 
     Args:
-        robot: A :class:`~gaitfix.robot.model.Robot`.
-        pattern: The :class:`~gaitfix.pattern.GaitPattern` to replay.
+        robot: A :class:`~gaitfix.model.robot.Robot`.
+        pattern: The :class:`~gaitfix.pattern.gait_pattern.GaitPattern` to replay.
         settings: Default :func:`~gaitfix.replay.settings.replay_settings` of the robot.
         q: The configurations to follow (N, nq); default the pattern's joint trajectory.
         scene: A scene built with the same settings (built when None).
@@ -187,7 +189,6 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
         UnreachableError, PatternError: from the joint trajectory.
         GaitfixError: MuJoCo's integration diverged (settings too stiff for the step).
     """
-    from gaitfix.robot.trajectory import joint_trajectory
 
     settings = settings or replay_settings(robot)
     scene = scene or build_scene(robot, settings)
@@ -204,7 +205,6 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     log = ContactLog(scene, steps)
     stabilizer = None
     if settings.stabilizer:
-        from gaitfix.replay.stabilizer import FootDamping
 
         stabilizer = FootDamping(robot, pattern, scene, h, settings.stabilizer_damping, settings.stabilizer_return_s,
                                  q, settings.force_difference_damping)

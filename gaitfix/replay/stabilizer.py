@@ -41,8 +41,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.model.config import SIDES
 from gaitfix.replay.feedforward import split_wrench
-from gaitfix.robot.config import SIDES
 
 MIN_FOOT_FORCE = 20.0
 """[N] A foot takes part when its measured vertical force exceeds this."""

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from gaitfix.errors import InputError
+from gaitfix.io.atomic import atomic_path, cannot_write
 
 LIMB_RADIUS = 0.015
 """[m] Radius of the stick figure's capsules."""
@@ -93,8 +94,6 @@ class VideoRecorder:
             InputError: ``PATH: cannot write: <reason>``.
         """
         import imageio_ffmpeg
-
-        from gaitfix.io.atomic import atomic_path, cannot_write
 
         self.renderer.close()
         height, width = SIZE

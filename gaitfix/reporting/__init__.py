@@ -1,4 +1,5 @@
-"""Reports: the metrics of a pattern on a robot, and their human table."""
+"""Reports: the ZMP error and limits of a pattern on a robot (each compensation stage's too), their
+table, plots and HTML page."""
 
 from gaitfix.reporting.metrics import Report, report
 

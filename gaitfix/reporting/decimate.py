@@ -16,9 +16,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from gaitfix.pattern import GaitPattern
+from gaitfix.dynamics.centroidal import PER_SAMPLE, Dynamics
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.metrics import BlockSamples, Report
-from gaitfix.robot.dynamics import PER_SAMPLE, Dynamics
 
 PLOT_BUCKETS = 4000
 """At most this many buckets of samples per plot (about 4 per pixel column of a 10-inch plot)."""

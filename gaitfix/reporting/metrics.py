@@ -22,8 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from gaitfix import __version__
+from gaitfix.dynamics.centroidal import Dynamics, evaluate
+from gaitfix.dynamics.support import check_soles_on_ground, support_polygons
 from gaitfix.errors import InputError
-from gaitfix.pattern import GaitPattern
+from gaitfix.geometry.polygons import margins
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.sections import (
     Flight,
     Friction,
@@ -33,8 +36,6 @@ from gaitfix.reporting.sections import (
     ZmpError,
     ZmpShift,
 )
-from gaitfix.robot.dynamics import Dynamics, evaluate
-from gaitfix.robot.support import check_soles_on_ground, margins, support_polygons
 from gaitfix.timing import timed
 
 DEFAULT_MIN_FORCE = 0.1
@@ -101,7 +102,7 @@ class ReportAccumulator:
     :data:`~gaitfix.reporting.sections.MAX_LISTED_TIMES` times per list).
 
     Args:
-        robot: A :class:`~gaitfix.robot.model.Robot`.
+        robot: A :class:`~gaitfix.model.robot.Robot`.
         min_force: Considered samples need ``F_z > min_force · m g``, a fraction in [0, 1).
         source: The pattern's name for the ``pattern`` key (a .csv/.mcap path gives its base
             name); None: the first block's ``source``.
@@ -145,11 +146,11 @@ class ReportAccumulator:
     @timed("report")
     def add(self, pattern_rows: GaitPattern, dynamics_rows: Dynamics, polygons: list | None = None) -> BlockSamples:
         """Add the next block of rows: ``pattern_rows`` and their detailed-model ``dynamics_rows``
-        (and their :func:`~gaitfix.robot.support.support_polygons`, if known: the stages of a
+        (and their :func:`~gaitfix.dynamics.support.support_polygons`, if known: the stages of a
         compensation share their feet).
 
         The pattern is not checked against the robot here (its soles on the ground: the caller's
-        :func:`~gaitfix.robot.support.check_soles_on_ground` of the whole pattern, as :func:`report` does).
+        :func:`~gaitfix.dynamics.support.check_soles_on_ground` of the whole pattern, as :func:`report` does).
 
         Returns:
             The block's per-sample quantities (the accumulator keeps none of them).
@@ -224,10 +225,10 @@ def report(
 
     Args:
         pattern: The gait pattern.
-        robot: A :class:`~gaitfix.robot.model.Robot`.
+        robot: A :class:`~gaitfix.model.robot.Robot`.
         min_force: Considered samples need ``F_z > min_force · m g``.
         dynamics: Precomputed dynamics of this pattern (else computed).
-        polygons: Its precomputed :func:`~gaitfix.robot.support.support_polygons` (else computed).
+        polygons: Its precomputed :func:`~gaitfix.dynamics.support.support_polygons` (else computed).
     """
     accumulator = ReportAccumulator(robot, min_force, source=pattern.source)
     check_soles_on_ground(robot, pattern)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitfix.dynamics.support import sole_corners_world
 from gaitfix.io.atomic import atomic_write
 
 DPI = 110
@@ -144,8 +145,6 @@ def moment_force_plot(stages: dict, shade, mu: float) -> Plot:
 
 def zmp_top_plot(robot, pattern, report) -> Plot:
     """Desired ZMP (and, when compensated, the input's ``zmp0``) and detailed-model ZMP over the soles [m]."""
-    from gaitfix.robot.support import sole_corners_world
-
     plt = pyplot()
     soles = []  # each contact phase's sole rectangle at its touchdown, (4, 2) [m]
     for side in ("left", "right"):

@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 
-from gaitfix.pattern import GaitPattern
+from gaitfix.dynamics.centroidal import Dynamics
+from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.exact_sum import ExactSum
-from gaitfix.robot.dynamics import Dynamics
 
 MAX_LISTED_TIMES = 50
 """At most this many violation times are listed in a report."""

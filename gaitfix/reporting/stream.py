@@ -6,18 +6,18 @@ holds those of one window of :data:`WINDOW` rows ``[a, b)`` at a time. Each
 window solves the legs' IK on the rows ``[a − PAD, b + PAD)`` (the
 configuration of a sample depends on that sample alone), evaluates the
 dynamics of its rows from those neighbours
-(:func:`~gaitfix.robot.dynamics.evaluate_stretch`: central differences need
+(:func:`~gaitfix.dynamics.centroidal.evaluate_stretch`: central differences need
 two rows each side; the pattern's ends are padded at rest as the whole is),
 with the whole pattern's sample period and the joints the whole pattern holds
 still locked (which joints are locked changes the momentum's last bits: those
-:func:`~gaitfix.robot.trajectory.still_entries` knows from the columns; should
+:func:`~gaitfix.kinematics.trajectory.still_entries` knows from the columns; should
 the legs' IK hold another still over the whole pattern, the windows run again
 locking it too), and adds them to a
 :class:`~gaitfix.reporting.metrics.ReportAccumulator`, whose summary of any
 split into blocks is that of the whole. So the summary is the whole-pattern
 report's, bit for bit (``tests/test_stream.py``). The one exception: a sample
 whose leg IK does not converge from its batched start is solved from the sample
-before it (:func:`~gaitfix.robot.trajectory.joint_trajectory`); when that
+before it (:func:`~gaitfix.kinematics.trajectory.joint_trajectory`); when that
 happens to three samples in a row across a window's start, the first of them
 starts from the standard posture instead, and its solution may differ within
 the IK's tolerance.
@@ -34,7 +34,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitfix.pattern import GaitPattern
+from gaitfix.dynamics.centroidal import PAD, evaluate_stretch
+from gaitfix.dynamics.support import check_soles_on_ground
+from gaitfix.kinematics.trajectory import joint_trajectory, still_entries
+from gaitfix.numerics.chunks import chunk_bounds
+from gaitfix.pattern.gait_pattern import GaitPattern
+from gaitfix.reporting.decimate import PlotSamples
 from gaitfix.reporting.metrics import DEFAULT_MIN_FORCE, Report, ReportAccumulator
 from gaitfix.timing import timed
 
@@ -69,7 +74,7 @@ def stream_report(pattern: GaitPattern, robot, min_force: float = DEFAULT_MIN_FO
 
     Args:
         pattern: The gait pattern.
-        robot: A :class:`~gaitfix.robot.model.Robot`.
+        robot: A :class:`~gaitfix.model.robot.Robot`.
         min_force: Considered samples need ``F_z > min_force · m g``.
         window: Rows per window.
         plots: Keep the samples the report's plots draw.
@@ -78,9 +83,6 @@ def stream_report(pattern: GaitPattern, robot, min_force: float = DEFAULT_MIN_FO
         InputError: ``min_force`` outside [0, 1).
         PatternError, UnreachableError: as :func:`~gaitfix.reporting.metrics.report`.
     """
-    from gaitfix.robot.support import check_soles_on_ground
-    from gaitfix.robot.trajectory import still_entries
-
     ReportAccumulator(robot, min_force)  # --min-force checked before any work
     check_soles_on_ground(robot, pattern)
     lockable = still_entries(robot, pattern)
@@ -105,16 +107,11 @@ def _windows(pattern: GaitPattern, robot, min_force: float, window: int, plots: 
              lockable: np.ndarray) -> tuple[StreamedReport, np.ndarray]:
     """One pass over the windows, locking the ``lockable`` (nq,) entries where a window holds them still;
     the report and the entries (nq,) bool the whole joint trajectory holds still."""
-    from gaitfix.compensation.windows import window_bounds
-    from gaitfix.reporting.decimate import PlotSamples
-    from gaitfix.robot.dynamics import PAD, evaluate_stretch
-    from gaitfix.robot.trajectory import joint_trajectory
-
     accumulator = ReportAccumulator(robot, min_force, source=pattern.source)
     n, dt = len(pattern), pattern.dt
     kept = PlotSamples(pattern, robot.config.friction) if plots else None
     first, still = None, None
-    for a, b in window_bounds(n, window):
+    for a, b in chunk_bounds(n, window):
         low, high = max(a - PAD, 0), min(b + PAD, n)
         rows = pattern.rows(low, high)
         q = joint_trajectory(robot, rows)

@@ -85,9 +85,7 @@ def format_stages(summary: dict) -> str:
 
 
 def knee_summary_note(summary: dict) -> str | None:
-    """What the knee stage compensated (:func:`~gaitfix.compensation.knee_choice.knee_note`), or None without it."""
-    from gaitfix.compensation.knee_choice import knee_note
-
+    """What the knee stage compensated (:func:`knee_note`), or None without it."""
     return knee_note(summary["knee"]) if "knee" in summary else None
 
 
@@ -103,10 +101,32 @@ BATCH_HEADER = ("file", "status", "before max/RMS [mm]", "after max/RMS [mm]", "
 
 
 def format_batch(results) -> str:
-    """The summary of a batch: per file (:class:`gaitfix.batch.FileResult`) its status, the max and RMS
+    """The summary of a batch: per file (:class:`gaitfix.cli.batch.FileResult`) its status, the max and RMS
     ZMP error of input and output (``–`` where there is none) and the wall time."""
     def errors(pair) -> str:
         return "–" if pair is None else f"{pair[0]:.2f} / {pair[1]:.2f}"
 
     rows = [(r.source, r.status, errors(r.before), errors(r.after), f"{r.seconds:.1f}") for r in results]
     return "\n".join(aligned([BATCH_HEADER, *rows]))
+
+
+def knee_note(entry: dict) -> str:
+    """One line for the stage table from a :meth:`~gaitfix.compensation.knee.choice.KneeChoice.summary`: the reference used and why."""
+    text = "telescopic reference (Eq. 15/16)" if entry["reference"] == "telescopic" else "none, the pattern passes through"
+    declared = entry["pattern_model"]
+    if declared != "auto":
+        return f"(knee: {text}, as declared: pattern model {declared})"
+    measured = entry.get("auto")
+    if measured is None:
+        return f"(knee: {text}, pattern model auto)"
+    if "diverged" in measured:
+        which = "with" if measured["diverged"] == "telescopic" else "without"
+        return f"(knee: {text}; pattern model auto: the run {which} the knee stage diverged)"
+    (e_in, r_in), (e_k, r_k) = measured["input_mm"], measured["knee_mm"]
+    (s_k, q_k), (s_o, q_o) = measured["shift_knee_mm"], measured["shift_off_mm"]
+    verdict = "kept" if entry["reference"] == "telescopic" else "not kept"
+    rows = measured.get("shift_off_rows")
+    without = "without it" if rows is None else f"without it on its first {rows} rows (its max no less on all)"
+    return (f"(knee: {text}; pattern model auto: telescopic {verdict}, its error {e_k:.2f} / {r_k:.2f} mm "
+            f"against the input's {e_in:.2f} / {r_in:.2f}, its shift {s_k:.2f} / {q_k:.2f} mm against "
+            f"{s_o:.2f} / {q_o:.2f} {without}; max / RMS)")

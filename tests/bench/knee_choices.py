@@ -5,7 +5,7 @@
 Per input: the ZMP error max / RMS [mm] of the input and of the telescopic knee stage alone (the
 pipeline's ``knee`` stage), the pipeline's output ZMP shift max / RMS [mm] with the telescopic knee
 stage (``--pattern-model telescopic``) and without it (``--knee off``), ``auto``'s choice (the knee
-stage kept when its error is not above the input's, :func:`~gaitfix.compensation.knee_choice.keeps_telescopic`)
+stage kept when its error is not above the input's, :func:`~gaitfix.compensation.knee.choice.keeps_telescopic`)
 and whether it keeps the default's max shift ≤ ``--knee off``'s, with the runs' times [s].
 """
 
@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from robots import PATTERNS, BIPED130, knee_inputs  # noqa: E402
+from robots import BIPED130, PATTERNS, knee_inputs  # noqa: E402
 from test_other_robots import example_robot_data_dir  # noqa: E402
 
 
@@ -29,10 +29,10 @@ def measure(name: str, path: Path, config: Path) -> dict:
     from gaitfix import load_robot
     from gaitfix.compensation.pipeline import compensate
     from gaitfix.errors import DivergenceError
-    from gaitfix.io import read_pattern
+    from gaitfix.kinematics.com_input import load_pattern
 
     robot = load_robot(config)
-    pattern = read_pattern(path, robot)
+    pattern = load_pattern(path, robot)
 
     def run(**options):
         start = time.perf_counter()

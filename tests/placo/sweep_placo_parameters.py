@@ -70,9 +70,9 @@ def measure(argv) -> int:
     import tomllib
 
     import numpy as np
+    import placo_acceptance as pa
 
     import gaitfix
-    import placo_acceptance as pa
     from gaitfix.compensation.pipeline import compensate
     from gaitfix.errors import DivergenceError
 

@@ -1,0 +1,278 @@
+"""Ground reaction force and moment limiters (Takenaka 2009, Fig. 10 / Eq. 6–8, 13–14).
+
+Pure scalar functions, called once per sample (:func:`limit_planes`: both planes;
+the others: one plane): plain Python floats and :mod:`math`, no numpy. Forces are in N, moments in N·m, the slope ``h``
+(pendulum height) in m.
+
+- :func:`limit_force` is the FF-2 limiter (Eq. 7–8): ``F_ltd = clamp(F_unltd)``.
+- :func:`limit_force_moment` is Fig. 10's FF-3 limiter in one plane, the 1-D reference
+  :func:`limit_planes` reduces to (and is tested against). Moving a point
+  ``(F, M)`` along the line of slope ``dM/dF = h`` changes only the inverted
+  pendulum's share, since ``ΔM_pend = h ΔF_pend`` (Eq. 3); any other move
+  changes the flywheel's share ``M_wheel_stab_ltd = M_ltd − h (F_ltd − F_bias)``
+  (Eq. 13–14), which the limiter keeps as small as it can.
+- :func:`limit_planes` is the same rule for both planes at once, against a 2-D
+  support polygon: the ZMP moves to the point of the polygon nearest the asked one
+  that the pendulum reaches within friction (its geometry in
+  :mod:`gaitfix.geometry.nearest`).
+- :func:`limit_support` is FF-3's limiter as the loop runs it: where the asked force is within
+  friction, the ZMP goes to the polygon's nearest point with the force as asked, so that the
+  flywheel, not the pendulum, takes the moment the polygon cuts; else :func:`limit_planes`.
+  That departs from Fig. 10 (README, "How the compensation works").
+"""
+
+from __future__ import annotations
+
+import math
+
+from gaitfix.compensation.loop.limits import friction_boxes
+from gaitfix.geometry.nearest import nearest_point, zmp_target
+
+
+def limit_force(force: float, force_min: float, force_max: float) -> float:
+    """FF-2 limiter (Takenaka 2009, Eq. 7–8): ``F_ltd = min(max(F, F_min), F_max)``.
+
+    Args:
+        force: Unlimited force ``F_total_unltd`` [N].
+        force_min: Lower limit ``F_min`` [N] (may be ``-inf``).
+        force_max: Upper limit ``F_max`` [N] (may be ``+inf``), ``F_min ≤ F_max``.
+
+    Returns:
+        The limited force ``F_total_ltd`` [N]; ``force`` itself when inside.
+
+    Raises:
+        ValueError: If ``F_min > F_max`` or an argument is NaN.
+    """
+    if not force_min <= force_max:
+        raise ValueError(f"force range [{force_min}, {force_max}] is empty")
+    if force != force:
+        raise ValueError("force is NaN")
+    return float(force_min if force < force_min else force_max if force > force_max else force)
+
+
+def limit_force_moment(
+    force: float,
+    moment: float,
+    slope: float,
+    force_min: float,
+    force_max: float,
+    moment_min: float,
+    moment_max: float,
+) -> tuple[float, float]:
+    """FF-3 force and moment limiter (Takenaka 2009, Fig. 10 / Eq. 9–14).
+
+    Moves ``(F_u, M_u)`` into the rectangle ``R = [F_min, F_max] × [M_min, M_max]``
+    (inclusive) along the line ``L(s) = (F_u + s, M_u + h s)``:
+
+    1. ``(F_u, M_u) ∈ R``: returned unchanged.
+    2. ``L`` crosses ``R``: the set ``{s : L(s) ∈ R} = [s_lo, s_hi]`` is an interval;
+       the output is ``L(s*)`` with ``s* = clamp(0, s_lo, s_hi)``, the crossing
+       nearest to the input (only the pendulum's share changes).
+    3. ``L`` misses ``R``: the point of ``R`` with the smallest perpendicular
+       distance ``|M − M_u − h (F − F_u)| / √(1 + h²)`` to ``L``, measured in the
+       ``(F, M)`` plane with F in N and M in N·m. The distance is linear in
+       ``(F, M)`` and of one sign on ``R``, so the minimum is the corner
+       ``(F_max, M_min)`` when ``R`` lies above ``L`` and ``(F_min, M_max)`` when
+       below (for ``h > 0`` the corner does not depend on the units chosen).
+
+    Degenerate rectangles (``F_min = F_max`` and/or ``M_min = M_max``) follow the
+    same rule; flight, both ranges ``{0}``, gives ``(0, 0)``. Bounds may be
+    infinite. ``h = 0`` is allowed (never arises upstream, where h is the pendulum
+    height): ``L`` is horizontal, only F moves; if ``M_u ∉ [M_min, M_max]``, ``L``
+    is parallel to the nearest edge, every point of which is equally close, and the
+    one nearest the input is taken: ``(clamp(F_u), clamp(M_u))``.
+
+    Args:
+        force: Unlimited force ``F_total_unltd`` [N], finite.
+        moment: Unlimited moment ``M_total_unltd`` [N·m], finite.
+        slope: ``h = dM/dF`` [m], finite and ``≥ 0``.
+        force_min, force_max: Force limits [N], ``F_min ≤ F_max``.
+        moment_min, moment_max: Moment limits [N·m], ``M_min ≤ M_max``.
+
+    Returns:
+        ``(F_total_ltd, M_total_ltd)`` [N, N·m], inside ``R``.
+
+    Raises:
+        ValueError: On an empty range, a negative, infinite or NaN slope, or a
+            non-finite force or moment.
+    """
+    if not force_min <= force_max:
+        raise ValueError(f"force range [{force_min}, {force_max}] is empty")
+    if not moment_min <= moment_max:
+        raise ValueError(f"moment range [{moment_min}, {moment_max}] is empty")
+    check_slope(slope)
+    if not (math.isfinite(force) and math.isfinite(moment)):
+        raise ValueError(f"force and moment must be finite, got ({force}, {moment})")
+    force, moment = float(force), float(moment)
+    if force_min <= force <= force_max and moment_min <= moment <= moment_max:
+        return force, moment
+    if slope == 0.0:
+        return _clamp(force, force_min, force_max), _clamp(moment, moment_min, moment_max)
+
+    # {s : L(s) ∈ R} = [F_min − F_u, F_max − F_u] ∩ [(M_min − M_u)/h, (M_max − M_u)/h].
+    s_force_max = force_max - force
+    s_moment_min = (moment_min - moment) / slope
+    s_lo = max(force_min - force, s_moment_min)
+    s_hi = min(s_force_max, (moment_max - moment) / slope)
+    if s_lo <= s_hi:
+        s = s_lo if s_lo > 0.0 else s_hi  # 0 ∉ [s_lo, s_hi] here (the input is outside R)
+        # The clamp only removes rounding (≤ 1 ulp) past the edge just reached.
+        return (
+            _clamp(force + s, force_min, force_max),
+            _clamp(moment + slope * s, moment_min, moment_max),
+        )
+    # Misses: either L reaches M_min only right of F_max (R lies above L, nearest
+    # corner (F_max, M_min)) or L reaches M_max only left of F_min (R below L).
+    # Deciding from the same s values as the test above keeps the choice consistent.
+    if s_moment_min > s_force_max:
+        return float(force_max), float(moment_min)
+    return float(force_min), float(moment_max)
+
+
+def limit_planes(
+    force_s: float, moment_s: float, force_l: float, moment_l: float, slope_s: float, slope_l: float,
+    fz: float, mu_fz: float, zmp_s: float, zmp_l: float, polygon,
+) -> tuple[float, float, float, float]:
+    """FF-3 limiter of both planes against a support polygon (Fig. 10 in 2-D).
+
+    Per plane j the line ``L_j(s) = (F_j + s, M_j + h_j s)`` moves only the pendulum's share;
+    the ZMP ``z = p − M / F_z`` (heading frame) follows it as ``z_j − h_j s / F_z``. Let P be the
+    (shrunk) support polygon, ``n`` its point nearest to z, and ``N = F + F_z (z − n) / h`` (per
+    plane) the force with which the pendulum alone puts the ZMP at n. The friction disc
+    ``|F| ≤ μ F_z`` is taken as its inscribed box along N's direction
+    (:func:`~gaitfix.compensation.loop.limits.friction_boxes` of N: it holds N whenever the disc does),
+    ``|F_j| ≤ half_j``, and the ZMPs the pendulum reaches in it form the box
+
+        B = { z − (h_s s_s, h_l s_l) / F_z : −half_j − F_j ≤ s_j ≤ half_j − F_j };
+
+    any other ZMP ``q`` takes a flywheel moment ``F_z ‖b − q‖`` [N·m] from the pendulum's point
+    ``b ∈ B``. With ``gap(q) = min_{b ∈ B} ‖q − b‖``:
+
+    1. ``z ∈ P`` and ``F`` in the friction box: returned unchanged.
+    2. Otherwise the output ZMP is
+
+           q = argmin { ‖q − z‖ : q ∈ P, gap(q) ≤ d* + ε },   d* = min_{q ∈ P} gap(q),
+
+       the least flywheel moment ``F_z d*`` first, then the least move of the ZMP [m];
+       pairs within ``ε`` (:data:`~gaitfix.compensation.loop.limits.SLACK` times the polygon's
+       scale, rounding) of the least count as ties, so that an edge parallel to B's up to
+       rounding does not throw the ZMP to its far end. Where friction does not bind
+       (``|N| ≤ μ F_z``, so ``n ∈ B``) this is ``q = n``, the point of P nearest to z. Where it
+       binds, the flywheel takes ``F_z d*`` (``≤ F_z (d* + ε)``) and q is, among the ZMPs that
+       need no more, the nearest to z (within ``√(2 ε d*)``: :mod:`~gaitfix.geometry.nearest`).
+       Each plane's force is then at the pendulum's point ``b = clamp(q, B)``:
+       ``F_j = clamp(F_j + (z_j − b_j) F_z / h_j, ±half_j)``, its moment ``M_j = (p_j − q_j) F_z``
+       (the asked ``M_j`` where ``q_j = z_j``); for ``h_j = 0`` the pendulum cannot move the ZMP,
+       ``B_j = {z_j}``, ``N_j = F_j`` and ``F_j = clamp(F_j, ±half_j)``.
+
+    In one plane (the other unbound, its force 0) this is :func:`limit_force_moment`: a crossing
+    takes the ``s`` nearest 0, a miss the corner ``(F_max, M_min)`` or ``(F_min, M_max)`` (its ZMP
+    within ε). A polygon without interior follows the same rule (a segment: its nearest points; a
+    point: the ZMP goes there); one without vertices stands for the desired ZMP ``p`` alone (the
+    pipeline gives a polygon narrower than two margins its centre instead).
+
+    Args:
+        force_s, moment_s, force_l, moment_l: Unlimited forces [N] and moments [N·m], finite.
+        slope_s, slope_l: The planes' ``h`` [m], checked (:func:`check_slope`).
+        fz: Vertical force [N], > 0.
+        mu_fz: The friction disc's radius ``μ F_z`` [N], finite, ``≥ 0``.
+        zmp_s, zmp_l: The desired ZMP p the moments are about [m].
+        polygon: P as :class:`~gaitfix.compensation.loop.limits.PreparedPolygon` (heading frame).
+
+    Returns:
+        ``(F_s, M_s, F_l, M_l)`` limited.
+
+    Raises:
+        ValueError: A non-finite force or moment, or a friction radius that is not finite and ``≥ 0``.
+    """
+    _check_limiter_inputs(force_s, moment_s, force_l, moment_l, mu_fz)
+    z_s, z_l = zmp_s - moment_s / fz, zmp_l - moment_l / fz
+    vertices, area2 = polygon.vertices or [(zmp_s, zmp_l)], polygon.area2
+    near_s, near_l = nearest_point(vertices, area2, z_s, z_l)
+    half_s, half_l = friction_boxes(_needed(force_s, z_s, near_s, slope_s, fz), _needed(force_l, z_l, near_l, slope_l, fz),
+                                    mu_fz)
+    if -half_s <= force_s <= half_s and -half_l <= force_l <= half_l and near_s == z_s and near_l == z_l:
+        return float(force_s), float(moment_s), float(force_l), float(moment_l)
+    lo_s, hi_s = _reach(z_s, force_s, slope_s, half_s, fz)
+    lo_l, hi_l = _reach(z_l, force_l, slope_l, half_l, fz)
+    q_s, q_l = zmp_target(vertices, area2, polygon.slack, (lo_s, lo_l, hi_s, hi_l), z_s, z_l)
+    out = []
+    for q, z, p, force, moment, slope, half, lo, hi in ((q_s, z_s, zmp_s, force_s, moment_s, slope_s, half_s, lo_s,
+                                                         hi_s), (q_l, z_l, zmp_l, force_l, moment_l, slope_l, half_l,
+                                                                 lo_l, hi_l)):
+        reached = _clamp(q, lo, hi)
+        pushed = force if slope == 0.0 else force + (z - reached) * fz / slope
+        out += [_clamp(pushed, -half, half), float(moment) if q == z else (p - q) * fz]
+    return out[0], out[1], out[2], out[3]
+
+
+def limit_support(
+    force_s: float, moment_s: float, force_l: float, moment_l: float, slope_s: float, slope_l: float,
+    fz: float, mu_fz: float, zmp_s: float, zmp_l: float, polygon,
+) -> tuple[float, float, float, float]:
+    """FF-3's limiter of both planes as the loop runs it: the flywheel takes what the polygon cuts.
+
+    With ``z``, P, its point ``n`` nearest to z and the friction box ``|F_j| ≤ half_j`` of the asked
+    force F (:func:`~gaitfix.compensation.loop.limits.friction_boxes` of F: it holds F exactly when the
+    disc ``|F| ≤ μ F_z`` does, to rounding) as in :func:`limit_planes`:
+
+    1. F in its friction box: the output is ``F_j`` (as asked) and ``M_j = (p_j − n_j) F_z`` (the
+       asked ``M_j`` where ``n_j = z_j``): the ZMP moves to the point of P nearest the asked one, and
+       the pendulum's moment stays the unlimited ``M_pend_stab`` (Eq. 8 with ``F_ltd = F_unltd``),
+       so the flywheel takes the whole cut, ``M_wheel_stab_ltd = M_wheel_stab + F_z (z_j − n_j)``
+       (Eq. 14). Where z is in P this is :func:`limit_planes`' case 1, the inputs unchanged.
+    2. Otherwise (friction binds): :func:`limit_planes`.
+
+    Fig. 10 moves a polygon-limited moment along the pendulum's line, ``ΔM = h ΔF``. The pendulum is
+    unstable (``g / h``): what it absorbs while the ZMP is held at the polygon grows until its
+    stabiliser gives it back, later, as a ZMP shift where the asked ZMP may be well inside the
+    support (on G1's PlaCo walks up to 86–95 mm beyond the input's distance outside the soles). The
+    flywheel (Eq. 4) is a double integrator whose PD gives back only the impulse taken. Its
+    divergence bound ``max_flywheel`` still applies.
+
+    Args and raises: as :func:`limit_planes`.
+
+    Returns:
+        ``(F_s, M_s, F_l, M_l)`` limited.
+    """
+    _check_limiter_inputs(force_s, moment_s, force_l, moment_l, mu_fz)
+    half_s, half_l = friction_boxes(force_s, force_l, mu_fz)
+    if not (-half_s <= force_s <= half_s and -half_l <= force_l <= half_l):
+        return limit_planes(force_s, moment_s, force_l, moment_l, slope_s, slope_l, fz, mu_fz, zmp_s, zmp_l, polygon)
+    z_s, z_l = zmp_s - moment_s / fz, zmp_l - moment_l / fz
+    near_s, near_l = nearest_point(polygon.vertices or [(zmp_s, zmp_l)], polygon.area2, z_s, z_l)
+    return (float(force_s), float(moment_s) if near_s == z_s else (zmp_s - near_s) * fz,
+            float(force_l), float(moment_l) if near_l == z_l else (zmp_l - near_l) * fz)
+
+
+def _check_limiter_inputs(force_s: float, moment_s: float, force_l: float, moment_l: float, mu_fz: float) -> None:
+    """Raise ValueError for a non-finite force or moment, or a friction radius that is not finite and ``≥ 0``."""
+    if not all(map(math.isfinite, (force_s, moment_s, force_l, moment_l))):
+        raise ValueError(f"forces and moments must be finite, got ({force_s}, {moment_s}, {force_l}, {moment_l})")
+    if not 0.0 <= mu_fz < math.inf:
+        raise ValueError(f"the friction limit mu F_z must be finite and >= 0, got {mu_fz}")
+
+
+def _needed(force: float, z: float, near: float, slope: float, fz: float) -> float:
+    """``N_j = F_j + F_z (z_j − n_j) / h_j`` [N]: the force putting the ZMP at ``n_j`` (``F_j`` where it stays
+    or ``h_j = 0``)."""
+    return force if near == z or slope == 0.0 else force + (z - near) * fz / slope
+
+
+def _reach(z: float, force: float, slope: float, half: float, fz: float) -> tuple[float, float]:
+    """The interval [m] of ZMPs ``z − h s / F_z`` the pendulum reaches with ``|F + s| ≤ half``."""
+    if slope == 0.0:
+        return z, z
+    lo, hi = z - slope * (half - force) / fz, z + slope * (half + force) / fz
+    return (lo, hi) if lo <= hi else (hi, lo)
+
+
+def check_slope(slope: float) -> None:
+    """Raise ValueError unless a pendulum slope ``h`` [m] (:func:`limit_planes`, :func:`limit_force_moment`) is
+    finite and ``≥ 0``."""
+    if not 0.0 <= slope < math.inf:
+        raise ValueError(f"slope must be finite and >= 0, got {slope}")
+
+
+def _clamp(value: float, low: float, high: float) -> float:
+    return float(low if value < low else high if value > high else value)

@@ -1,0 +1,71 @@
+"""Support polygon: the convex hull of the soles in contact, and distances to its edge.
+
+Each sole is the rectangle ``sole_rect`` of its leg in the sole frame; its
+corners are placed in the world by the pattern's foot pose and projected on
+the ground (z dropped). The support polygon of a sample is the convex hull
+of the corners of the feet whose contact flag is 1 (none in flight).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gaitfix.errors import PatternError
+from gaitfix.geometry.lie import rpy_matrix
+from gaitfix.geometry.polygons import convex_hull
+from gaitfix.pattern.gait_pattern import FOOT_PREFIX, MAX_SOLE_HEIGHT_IN_CONTACT
+
+
+def sole_corners_world(robot, pattern, side: str) -> np.ndarray:
+    """Sole rectangle corners of one foot in the world [m], shape (N, 4, 3)."""
+    foot = pattern.foot(side)
+    rotation = rpy_matrix(foot.rpy)  # R = Rz(yaw) Ry(pitch) Rx(roll)
+    return foot.position[:, None, :] + np.einsum("nij,cj->nci", rotation, robot.legs[side].sole_corners)
+
+
+def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_HEIGHT_IN_CONTACT) -> None:
+    """Raise PatternError when a sole corner of a foot in contact is off the ground by more than ``tolerance`` [m].
+
+    The pattern itself checks the sole frame origin; this checks the whole
+    rectangle, which catches a foot tilted while it supports.
+    """
+    for start in range(0, len(pattern), CHECK_ROWS):  # in blocks: (N, 4, 3) corners of a long pattern are large
+        rows = pattern.rows(start, start + CHECK_ROWS)
+        for side, prefix in FOOT_PREFIX.items():
+            height = np.max(np.abs(sole_corners_world(robot, rows, side)[:, :, 2]), axis=1)
+            bad = np.flatnonzero(rows.foot(side).contact & (height > tolerance))
+            if bad.size:
+                k = int(bad[0])
+                raise PatternError(
+                    f"foot in contact but a corner of its sole is {height[k] * 1e3:.1f} mm off the ground "
+                    f"(at most {tolerance * 1e3:g} mm; is the foot tilted?)",
+                    pattern.source,
+                    rows.row(k),
+                    f"{prefix}_pitch",
+                    float(rows.t[k]),
+                )
+
+
+CHECK_ROWS = 65536
+"""Samples :func:`check_soles_on_ground` checks at a time."""
+
+
+def support_polygons(robot, pattern) -> list[np.ndarray | None]:
+    """Per sample the CCW support polygon (M, 2) [m], or None in flight.
+
+    Samples with the same soles in contact at the same places share one polygon object
+    (feet in contact do not move, so a pattern has only a few distinct polygons): the
+    samples are grouped by the bytes of their corners in contact and contact flags, and
+    each group's hull is computed once.
+    """
+    sides, n = tuple(robot.legs), len(pattern)
+    corners = np.stack([sole_corners_world(robot, pattern, side)[:, :, :2] for side in sides], axis=1)  # (N, S, 4, 2)
+    contact = np.stack([pattern.foot(side).contact for side in sides], axis=1)  # (N, S)
+    key = np.zeros((n, len(sides), 4 * 2 + 1))  # a foot's corners if in contact (else 0) and its flag
+    key[contact, :8] = corners[contact].reshape(-1, 8)
+    key[:, :, 8] = contact
+    rows = np.ascontiguousarray(key.reshape(n, -1))
+    _, first, inverse = np.unique(rows.view(np.dtype((np.void, rows.itemsize * rows.shape[1]))).ravel(),
+                                  return_index=True, return_inverse=True)
+    hulls = [convex_hull(corners[k][contact[k]].reshape(-1, 2)) if contact[k].any() else None for k in first]
+    return [hulls[i] for i in inverse.reshape(-1).tolist()]

@@ -1,0 +1,1 @@
+"""`gaitfix init-robot`: a robot config written from a URDF alone (legs, knees, soles, body axes)."""
