@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 
 import gaitfix
 from gaitfix.errors import InputError, PatternError
-from gaitfix.io import mcap_reader, read_metadata, read_pattern, write_pattern
+from gaitfix.io import mcap_reader, mcap_records, mcap_samples, read_metadata, read_pattern, write_pattern
 from gaitfix.io.mcap_reader import read_mcap_columns
 from gaitfix.io.mcapfile import FRAME_TRANSFORMS_SCHEMA, rpy_to_quaternion
 from gaitfix.io.schema import load_schema, validate
@@ -324,8 +324,9 @@ def test_any_count_hint_gives_the_same_columns(tmp_path, columns, monkeypatch, c
     samples = rows_of(columns)
     samples[5]["body_x"] = 7  # an integer
     path = _write_samples(tmp_path / "walk.mcap", [(1000 * i, s) for i, s in enumerate(samples)])
-    monkeypatch.setattr(mcap_reader, "BLOCK", 4)  # decoded 4 samples at a time
-    monkeypatch.setattr(mcap_reader, "_summary_count", lambda path: count)
+    monkeypatch.setattr(mcap_reader, "BLOCK", 4)  # columns first sized for 4 samples without a count
+    monkeypatch.setattr(mcap_samples, "BLOCK", 4)  # decoded 4 samples at a time
+    monkeypatch.setattr(mcap_reader, "summary_count", lambda path: count)
     got = read_mcap_columns(path)
     _assert_same_columns(got, _expected(samples, list(range(len(samples)))))
     assert all(column.base is None for column in got.values())  # no view of a longer buffer
@@ -333,9 +334,9 @@ def test_any_count_hint_gives_the_same_columns(tmp_path, columns, monkeypatch, c
 
 def test_the_count_comes_from_the_summary_statistics(tmp_path, columns):
     samples = [(1000 * i, s) for i, s in enumerate(rows_of(columns))]
-    assert mcap_reader._summary_count(_write_samples(tmp_path / "a.mcap", samples)) == N_SAMPLES
+    assert mcap_records.summary_count(_write_samples(tmp_path / "a.mcap", samples)) == N_SAMPLES
     no_statistics = _write_samples(tmp_path / "b.mcap", samples, statistics=False)
-    assert mcap_reader._summary_count(no_statistics) is None
+    assert mcap_records.summary_count(no_statistics) is None
     _assert_same_columns(read_mcap_columns(no_statistics), read_mcap_columns(tmp_path / "a.mcap"))
 
 

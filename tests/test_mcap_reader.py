@@ -26,7 +26,7 @@ from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Schem
 from mcap.writer import MCAP0_MAGIC, CompressionType
 
 from gaitfix.errors import PatternError
-from gaitfix.io import mcap_reader, read_metadata, read_pattern, write_pattern
+from gaitfix.io import mcap_reader, mcap_records, mcap_samples, read_metadata, read_pattern, write_pattern
 from gaitfix.io.mcap_chunks import BUDGET_FLOOR, MAX_COMPRESSION_RATIO, record_budget
 from gaitfix.io.mcap_reader import read_mcap_columns
 from gaitfix.io.mcapfile import open_mcap_writer
@@ -112,19 +112,20 @@ def test_a_summary_claiming_more_samples_than_the_file_holds_is_not_believed(tmp
 
 def test_the_count_is_bounded_by_the_record_budget(tmp_path):
     path = _claiming(tmp_path / "claims.mcap", _pattern(), 2**34)
-    assert mcap_reader._summary_count(path) is None
+    assert mcap_records.summary_count(path) is None
     honest = tmp_path / "honest.mcap"
     write_pattern(_pattern(), honest)
-    assert mcap_reader._summary_count(honest) == 40
+    assert mcap_records.summary_count(honest) == 40
 
 
 def test_samples_beyond_what_the_file_holds_are_a_pattern_error(tmp_path, monkeypatch):
     """The columns never grow past the samples the file's bytes can hold (31 + 6 F bytes each)."""
     path = tmp_path / "walk.mcap"
     write_pattern(_pattern(), path)
-    monkeypatch.setattr(mcap_reader, "record_budget", lambda size: 10 * (31 + 6 * 23))  # 10 samples of 23 fields
-    monkeypatch.setattr(mcap_reader, "_summary_count", lambda path: None)
+    monkeypatch.setattr(mcap_records, "record_budget", lambda size: 10 * (31 + 6 * 23))  # 10 samples of 23 fields
+    monkeypatch.setattr(mcap_reader, "summary_count", lambda path: None)
     monkeypatch.setattr(mcap_reader, "BLOCK", 4)
+    monkeypatch.setattr(mcap_samples, "BLOCK", 4)
     with pytest.raises(PatternError, match=r"row 12: 12 samples of 23 fields would take at least 2028 bytes of records, more than the 1690 "):
         read_mcap_columns(path)
 
@@ -181,7 +182,7 @@ def test_the_budget():
     assert record_budget(10**6) == MAX_COMPRESSION_RATIO * 10**6 + BUDGET_FLOOR
     for name in ("biped130_walk_4kmh.mcap", "biped130_run_6kmh.mcap"):  # real files: far within it
         path = ROOT / "samples" / "patterns" / name
-        assert mcap_reader._summary_count(path) is not None
+        assert mcap_records.summary_count(path) is not None
         read_pattern(path)
 
 
