@@ -12,8 +12,10 @@ import pytest
 from hypothesis import strategies as st
 from mcap.writer import Writer
 
-import gaitfix.pattern.gait_pattern as pattern_module
-from gaitfix.pattern.gait_pattern import REQUIRED_COLUMNS, GaitPattern
+from gaitfix.pattern import columns as pattern_columns
+from gaitfix.pattern import contract
+from gaitfix.pattern.columns import REQUIRED_COLUMNS
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 pytest_plugins = ["robots"]
 """The robot fixtures (``biped130``, ``standing_pattern``, ...) live in tests/robots.py."""
@@ -150,31 +152,31 @@ def patterns():
     Random finite floats, subnormal and huge ones included, within the
     contract (points within 5 m of each other about a random horizontal origin
     up to 10 000 km away, rolls and pitches within 90°, headings turning
-    within pattern.MAX_YAW_RATE give or take whole turns, feet in contact within
+    within contract.MAX_YAW_RATE give or take whole turns, feet in contact within
     2 mm of the ground), random q_ (within 4π) and x_ columns, time uniform from a
     random start.
     """
     return random_patterns
 
 
-_POSITION = st.floats(-2.5, 2.5, allow_nan=False)  # about the origin: every span within pattern.MAX_SPAN
+_POSITION = st.floats(-2.5, 2.5, allow_nan=False)  # about the origin: every span within contract.MAX_SPAN
 _ORIGIN = st.floats(-1e7, 1e7, allow_nan=False)
 _TILT = st.floats(-0.5 * np.pi, 0.5 * np.pi)
 _ANY = st.floats(allow_nan=False, allow_infinity=False)
-_JOINT_ANGLE = st.floats(-pattern_module.MAX_JOINT_ANGLE, pattern_module.MAX_JOINT_ANGLE)
+_JOINT_ANGLE = st.floats(-contract.MAX_JOINT_ANGLE, contract.MAX_JOINT_ANGLE)
 
 
 @st.composite
 def _headings(draw, n: int, dt: float) -> dict[str, np.ndarray]:
-    """The yaw columns: one heading from any start within pattern.MAX_YAW / 2, turning at most
-    pattern.MAX_YAW_RATE between samples, each column within 0.7 rad of it (the soles and the body within
+    """The yaw columns: one heading from any start within contract.MAX_YAW / 2, turning at most
+    contract.MAX_YAW_RATE between samples, each column within 0.7 rad of it (the soles and the body within
     90° of each other), give or take whole turns (a heading wrapped into [-π, π) or not)."""
-    start = draw(st.floats(-0.5 * pattern_module.MAX_YAW, 0.5 * pattern_module.MAX_YAW))
-    most = 0.99 * pattern_module.MAX_YAW_RATE * dt
+    start = draw(st.floats(-0.5 * contract.MAX_YAW, 0.5 * contract.MAX_YAW))
+    most = 0.99 * contract.MAX_YAW_RATE * dt
     turns = draw(st.lists(st.floats(-most, most), min_size=n - 1, max_size=n - 1))
     heading = start + np.concatenate([[0.0], np.cumsum(turns)])
     columns = {}
-    for name in pattern_module.YAW_COLUMNS:
+    for name in pattern_columns.YAW_COLUMNS:
         wraps = draw(st.lists(st.integers(-1, 1), min_size=n - 1, max_size=n - 1))
         columns[name] = heading + draw(st.floats(-0.7, 0.7)) + 2 * np.pi * np.concatenate([[0], np.cumsum(wraps)])
     return columns

@@ -151,7 +151,8 @@ def massless_legs_robot(tmp_path_factory):
 
 def standing_pattern_of(robot, duration: float = 0.5, dt: float = 0.005):
     """The robot standing still at its standard posture, ZMP under the CoM."""
-    from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+    from gaitfix.pattern.columns import FOOT_PREFIX, POSE_SUFFIXES
+    from gaitfix.pattern.gait_pattern import GaitPattern
 
     standard = standard_posture(robot)
     n = int(round(duration / dt)) + 1

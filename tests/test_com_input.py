@@ -16,7 +16,7 @@ from gaitfix.errors import PatternError
 from gaitfix.io import read_pattern, write_pattern
 from gaitfix.kinematics.com_input import body_to_com_at_rest, load_pattern
 from gaitfix.kinematics.standard_posture import standard_posture
-from gaitfix.pattern.gait_pattern import FOOT_PREFIX
+from gaitfix.pattern.columns import FOOT_PREFIX
 
 ROBOT = ["--robot", str(BIPED130)]
 FAST = ["--knee", "off", "--fb", "off"]

@@ -78,7 +78,7 @@ def test_unreachable_foot_names_time_foot_and_distance(biped130, standing_patter
 def test_a_body_far_beyond_the_legs_asks_for_the_unit(biped130, standing_pattern):
     """Every position doubled (a pattern for a robot twice as tall): the hip-to-ankle distance against the straight
     leg says so, at the first row."""
-    from gaitfix.pattern.gait_pattern import POINT_COLUMNS
+    from gaitfix.pattern.columns import POINT_COLUMNS
 
     doubled = standing_pattern.with_columns(**{name: 2.0 * v for name, v in standing_pattern.columns.items()
                                                if name in POINT_COLUMNS})

@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from gaitfix.errors import InputError, PatternError
 from gaitfix.io import read_pattern, write_pattern
 from gaitfix.io.atomic import atomic_write
-from gaitfix.pattern.gait_pattern import REQUIRED_COLUMNS, GaitPattern
+from gaitfix.pattern.columns import REQUIRED_COLUMNS
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 
 def test_round_trip_is_exact(tmp_path, pattern):

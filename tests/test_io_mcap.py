@@ -23,7 +23,8 @@ from gaitfix.io import mcap_reader, mcap_records, mcap_samples, read_metadata, r
 from gaitfix.io.mcap_reader import read_mcap_columns
 from gaitfix.io.mcapfile import FRAME_TRANSFORMS_SCHEMA, rpy_to_quaternion
 from gaitfix.io.schema import load_schema, validate
-from gaitfix.pattern.gait_pattern import MAX_YAW_RATE, GaitPattern
+from gaitfix.pattern.contract import MAX_YAW_RATE
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 SCHEMA_FILE = Path(__file__).parents[1] / "schemas" / "gait_sample.schema.json"
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -39,7 +40,7 @@ def _messages(path: Path, topic: str) -> list:
 def moving(columns) -> GaitPattern:
     """The standing pattern with random orientations, a nonzero start time and extras."""
     rng = np.random.default_rng(7)
-    # one heading from anywhere, turning within pattern.MAX_YAW_RATE; each frame's within 0.7 rad of it
+    # one heading from anywhere, turning within contract.MAX_YAW_RATE; each frame's within 0.7 rad of it
     heading = rng.uniform(-np.pi, np.pi) + np.cumsum(rng.uniform(-0.9, 0.9, N_SAMPLES) * MAX_YAW_RATE / RATE_HZ)
     for frame in ("body", "lfoot", "rfoot"):
         for angle in ("roll", "pitch"):  # tilts within 90°

@@ -10,16 +10,9 @@ import pytest
 from conftest import N_SAMPLES, RATE_HZ, assert_names, standing_columns
 
 from gaitfix.errors import InputError, PatternError
-from gaitfix.pattern.gait_pattern import (
-    MAX_TIME_STEP,
-    MIN_TIME_STEP,
-    OPTIONAL_COLUMNS,
-    POINT_COLUMNS,
-    REQUIRED_COLUMNS,
-    TILT_COLUMNS,
-    YAW_COLUMNS,
-    GaitPattern,
-)
+from gaitfix.pattern.columns import OPTIONAL_COLUMNS, POINT_COLUMNS, REQUIRED_COLUMNS, TILT_COLUMNS, YAW_COLUMNS
+from gaitfix.pattern.contract import MAX_TIME_STEP, MIN_TIME_STEP
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 SCHEMA = Path(__file__).parents[1] / "schemas" / "gait_sample.schema.json"
 
@@ -180,7 +173,7 @@ def test_distinct_finds_the_samples_repeating_the_one_before(pattern):
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 7, 10, 1001])
 def test_time_step_median_is_numpys(n):
-    from gaitfix.pattern.gait_pattern import _median
+    from gaitfix.pattern.contract import _median
 
     values = np.random.default_rng(n).random(n)
     assert _median(values) == float(np.median(values))

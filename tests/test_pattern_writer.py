@@ -26,7 +26,8 @@ from gaitfix.errors import InputError, PatternError
 from gaitfix.io import open_pattern_writer, read_pattern, write_pattern
 from gaitfix.io.mcapfile import FRAME_TRANSFORMS_SCHEMA, rpy_to_quaternion
 from gaitfix.io.schema import schema_text
-from gaitfix.pattern.gait_pattern import CONTACT_COLUMNS, GaitPattern
+from gaitfix.pattern.columns import CONTACT_COLUMNS
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 METADATA = {"robot": "biped130", "options": {"ff": "ff3", "gain": 2.5}}
 WALK = Path(__file__).parents[1] / "samples" / "patterns" / "biped130_walk_4kmh.csv"

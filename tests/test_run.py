@@ -12,7 +12,7 @@ from gaitfix.generate.preview import GRAVITY
 from gaitfix.generate.run import generate_run, run_timing
 from gaitfix.generate.walk import body_to_com_at_rest
 from gaitfix.kinematics.standard_posture import standard_posture
-from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES
+from gaitfix.pattern.columns import FOOT_PREFIX, POSE_SUFFIXES
 
 SPEED, STEPS = 6.0, 10  # [km/h], running steps
 RUN_6KMH = PATTERNS / "biped130_run_6kmh.csv"

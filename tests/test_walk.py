@@ -11,7 +11,7 @@ from gaitfix.generate.preview import GRAVITY
 from gaitfix.generate.walk import REACH_LIMIT, body_to_com_at_rest, cadence_step_time, leg_extension, sole_clearance
 from gaitfix.kinematics.standard_posture import standard_posture
 from gaitfix.kinematics.trajectory import joint_trajectory
-from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES
+from gaitfix.pattern.columns import FOOT_PREFIX, POSE_SUFFIXES
 
 CASES = [(4.0, 12), (2.0, 10)]  # (speed [km/h], steps)
 COLUMNS = (

@@ -13,7 +13,8 @@ import numpy as np
 from gaitfix.errors import PatternError
 from gaitfix.geometry.lie import rpy_matrix
 from gaitfix.geometry.polygons import convex_hull
-from gaitfix.pattern.gait_pattern import FOOT_PREFIX, MAX_SOLE_HEIGHT_IN_CONTACT
+from gaitfix.pattern.columns import FOOT_PREFIX
+from gaitfix.pattern.contract import MAX_SOLE_HEIGHT_IN_CONTACT
 
 
 def sole_corners_world(robot, pattern, side: str) -> np.ndarray:

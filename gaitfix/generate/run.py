@@ -77,7 +77,8 @@ from gaitfix.generate.walk import (
     leg_extension,
 )
 from gaitfix.kinematics.standard_posture import standard_posture
-from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern
+from gaitfix.pattern.columns import FOOT_PREFIX, POSE_SUFFIXES
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 STAND_BEFORE = 1.6  # [s] standing before the ZMP moves to the first stance foot
 STAND_AFTER = 1.5  # [s] standing after the ZMP is back at the feet's midpoint

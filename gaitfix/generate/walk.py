@@ -60,7 +60,9 @@ from gaitfix.geometry.lie import rpy_matrix
 from gaitfix.kinematics.com_input import body_to_com_at_rest
 from gaitfix.kinematics.standard_posture import standard_posture
 from gaitfix.model.robot import hip_centre
-from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern, time_step_problem
+from gaitfix.pattern.columns import FOOT_PREFIX, POSE_SUFFIXES
+from gaitfix.pattern.contract import time_step_problem
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 STAND_BEFORE = 1.0  # [s] shortest standing before the first step (at least the horizon)
 STAND_AFTER = 1.5  # [s] shortest standing after the ZMP reference is back at the midpoint
@@ -174,7 +176,7 @@ MAX_PHASE_TIME = 10.0
 
 def check_generator_numbers(command: str, **values: float | None) -> None:
     """Raise InputError naming the first argument that is not a finite number (None: not given), ``dt``
-    outside the range patterns take (:func:`~gaitfix.pattern.gait_pattern.time_step_problem`), ``speed_kmh`` above
+    outside the range patterns take (:func:`~gaitfix.pattern.contract.time_step_problem`), ``speed_kmh`` above
     :data:`MAX_SPEED_KMH` or a phase time (``*_time``) above :data:`MAX_PHASE_TIME`: before anything is
     computed from them (``dt = 5e-12`` asked 4.37 TiB, ``speed = 1e300`` overflowed)."""
     for name, value in values.items():

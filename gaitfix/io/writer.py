@@ -21,7 +21,8 @@ from typing import IO, TypeVar
 import numpy as np
 
 from gaitfix.io.atomic import atomic_write, cannot_write
-from gaitfix.pattern.gait_pattern import CONTACT_COLUMNS, GaitPattern
+from gaitfix.pattern.columns import CONTACT_COLUMNS
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 ROWS = 4096
 """Rows formatted at a time: bounds the Python objects held (~40 columns x 4096 rows: ~10 MB)."""

@@ -45,7 +45,8 @@ from gaitfix.io import read_columns
 from gaitfix.io.csvfile import to_pattern
 from gaitfix.kinematics.ik import LegIK
 from gaitfix.kinematics.standard_posture import standard_posture
-from gaitfix.pattern.gait_pattern import BODY_POSITION_COLUMNS, COM_COLUMNS, GaitPattern, gives_com
+from gaitfix.pattern.columns import BODY_POSITION_COLUMNS, COM_COLUMNS, gives_com
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 AS_BODY = dict(zip(COM_COLUMNS, BODY_POSITION_COLUMNS))
 """``com_x`` → ``body_x`` and so on."""

@@ -27,7 +27,9 @@ from gaitfix.kinematics.standard_posture import knee_bent_as_standard, solve_ben
 from gaitfix.kinematics.trajectory import joint_templates
 from gaitfix.kinematics.tree import apply, for_robot
 from gaitfix.model.robot import hip_centre
-from gaitfix.pattern.gait_pattern import FOOT_PREFIX, MAX_TIME_STEP, REQUIRED_COLUMNS, GaitPattern
+from gaitfix.pattern.columns import FOOT_PREFIX, REQUIRED_COLUMNS
+from gaitfix.pattern.contract import MAX_TIME_STEP
+from gaitfix.pattern.gait_pattern import GaitPattern
 
 
 def yaw_rotations(yaw: np.ndarray) -> np.ndarray:
