@@ -2,7 +2,7 @@
 
 Each command parses its options and calls one function of the API. Heavy
 modules (Pinocchio, MuJoCo, matplotlib) are imported inside the commands so
-that ``gaitfix --help`` starts instantly. Known errors (:class:`GaitfixError`)
+that ``gaitfix --help`` starts instantly. Known errors (:class:`~gaitfix.errors.GaitfixError`)
 become one line on stderr and their exit code; anything else is a bug:
 traceback and exit code 4.
 """

@@ -123,7 +123,8 @@ def plan_jobs(sources: Sequence[str], out_dir: str, robot: str, options: dict, j
 
 
 def compensate_file(job: Job, robot):
-    """Read, compensate and write one file with its report, plots and HTML; the :class:`Compensation`.
+    """Read, compensate and write one file with its report, plots and HTML; returns the
+    :class:`~gaitfix.compensation.stages.Compensation`.
 
     The outputs are published together at the end (:func:`gaitfix.io.atomic.publication`), or none on
     any error. On divergence the report, plots and HTML are published up to that time, no pattern.

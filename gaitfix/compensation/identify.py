@@ -1,6 +1,6 @@
 """The compensation models' parameters, identified from the URDF (Takenaka 2009, Sec. III).
 
-Per plane (method.md, "Planes and signs") the dynamics error is compensated by
+Per plane (docs/method.md, "Planes and signs") the dynamics error is compensated by
 
     inverted pendulum   m_p h ẍ_p = m_p g x_p + M_pend,   F_pend = m_p ẍ_p     (Eq. 1–3)
     flywheel            I θ̈_w = M_wheel,                  x_w = C θ_w          (Eq. 4–5)

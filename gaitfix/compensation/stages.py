@@ -1,7 +1,7 @@
 """What the compensation pipeline returns: each stage's pattern, dynamics and motion, and their reports.
 
 :class:`Compensation` holds the stages in order (``input``, ``knee``, ``ff``, ``fb``, ``refine``);
-:meth:`Compensation.summary` is the compensation JSON of gait-pattern.md ("Report JSON"), each
+:meth:`Compensation.summary` is the compensation JSON of docs/gait-pattern.md ("Report JSON"), each
 stage's report plus its largest pendulum and flywheel excursion (:func:`stage_summary`).
 """
 
@@ -83,7 +83,7 @@ class Compensation:
         return self.final.report
 
     def summary(self) -> dict:
-        """``{"stages": {name: report JSON}, "output": report JSON, …}`` (gait-pattern.md, "Report JSON")."""
+        """``{"stages": {name: report JSON}, "output": report JSON, …}`` (docs/gait-pattern.md, "Report JSON")."""
         stages = {name: stage_summary(stage.report.summary, *stage.excursion()) for name, stage in self.stages.items()}
         return self.summary_of(stages, self.padded_s, self.options, self.knee, self.at_rest)
 

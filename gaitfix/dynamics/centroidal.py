@@ -1,13 +1,13 @@
 """Detailed-model dynamics of a gait pattern: F, M about the desired ZMP, ZMP error.
 
 With centre of mass ``c``, total mass ``m``, centroidal angular momentum
-``L_c`` and desired ZMP ``p`` (method.md, "Words"):
+``L_c`` and desired ZMP ``p`` (docs/method.md, "Words"):
 
     F   = m (c̈ + g e_z)                      ground reaction force [N]
     M_p = L̇_c + (c − p) × F                  ground reaction moment about p [N·m]
     Δx  = −M_p,y / F_z,   Δy = M_p,x / F_z     equivalent ZMP error [m]
 
-(the detailed model's ZMP minus ``p``). Derivatives exactly as method.md,
+(the detailed model's ZMP minus ``p``). Derivatives exactly as docs/method.md,
 "Derivatives": the pattern is padded at both ends with copies of its first
 and last sample (at rest), joint velocities are central differences of ``q``
 with ``pin.difference``, ``c`` and ``L_c`` come from

@@ -2,7 +2,7 @@
 
 The approximate model is a point mass ``m`` at the CoM ``c = (x, y, z)``; the body carries it at
 the rest offset of the walk (:func:`~gaitfix.generate.walk.body_to_com_at_rest`), upright. Every
-derivative is the central difference method.md prescribes for the detailed model (ends padded at
+derivative is the central difference docs/method.md prescribes for the detailed model (ends padded at
 rest), so a robot with massless legs follows the pattern with no dynamics error.
 
 Timeline, in whole samples (stance ``T_s``, flight ``T_f``, step period ``T = T_s + T_f``):

@@ -11,7 +11,7 @@ Timeline (t [s]; step time T, double support T_ds = r T, single support T − T_
   stop in one step a footprint would have to lie about ``ẋ √(z_c/g)`` (the capture point) ahead.
   Turning ``turn`` [rad] per step, they follow an arc (:mod:`gaitfix.generate.footsteps`).
 - The ZMP reference returns to the feet's midpoint over one T; standing then at least 1.5 s and
-  until the cart is at rest (speed ≤ 1 µm/s), since method.md pads a pattern's ends at rest.
+  until the cart is at rest (speed ≤ 1 µm/s), since docs/method.md pads a pattern's ends at rest.
 
 Cadence rule, speed ``v`` [m/s]: dynamic similarity (Alexander 1976: stride / leg = 2.3 Fr^0.3
 for humans), with the pendulum length ``z_c`` as the leg and a smaller constant for flat feet:
@@ -37,7 +37,7 @@ it to that after it. The body carries the cart at the standard body height, roll
 feet with its CoM above their midpoint (:func:`body_to_com_at_rest`), the offset turning with it.
 The ZMP reference is a path in the plane, so the x and y controllers do not see the turning.
 The desired ZMP is the cart-table's own ZMP of the sampled cart motion (not the reference), ẍ
-taken as method.md, "Derivatives", takes it (central differences, ends padded at rest), so a
+taken as docs/method.md, "Derivatives", takes it (central differences, ends padded at rest), so a
 robot with massless legs has no dynamics error:
 
     p_k = x_k − (z_c/g) (x_{k+1} − 2 x_k + x_{k−1}) / Δt².

@@ -7,7 +7,7 @@ the legs and soles are searched again in the body frame, so that the sole
 frames, rectangles and foot spacing are the body frame's. The guess is then loaded as a
 :class:`~gaitfix.model.robot.Robot` before anything is written: that checks
 every name the same way ``load_robot`` will, finds the knees by the rule of
-robot-config.md (so the knee written is the one gaitfix would find), and
+docs/robot-config.md (so the knee written is the one gaitfix would find), and
 solves the standard posture (its knee bend goes into a comment; if it fails,
 a warning says so).
 

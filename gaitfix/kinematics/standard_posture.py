@@ -54,7 +54,7 @@ def standard_posture(robot: Robot) -> StandardPosture:
 
 
 def _solve(robot: Robot) -> StandardPosture:
-    """The standard posture of method.md: body upright at ``body_height``, soles flat under the hips."""
+    """The standard posture of docs/method.md: body upright at ``body_height``, soles flat under the hips."""
     config = robot.config
     hips = {side: robot.hip_position(side) for side in ("left", "right")}
     spacing = config.foot_spacing if config.foot_spacing is not None else abs(hips["left"][1] - hips["right"][1])

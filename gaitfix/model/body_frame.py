@@ -1,6 +1,6 @@
 """The body frame: x forward, z up, whatever the axes of the URDF's root link.
 
-A pattern gives the pose of the *body frame* (pattern.md: x forward, y left,
+A pattern gives the pose of the *body frame* (docs/gait-pattern.md, "Frames and units": x forward, y left,
 z up at the standard posture). Most URDFs draw their root link that way; some
 do not (iCub's root link has x backward, y right). The config's
 ``robot.body_rpy`` is the body frame's rotation in the root link's frame,

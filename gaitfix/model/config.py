@@ -1,4 +1,4 @@
-"""Robot config: the TOML file of ``robot-config.md`` as frozen dataclasses.
+"""Robot config: the TOML file of ``docs/robot-config.md`` as frozen dataclasses.
 
 The file is checked against ``schemas/robot.schema.json`` (unknown keys,
 types, required keys); names of joints and frames are checked later, against

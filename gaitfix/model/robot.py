@@ -1,9 +1,9 @@
 """The robot: a Pinocchio model with a floating root, two legs and their sole frames.
 
-:func:`load_robot` reads a robot config (``robot-config.md``), builds the
+:func:`load_robot` reads a robot config (``docs/robot-config.md``), builds the
 URDF through Pinocchio with exactly one free-flyer root, checks every name
 the config uses, adds one operational frame per sole, and solves the
-standard posture (method.md, "Words").
+standard posture (docs/method.md, "Words").
 
 Configuration vectors follow Pinocchio: ``q = [x, y, z, qx, qy, qz, qw,
 joints…]`` (nq), velocities ``v = [v_lin, ω, joint rates…]`` (nv), both in

@@ -2,7 +2,7 @@
 
 A :class:`GaitPattern` is an immutable, ordered set of named columns (numpy
 float64 arrays of shape (N,)), exactly the columns of the file contract in
-``gait-pattern.md``. Structured views (``zmp`` as (N, 3), ``body_position``, a
+``docs/gait-pattern.md``. Structured views (``zmp`` as (N, 3), ``body_position``, a
 foot's pose, …) are derived from the columns on demand, so reading a file
 and writing it back never loses or reorders anything.
 

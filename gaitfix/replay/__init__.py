@@ -8,7 +8,7 @@ forward, :mod:`~gaitfix.replay.feedforward`; optionally a stabilizer,
 :mod:`~gaitfix.replay.stabilizer`; optionally filmed, :mod:`~gaitfix.replay.video`),
 and the centre of pressure measured from
 the contact forces (:mod:`~gaitfix.replay.contact`), slip, body height and
-tilt are summarised as gait-pattern.md, "Replay JSON"
+tilt are summarised as docs/gait-pattern.md, "Replay JSON"
 (:mod:`~gaitfix.replay.metrics`). Defaults: :mod:`~gaitfix.replay.settings`.
 This package imports MuJoCo; ``import gaitfix`` does not import it::
 

@@ -1,4 +1,4 @@
-"""The replay summary: the keys of gait-pattern.md, "Replay JSON", and a few more.
+"""The replay summary: the keys of docs/gait-pattern.md, "Replay JSON", and a few more.
 
 - ``zmp_tracking``: distance between the measured centre of pressure and the
   pattern's desired ZMP [mm] over the *considered* samples: simulated (before

@@ -1,7 +1,7 @@
 """The report: what remains between a pattern and the detailed model that follows it.
 
 :func:`report` evaluates a pattern on a robot (leg IK, detailed-model
-dynamics) and summarises it in the keys of gait-pattern.md, "Report JSON".
+dynamics) and summarises it in the keys of docs/gait-pattern.md, "Report JSON".
 Errors, friction and support cover the *considered* samples: at least one
 foot in contact by the flags and detailed-model ``F_z`` above ``min_force``
 times the weight. Flight samples (no foot in contact) are summarised apart.
@@ -47,7 +47,7 @@ class Report:
     """A pattern's report.
 
     Attributes:
-        summary: The JSON object of gait-pattern.md, "Report JSON".
+        summary: The JSON object of docs/gait-pattern.md, "Report JSON".
         dynamics: The detailed-model dynamics it was computed from.
         considered: Mask of the samples that errors, friction and support cover, shape (N,).
         real_zmp: Detailed-model ZMP [m], shape (N, 2).
@@ -187,7 +187,7 @@ class ReportAccumulator:
         return BlockSamples(considered, real_zmp, desired_margin, real_margin)
 
     def summary(self) -> dict:
-        """The JSON object of gait-pattern.md, "Report JSON", of all the rows added (rounded here, once).
+        """The JSON object of docs/gait-pattern.md, "Report JSON", of all the rows added (rounded here, once).
 
         Raises:
             ValueError: No rows were added.
@@ -220,7 +220,7 @@ def report(
     dynamics: Dynamics | None = None,
     polygons: list | None = None,
 ) -> Report:
-    """Evaluate ``pattern`` on ``robot`` and summarise it (gait-pattern.md, "Report JSON"):
+    """Evaluate ``pattern`` on ``robot`` and summarise it (docs/gait-pattern.md, "Report JSON"):
     a :class:`ReportAccumulator` given the whole pattern as one block.
 
     Args:
