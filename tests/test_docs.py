@@ -2,6 +2,8 @@
 
 Two kinds of reference are checked, read from the sources as text (docstrings and comments alike):
 
+- a README section in quotes after ``README`` (``README, "Layout"``) begins one of its headings or
+  is one of its bold items;
 - a path ``docs/NAME.md`` (or a bare ``method.md``, ``gait-pattern.md``, ``robot-config.md``,
   ``performance.md``) names a file of ``docs/``; a section given after it in quotes
   (``docs/method.md, "Limits"``) is one of that file's headings;
@@ -34,6 +36,8 @@ ROOT = PACKAGE.parent
 DOCS = ROOT / "docs"
 
 ROLE = re.compile(r":(mod|func|class|data|meth|attr|exc):`([^`]+)`")
+README_SECTION = re.compile(r"README,?\s+\"([^\"]+)\"")
+"""A README section named in quotes after ``README``: a heading it begins, or a bold ``**item**``."""
 DOC_PATH = re.compile(r"(?:docs/)?\b([a-z][a-z-]*\.md)\b(?:[,;:]?\s+\"([^\"]+)\")?")
 """A markdown file's name, with ``docs/`` or without, and the quoted section that may follow it."""
 
@@ -184,8 +188,37 @@ def _doc_references() -> list[tuple[str, int, str, str | None]]:
     return found
 
 
+def _readme_references() -> list[tuple[str, int, str]]:
+    found = []
+    for path in _sources():
+        text = path.read_text(encoding="utf-8")
+        for match in README_SECTION.finditer(text):
+            line = text.count("\n", 0, match.start()) + 1
+            found.append((str(path.relative_to(ROOT)), line, " ".join(match.group(1).split())))
+    return found
+
+
 ROLES = _role_references()
 DOC_PATHS = _doc_references()
+README_SECTIONS = _readme_references()
+
+PENDING = {
+    ("gaitfix/compensation/loop/feedforward.py", "gaitfix.compensation.feedback"):
+        "FB runs in compensation/pipeline.py; the loop's helper rewrites this docstring",
+    ("gaitfix/compensation/loop/compiled.py", "LoopInputs.tail"):
+        "LoopInputs lives in loop/feedforward.py; the loop's helper rewrites this docstring",
+}
+"""Dangling references in modules other helpers are rewriting (strict: the entry goes when they are fixed)."""
+
+
+def _params(rows, target_index):
+    """``rows`` as pytest params, those in :data:`PENDING` marked as expected to fail."""
+    params = []
+    for row in rows:
+        reason = PENDING.get((row[0], row[target_index]))
+        marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+        params.append(pytest.param(*row, marks=marks, id=f"{row[0]}:{row[1]}:{row[target_index]}"))
+    return params
 
 
 def test_references_are_found():
@@ -194,22 +227,28 @@ def test_references_are_found():
     assert len(DOC_PATHS) > 30
 
 
-@pytest.mark.parametrize(("where", "line", "target", "module", "classes"), ROLES,
-                         ids=[f"{where}:{line}:{target}" for where, line, target, _, _ in ROLES])
+@pytest.mark.parametrize(("where", "line", "target", "module", "classes"), _params(ROLES, 2))
 def test_role_target_resolves(where, line, target, module, classes):
     assert resolves(target, module, classes), (
         f"{where}:{line}: `{target}` is neither a module nor an attribute reachable from {module}"
         + (f" or its class {'.'.join(classes)}" if classes else "") + " by import")
 
 
-@pytest.mark.parametrize(("where", "line", "name", "section"), DOC_PATHS,
-                         ids=[f"{where}:{line}:{name}" for where, line, name, _ in DOC_PATHS])
+@pytest.mark.parametrize(("where", "line", "name", "section"), _params(DOC_PATHS, 2))
 def test_doc_reference_exists(where, line, name, section):
     path = DOCS / name
     assert path.is_file(), f"{where}:{line}: {name} is not in docs/ ({sorted(p.name for p in DOCS.glob('*.md'))})"
     if section is not None:
         assert section in _headings(path), (
             f"{where}:{line}: {name} has no section {section!r} (its headings: {sorted(_headings(path))})")
+
+
+@pytest.mark.parametrize(("where", "line", "section"), _params(README_SECTIONS, 2))
+def test_readme_section_exists(where, line, section):
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    headings = [h for h in _headings(ROOT / "README.md")]
+    assert any(h.startswith(section) for h in headings) or f"**{section}**" in text, (
+        f"{where}:{line}: README has no section or bold item {section!r}")
 
 
 def test_resolver_rejects_what_does_not_exist():

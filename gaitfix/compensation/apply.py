@@ -108,8 +108,8 @@ class HeightHold:
 
 HOLD_TOLERANCE = 1e-8
 """[m, rad] The height hold's Newton iteration stops when the soles' pose errors and the CoM height error
-are within this; the one more step it then takes squares the error, to rounding. On the 4 km/h walk
-FB's first hold, started from FF's, is within it at its first check (at 1e-9, 289 samples took a step more)."""
+are within this; the one more step it then takes squares the error, to rounding (the choice of 1e-8:
+docs/performance.md)."""
 
 
 @timed("hold")
@@ -224,8 +224,8 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         com_height: Detailed-model CoM height to keep [m] (N,), e.g. the input's; None: body_z unchanged.
         guess: Configurations (N, nq) to start the legs' IK from (e.g. those of ``pattern``).
         hold: The previous stage's :class:`HeightHold` to start the height hold from.
-        follow: Whether a stage follows that starts from this one's hold (False: its rates, ~3 ms on
-            the 2487-sample walk, are not computed).
+        follow: Whether a stage follows that starts from this one's hold (False: its rates are not
+            computed).
     """
     yaw = pattern.body_rpy[:, 2]
     body = pattern.replaced(**modified_body(pattern, modification, models))  # computed columns: no checks

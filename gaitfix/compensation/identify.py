@@ -12,8 +12,8 @@ the soles fixed where the standard posture puts them and both legs re-solved
 by IK for every perturbed body pose. Derivatives are central differences with
 a step ``ε = STEP`` (1e-4 m for shifts, 1e-4 rad for inclinations):
 
-    h   = c_z                                   CoM height above the ground [m]
     m_p = m ∂c_x/∂x_body                        mass moved by a body shift [kg]
+    h   = c_z + (L_y per unit ẋ_body) / m_p     moment per force of a body shift [m]
     C   = −(∂c_x/∂θ) / (∂c_x/∂x_body)           shift that keeps the CoM still [m/rad]
     I   = L_y / θ̇  of the motion (θ, x_body = C θ), L about the CoM [kg·m²]
 
@@ -24,11 +24,11 @@ config sets in ``[compensation.sagittal]`` / ``[compensation.lateral]``
 replaces the identified one; :attr:`CompensationModels.provenance` says where
 each number came from.
 
-Accuracy (tests/test_identify.py, against :func:`gaitfix.dynamics.centroidal.evaluate`):
-the flywheel matches the detailed model to well under 1 %. The point-mass
-pendulum leaves out the legs' angular momentum when the body shifts with the
-feet fixed: ``ΔM = m_p (h ẍ − g x) + J ẍ``; on biped130 ``J / m_p ≈ 0.066 m``,
-about 5 % of ΔM (the ``h`` provenance quotes it per robot).
+``h`` is the CoM height ``c_z`` plus the lever of the legs' angular momentum when the
+body shifts with the feet fixed (``ΔM = m_p (c_z ẍ − g x) + J ẍ``, lever ``J / m_p``),
+which a point mass at the CoM leaves out; the ``h`` provenance quotes both terms.
+Accuracy against :func:`gaitfix.dynamics.centroidal.evaluate`: ``tests/test_identify.py``
+(numbers: docs/performance.md).
 """
 
 from __future__ import annotations

@@ -62,7 +62,7 @@ def plan_steps(feet: dict, length: float, step_time: float, steps: int, ratio: f
         stance, end = current[other[swing]], current[swing].copy()
         forward = length * advance_fraction(i, steps)
         if turn == 0.0:
-            end[0] = stance[0] + forward  # bit for bit the straight walk of before turning existed
+            end[0] = stance[0] + forward  # a straight walk's steps straight along x, without the heading's rounding
         else:
             end[3] = stance[3] + heading_change(i, steps, turn)
             heading = 0.5 * (stance[3] + end[3])

@@ -1,8 +1,7 @@
 """Vectors and rotations of N samples at once, stored components first, samples last.
 
 A vector array is (3, …, N), a rotation array (3, 3, …, N): each component is a contiguous
-row of N values, numpy's fast case (its operations on rows of 3 values are several times
-slower). Products are written term by term, without BLAS and without pairwise sums, so that
+row of N values, numpy's fast case (docs/performance.md). Products are written term by term, without BLAS and without pairwise sums, so that
 a sample's result does not depend, even in its last bit, on the other samples in the batch
 (:mod:`gaitfix.kinematics.tree` and the stages built on it rely on it).
 """

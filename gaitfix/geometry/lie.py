@@ -3,8 +3,8 @@
 Arrays carry the samples first: rotations (N, 3, 3), vectors (N, 3),
 quaternions (N, 4) in Pinocchio's order ``(x, y, z, w)``; the ``*_columns``
 functions carry them last (rotations (3, 3, N), vectors (3, N): each entry a
-contiguous row of N values, which numpy processes several times faster than
-rows of 3), and the others call them on views. The formulas are
+contiguous row of N values, numpy's fast case: docs/performance.md), and the
+others call them on views. The formulas are
 Pinocchio's (``pin.log3``, ``pin.log6``, ``Quaternion.toRotationMatrix``,
 ``pin.difference`` of a free flyer), so results agree to rounding
 (``tests/test_batch_kinematics.py``).
@@ -32,8 +32,7 @@ def sin_cos(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
         sin θ = 2t / (1 + t²),      cos θ = (1 − t²) / (1 + t²)
 
-    numpy vectorises float64 ``tan`` (SIMD where the CPU has it) but not ``sin`` and ``cos``: for
-    the 6 × 2391 angles of a leg chain over the sample walk this takes 45 µs instead of 236 µs.
+    One vectorised ``np.tan`` instead of ``np.sin`` and ``np.cos`` (why: docs/performance.md).
     Within 4 ε (8.9e-16) of ``np.sin`` and ``np.cos`` (``tests/test_lie.py``), exact at 0, and
     elementwise like them: a value's result does not depend on the array around it.
     """

@@ -46,7 +46,7 @@ def shrink_polygon(polygon: np.ndarray, margin: float) -> np.ndarray:
 
     Clips the polygon by each edge moved inward (Sutherland–Hodgman); empty
     result (shape (0, 2)) when the polygon is narrower than 2 · margin. In Python floats (a
-    polygon has a few vertices: ~10 × faster than numpy scalars, and no BLAS dot products).
+    polygon has a few vertices; no BLAS dot products; docs/performance.md).
     """
     vertices = np.asarray(polygon, dtype=float).reshape(-1, 2).tolist()
     count = len(vertices)

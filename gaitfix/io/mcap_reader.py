@@ -3,7 +3,7 @@
 Reading streams the records (one chunk held at a time), drops the other
 channels' messages as they come and decodes the samples a block at a time
 into float64 columns allocated once: the memory is the columns (8 bytes a
-value) plus a constant (~15 MB), not the file's messages.
+value) plus one chunk and one block of samples, not the file's messages.
 """
 
 from __future__ import annotations

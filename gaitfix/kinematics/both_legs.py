@@ -2,7 +2,7 @@
 
 A leg's chain pass (:meth:`~gaitfix.kinematics.chain.ChainKinematics.pose`, the sole
 Jacobian's solve) over N samples costs much less than half of one over 2N: numpy's cost per
-operation does not shrink with N (a pose over 2391 samples 0.65 ms, over 4782 0.87 ms). Mirrored
+operation does not shrink with N (docs/performance.md). Mirrored
 legs differ only in their hips' placements, so they stack
 (:func:`~gaitfix.kinematics.chain.stack_chains`): :func:`solve_legs` runs one Newton iteration
 over both legs' targets, :func:`legs_pose` and :func:`legs_solve` one pose and one solve. Every

@@ -125,8 +125,8 @@ def stack_chains(chains) -> ChainKinematics | None:
     :meth:`~ChainKinematics.pose` takes their samples side by side: angles (m, P·N), chain ``p``'s
     samples in columns ``p·N … (p+1)·N − 1`` (or any columns, with its ``chains``).
 
-    One pass over P·N samples costs much less than P passes over N (a leg's pose over 2391 samples
-    0.65 ms, over 4782 0.87 ms: numpy's cost per operation). The chains may differ only in the
+    One pass over P·N samples costs much less than P passes over N (numpy's cost per operation;
+    docs/performance.md). The chains may differ only in the
     translations of their joints' placements (mirrored legs: the hips' lateral offsets), which
     become per-column; every column's result is then the one its own chain gives, bit for bit
     (the same products in the same order). None when they differ in anything else (axes,

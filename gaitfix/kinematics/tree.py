@@ -1,7 +1,7 @@
 """Forward kinematics, CoM and centroidal momentum of N configurations at once, in numpy.
 
-Pinocchio evaluates one configuration per call, ~10–50 µs of Python and
-binding overhead each; a gait pattern has thousands. Here every joint's
+Pinocchio evaluates one configuration per call, with Python and binding
+overhead each time; a gait pattern has thousands. Here every joint's
 world pose is computed for all samples together, by the recursion over the
 tree (parent before child, ``λ(j)`` the parent of joint ``j``):
 

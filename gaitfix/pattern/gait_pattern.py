@@ -485,7 +485,7 @@ def _wrapped(angles: np.ndarray) -> np.ndarray:
 
 
 def _median(values: np.ndarray) -> float:
-    """``np.median`` of a non-empty 1-D array, without its first call's import of ``numpy.ma`` (~10 ms)."""
+    """``np.median`` of a non-empty 1-D array, without its first call's import of ``numpy.ma``."""
     middle = len(values) // 2
     if len(values) % 2:
         return float(np.partition(values, middle)[middle])

@@ -6,37 +6,25 @@ section overriding any of them (keys: the fields below, see
 ``schemas/robot.schema.json``), and every field can be overridden again with
 ``dataclasses.replace``.
 
-Why these values (``docs/replay-notes.md``, Talos at 90 kg: kp = 3000 N·m/rad
-sagged and fell, 2e4 – 1e5 N·m/rad with kv = 1.4·sqrt(kp) walked; a contact
-time constant of 0.02 s put 45–65 mm between measured CoP and desired ZMP,
-0.005 s 17 mm), checked on biped130 (50 kg) against the detailed model's ZMP
-of the commanded motion:
+What they do (their measurements: ``docs/performance.md``, "Replay settings"):
 
-- kp scales with the mass, 2000 N·m/rad per kg: 1e5 N·m/rad for biped130.
-  Softer servos lag (measured with 0.005 s contacts and no feedforward) the pattern's accelerations: RMS between measured and
-  detailed-model ZMP on the 2 km/h walk 62–86 mm with kp = 2.5e4 (over the kv
-  and armature values tried), 31–35 mm with 1e5.
-- kv = 1.4·sqrt(kp), with the pattern's velocity fed forward (no lag).
-- Armature 0.1 kg·m² on every joint: MuJoCo computes contact forces with the
-  plain mass matrix and integrates kv implicitly afterwards, which chatters
-  when kv·timestep is large against a light link's inertia (head, forearm,
-  foot); see :data:`ARMATURE`.
-- Contacts with a 0.001 s time constant at a 0.5 ms step, and the detailed
-  model's joint torques fed forward: still open loop (nothing is measured),
-  but the servos no longer need tracking errors to accelerate the robot. On
-  the 4 km/h walk's weight transfers (the desired ZMP crosses 160 mm in
-  60 ms) the measured CoP lagged the detailed-model ZMP by 13 ms with
-  0.005 s contacts and no feedforward (RMS 13.6 mm), by 1 ms with 0.002 s
-  and feedforward (RMS 1.6 mm); with 0.001 s the compensated walk is replayed
-  to its end (see the README's replay section for the numbers).
+- kp scales with the mass (:data:`KP_PER_KG`), kv = 1.4·sqrt(kp), with the
+  pattern's velocity fed forward: stiff servos that follow the pattern's
+  accelerations.
+- Armature on every joint (:data:`ARMATURE`): MuJoCo computes contact forces
+  with the plain mass matrix and integrates kv implicitly afterwards, which
+  chatters when kv·timestep is large against a light link's inertia.
+- Stiff contacts at a fine step (:data:`CONTACT_TIMECONST`, :data:`TIMESTEP`)
+  and the detailed model's joint torques fed forward
+  (:data:`TORQUE_FEEDFORWARD`): still open loop (nothing is measured), but the
+  servos no longer need tracking errors to accelerate the robot, and the
+  measured CoP follows the detailed model's ZMP of the commanded motion.
 - ``stabilizer`` is the option that closes a loop (foot damping and foot
   force difference control, :mod:`gaitfix.replay.stabilizer`).
 
-Calibration (tests/test_replay.py), with these defaults: standing 5 s, CoP
-within 0.001 mm of the CoM projection and the contact forces within 1e-9 of
-m g; a ±2 cm, 0.3 Hz sideways sway, CoP within 0.25 mm (median 0.01 mm) of the
-detailed-model ZMP (before torque feedforward and the stiffer contacts: 0.13 mm
-and 1.3 mm).
+``tests/test_replay.py`` calibrates these defaults: standing, the CoP on the
+CoM projection and the contact forces summing to m g; a slow sideways sway,
+the CoP on the detailed-model ZMP.
 """
 
 from __future__ import annotations
@@ -46,18 +34,16 @@ from dataclasses import dataclass
 KP_PER_KG = 2000.0
 """[N·m/rad per kg] Servo stiffness per kilogram of robot mass: kp = KP_PER_KG · m."""
 KV_PER_SQRT_KP = 1.4
-"""Servo damping kv = KV_PER_SQRT_KP · sqrt(kp) [N·m·s/rad] (replay-notes)."""
+"""Servo damping kv = KV_PER_SQRT_KP · sqrt(kp) [N·m·s/rad]."""
 ARMATURE = 0.1
-"""[kg·m²] Rotor inertia added to every joint. Without it the light links (head, forearms, feet)
-chatter against the stiff servos and contacts at 1 kHz: biped130 standing with kp = 1e5 shakes itself over
-within 0.6 s, with kp = 2.5e4 its vertical force swings ±47 % of m g (±0.001 % with 0.01 kg·m²). MuJoCo adds it in
-joint space only, so it changes how the servos track, not the ground reaction of a given motion.
-Keep kv·timestep / armature below ~10."""
+"""[kg·m²] Rotor inertia added to every joint, so that the light links (head, forearms, feet) do not
+chatter against the stiff servos and contacts. MuJoCo adds it in joint space only, so it changes how the
+servos track, not the ground reaction of a given motion. Keep kv·timestep / armature below ~10."""
 TIMESTEP = 0.0005
 """[s] Physics step (2 kHz: the contact time constant below needs at least two steps)."""
 CONTACT_TIMECONST = 0.001
 """[s] Contact solref time constant: the soles sink and rise under a moving load, which delays the measured
-CoP (0.005 s: 13 ms on the 4 km/h walk's weight transfers, 0.002 s: 6 ms; see the module docstring)."""
+CoP; the stiffer, the less (docs/performance.md, "Replay settings")."""
 CONTACT_DAMPRATIO = 1.0
 """Contact solref damping ratio (critically damped)."""
 CONTACT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
@@ -77,12 +63,10 @@ TOUCHDOWN_WINDOW_S = 0.03
 TORQUE_FEEDFORWARD = True
 """Add the detailed model's joint torques (:mod:`gaitfix.replay.feedforward`) to the servos: still open loop
 (computed from the pattern alone); without them the servos accelerate the robot only through tracking errors,
-which lag (6 → 1 ms of CoP lag at 0.002 s contacts)."""
+which lag."""
 STABILIZER_DAMPING = 1000.0
-"""[N·m·s/rad] Foot damping control's D (:mod:`gaitfix.replay.stabilizer`), when the stabilizer is on.
-On the 4 km/h sample walk (RMS of measured CoP vs desired ZMP, raw / compensated): 700 → 32 / 21 mm,
-1000 → 40 / 15 mm, 1500 → 111 / 14 mm, 3000 → the raw walk falls; without it (force difference control
-only) the raw walk falls, with the force difference control off the compensated one tracks at 109 mm."""
+"""[N·m·s/rad] Foot damping control's D (:mod:`gaitfix.replay.stabilizer`), when the stabilizer is on
+(the values tried: docs/performance.md, "Replay settings")."""
 STABILIZER_RETURN_S = 0.2
 """[s] Foot damping control's return time constant T."""
 FORCE_DIFFERENCE_DAMPING = 3.0e4

@@ -23,8 +23,7 @@ with position servos both feet are pressed onto the ground and how the
 vertical force is shared between them is statically indeterminate — it is
 decided by hundredths of a millimetre of leg deflection, not by the desired
 ZMP, so the load does not move to the next foot when the pattern says
-(measured: a 4 km/h step's 60 ms weight transfer lagged by ~20 ms and tipped
-the robot). The desired split ``f_k^d = φ_k F_z`` (``φ_k`` the vertical share
+(docs/performance.md, "Replay settings"). The desired split ``f_k^d = φ_k F_z`` (``φ_k`` the vertical share
 of the same least-norm split) is enforced by lengthening one leg and
 shortening the other:
 
@@ -125,7 +124,7 @@ class FootDamping:
     def apply(self, k: int, data: mujoco.MjData, ctrl: np.ndarray) -> None:
         """Update the ankle offsets from ``data``'s contacts (sample ``k``) and add them to ``ctrl`` (nu,).
 
-        Plain Python floats: with at most eight contacts that is several times faster than numpy here.
+        Plain Python floats: there are at most eight contacts.
         """
         n = data.ncon
         sums = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]  # per foot: Σ f_z, Σ f_z x, Σ f_z y

@@ -22,9 +22,8 @@ else the robot config's ``[compensation] pattern_model``, else ``auto``):
   ``S`` of the two runs' outputs; or when only the run without it diverges. Else the run without
   the knee stage is the result (both diverge: the telescopic run's divergence is raised). So the
   default's knee stage never raises the error, and its output's largest shift is never above
-  ``--knee off``'s. The RMS shift is not compared: on G1's walk the knee stage lowers the max shift
-  by a quarter and raises the RMS by 5 %, and without it the output slips 33 mm in the MuJoCo replay
-  (``tests/test_other_robots.py``). The error alone does not decide: the knee stage can lower the
+  ``--knee off``'s. The RMS shift is not compared: it can rise where the max shift falls and the
+  knee stage still be the better output (G1's walk, docs/performance.md). The error alone does not decide: the knee stage can lower the
   error and raise the output's largest shift (PlaCo's CoM walks, README "Which knee reference"), so
   both runs are needed, but not always whole: the telescopic run goes first; when its error passes,
   the run without the knee stage runs on a head of the pattern up to just after the telescopic
@@ -38,7 +37,7 @@ else the robot config's ``[compensation] pattern_model``, else ``auto``):
 
 Holding the detailed CoM exactly on a point-mass pattern's mass (Eq. 15 about ``body − Rz(ψ) d``,
 :mod:`gaitfix.kinematics.com_input`) is no reference: it moves the body against the swinging legs, high
-above them, which raises the ZMP error 2–3 times on every walk measured (README, "Which knee reference").
+above them, which raises the ZMP error (docs/performance.md; README, "Which knee reference").
 """
 
 from __future__ import annotations

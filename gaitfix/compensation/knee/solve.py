@@ -18,9 +18,8 @@ MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
 STEPPED_AT = 1
 """The evaluation of :func:`solve_samples` (0: the first) whose legs take a Newton step of their IK before
-it: the one after the first step, which moves the body by centimetres, so that the legs' linearised
-step leaves sole errors of ~1e-3 (the residual's first-order correction would then cost a Newton step
-more); after the IK step they are ~1e-6."""
+it: the one after the first step, which moves the body by centimetres, too far for the legs' linearised
+step alone (why this one: docs/performance.md)."""
 ON_SOLES = 1e-12
 """[m, rad] How close to their soles the legs moved with the body must end (else solved again): the
 solution's legs are then the pattern's joint trajectory, as the IK's polished solution would be."""

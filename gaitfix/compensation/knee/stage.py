@@ -140,7 +140,7 @@ class KneeResult:
 
 @lru_cache(maxsize=8)
 def knee_model(robot) -> KneeModel:
-    """The (cached) :class:`KneeModel` of a robot: ~10 ms to build, and a long pattern's windows each
+    """The (cached) :class:`KneeModel` of a robot: built once, since a long pattern's windows each
     compensate their knees."""
     return KneeModel(robot)
 
