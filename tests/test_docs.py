@@ -251,6 +251,19 @@ def test_readme_section_exists(where, line, section):
         f"{where}:{line}: README has no section or bold item {section!r}")
 
 
+def test_markdown_links_resolve():
+    """The README's ``docs/…`` paths and the relative links between the docs point to files that exist."""
+    missing = []
+    for page in [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]:
+        text = page.read_text(encoding="utf-8")
+        targets = re.findall(r"\]\(([^)#\s]+)", text)  # [text](target)
+        if page.name == "README.md":
+            targets += re.findall(r"\b(docs/[\w./-]+\.md)\b", text)
+        missing += [f"{page.relative_to(ROOT)}: {t}" for t in targets
+                    if "://" not in t and not (page.parent / t).exists()]
+    assert not missing, missing
+
+
 def test_resolver_rejects_what_does_not_exist():
     """The resolver is not a yes-machine: a missing module, attribute or class member fails."""
     assert not resolves("gaitfix.compensation.feedback", "gaitfix.compensation.loop.feedforward", [])
