@@ -264,6 +264,31 @@ def test_markdown_links_resolve():
     assert not missing, missing
 
 
+FILE_PATH = re.compile(r"\b((?:[\w-]+/)*[\w-]+\.(?:py|c|json|toml))\b")
+"""A repository file named in prose: ``tests/test_lie.py``, ``schemas/robot.schema.json``, ``knee/stage.py``."""
+
+
+def _missing_files(text: str, roots: tuple[Path, ...]) -> list[str]:
+    return sorted({name for name in FILE_PATH.findall(text) if "/" in name
+                   and not any((root / name).exists() for root in roots)})
+
+
+def test_file_paths_in_sources_exist():
+    """Paths like ``tests/test_lie.py`` or ``schemas/robot.schema.json`` in gaitfix's sources name files that exist."""
+    tops = ("tests/", "gaitfix/", "schemas/", "samples/", "docs/")  # not examples like ``a.csv/out.json``
+    missing = {str(path.relative_to(ROOT)): found for path in _sources()
+               if (found := [f for f in _missing_files(path.read_text(encoding="utf-8"), (ROOT,)) if f.startswith(tops)])}
+    assert not missing, missing
+
+
+def test_file_paths_in_docs_exist():
+    """The modules, schemas and tests docs/ names exist (paths from the repository or from ``gaitfix/``), so a
+    renamed module cannot leave the docs behind."""
+    missing = {page.name: found for page in sorted(DOCS.glob("*.md"))
+               if (found := _missing_files(page.read_text(encoding="utf-8"), (ROOT, PACKAGE)))}
+    assert not missing, missing
+
+
 def test_resolver_rejects_what_does_not_exist():
     """The resolver is not a yes-machine: a missing module, attribute or class member fails."""
     assert not resolves("gaitfix.compensation.feedback", "gaitfix.compensation.loop.feedforward", [])

@@ -29,7 +29,7 @@ class GaitfixGroup(click.Group):
         try:
             from gaitfix.allocator import reuse_freed_arrays
 
-            reuse_freed_arrays()  # the commands' batched numpy passes: 15-20 % faster
+            reuse_freed_arrays()  # the batched numpy passes reuse freed arrays (docs/performance.md)
             super().invoke(ctx)
         except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
             raise
