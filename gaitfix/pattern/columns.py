@@ -25,7 +25,7 @@ BODY_POSITION_COLUMNS = ("body_x", "body_y", "body_z")
 COM_COLUMNS = ("com_x", "com_y", "com_z")
 """The CoM [m], which a file may give in place of :data:`BODY_POSITION_COLUMNS` (cart-table
 planners plan it); only a robot turns it into the root position (:mod:`gaitfix.kinematics.com_input`),
-so a :class:`GaitPattern` never holds it."""
+so a :class:`~gaitfix.pattern.gait_pattern.GaitPattern` never holds it."""
 
 OPTIONAL_COLUMNS: tuple[str, ...] = (
     "zmp_z",
