@@ -17,6 +17,7 @@ from robots import BIPED130, PATTERNS, sha256
 
 from gaitfix.cli import cli
 from gaitfix.cli.batch import FileResult, Job, output_names, run_job
+from gaitfix.compensation.options import Options
 from gaitfix.reporting.table import format_batch
 
 ROBOT = ["--robot", str(BIPED130)]
@@ -133,7 +134,7 @@ def test_progress_bar_only_on_a_terminal_and_not_quiet(bad_input, tmp_path, monk
 
 
 def test_run_job_records_the_failure_instead_of_raising(bad_input, tmp_path):
-    job = Job(str(bad_input), str(tmp_path / "bad.csv"), str(BIPED130), {"knee": False, "fb": False})
+    job = Job(str(bad_input), str(tmp_path / "bad.csv"), str(BIPED130), Options(knee=False, fb=False))
     result = run_job(job)
     assert (result.exit_code, result.status, result.before, result.after) == (2, "bad input", None, None)
     assert result.message.startswith(str(bad_input)) and "missing column" in result.message
@@ -258,7 +259,7 @@ def test_a_lost_file_is_killed_for_a_signal_from_outside_an_internal_error_for_a
     from gaitfix.cli.batch import lost_result
     from gaitfix.cli.pool import WorkerLost
 
-    job = Job("a.csv", "o/a.csv", str(BIPED130), {})
+    job = Job("a.csv", "o/a.csv", str(BIPED130), Options())
     killed, crashed, exited = (lost_result(job, WorkerLost(code)) for code in (-signal.SIGKILL, -signal.SIGSEGV, 1))
     assert (killed.exit_code, killed.status) == (2, "killed") and "worker killed by SIGKILL" in killed.message
     assert (crashed.exit_code, crashed.status) == (4, "internal error") and "killed by SIGSEGV" in crashed.message

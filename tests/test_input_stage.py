@@ -36,10 +36,10 @@ def test_auto_evaluates_the_input_once(biped130, walk_pattern, monkeypatch):
     """Both candidates of ``auto`` (with and without the knee stage) run the same padded input: its
     support, polygons and detailed-model dynamics are computed once, and the result is the one each
     candidate gives alone (the head that can spare the second run is off here: it runs other rows)."""
-    from gaitfix.compensation import windows
+    from gaitfix.compensation import pipeline
     from gaitfix.compensation.pipeline import compensate
 
-    monkeypatch.setattr(windows, "head_shift", lambda *args: None)
+    monkeypatch.setattr(pipeline, "head_shift", lambda *args: None)
     made = []
     monkeypatch.setattr(input_stage, "InputStage", lambda *args: made.append(args) or InputStage(*args))
     result = compensate(walk_pattern, biped130)

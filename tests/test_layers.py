@@ -122,11 +122,6 @@ def test_no_module_imports_its_own_package_init(module):
     assert not through_init, f"{module} imports through its package's __init__: {through_init}"
 
 
-PIPELINE_WINDOWS = pytest.mark.xfail(strict=True, reason="issue 16 item 2: compensation.pipeline and .windows "
-                                      "import each other (one setup shared by whole and windowed runs removes it)")
-
-
-@PIPELINE_WINDOWS
 def test_no_import_cycles():
     """Tarjan's strongly connected components of the module graph: every one a single module."""
     index, low, stack, on_stack, cycles = {}, {}, [], set(), []
@@ -155,7 +150,6 @@ def test_no_import_cycles():
     assert cycles == [], cycles
 
 
-@PIPELINE_WINDOWS
 def test_inside_functions_only_the_imports_that_keep_heavy_libraries_out():
     lazy = {(module, name) for module, imports in GRAPH.items() if not module.startswith("gaitfix.cli")
             for name, at_top, _ in imports if not at_top}

@@ -5,7 +5,11 @@ import pytest
 from robots import copy_biped130, moved_pattern
 
 from gaitfix.compensation.identify import identify
-from gaitfix.compensation.pipeline import _cut_ends, compensate, output_pattern, run_stages
+from gaitfix.compensation.options import Options
+from gaitfix.compensation.pipeline import compensate, output_pattern
+from gaitfix.compensation.rest import cut_ends
+from gaitfix.compensation.run import run_stages
+from gaitfix.compensation.steps import Setup
 from gaitfix.dynamics.centroidal import PER_SAMPLE, evaluate
 from gaitfix.errors import DivergenceError, InputError
 from gaitfix.io import read_pattern, write_pattern
@@ -198,13 +202,12 @@ def test_the_shortest_standing_patterns_compensate(biped130, walk_pattern, sampl
 
 
 def test_the_stages_end_rows_are_evaluated_as_each_stage_alone(biped130, walk_pattern):
-    """_cut_ends (one batched evaluation of all the stages' end rows) gives, to the bit, what evaluate() of
+    """cut_ends (one batched evaluation of all the stages' end rows) gives, to the bit, what evaluate() of
     each stage's cut end rows gives: the trimmed stages are those of a per-stage re-evaluation."""
-    stages = run_stages(biped130, walk_pattern.padded(1.0), identify(biped130), "ff3", True, False, knee=True,
-                        require_rest=False)
+    stages, _ = run_stages(Setup(biped130, identify(biped130), Options()), walk_pattern.padded(1.0), knee=True)
     count = len(walk_pattern) + 150
     low = count - 4
-    for stage, end in zip(stages.values(), _cut_ends(biped130, list(stages.values()), low, count)):
+    for stage, end in zip(stages.values(), cut_ends(biped130, list(stages.values()), low, count)):
         alone = evaluate(biped130, stage.pattern.head(count).rows(low, count), stage.dynamics.q[low:count])
         for name in PER_SAMPLE:
             assert np.array_equal(getattr(end, name), getattr(alone, name), equal_nan=True), name

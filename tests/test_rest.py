@@ -1,4 +1,4 @@
-"""The rest after the input (pipeline.run_with_rest, windows.rest_runner): a longer rest continues the
+"""The rest after the input (rest.run_with_rest, run.rest_runner): a longer rest continues the
 run instead of running the pipeline again, with the output the run from row 0 gives."""
 
 import types
@@ -9,20 +9,14 @@ from click.testing import CliRunner
 from robots import BIPED130, PATTERNS, copy_biped130
 
 from gaitfix.cli import cli
-from gaitfix.compensation import pipeline, windows
+from gaitfix.compensation import pipeline, rest, run, windows
 from gaitfix.compensation.apply import Modification
 from gaitfix.compensation.identify import identify
-from gaitfix.compensation.pipeline import (
-    BEYOND,
-    MAX_PAD,
-    REST_TRIES,
-    _at_rest,
-    _rest_needed,
-    _trimmed,
-    compensate,
-    run_stages,
-    run_with_rest,
-)
+from gaitfix.compensation.options import Options
+from gaitfix.compensation.pipeline import compensate
+from gaitfix.compensation.rest import BEYOND, MAX_PAD, REST_TRIES, at_rest, rest_needed, run_with_rest, trimmed
+from gaitfix.compensation.run import run_stages
+from gaitfix.compensation.steps import MARGIN, Setup
 from gaitfix.errors import DivergenceError
 from gaitfix.io import read_pattern
 from gaitfix.model import load_robot
@@ -43,13 +37,13 @@ def rerun(pattern, robot) -> tuple[dict, float]:
     models, n, dt = identify(robot), len(pattern), pattern.dt
     for rest in REST_TRIES:
         rows = int(round(rest / dt)) + BEYOND
-        stages = run_stages(robot, pattern.padded(rows * dt), models, "ff3", True, False, True, require_rest=False)
-        kept = _rest_needed(list(stages.values())[-1].modification, dt, n, rest)
+        stages, _ = run_stages(Setup(robot, models, Options()), pattern.padded(rows * dt), knee=True)
+        kept = rest_needed(list(stages.values())[-1].modification, dt, n, rest)
         if kept is not None:
             break
     else:
         kept = rest
-    return _trimmed(robot, stages, n + int(round(kept / dt))), kept
+    return trimmed(robot, stages, n + int(round(kept / dt))), kept
 
 
 @pytest.fixture(scope="module")
@@ -96,9 +90,9 @@ def test_a_longer_rest_ends_at_rest_within_max_pad(cases, name):
     dt, n = pattern.dt, len(pattern)
     assert REST_TRIES[0] < result.padded_s <= MAX_PAD
     assert len(result.pattern) == n + round(result.padded_s / dt)
-    assert _at_rest(result.final.modification, dt)
-    earlier = n + round((result.padded_s - pipeline.PAD_RESOLUTION) / dt)
-    assert not _at_rest(result.final.modification.rows(earlier - 2, earlier), dt)
+    assert at_rest(result.final.modification, dt)
+    earlier = n + round((result.padded_s - rest.PAD_RESOLUTION) / dt)
+    assert not at_rest(result.final.modification.rows(earlier - 2, earlier), dt)
 
 
 def test_never_at_rest_keeps_max_pad_as_before(cases):
@@ -108,7 +102,7 @@ def test_never_at_rest_keeps_max_pad_as_before(cases):
     result = compensate(pattern, robot)
     assert result.padded_s == MAX_PAD
     assert len(result.pattern) == len(pattern) + round(MAX_PAD / pattern.dt)
-    assert not _at_rest(result.final.modification, pattern.dt)
+    assert not at_rest(result.final.modification, pattern.dt)
     assert result.at_rest is False and result.summary()["at_rest"] is False
     assert padding_note(result.summary()) == (
         "(the input was padded with 6 s of rest, the most gaitfix adds; the compensation models were still "
@@ -128,12 +122,12 @@ def rows_run(monkeypatch) -> list[int]:
     """The number of rows of every run of the stages made from now on."""
     lengths = []
 
-    def counted(robot, pattern, *args, **options):
+    def counted(setup, pattern, *args, **options):
         lengths.append(len(pattern))
-        return run_stages(robot, pattern, *args, **options)
+        return run_stages(setup, pattern, *args, **options)
 
     monkeypatch.setattr(pipeline, "run_stages", counted)
-    monkeypatch.setattr(windows, "run_stages", counted)
+    monkeypatch.setattr(run, "run_stages", counted)
     return lengths
 
 
@@ -149,7 +143,7 @@ def test_a_longer_rest_runs_the_input_once(cases, monkeypatch, windowed):
         compensate(pattern, robot, knee="telescopic")
     dt, n = pattern.dt, len(pattern)
     first, rest = round(REST_TRIES[0] / dt) + BEYOND, round(MAX_PAD / dt) + BEYOND
-    assert lengths == [n + first, rest - first + 2 * windows.MARGIN]
+    assert lengths == [n + first, rest - first + 2 * MARGIN]
 
 
 def test_the_shortest_rest_is_run_from_row_0_only(biped130, walk_pattern, monkeypatch):
@@ -167,7 +161,7 @@ def test_auto_runs_each_candidate_once(biped130, walk_pattern, monkeypatch):
     whole = len(walk_pattern) + round(REST_TRIES[0] / walk_pattern.dt) + BEYOND
     assert lengths[0] == whole and len(lengths) == 2
     head = result.knee["auto"].get("shift_off_rows")
-    assert lengths[1] == (whole if head is None else head + windows.MARGIN)
+    assert lengths[1] == (whole if head is None else head + MARGIN)
     assert head is None or lengths[1] <= len(walk_pattern) // 2
 
 
@@ -186,7 +180,7 @@ def test_a_divergence_in_a_continuation_is_raised_by_a_run_from_row_0():
 
     with pytest.raises(DivergenceError, match="from row 0"):
         run_with_rest(run, 100, 0.01, None, (2.0, 3.0))
-    margin = windows.MARGIN
+    margin = MARGIN
     assert calls == [(304, 304 - margin, None), (404, 404 - margin, (304 - margin, "carry")),
                      (404, 404 - margin, None)]
 

@@ -5,7 +5,7 @@ import pytest
 from robots import PATTERNS
 from tolerances import assert_summaries_close
 
-from gaitfix.compensation import pipeline, windows
+from gaitfix.compensation import rest
 from gaitfix.compensation.pipeline import compensate
 from gaitfix.compensation.windows import compensate_windows
 from gaitfix.errors import UnreachableError
@@ -65,8 +65,8 @@ def test_windowed_running_is_the_whole_run(biped130):
 def test_a_short_rest_gives_the_samples_of_the_long_one(biped130, walk_pattern, whole, monkeypatch):
     """The stages are causal: the output with the first rest tried is the output with only MAX_PAD tried,
     to rounding (the stages then run over arrays of another length: 1e-9, as the windows above)."""
-    assert whole.padded_s <= pipeline.REST_TRIES[0]  # the short try is the one kept here
-    monkeypatch.setattr(pipeline, "REST_TRIES", (pipeline.MAX_PAD,))
+    assert whole.padded_s <= rest.REST_TRIES[0]  # the short try is the one kept here
+    monkeypatch.setattr(rest, "REST_TRIES", (rest.MAX_PAD,))
     long = compensate(walk_pattern, biped130)
     assert long.padded_s == whole.padded_s
     assert max(largest_difference(dict(long.pattern.columns), whole.pattern).values()) < 1e-9
@@ -120,23 +120,24 @@ def test_memory_does_not_grow_with_the_length(biped130, walk_pattern):
 
 
 def test_the_head_of_the_run_without_the_knee_stage_is_the_whole_runs(biped130, walk_pattern):
-    """auto's head (windows.head_shift): the run without the knee stage on the rows up to 64 after a given
+    """auto's head (heads.head_shift): the run without the knee stage on the rows up to 64 after a given
     peak gives those rows' shifts as the whole run does (causal stages; to rounding); the decision on the
     sample walk is taken on that head, and the whole run without the knee stage shifts at least as far."""
+    from gaitfix.compensation.heads import HEAD_BEYOND, head_shift, output_shift
     from gaitfix.compensation.identify import identify
-    from gaitfix.compensation.windows import HEAD_BEYOND, head_shift, output_shift
+    from gaitfix.compensation.options import Options
+    from gaitfix.compensation.steps import MARGIN, Setup
 
     off = compensate(walk_pattern, biped130, knee=False)
     whole = output_shift(off.pattern)
     peak = 300
-    (largest, rms), rows = head_shift(biped130, walk_pattern, identify(biped130), "ff3", True,
-                                      np.eye(1, len(walk_pattern), peak)[0])
+    setup = Setup(biped130, identify(biped130), Options())
+    (largest, rms), rows = head_shift(setup, walk_pattern, np.eye(1, len(walk_pattern), peak)[0])
     assert rows == peak + HEAD_BEYOND
     assert largest == pytest.approx(np.max(whole[:rows]) * 1e3, abs=1e-9)
     assert rms == pytest.approx(np.sqrt(np.mean(whole[:rows] ** 2)) * 1e3, abs=1e-9)
-    _, rows = head_shift(biped130, walk_pattern, identify(biped130), "ff3", True,
-                         np.eye(1, len(walk_pattern), len(walk_pattern) - 1)[0])
-    assert rows == len(walk_pattern) // 2 - windows.MARGIN  # the head runs at most half the pattern
+    _, rows = head_shift(setup, walk_pattern, np.eye(1, len(walk_pattern), len(walk_pattern) - 1)[0])
+    assert rows == len(walk_pattern) // 2 - MARGIN  # the head runs at most half the pattern
     auto = compensate(walk_pattern, biped130).knee["auto"]
     if "shift_off_rows" in auto:
         assert auto["shift_knee_mm"][0] <= auto["shift_off_mm"][0] <= off.summary()["output"]["zmp_shift"]["max_mm"]

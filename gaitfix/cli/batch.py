@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+from gaitfix.compensation.options import Options
 from gaitfix.errors import DivergenceError, GaitfixError, InputError
 
 DONE, INTERNAL_ERROR = 0, 4
@@ -37,8 +38,7 @@ class Job:
         source: Input pattern file.
         target: Output pattern file (its extension picks the format).
         robot: Robot config TOML path (each worker process loads it once).
-        options: Keyword options of :func:`gaitfix.compensation.pipeline.compensate`
-            (``ff``, ``fb``, ``refine``, ``knee``).
+        options: The stages to run (:class:`~gaitfix.compensation.options.Options`).
         joints: Add a ``q_<joint>`` column per actuated joint.
         report: Report JSON file, or None.
         plots: Folder for the PNG plots, or None.
@@ -51,7 +51,7 @@ class Job:
     source: str
     target: str
     robot: str
-    options: dict
+    options: Options
     joints: bool = False
     report: str | None = None
     plots: str | None = None
@@ -97,7 +97,7 @@ def output_names(sources: Sequence[str]) -> list[str]:
     return [Path(s).stem if stems[Path(s).stem] == 1 else Path(s).name for s in sources]
 
 
-def plan_jobs(sources: Sequence[str], out_dir: str, robot: str, options: dict, joints: bool = False,
+def plan_jobs(sources: Sequence[str], out_dir: str, robot: str, options: Options, joints: bool = False,
               report: str | None = None, plots: str | None = None, html: str | None = None,
               given: dict | None = None) -> list[Job]:
     """One job per input: ``out_dir/<file name>``, report ``out_dir/<NAME>.report.json`` (or ``report``,
@@ -152,7 +152,7 @@ def compensate_file(job: Job, robot):
 def in_windows(job: Job) -> bool:
     """Whether the job runs window by window, writing its output as it goes (bounded memory, any length):
     unless it refines (not causal) or draws plots or HTML (they need every sample)."""
-    return not (job.options.get("refine") or job.plots or job.html)
+    return not (job.options.refine or job.plots or job.html)
 
 
 def _metadata(robot, result) -> dict:
@@ -165,7 +165,7 @@ def _compensate_whole(job: Job, robot, pattern):
     from gaitfix.compensation.pipeline import compensate, output_pattern
     from gaitfix.io import write_pattern
 
-    result = compensate(pattern, robot, **job.options)
+    result = compensate(pattern, robot, job.options)
     write_pattern(output_pattern(result, robot, joints=job.joints), job.target, metadata=_metadata(robot, result))
     return result
 
@@ -177,13 +177,12 @@ def _compensate_in_windows(job: Job, robot, pattern):
     from gaitfix.io import open_pattern_writer
     from gaitfix.timing import section
 
-    options = {name: value for name, value in job.options.items() if name != "refine"}
     with open_pattern_writer(job.target) as writer:
         def write(rows, dynamics) -> None:
             with section("write"):
                 writer.write(with_joint_columns(rows, robot, dynamics.q) if job.joints else rows)
 
-        result = compensate_windows(pattern, robot, write, **options)
+        result = compensate_windows(pattern, robot, write, job.options)
         writer.metadata.update(_metadata(robot, result))
     return result
 

@@ -8,7 +8,7 @@ from dataclasses import replace
 import click
 
 from gaitfix.cli.common import given_options, robot_option
-from gaitfix.compensation.options import FF_VARIANTS, PATTERN_MODELS
+from gaitfix.compensation.options import FF_VARIANTS, PATTERN_MODELS, Options
 
 
 @click.command()
@@ -75,15 +75,15 @@ def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path,
 
     given = given_options() if html_path else {}
     if output is None:
-        jobs = plan_jobs(inputs, out_dir, robot_path, {}, joints, report_path, plots_dir, html_path, given)
+        jobs = plan_jobs(inputs, out_dir, robot_path, Options(), joints, report_path, plots_dir, html_path, given)
     else:
-        jobs = [Job(inputs[0], output, robot_path, {}, joints, report_path, plots_dir, html_path, given=given)]
+        jobs = [Job(inputs[0], output, robot_path, Options(), joints, report_path, plots_dir, html_path, given=given)]
     report_option = "--report" if report_path else "--out-dir"
     check_outputs([*(Use("INPUT", source) for source in inputs), *robot_inputs(robot_path)],
                   [use for job in jobs for use in _outputs(job, "-o" if output else "--out-dir", report_option)])
     robot = load_robot(robot_path)
-    knee_option = (pattern_model or robot.config.compensation.pattern_model) if knee == "on" else False
-    options = {"ff": ff, "fb": fb == "on", "refine": refine, "knee": knee_option}
+    options = Options(ff=ff, fb=fb == "on", refine=refine, knee=knee == "on",
+                      pattern_model=pattern_model if knee == "on" else None)  # None: the robot config's
     jobs = [replace(job, options=options) for job in jobs]
     if output is None:
         _batch(jobs, workers, robot, quiet)

@@ -1,8 +1,10 @@
 """What the compensation pipeline returns: each stage's pattern, dynamics and motion, and their reports.
 
 :class:`Compensation` holds the stages in order (``input``, ``knee``, ``ff``, ``fb``, ``refine``);
-:meth:`Compensation.summary` is the compensation JSON of gait-pattern.md ("Report JSON"), each
-stage's report plus its largest pendulum and flywheel excursion (:func:`stage_summary`).
+:meth:`Compensation.summary` is the compensation JSON of docs/gait-pattern.md ("Report JSON"), each
+stage's report plus its largest pendulum and flywheel excursion (:func:`stage_summary`). A run in
+windows keeps only the reports (:class:`WindowedCompensation`), merged window by window in
+:class:`StageReports`.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 from gaitfix.compensation.apply import Modification
 from gaitfix.dynamics.centroidal import Dynamics
 from gaitfix.pattern.gait_pattern import GaitPattern
-from gaitfix.reporting.metrics import Report, report
+from gaitfix.reporting.metrics import Report, ReportAccumulator, report
 from gaitfix.reporting.sections import mm
 
 
@@ -58,7 +60,7 @@ class Compensation:
         knee: What the knee stage compensated (:meth:`~gaitfix.compensation.knee.choice.KneeChoice.summary`),
             None without the knee stage.
         at_rest: Whether the models are at rest at the output's end (False: still moving after the most
-            rest the pipeline adds, :data:`~gaitfix.compensation.pipeline.MAX_PAD`).
+            rest the pipeline adds, :data:`~gaitfix.compensation.rest.MAX_PAD`).
     """
 
     stages: dict[str, Stage]
@@ -83,7 +85,7 @@ class Compensation:
         return self.final.report
 
     def summary(self) -> dict:
-        """``{"stages": {name: report JSON}, "output": report JSON, …}`` (gait-pattern.md, "Report JSON")."""
+        """``{"stages": {name: report JSON}, "output": report JSON, …}`` (docs/gait-pattern.md, "Report JSON")."""
         stages = {name: stage_summary(stage.report.summary, *stage.excursion()) for name, stage in self.stages.items()}
         return self.summary_of(stages, self.padded_s, self.options, self.knee, self.at_rest)
 
@@ -107,3 +109,52 @@ def diverged_summary(summary: dict, error) -> dict:
     :class:`~gaitfix.errors.DivergenceError`: its stage, time [s], quantity and message."""
     return {**summary, "diverged": {"stage": error.stage, "t_s": error.t, "quantity": error.quantity,
                                     "message": str(error)}}
+
+
+@dataclass(frozen=True)
+class WindowedCompensation:
+    """What :func:`~gaitfix.compensation.windows.compensate_windows` returns: the reports, not the patterns
+    (they went to its ``on_rows``).
+
+    Attributes:
+        stages: Stage name to its summary (report JSON plus model excursions), in order.
+        padded_s: Rest kept after the input [s].
+        options: The options that shaped the result.
+        knee: As :attr:`Compensation.knee`.
+        at_rest: As :attr:`Compensation.at_rest`.
+    """
+
+    stages: dict[str, dict]
+    padded_s: float
+    options: dict
+    knee: dict | None = None
+    at_rest: bool = True
+
+    def summary(self) -> dict:
+        """As :meth:`Compensation.summary`."""
+        return Compensation.summary_of(self.stages, self.padded_s, self.options, self.knee, self.at_rest)
+
+
+class StageReports:
+    """Each stage's report (:class:`~gaitfix.reporting.metrics.ReportAccumulator`) and largest model
+    excursions, from rows added window by window."""
+
+    def __init__(self, robot, source: str):
+        self.robot, self.source = robot, source
+        self.accumulators: dict[str, ReportAccumulator] = {}
+        self.excursions: dict[str, np.ndarray] = {}
+
+    def add(self, stages: dict[str, Stage], start: int, stop: int) -> None:
+        """Rows ``[start, stop)`` of each of ``stages``."""
+        for name, stage in stages.items():
+            support = None if stage.support is None else stage.support[start:stop]
+            accumulator = self.accumulators.setdefault(name, ReportAccumulator(self.robot, source=self.source))
+            accumulator.add(stage.pattern.rows(start, stop), stage.dynamics.rows(start, stop), support)
+            motion = stage.modification
+            reach = np.array([np.max(np.abs(motion.pendulum[start:stop])), np.max(np.abs(motion.flywheel[start:stop]))])
+            self.excursions[name] = np.maximum(self.excursions.get(name, reach), reach)
+
+    def summaries(self) -> dict[str, dict]:
+        """Each stage's entry of the compensation JSON (:func:`stage_summary`), from the rows added so far."""
+        return {name: stage_summary(accumulator.summary(), *self.excursions[name])
+                for name, accumulator in self.accumulators.items()}

@@ -196,7 +196,7 @@ def evaluate_blocks(robot, qs: list[np.ndarray], zmps: list[np.ndarray], dt: flo
     Each block is padded at rest on its own; the velocities of all blocks come from one
     :func:`central_velocities` call (the two rows across each boundary unused), their CoM and
     momentum from :func:`block_centroidal_momenta`. For many short blocks (the end rows of each
-    stage that :func:`~gaitfix.compensation.pipeline._trimmed` re-evaluates) this saves the fixed
+    stage that :func:`~gaitfix.compensation.rest.trimmed` re-evaluates) this saves the fixed
     cost of a call per block.
     """
     padded = [pad_at_rest(q, PAD) for q in qs]
