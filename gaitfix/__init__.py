@@ -12,7 +12,8 @@ is::
     pattern = gaitfix.read_pattern("walk.csv")
     robot = gaitfix.load_robot("robot.toml")
     result = gaitfix.report(pattern, robot)
-    compensated = gaitfix.compensate(pattern, robot)   # FF-3 + FB
+    compensated = gaitfix.compensate(pattern, robot)   # knee, FF-3 + FB
+    ff2 = gaitfix.compensate(pattern, robot, gaitfix.Options(ff="ff2", knee=False))
 """
 
 from importlib import import_module
@@ -31,6 +32,7 @@ _LAZY = {
     "stream_report": "gaitfix.reporting.stream",
     "generate_walk": "gaitfix.generate.walk",
     "compensate": "gaitfix.compensation.pipeline",
+    "Options": "gaitfix.compensation.options",
     "identify": "gaitfix.compensation.identify",
 }
 

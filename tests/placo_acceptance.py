@@ -36,7 +36,7 @@ BIPED130_CONFIG = TESTS.parent / "samples" / "robots" / "biped130" / "biped130.t
 
 MAX_EXCESS_MOVE = 0.050  # [m]
 MAX_ZMP_ERROR_MM = 1.0
-FIRST_REST_S = 3.0  # [s] the first rest the pipeline tries (pipeline.REST_TRIES)
+FIRST_REST_S = 3.0  # [s] the first rest the pipeline tries (rest.REST_TRIES)
 
 
 def pattern_files() -> list[Path]:

@@ -2,11 +2,10 @@
 
 Per sample the soles' support polygon, the same shrunk by the margin in heading coordinates (the loops'
 limits), its prepared form for the loops, and the detailed model's dynamics of the rows as given (the
-legs' IK included). That is a fifth to a quarter of one run of the pipeline and it does not depend on the
-run's options, so the two candidates of an ``auto`` knee choice (:mod:`gaitfix.compensation.knee.choice`),
-which run the same rows, share it: within :func:`shared`, :func:`input_stage` computes it once per
-distinct rows (by content: every column's bytes) and hands the same objects to the next run of the same
-rows. The stages only read them.
+legs' IK included). None of it depends on the run's options, so the two candidates of an ``auto`` knee
+choice (:mod:`gaitfix.compensation.knee.choice`), which run the same rows, share it: within :func:`shared`,
+:func:`input_stage` computes it once per distinct rows (by content: every column's bytes) and hands the
+same objects to the next run of the same rows. The stages only read them.
 """
 
 from __future__ import annotations

@@ -132,8 +132,8 @@ def cut_ends(robot, stages: list, low: int, count: int) -> list[Dynamics]:
     Only the last two samples' derivatives see the cut (copies of the last sample after it):
     :func:`trimmed` re-evaluates them from the four last samples (``low = count − 4``, fewer in a
     shorter pattern) and keeps the rows before. All the stages' end rows are evaluated in one
-    :func:`~gaitfix.dynamics.centroidal.evaluate_blocks` call, each block padded on its own: bit for bit
-    the :func:`~gaitfix.dynamics.centroidal.evaluate` of each stage's rows, for one call's fixed cost.
+    :func:`~gaitfix.dynamics.centroidal.evaluate_blocks` call, each block padded on its own: equal to
+    the :func:`~gaitfix.dynamics.centroidal.evaluate` of each stage's rows (exactly).
     """
     dt = stages[0].pattern.rows(low, count).dt  # the stages share their time column
     return evaluate_blocks(robot, [stage.dynamics.q[low:count] for stage in stages],

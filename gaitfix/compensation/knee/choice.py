@@ -29,12 +29,12 @@ else the robot config's ``[compensation] pattern_model``, else ``auto``):
   both runs are needed, but not always whole: the telescopic run goes first; when its error passes,
   the run without the knee stage runs on a head of the pattern up to just after the telescopic
   output's largest shift, at most half the pattern (the stages are causal: those rows are the whole run's,
-  :func:`~gaitfix.compensation.windows.head_shift`), and if it already shifts further there (by the
+  :func:`~gaitfix.compensation.heads.head_shift`), and if it already shifts further there (by the
   report's rounding unit) the telescopic run is kept without the rest; else it runs whole. The two
   share their input stage (:mod:`~gaitfix.compensation.input_stage`), and of the run not kept only
   the output's report is computed. A pattern longer than :data:`DECIDE_ROWS` is
   decided on its first :data:`DECIDE_ROWS` rows (both candidates run on them as a first window runs
-  them, :func:`~gaitfix.compensation.windows.decide_on_head`), then run once with that.
+  them, :func:`~gaitfix.compensation.heads.decide_on_head`), then run once with that.
 
 Holding the detailed CoM exactly on a point-mass pattern's mass (Eq. 15 about ``body − Rz(ψ) d``,
 :mod:`gaitfix.kinematics.com_input`) is no reference: it moves the body against the swinging legs, high
