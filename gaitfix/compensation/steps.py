@@ -7,8 +7,9 @@
 - :func:`refine_steps`: the non-causal passes on the residual (:mod:`~gaitfix.compensation.refine`),
   the one to keep chosen by :func:`best_refinement`.
 
-Each step takes the :class:`Setup` of the run and the :class:`Progress` so far, and returns the next
-:class:`Progress`; none changes what it is given.
+Each step takes the :class:`Setup` of the run, the :class:`Basis` the passes share and the
+:class:`Progress` so far (the knee step: the input stage), and returns the next :class:`Progress`
+(the refinement: the stage to keep); none changes what it is given.
 """
 
 from __future__ import annotations
