@@ -13,6 +13,7 @@ import numpy as np
 from gaitfix.errors import PatternError
 from gaitfix.geometry.lie import rpy_matrix
 from gaitfix.geometry.polygons import convex_hull
+from gaitfix.numerics.chunks import chunks
 from gaitfix.pattern.gait_pattern import FOOT_PREFIX, MAX_SOLE_HEIGHT_IN_CONTACT
 
 
@@ -29,8 +30,8 @@ def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_HEIGHT_IN_
     The pattern itself checks the sole frame origin; this checks the whole
     rectangle, which catches a foot tilted while it supports.
     """
-    for start in range(0, len(pattern), CHECK_ROWS):  # in blocks: (N, 4, 3) corners of a long pattern are large
-        rows = pattern.rows(start, start + CHECK_ROWS)
+    for block in chunks(len(pattern), CHECK_ROWS):
+        rows = pattern.rows(block.start, block.stop)
         for side, prefix in FOOT_PREFIX.items():
             height = np.max(np.abs(sole_corners_world(robot, rows, side)[:, :, 2]), axis=1)
             bad = np.flatnonzero(rows.foot(side).contact & (height > tolerance))
@@ -47,7 +48,7 @@ def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_HEIGHT_IN_
 
 
 CHECK_ROWS = 65536
-"""Samples :func:`check_soles_on_ground` checks at a time."""
+"""Samples :func:`check_soles_on_ground` checks at a time: bounds the sole corners (N, 4, 3) of a long pattern."""
 
 
 def support_polygons(robot, pattern) -> list[np.ndarray | None]:

@@ -21,6 +21,7 @@ from gaitfix.kinematics.chain import stack_chains
 from gaitfix.kinematics.ik import CHUNK, LegSolutions, leg_ik, newton_many
 from gaitfix.kinematics.tree import UnsupportedModel
 from gaitfix.numerics import batch_solve
+from gaitfix.numerics.chunks import chunks
 from gaitfix.timing import timed
 
 
@@ -47,12 +48,15 @@ def solve_legs(robot, targets: dict, polish: bool = True) -> dict:
     sizes = {len(target[2]) for target in targets.values()}
     if stack is None or len(sizes) != 1:
         return {side: leg_ik(robot, side).solve_many(*target, polish) for side, target in targets.items()}
-    n, each = sizes.pop(), CHUNK // len(sides)
-    if n > each:  # bound the temporaries, as solve_many does
-        parts = [solve_legs(robot, {side: tuple(a[i:i + each] for a in target) for side, target in targets.items()},
-                            polish) for i in range(0, n, each)]
-        return {side: LegSolutions.joined([part[side] for part in parts]) for side in sides}
-    chain, order = stack
+    parts = [_solve_stacked(stack, {side: tuple(a[rows] for a in target) for side, target in targets.items()}, polish)
+             for rows in chunks(sizes.pop(), CHUNK // len(sides))]  # CHUNK targets per pass, as solve_many
+    return {side: LegSolutions.joined([part[side] for part in parts]) for side in sides}
+
+
+def _solve_stacked(stack: tuple, targets: dict, polish: bool) -> dict:
+    """:func:`solve_legs` of one chunk in one Newton iteration over the stacked chain ``stack`` (:func:`legs_stack`)."""
+    (chain, order), sides = stack, tuple(targets)
+    n = len(targets[sides[0]][2])
     solution = newton_many(chain, order, *(np.concatenate([targets[side][k] for side in sides]) for k in range(3)),
                            polish, np.repeat(np.arange(len(sides)), n))
     return {side: solution.rows(i * n, (i + 1) * n) for i, side in enumerate(sides)}

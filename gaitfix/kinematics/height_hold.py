@@ -44,6 +44,7 @@ from gaitfix.geometry.lie import log6_columns, relative_columns, rpy_matrix_colu
 from gaitfix.kinematics.both_legs import legs_pose, legs_solve
 from gaitfix.kinematics.ik import TOLERANCE, step_scale
 from gaitfix.kinematics.leg_masses import leg_masses
+from gaitfix.numerics.chunks import chunks
 from gaitfix.timing import timed
 
 DIRECTIONS = ("body_x", "body_y", "body_roll", "body_pitch")
@@ -51,7 +52,7 @@ DIRECTIONS = ("body_x", "body_y", "body_roll", "body_pitch")
 MAX_ITERATIONS = 30
 """Newton steps per sample before it counts as not converged."""
 CHUNK = 8192
-"""Samples solved together at most (memory)."""
+"""Samples solved together at most: bounds a pass's per-joint temporaries (3, 3, 6, N) per leg."""
 
 
 @dataclass(frozen=True)
@@ -98,18 +99,15 @@ def hold_height(robot, position: np.ndarray, rpy: np.ndarray, soles: dict, templ
     Raises:
         UnsupportedModel: the model is not one :mod:`gaitfix.kinematics.tree` handles.
     """
-    n = len(target)
-    if n > CHUNK:
-        parts = [hold_height(robot, position[i:i + CHUNK], rpy[i:i + CHUNK],
-                             {s: (p[i:i + CHUNK], r[i:i + CHUNK]) for s, (p, r) in soles.items()},
-                             templates[i:i + CHUNK], target[i:i + CHUNK],
-                             {s: q[i:i + CHUNK] for s, q in legs.items()}, tolerance, rates)
-                 for i in range(0, n, CHUNK)]
-        return HeldPose(np.concatenate([p.z for p in parts]),
-                        {s: np.concatenate([p.legs[s] for p in parts]) for s in legs},
-                        np.concatenate([p.residual for p in parts]), np.concatenate([p.iterations for p in parts]),
-                        np.concatenate([p.rates for p in parts], axis=-1) if rates else None)
-    return _Solver(robot, position, rpy, soles, templates, target, tolerance).solve(legs, rates)
+    parts = [_Solver(robot, position[rows], rpy[rows], {s: (p[rows], r[rows]) for s, (p, r) in soles.items()},
+                     templates[rows], target[rows], tolerance).solve({s: q[rows] for s, q in legs.items()}, rates)
+             for rows in chunks(len(target), CHUNK)]
+    if len(parts) == 1:
+        return parts[0]
+    return HeldPose(np.concatenate([p.z for p in parts]),
+                    {s: np.concatenate([p.legs[s] for p in parts]) for s in legs},
+                    np.concatenate([p.residual for p in parts]), np.concatenate([p.iterations for p in parts]),
+                    np.concatenate([p.rates for p in parts], axis=-1) if rates else None)
 
 
 def _every(a: np.ndarray) -> np.ndarray:

@@ -28,6 +28,7 @@ from gaitfix.geometry.lie import log6_columns, relative_columns
 from gaitfix.kinematics.chain import ChainKinematics
 from gaitfix.kinematics.tree import UnsupportedModel, for_robot
 from gaitfix.numerics import batch_solve
+from gaitfix.numerics.chunks import chunks
 from gaitfix.timing import timed
 
 TOLERANCE = 1e-9
@@ -36,7 +37,7 @@ MAX_ITERATIONS = 60
 MAX_STEP = 0.5
 """[rad] A Newton step moving a leg joint more than this is scaled down (:func:`step_scale`)."""
 CHUNK = 8192
-"""Targets solved together by :meth:`LegIK.solve_many` at most (memory)."""
+"""Targets solved together by :meth:`LegIK.solve_many` at most: bounds a pass's per-joint temporaries (3, 3, N)."""
 KNEE_GUESS = 0.6
 """[rad] Magnitude of the knee bend used to start from a non-singular posture."""
 
@@ -85,7 +86,9 @@ class LegSolutions:
 
     @staticmethod
     def joined(parts: list) -> "LegSolutions":
-        """The solutions of consecutive target blocks as one."""
+        """The solutions of consecutive target blocks as one (the one block itself if there is one)."""
+        if len(parts) == 1:
+            return parts[0]
         return LegSolutions(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("angles", "residual", "iterations")))
 
 
@@ -148,10 +151,9 @@ class LegIK:
         Raises:
             UnsupportedModel: the model is not one :mod:`gaitfix.kinematics.tree` handles.
         """
-        if len(guess) > CHUNK:  # bound the per-joint temporaries (3, 3, N)
-            return LegSolutions.joined([self.solve_many(rotation[i:i + CHUNK], translation[i:i + CHUNK],
-                                                        guess[i:i + CHUNK], polish) for i in range(0, len(guess), CHUNK)])
-        return newton_many(self.chain(), self.pivots, rotation, translation, guess, polish)
+        chain, pivots = self.chain(), self.pivots
+        return LegSolutions.joined([newton_many(chain, pivots, rotation[rows], translation[rows], guess[rows], polish)
+                                    for rows in chunks(len(guess), CHUNK)])
 
     @property
     def pivots(self) -> np.ndarray:

@@ -30,6 +30,7 @@ import numpy as np
 
 from gaitfix.geometry.columns import cross_columns, rotated, transposed_times
 from gaitfix.kinematics.tree import UnsupportedModel, for_robot
+from gaitfix.numerics.chunks import chunks
 
 CHUNK = 4096
 """Distinct template rows whose still bodies are computed together at most (memory)."""
@@ -96,8 +97,7 @@ class LegMasses:
         else:
             upper = np.empty((3, len(distinct)))
             first = {side: np.empty((3, 6, len(distinct))) for side in self.robot.legs}
-            for start in range(0, len(distinct), CHUNK):
-                rows = slice(start, start + CHUNK)
+            for rows in chunks(len(distinct), CHUNK):
                 self._still_of(distinct[rows], upper[:, rows], {side: f[..., rows] for side, f in first.items()})
             for array in (upper, *first.values()):
                 array.setflags(write=False)

@@ -45,6 +45,7 @@ from gaitfix.geometry.columns import cross_columns, right_times, rotated, times_
 from gaitfix.geometry.lie import skew
 from gaitfix.kinematics.joint_stacks import Bodies, Stacks, nonzero_terms
 from gaitfix.model.robot import joint_motions
+from gaitfix.numerics.chunks import chunks
 
 CHUNK = 4096
 """Samples per chunk: bounds the memory of the per-joint arrays (3, 3, J, N)."""
@@ -199,7 +200,7 @@ class BatchKinematics:
 
     def com(self, q: np.ndarray) -> np.ndarray:
         """Centre of mass [m] (N, 3), as ``pin.centerOfMass``."""
-        return np.concatenate([self._com(q[i:i + CHUNK]) for i in range(0, len(q), CHUNK)])
+        return np.concatenate([self._com(q[rows]) for rows in chunks(len(q), CHUNK)])
 
     def _com(self, q: np.ndarray) -> np.ndarray:
         rotations, origins = self._stacks.placements(self, q)
@@ -219,7 +220,7 @@ class BatchKinematics:
 
     def centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """CoM [m] and centroidal angular momentum [kg·m²/s], each (N, 3), for q (N, nq) and v (N, nv)."""
-        parts = [self._centroidal(q[i:i + CHUNK], v[i:i + CHUNK]) for i in range(0, len(q), CHUNK)]
+        parts = [self._centroidal(q[rows], v[rows]) for rows in chunks(len(q), CHUNK)]
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def _centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from gaitfix.numerics.chunks import chunks
+
 _UNIT_EXPONENT = 1126
 """The sum is kept in units of 2^−1126: 2^−53 of the smallest ``frexp`` exponent's scale."""
 _SPLIT = 27
@@ -47,8 +49,8 @@ class ExactSum:
             with np.errstate(invalid="ignore"):  # inf − inf is NaN, as np.sum says
                 self._special += float(np.sum(values[~finite]))
             values = values[finite]
-        for start in range(0, len(values), _CHUNK):
-            self._add_finite(values[start : start + _CHUNK])
+        for rows in chunks(len(values), _CHUNK):
+            self._add_finite(values[rows])
 
     def _add_finite(self, values: np.ndarray) -> None:
         if values.size == 0:

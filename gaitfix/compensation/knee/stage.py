@@ -93,6 +93,7 @@ from functools import lru_cache
 import numpy as np
 
 from gaitfix.compensation.knee.model import KneeModel, yaw_rotations
+from gaitfix.numerics.chunks import chunks
 from gaitfix.pattern.gait_pattern import GaitPattern
 
 UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")
@@ -179,7 +180,7 @@ def _solve_distinct(robot, pattern: GaitPattern, tolerance: float, legs: np.ndar
     knee = knee_model(robot)
     batch = knee.batch(pattern)
     parts = [knee.solve_many(batch, rows, tolerance, None if legs is None else legs[rows])
-             for rows in np.array_split(np.arange(len(pattern)), -(-len(pattern) // CHUNK))]  # samples apart
+             for rows in (np.arange(len(pattern))[part] for part in chunks(len(pattern), CHUNK))]  # samples apart
     solution, residual, iterations = (np.concatenate(arrays) for arrays in list(zip(*parts))[:3])
     predicted = {side: np.concatenate([part[3][side] for part in parts]) for side in robot.legs}
     held = np.concatenate([part[4] for part in parts], axis=-1)
