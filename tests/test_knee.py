@@ -14,6 +14,7 @@ from gaitfix.compensation.knee import stage as knee_module
 from gaitfix.compensation.knee.model import KneeModel
 from gaitfix.compensation.knee.stage import compensate_knee
 from gaitfix.errors import InputError, PatternError, UnreachableError
+from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE
 from gaitfix.kinematics.standard_posture import standard_posture
 from gaitfix.pattern.gait_pattern import GaitPattern
 
@@ -233,7 +234,7 @@ def test_a_samples_equations_do_not_depend_on_the_batch_around_it(biped130, walk
     batch = knee.batch(walk_pattern)
     rows = np.arange(100, 400, 3)
     legs = joint_trajectory(biped130, walk_pattern)[rows]
-    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
+    u = batch.body[rows][:, KNEE_FROM_POSE] + OFFSET
 
     def evaluate(part):
         guesses = {side: legs[part][:, leg.idx_q].copy() for side, leg in biped130.legs.items()}

@@ -7,6 +7,7 @@ import numpy as np
 from test_knee import OFFSET
 
 from gaitfix.compensation.knee.model import KneeModel
+from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE
 
 
 def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):
@@ -17,7 +18,7 @@ def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):
     batch = knee.batch(walk_pattern)
     rows = np.arange(0, len(walk_pattern), 61)
     legs = joint_trajectory(biped130, walk_pattern)[rows]
-    u = batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET
+    u = batch.body[rows][:, KNEE_FROM_POSE] + OFFSET
 
     def evaluate(at, jacobian=False):
         guesses = {side: legs[:, leg.idx_q].copy() for side, leg in biped130.legs.items()}
@@ -49,7 +50,7 @@ def _off_the_pattern(robot, pattern):
     rows = np.arange(0, len(pattern), 97)
     start = joint_trajectory(robot, pattern)[rows]
     legs = {side: start[:, leg.idx_q].copy() for side, leg in robot.legs.items()}
-    return knee, batch, rows, batch.body[rows][:, [0, 1, 4, 3, 2]] + OFFSET, legs
+    return knee, batch, rows, batch.body[rows][:, KNEE_FROM_POSE] + OFFSET, legs
 
 
 def test_legs_taken_as_given_carry_their_ik_step(biped130, walk_pattern):

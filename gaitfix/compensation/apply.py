@@ -23,6 +23,7 @@ from gaitfix.compensation.planes import heading_to_world, planes_to_moments
 from gaitfix.dynamics.centroidal import Dynamics, center_of_mass, evaluate
 from gaitfix.geometry.columns import dot, times_columns, transposed_times
 from gaitfix.geometry.lie import matrix_rpy_columns, rpy_matrix_columns
+from gaitfix.kinematics.body_coordinates import Pose, columns
 from gaitfix.kinematics.height_hold import DIRECTIONS, hold_height
 from gaitfix.kinematics.standard_posture import knee_bent_as_standard
 from gaitfix.kinematics.trajectory import configurations, joint_templates, joint_trajectory, leg_guess
@@ -71,8 +72,7 @@ def modified_body(pattern: GaitPattern, modification: Modification, models) -> d
     turned = transposed_times(heading, rpy_matrix_columns(np.ascontiguousarray(pattern.body_rpy.T)))
     roll, pitch, turned_yaw = matrix_rpy_columns(times_columns(heading, times_columns(incline, turned)))
     unwrapped = yaw + np.angle(np.exp(1j * (turned_yaw - yaw)))  # keep the input's yaw unwrapped
-    names = [f"body_{a}" for a in ("x", "y", "z", "roll", "pitch", "yaw")]
-    return dict(zip(names, (*position.T, roll, pitch, unwrapped)))
+    return dict(zip(columns(Pose), (*position.T, roll, pitch, unwrapped)))
 
 
 def declared_zmp(pattern: GaitPattern, fz: np.ndarray) -> dict[str, np.ndarray]:
@@ -134,7 +134,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     """
     n, asked, sides = len(pattern), pattern.columns["body_z"], tuple(robot.legs)
     rpy = pattern.body_rpy
-    body = np.stack([pattern.columns["body_x"], pattern.columns["body_y"], rpy[:, 0], rpy[:, 1]])
+    body = np.stack([pattern.columns[name] for name in DIRECTIONS])
     z, legs = _start(robot, pattern, body, guess, start)
     templates = joint_templates(robot, pattern)
     position = pattern.body_position

@@ -41,14 +41,15 @@ import numpy as np
 
 from gaitfix.geometry.columns import cross_columns, dot, transposed_times
 from gaitfix.geometry.lie import log6_columns, relative_columns, rpy_matrix_columns
+from gaitfix.kinematics.body_coordinates import HeldDirection, columns
 from gaitfix.kinematics.both_legs import legs_pose, legs_solve
 from gaitfix.kinematics.ik import TOLERANCE, step_scale
 from gaitfix.kinematics.leg_masses import leg_masses
 from gaitfix.numerics.chunks import chunks
 from gaitfix.timing import timed
 
-DIRECTIONS = ("body_x", "body_y", "body_roll", "body_pitch")
-"""The body coordinates :attr:`HeldPose.rates` are derivatives by, in order."""
+DIRECTIONS = columns(HeldDirection)
+"""The body coordinates :attr:`HeldPose.rates` are derivatives by, in order (:class:`HeldDirection`)."""
 MAX_ITERATIONS = 30
 """Newton steps per sample before it counts as not converged."""
 CHUNK = 8192
@@ -250,8 +251,9 @@ class _Solver:
         spin = sub(at.pick(self.spin))
         count, k = len(DIRECTIONS), spin.shape[-1]
         numerator = np.zeros((count, k))  # −d: x, y do not move the CoM height, roll and pitch turn F
-        numerator[2:] = dot(sub(at.normal)[:, None], cross_columns(spin, sub(at.moment)[:, None]))
-        numerator[2:] /= -self.masses.total_mass
+        turned = slice(HeldDirection.ROLL, HeldDirection.PITCH + 1)
+        numerator[turned] = dot(sub(at.normal)[:, None], cross_columns(spin, sub(at.moment)[:, None]))
+        numerator[turned] /= -self.masses.total_mass
         for side, (_, gradient) in at.legs.items():
             numerator -= dot(sub(gradient)[:, None], moves[side])
         out = np.empty((1 + 6 * len(moves), count, k))

@@ -20,6 +20,8 @@ from gaitfix.geometry.lie import (
     rpy_matrix,
     rpy_matrix_columns,
 )
+from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE, Pose
+from gaitfix.kinematics.body_coordinates import KneeUnknown as U
 from gaitfix.kinematics.both_legs import legs_pose, legs_solve, solve_legs
 from gaitfix.kinematics.ik import leg_ik, step_scale
 from gaitfix.kinematics.leg_masses import leg_masses
@@ -169,13 +171,13 @@ class KneeModel:
         self.scale = (robot.mass * self.length, robot.mass * self.length**2)
         self.constant = np.zeros(5)
         rest = next(self.samples(_standing(robot)))
-        self.constant = self.equations(rest, rest.samples.body[0, [0, 1, 4, 3, 2]])
+        self.constant = self.equations(rest, rest.samples.body[0, KNEE_FROM_POSE])
 
     def batch(self, pattern: GaitPattern) -> Samples:
         """The samples of ``pattern``: the telescopic model, and the detailed model's bodies that do not
         move in the knee stage (upper body, branches of the legs) as first moments in their frames."""
         body = np.hstack([pattern.body_position, pattern.body_rpy])
-        rotation, heading = rpy_matrix(pattern.body_rpy), np.swapaxes(yaw_rotations(body[:, 5]), 1, 2)
+        rotation, heading = rpy_matrix(pattern.body_rpy), np.swapaxes(yaw_rotations(body[:, Pose.YAW]), 1, 2)
         still = self.masses.still_bodies(joint_templates(self.robot, pattern))
         upper, leg_first = still.upper, still.first
         soles, c_t, theta_t = {}, [], []
@@ -232,8 +234,8 @@ class KneeModel:
             UnreachableError: a sole is out of its leg's reach, naming its time and row.
         """
         body, at = batch.body[rows], u.T
-        rotation = rpy_matrix_columns(np.stack([at[3], at[2], body[:, 5]]))
-        position = np.stack([at[0], at[1], at[4]])
+        rotation = rpy_matrix_columns(np.stack([at[U.ROLL], at[U.PITCH], body[:, Pose.YAW]]))
+        position = np.stack([at[U.X], at[U.Y], at[U.Z]])
         poses, moments, first = {}, {}, []  # first: the groups' first moments in the root frame
         targets = {}  # side to the sole's pose in the root frame, samples last
         for side in self.legs:
@@ -266,12 +268,13 @@ class KneeModel:
         links = sum(links[:, c, None] * standard[:, :, c].T[None, :, :, None] for c in range(3))
         rpy = matrix_rpy_columns(links)  # (3, 4, n)
         theta = np.concatenate([np.stack([rpy[1], -rpy[0]]) - batch.theta_t[..., rows],
-                                np.stack([at[2] - body[:, 4], -(at[3] - body[:, 3])])[:, None]], axis=1)
+                                np.stack([at[U.PITCH] - body[:, Pose.PITCH], -(at[U.ROLL] - body[:, Pose.ROLL])])[:, None]],
+                               axis=1)
         total = batch.upper[:, rows] + sum(moments[side][:, 0] for side in self.legs)  # root frame
         total_mass = self.kinematics.total_mass
         e15 = delta.sum(axis=1)
         e16 = (self.height[:, None] * delta).sum(axis=1) + (self.inertia.T[:, :, None] * theta).sum(axis=1)
-        e15z = self.robot.mass * ((rotation[2] * total).sum(axis=0) / total_mass + position[2] - body[:, 2])
+        e15z = self.robot.mass * ((rotation[2] * total).sum(axis=0) / total_mass + position[2] - body[:, Pose.Z])
         residual = np.concatenate([e15, e16, e15z[None]]).T - self.constant
         parts = (rotation, at, local, rpy, first, total, poses, moments, legs) if jacobian else None
         return Evaluation(residual, self, parts, errors)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitfix.errors import InputError
+from gaitfix.kinematics.body_coordinates import HELD_FROM_KNEE, KNEE_FROM_POSE, KneeUnknown
 from gaitfix.kinematics.standard_posture import knee_bent_as_standard, standard_posture
 from gaitfix.numerics.newton import NewtonSettings, solve_all
 
@@ -55,7 +56,7 @@ def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.nda
                else legs[:, leg.idx_q] for side, leg in model.robot.legs.items()}
     rates = {side: np.zeros((6, 5, len(rows))) for side in guesses}
     moves = {side: np.zeros((6, len(rows))) for side in guesses}  # the legs' IK steps J⁻¹ e
-    last = batch.body[rows][:, [0, 1, 4, 3, 2]]
+    last = batch.body[rows][:, KNEE_FROM_POSE]
     count = np.zeros(len(rows), dtype=int)  # evaluations per sample
     off = np.zeros(len(rows), dtype=bool)  # legs off their soles after the last step (solved again)
     jacobians = np.zeros((len(rows), 5, 5))  # the last ∂r/∂u of each sample
@@ -119,10 +120,10 @@ def _held(jacobian: np.ndarray, rates: dict) -> np.ndarray:
     the legs' rates ``∂q/∂u`` (side to (6, 5, n)), ``u = (x, y, pitch, roll, z)``: the vertical equation's
     row is ``m ∂c_z/∂u``, so
     holding the CoM height takes ``δz = −Σ_d (∂c_z/∂u_d) δu_d / (∂c_z/∂z)`` and moves the legs by
-    ``∂q/∂u_d + (∂q/∂z) ∂z/∂u_d`` (``d`` = x, y, roll, pitch; samples without a Jacobian: zero)."""
-    directions = [0, 1, 3, 2]  # x, y, roll, pitch of u
-    vertical = jacobian[:, 4]
-    slope = np.where(vertical[:, 4] != 0.0, vertical[:, 4], np.inf)
-    z = -vertical[:, directions].T / slope  # (4, n)
-    legs = [rate[:, directions] + rate[:, 4:5] * z[None] for rate in rates.values()]
+    ``∂q/∂u_d + (∂q/∂z) ∂z/∂u_d`` (``d`` = x, y, roll, pitch, :class:`~gaitfix.kinematics.body_coordinates.HeldDirection`;
+    samples without a Jacobian: zero)."""
+    vertical = jacobian[:, 4]  # the vertical equation's row
+    slope = np.where(vertical[:, KneeUnknown.Z] != 0.0, vertical[:, KneeUnknown.Z], np.inf)
+    z = -vertical[:, HELD_FROM_KNEE].T / slope  # (4, n)
+    legs = [rate[:, HELD_FROM_KNEE] + rate[:, KneeUnknown.Z, None] * z[None] for rate in rates.values()]
     return np.concatenate([z[None]] + legs)

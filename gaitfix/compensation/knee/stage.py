@@ -93,11 +93,12 @@ from functools import lru_cache
 import numpy as np
 
 from gaitfix.compensation.knee.model import KneeModel, yaw_rotations
+from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE, KneeUnknown, columns
 from gaitfix.numerics.chunks import chunks
 from gaitfix.pattern.gait_pattern import GaitPattern
 
-UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")
-"""The pattern columns the compensation changes, in the order of the unknowns ``u``."""
+UNKNOWNS = columns(KneeUnknown)
+"""The pattern columns the compensation changes, in the order of the unknowns ``u`` (:class:`KneeUnknown`)."""
 CHUNK = 4096
 """Samples solved together at most (each on its own: the chunks only bound the memory)."""
 
@@ -185,9 +186,9 @@ def _solve_distinct(robot, pattern: GaitPattern, tolerance: float, legs: np.ndar
     predicted = {side: np.concatenate([part[3][side] for part in parts]) for side in robot.legs}
     held = np.concatenate([part[4] for part in parts], axis=-1)
     rz = yaw_rotations(batch.body[:, 5])
-    delta = solution - batch.body[:, [0, 1, 4, 3, 2]]
-    shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, :2])  # into the heading frame
-    correction = np.concatenate([shift, delta[:, 2:3], -delta[:, 3:4], delta[:, 4:5]], axis=1)
+    delta = solution - batch.body[:, KNEE_FROM_POSE]
+    shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, [KneeUnknown.X, KneeUnknown.Y]])  # into the heading frame
+    tilt = np.stack([delta[:, KneeUnknown.PITCH], -delta[:, KneeUnknown.ROLL]], axis=1)  # the plane angles' changes
     out = pattern.replaced(**{name: solution[:, i] for i, name in enumerate(UNKNOWNS)})  # computed: no checks
     return KneeResult(
         pattern=out,
@@ -195,9 +196,9 @@ def _solve_distinct(robot, pattern: GaitPattern, tolerance: float, legs: np.ndar
         rotational=residual[:, 2:4],
         vertical=residual[:, 4],
         iterations=iterations,
-        shift=correction[:, :2],
-        tilt=correction[:, 2:4],
-        lift=correction[:, 4],
+        shift=shift,
+        tilt=tilt,
+        lift=delta[:, KneeUnknown.Z],
         scale=knee.scale,
         tolerance=tolerance,
         legs=predicted,
