@@ -3,11 +3,13 @@
 import numpy as np
 import pinocchio as pin
 import pytest
+from references import poses_to_se3
 
 from gaitfix.errors import UnreachableError
 from gaitfix.kinematics.ik import TOLERANCE, LegIK
-from gaitfix.kinematics.standard_posture import knee_bent_as_standard, standard_posture
-from gaitfix.kinematics.trajectory import joint_trajectory, poses_to_se3
+from gaitfix.kinematics.leg_start import knee_bent_as_standard
+from gaitfix.kinematics.standard_posture import standard_posture
+from gaitfix.kinematics.trajectory import joint_trajectory
 
 
 def sole_world_poses(robot, q, side):

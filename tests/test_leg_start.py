@@ -1,13 +1,16 @@
-"""The legs' IK start bent in the sagittal plane (gaitfix.kinematics.leg_start)."""
+"""Where the legs' IK starts: the standard posture bent in the sagittal plane, the pattern's leg columns
+(gaitfix.kinematics.leg_start)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from references import forward
 
+from gaitfix.kinematics import leg_start as policy
 from gaitfix.kinematics import trajectory
 from gaitfix.kinematics.ik import leg_ik
-from gaitfix.kinematics.leg_start import leg_start
+from gaitfix.kinematics.leg_start import sagittal_start
 from gaitfix.kinematics.standard_posture import standard_posture
 
 
@@ -16,16 +19,16 @@ def _targets(robot, pattern, side):
     q = trajectory.joint_trajectory(robot, pattern)
     leg = robot.legs[side]
     angles = q[:, leg.idx_q]
-    rotation, translation, _ = leg_ik(robot, side).chain().forward(angles, False)
+    rotation, translation, _ = forward(leg_ik(robot, side).chain(), angles, False)
     return rotation, translation, angles
 
 
 def test_the_table_and_the_standard_posture(biped130):
     """Distances increasing; the standard posture's own target gives the standard posture back."""
     for side in biped130.legs:
-        start = leg_start(biped130, side)
+        start = sagittal_start(biped130, side)
         assert start is not None and np.all(np.diff(start.distance) > 0)
-        rotation, translation, _ = leg_ik(biped130, side).chain().forward(start.standard[None], False)
+        rotation, translation, _ = forward(leg_ik(biped130, side).chain(), start.standard[None], False)
         np.testing.assert_allclose(start.angles(rotation, translation)[0], start.standard, rtol=0, atol=1e-6)
 
 
@@ -34,7 +37,7 @@ def test_the_start_is_near_the_solution_over_a_walk(biped130, walk_pattern):
     rad away on a swing leg), the knee within 0.03 rad."""
     for side, leg in biped130.legs.items():
         rotation, translation, solution = _targets(biped130, walk_pattern, side)
-        start = leg_start(biped130, side).angles(rotation, translation)
+        start = sagittal_start(biped130, side).angles(rotation, translation)
         assert np.abs(start - solution).max() < 0.1
         assert np.abs(start[:, leg.knee_index] - solution[:, leg.knee_index]).max() < 0.03
         assert np.abs(standard_posture(biped130).q[leg.idx_q] - solution).max() > 0.5
@@ -43,18 +46,18 @@ def test_the_start_is_near_the_solution_over_a_walk(biped130, walk_pattern):
 def test_fewer_newton_steps_to_the_same_solution(biped130, walk_pattern, monkeypatch):
     """The joint trajectory from the bent start and from the standard posture: the same, in fewer steps."""
     iterations = {}
-    original = trajectory.solve_legs
+    original = policy.solve_legs
 
     def counting(robot, targets, *args):
         solutions = original(robot, targets, *args)
         iterations[current] = max(int(s.iterations.max()) for s in solutions.values())
         return solutions
 
-    monkeypatch.setattr(trajectory, "solve_legs", counting)
+    monkeypatch.setattr(policy, "solve_legs", counting)
     current = "bent"
     bent = trajectory.joint_trajectory(biped130, walk_pattern)
     current = "standard"
-    monkeypatch.setattr(trajectory, "leg_start", lambda robot, side: None)
+    monkeypatch.setattr(policy, "sagittal_start", lambda robot, side: None)
     standard = trajectory.joint_trajectory(biped130, walk_pattern)
     np.testing.assert_allclose(bent, standard, rtol=0, atol=1e-12)
     assert iterations["bent"] <= 3 < iterations["standard"]
@@ -65,14 +68,14 @@ def test_leg_columns_in_the_pattern_are_the_start(biped130, walk_pattern):
     leg = biped130.legs["left"]
     pattern = walk_pattern.with_columns(**{f"q_{name}": np.full(len(walk_pattern), 0.1)
                                            for name in leg.joint_names})
-    np.testing.assert_array_equal(trajectory.leg_guess(biped130, pattern, leg, (None, None)), 0.1)
+    np.testing.assert_array_equal(policy.start_angles(biped130, pattern, leg, (None, None)), 0.1)
 
 
 def test_no_start_where_the_joints_around_the_knee_are_not_parallel_to_it(biped130, monkeypatch):
     """A hip whose joint before the knee turns about another axis (G1's pitch–roll–yaw): None."""
     chain = leg_ik(biped130, "left").chain()
     pose = chain.pose
-    leg_start.cache_clear()
+    sagittal_start.cache_clear()
 
     def turned(angles, jacobian=True, **options):
         out = pose(angles, jacobian, **options)
@@ -81,16 +84,16 @@ def test_no_start_where_the_joints_around_the_knee_are_not_parallel_to_it(biped1
 
     monkeypatch.setattr(chain, "pose", turned)
     try:
-        assert leg_start(biped130, "left") is None
+        assert sagittal_start(biped130, "left") is None
     finally:
-        leg_start.cache_clear()
+        sagittal_start.cache_clear()
 
 
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_targets_beyond_reach_give_the_straight_leg(biped130, side):
     """A target farther than the straight leg reaches: the knee at the table's straightest."""
-    start = leg_start(biped130, side)
-    rotation, translation, _ = leg_ik(biped130, side).chain().forward(start.standard[None], False)
+    start = sagittal_start(biped130, side)
+    rotation, translation, _ = forward(leg_ik(biped130, side).chain(), start.standard[None], False)
     far = translation.copy()
     far[:, 2] -= 1.0
     angles = start.angles(rotation, far)

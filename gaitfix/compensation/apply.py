@@ -25,8 +25,8 @@ from gaitfix.geometry.columns import dot, times_columns, transposed_times
 from gaitfix.geometry.lie import matrix_rpy_columns, rpy_matrix_columns
 from gaitfix.kinematics.body_coordinates import Pose, columns
 from gaitfix.kinematics.height_hold import DIRECTIONS, hold_height
-from gaitfix.kinematics.standard_posture import knee_bent_as_standard
-from gaitfix.kinematics.trajectory import configurations, joint_templates, joint_trajectory, leg_guess
+from gaitfix.kinematics.leg_start import knee_bent_as_standard, start_angles
+from gaitfix.kinematics.trajectory import configurations, joint_templates, joint_trajectory
 from gaitfix.kinematics.tree import UnsupportedModel
 from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.timing import timed
@@ -108,8 +108,8 @@ class HeightHold:
 
 HOLD_TOLERANCE = 1e-8
 """[m, rad] The height hold's Newton iteration stops when the soles' pose errors and the CoM height error
-are within this; the one more step it then takes squares the error, to rounding. On the 4 km/h walk
-FB's first hold, started from FF's, is within it at its first check (at 1e-9, 289 samples took a step more)."""
+are within this; the one more step it then takes squares the error, to rounding (the choice:
+docs/performance.md, "Kinematics")."""
 
 
 @timed("hold")
@@ -175,7 +175,7 @@ def _start(robot, pattern: GaitPattern, body: np.ndarray, guess: np.ndarray | No
     """
     asked = pattern.columns["body_z"]
     if start is None:
-        return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None else leg_guess(robot, pattern, leg)
+        return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None else start_angles(robot, pattern, leg)
                               for side, leg in robot.legs.items()}
     moved = body - start.body
     legs = {side: start.legs[side] + np.stack([dot(start.rates[1 + 6 * i + k], moved) for k in range(6)], axis=1)
@@ -224,8 +224,7 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         com_height: Detailed-model CoM height to keep [m] (N,), e.g. the input's; None: body_z unchanged.
         guess: Configurations (N, nq) to start the legs' IK from (e.g. those of ``pattern``).
         hold: The previous stage's :class:`HeightHold` to start the height hold from.
-        follow: Whether a stage follows that starts from this one's hold (False: its rates, ~3 ms on
-            the 2487-sample walk, are not computed).
+        follow: Whether a stage follows that starts from this one's hold (False: its rates are not computed).
     """
     yaw = pattern.body_rpy[:, 2]
     body = pattern.replaced(**modified_body(pattern, modification, models))  # computed columns: no checks

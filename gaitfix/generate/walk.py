@@ -51,7 +51,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 
 from gaitfix.errors import InputError
 from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, zmp_reference
@@ -59,7 +58,6 @@ from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
 from gaitfix.geometry.lie import rpy_matrix
 from gaitfix.kinematics.com_input import body_to_com_at_rest
 from gaitfix.kinematics.standard_posture import standard_posture
-from gaitfix.model.robot import hip_centre
 from gaitfix.pattern.gait_pattern import FOOT_PREFIX, POSE_SUFFIXES, GaitPattern, time_step_problem
 
 STAND_BEFORE = 1.0  # [s] shortest standing before the first step (at least the horizon)
@@ -91,20 +89,15 @@ def _carried(columns: dict, prefix: str, offset: np.ndarray) -> np.ndarray:
 def leg_extension(robot, columns: dict) -> float:
     """Largest hip-centre-to-ankle distance over thigh + shin, over samples and legs.
 
-    Hip and ankle are where they are at the standard posture (body and soles
-    upright, yaw 0), relative to the body and to the sole, turning with them.
+    Hip and ankle are where they are at the standard posture, relative to the body and to the sole,
+    turning with them (:attr:`~gaitfix.kinematics.standard_posture.StandardPosture.hip_in_body`,
+    :attr:`~gaitfix.kinematics.standard_posture.StandardPosture.ankle_in_sole`, ``leg_length``).
     """
-    data = robot.model.createData()
-    pin.forwardKinematics(robot.model, data, standard_posture(robot).q)
-    body, worst = standard_posture(robot).body_position, 0.0
+    standard, worst = standard_posture(robot), 0.0
     for side, prefix in FOOT_PREFIX.items():
-        leg = robot.legs[side]
-        hip = hip_centre(robot, leg, data)
-        knee, ankle = (data.oMi[leg.joint_ids[leg.knee_index + d]].translation for d in (0, 1))
-        length = np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)
-        hip_in_body, ankle_in_sole = hip - body, ankle - standard_posture(robot).feet[side]
-        hips, ankles = _carried(columns, "body", hip_in_body), _carried(columns, prefix, ankle_in_sole)
-        worst = max(worst, float(np.max(np.linalg.norm(hips - ankles, axis=1))) / length)
+        hips = _carried(columns, "body", standard.hip_in_body[side])
+        ankles = _carried(columns, prefix, standard.ankle_in_sole[side])
+        worst = max(worst, float(np.max(np.linalg.norm(hips - ankles, axis=1))) / standard.leg_length[side])
     return worst
 
 

@@ -4,7 +4,9 @@ The posture every leg-solving start, the CoM input's offset and the generators' 
 (docs/method.md, "Words"): the body frame at ``(0, 0, body_height)`` with zero roll, pitch and yaw,
 each sole frame level on the ground at ``(hip_x, centre_y ± foot_spacing / 2, 0)``, the knees bent
 the way :func:`~gaitfix.kinematics.ik.knee_bent_guess` bends them, solved by leg IK. Computed once
-per :class:`~gaitfix.model.robot.Robot`.
+per :class:`~gaitfix.model.robot.Robot`, with the legs' constants every stage takes from it: each hip
+centre ``H`` in the root frame (:func:`~gaitfix.model.robot.hip_centre`, the body upright at the
+origin's heading) and each ankle point ``A`` (the last leg joint's origin) in the sole frame.
 """
 
 from __future__ import annotations
@@ -15,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.errors import ConfigError, UnreachableError
+from gaitfix.errors import ConfigError
 from gaitfix.kinematics.ik import LegIK, knee_bent_guess
-from gaitfix.model.robot import STRAIGHT_LEG_HEIGHT_FRACTION, Robot
+from gaitfix.model.robot import STRAIGHT_LEG_HEIGHT_FRACTION, Robot, hip_centre
 
 _SOLVED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -32,6 +34,11 @@ class StandardPosture:
         feet: Sole frame origin per side in the world [m], shape (3,) each.
         com: Centre of mass in the world [m], shape (3,).
         knee_sign: +1 or -1, the sign of the knee angle when bent.
+        hip_in_body: Side to the hip centre ``H`` in the root frame [m], shape (3,) (fixed there while
+            the hip joints turn).
+        ankle_in_sole: Side to the ankle point ``A``, the last leg joint's origin, in the sole frame [m],
+            shape (3,) (fixed there).
+        leg_length: Side to the thigh and shin's length ``|K − H| + |A − K|`` [m], ``K`` the knee's origin.
     """
 
     q: np.ndarray
@@ -39,6 +46,9 @@ class StandardPosture:
     feet: dict[str, np.ndarray]
     com: np.ndarray
     knee_sign: dict[str, float]
+    hip_in_body: dict[str, np.ndarray]
+    ankle_in_sole: dict[str, np.ndarray]
+    leg_length: dict[str, float]
 
 
 def standard_posture(robot: Robot) -> StandardPosture:
@@ -84,30 +94,14 @@ def _solve(robot: Robot) -> StandardPosture:
         feet[side] = foot
         knee_sign[side] = float(np.sign(solution.angles[leg.knee_index]) or 1.0)
     com = pin.centerOfMass(robot.model, robot.model.createData(), q)
-    return StandardPosture(q=q, body_position=body, feet=feet, com=np.array(com), knee_sign=knee_sign)
-
-
-def knee_bent_as_standard(robot, side: str, angles: np.ndarray) -> np.ndarray:
-    """Per sample (N,), whether the knee of leg angles (N, 6) [rad] is bent to the standard posture's side
-    (or straight)."""
-    return angles[:, robot.legs[side].knee_index] * standard_posture(robot).knee_sign[side] >= 0.0
-
-
-def solve_bent(ik: LegIK, target_in_body: pin.SE3, guess: np.ndarray, source: str, t: float, row: int) -> np.ndarray:
-    """Leg angles [rad] (6,) that put ``ik``'s sole on ``target_in_body``, knee bent to the standard posture's side.
-
-    Tries ``guess`` (warm start), then the standard posture's leg angles.
-
-    Raises:
-        UnreachableError: neither converges with the knee on that side; names ``source``,
-            the time ``t`` [s], the 1-based ``row`` and how far the foot is out of reach.
-    """
-    leg, robot = ik.leg, ik.robot
-    sign = standard_posture(robot).knee_sign[leg.side]
-    solution = ik.solve(target_in_body, guess)
-    if not solution.converged or solution.angles[leg.knee_index] * sign < 0:
-        solution = ik.solve(target_in_body, standard_posture(robot).q[leg.idx_q])
-    if not solution.converged or solution.angles[leg.knee_index] * sign < -1e-9:
-        excess, length = ik.reach(target_in_body)
-        raise UnreachableError(source, t, leg.side, max(excess, 0.0), solution.residual, row, length)
-    return solution.angles
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    hip_in_body, ankle_in_sole, leg_length = {}, {}, {}
+    for side, leg in robot.legs.items():
+        hip = hip_centre(robot, leg, data)
+        hip_in_body[side] = hip - body  # the standard body is upright
+        ankle_in_sole[side] = np.array(robot.model.frames[leg.sole_frame].placement.inverse().translation)
+        knee, ankle = (data.oMi[leg.joint_ids[j]].translation for j in (leg.knee_index, -1))
+        leg_length[side] = float(np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee))
+    return StandardPosture(q=q, body_position=body, feet=feet, com=np.array(com), knee_sign=knee_sign,
+                           hip_in_body=hip_in_body, ankle_in_sole=ankle_in_sole, leg_length=leg_length)

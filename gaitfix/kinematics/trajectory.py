@@ -3,29 +3,19 @@
 Per sample ``k`` the configuration ``q_k`` (nq,) is: the root at the
 pattern's body pose, non-leg joints at their ``q_<joint>`` column or the
 config's nominal posture, and each leg solved by :class:`~gaitfix.kinematics.ik.LegIK`
-so that its sole frame reaches the pattern's foot pose, warm-started from
-sample ``k − 1`` (the first sample from the standard posture).
+so that its sole frame reaches the pattern's foot pose, started and fallen back as
+:mod:`gaitfix.kinematics.leg_start` says.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from gaitfix.errors import PatternError
 from gaitfix.geometry.lie import matrix_quaternion, rpy_matrix
-from gaitfix.kinematics.both_legs import solve_legs
-from gaitfix.kinematics.ik import leg_ik
-from gaitfix.kinematics.leg_start import leg_start
-from gaitfix.kinematics.standard_posture import knee_bent_as_standard, solve_bent, standard_posture
-from gaitfix.kinematics.tree import UnsupportedModel
+from gaitfix.kinematics.leg_start import solve_legs_bent, start_angles
 from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.timing import timed
-
-
-def poses_to_se3(position: np.ndarray, rpy: np.ndarray) -> list[pin.SE3]:
-    """World poses from positions (N, 3) [m] and roll-pitch-yaw (N, 3) [rad]."""
-    return [pin.SE3(r, p) for p, r in zip(position, rpy_matrix(rpy))]
 
 
 def base_configuration(position: np.ndarray, rpy: np.ndarray) -> np.ndarray:
@@ -80,11 +70,10 @@ def joint_trajectory(robot, pattern: GaitPattern, guess: np.ndarray | None = Non
 
     All samples are solved together, both legs in one pass where they stack
     (:func:`~gaitfix.kinematics.both_legs.solve_legs`, polished to rounding), started from ``guess`` (N, nq)
-    when given (e.g. the trajectory of a slightly different pattern), else from the pattern's leg
-    ``q_<joint>`` columns and the standard posture, or without them from the standard posture bent
-    towards each target (:mod:`gaitfix.kinematics.leg_start`). A sample that does not converge there with the
-    knee bent to the standard posture's side is solved again alone, warm-started from the previous
-    sample (:func:`~gaitfix.kinematics.standard_posture.solve_bent`). A sample repeating the one before
+    when given (e.g. the trajectory of a slightly different pattern), else as
+    :func:`~gaitfix.kinematics.leg_start.start_angles` starts them; a sample that does not converge
+    there with the knee bent to the standard posture's side is solved again alone, warm-started from
+    the previous sample (:func:`~gaitfix.kinematics.leg_start.solve_legs_bent`). A sample repeating the one before
     (:meth:`GaitPattern.distinct`, the guess included) takes its solution.
 
     Raises:
@@ -111,47 +100,15 @@ def configurations(robot, pattern: GaitPattern, legs: dict | None = None, templa
 
 def _solve(robot, pattern: GaitPattern, guess: np.ndarray | None) -> np.ndarray:
     """:func:`joint_trajectory` of every sample."""
-    n = len(pattern)
     q = configurations(robot, pattern)
-    body_rotation = rpy_matrix(pattern.body_rpy)
-    body_transposed = np.swapaxes(body_rotation, 1, 2)
+    body_transposed = np.swapaxes(rpy_matrix(pattern.body_rpy), 1, 2)
     targets = {}
     for side, leg in robot.legs.items():
         foot = pattern.foot(side)
         rotation = body_transposed @ rpy_matrix(foot.rpy)
         translation = np.einsum("nij,nj->ni", body_transposed, foot.position - pattern.body_position)
-        start = guess[:, leg.idx_q] if guess is not None else leg_guess(robot, pattern, leg, (rotation, translation))
+        start = guess[:, leg.idx_q] if guess is not None else start_angles(robot, pattern, leg, (rotation, translation))
         targets[side] = rotation, translation, start
-    try:
-        solutions = solve_legs(robot, targets)  # both legs in one pass where they stack
-    except UnsupportedModel:
-        solutions = {}
-    for side, leg in robot.legs.items():
-        rotation, translation, _ = targets[side]
-        solution, ik = solutions.get(side), leg_ik(robot, side)
-        good = np.zeros(n, dtype=bool) if solution is None else (
-            solution.converged & knee_bent_as_standard(robot, side, solution.angles))
-        if solution is not None:
-            q[np.ix_(good, leg.idx_q)] = solution.angles[good]
-        for k in np.flatnonzero(~good):
-            previous = q[k - 1, leg.idx_q] if k > 0 else standard_posture(robot).q[leg.idx_q]
-            target = pin.SE3(rotation[k], translation[k])
-            q[k, leg.idx_q] = solve_bent(ik, target, previous, pattern.source, float(pattern.t[k]), pattern.row(k))
+    for side, angles in solve_legs_bent(robot, targets, pattern.source, pattern.t, pattern.row_numbers()).items():
+        q[:, robot.legs[side].idx_q] = angles
     return q
-
-
-def leg_guess(robot, pattern: GaitPattern, leg, targets: tuple | None = None) -> np.ndarray:
-    """Starting leg angles (N, 6): the pattern's ``q_<joint>`` columns of the leg, else the standard posture's,
-    or where the pattern has none of the leg's and its sole ``targets`` in the root frame are given
-    (rotations (N, 3, 3), translations (N, 3) [m]), the standard posture bent towards them
-    (:mod:`gaitfix.kinematics.leg_start`, for the legs it applies to)."""
-    columns = pattern.joint_columns
-    given = [name in columns for name in leg.joint_names]
-    start_of = leg_start(robot, leg.side) if targets is not None and not any(given) else None
-    if start_of is not None:
-        return start_of.angles(*targets)
-    start = np.tile(standard_posture(robot).q[leg.idx_q], (len(pattern), 1))
-    for i, name in enumerate(leg.joint_names):
-        if given[i]:
-            start[:, i] = columns[name]
-    return start

@@ -22,13 +22,13 @@ from gaitfix.geometry.lie import (
 )
 from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE, Pose
 from gaitfix.kinematics.body_coordinates import KneeUnknown as U
-from gaitfix.kinematics.both_legs import legs_pose, legs_solve, solve_legs
+from gaitfix.kinematics.both_legs import legs_pose, legs_solve
 from gaitfix.kinematics.ik import leg_ik, step_scale
 from gaitfix.kinematics.leg_masses import leg_masses
-from gaitfix.kinematics.standard_posture import knee_bent_as_standard, solve_bent, standard_posture
+from gaitfix.kinematics.leg_start import solve_legs_bent, standard_angles
+from gaitfix.kinematics.standard_posture import standard_posture
 from gaitfix.kinematics.trajectory import joint_templates
 from gaitfix.kinematics.tree import apply, for_robot
-from gaitfix.model.robot import hip_centre
 from gaitfix.pattern.gait_pattern import FOOT_PREFIX, MAX_TIME_STEP, REQUIRED_COLUMNS, GaitPattern
 
 
@@ -143,7 +143,7 @@ class KneeModel:
                               "joints", str(robot.config.source), "robot.urdf")
         self.iks = {side: leg_ik(robot, side) for side in robot.legs}
         self.masses = masses = leg_masses(robot)
-        self.guess = {side: standard.q[leg.idx_q].copy() for side, leg in robot.legs.items()}
+        self.guess = {side: standard_angles(robot, side, 1)[0] for side in robot.legs}
         data = model.createData()
         pin.forwardKinematics(model, data, standard.q)
         subtrees = {j: list(model.subtrees[j]) for j in range(1, model.njoints)}
@@ -153,10 +153,9 @@ class KneeModel:
             groups += [[j for j in subtrees[ids[0]] if j not in subtrees[ids[kn]]],
                        [j for j in subtrees[ids[kn]] if j not in subtrees[ids[-1]]]]
             self.links += [ids[kn - 1], ids[kn]]
-            hip = hip_centre(robot, leg, data)
+            hip = standard.hip_in_body[side] + standard.body_position  # the standard body is upright
             lines.append((hip, data.oMi[ids[-1]].translation - hip))
-            self.hip[side] = hip - standard.body_position  # in the root frame: the standard body is upright
-            self.ankle[side] = model.frames[leg.sole_frame].placement.inverse().translation  # in the sole frame
+            self.hip[side], self.ankle[side] = standard.hip_in_body[side], standard.ankle_in_sole[side]
             self.legs[side] = _Leg(kn, masses.branches[side])
         groups.append(masses.still)  # the upper body
         inertias = [sum((data.oMi[j].act(model.inertias[j]) for j in g), pin.Inertia.Zero()) for g in groups]
@@ -280,19 +279,9 @@ class KneeModel:
         return Evaluation(residual, self, parts, errors)
     def _legs(self, batch: Samples, rows, targets: dict) -> dict:
         """Side to the leg angles (n, 6) reaching the sole poses in the body (``targets``: side to rotation
-        (n, 3, 3), translation (n, 3) [m] and guess (n, 6), :func:`~gaitfix.kinematics.both_legs.solve_legs`);
-        UnreachableError if none."""
-        out = {}
-        for side, solution in solve_legs(self.robot, targets).items():
-            (rotation, translation, guess), ik = targets[side], self.iks[side]
-            angles = solution.angles
-            bent = knee_bent_as_standard(self.robot, side, angles)
-            for i in np.flatnonzero(~(solution.converged & bent)):  # alone, as the trajectory does
-                k = int(rows[i])
-                angles[i] = solve_bent(ik, pin.SE3(rotation[i], translation[i]), guess[i], batch.source,
-                                          float(batch.t[k]), int(batch.rows[k]))
-            out[side] = angles
-        return out
+        (n, 3, 3), translation (n, 3) [m] and guess (n, 6)), a sample solved alone starting from its guess
+        (:func:`~gaitfix.kinematics.leg_start.solve_legs_bent`); UnreachableError if none."""
+        return solve_legs_bent(self.robot, targets, batch.source, batch.t[rows], batch.rows[rows], consecutive=False)
 
     def solve_many(self, batch: Samples, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None,
                    together: bool = True):

@@ -12,16 +12,14 @@ import numpy as np
 
 from gaitfix.errors import InputError
 from gaitfix.kinematics.body_coordinates import HELD_FROM_KNEE, KNEE_FROM_POSE, KneeUnknown
-from gaitfix.kinematics.standard_posture import knee_bent_as_standard, standard_posture
+from gaitfix.kinematics.leg_start import knee_bent_as_standard, standard_angles
 from gaitfix.numerics.newton import NewtonSettings, solve_all
 
 MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
 STEPPED_AT = 1
 """The evaluation of :func:`solve_samples` (0: the first) whose legs take a Newton step of their IK before
-it: the one after the first step, which moves the body by centimetres, so that the legs' linearised
-step leaves sole errors of ~1e-3 (the residual's first-order correction would then cost a Newton step
-more); after the IK step they are ~1e-6."""
+it: the one after the first body step, the largest (why that one: docs/performance.md, "Kinematics")."""
 ON_SOLES = 1e-12
 """[m, rad] How close to their soles the legs moved with the body must end (else solved again): the
 solution's legs are then the pattern's joint trajectory, as the IK's polished solution would be."""
@@ -52,8 +50,8 @@ def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.nda
         InputError: a sample not within ``tolerance`` after :data:`MAX_ITERATIONS` steps (naming the first).
     """
     norm = np.array([model.scale[0]] * 2 + [model.scale[1]] * 2 + [model.scale[0]])
-    guesses = {side: np.tile(standard_posture(model.robot).q[leg.idx_q], (len(rows), 1)) if legs is None
-               else legs[:, leg.idx_q] for side, leg in model.robot.legs.items()}
+    guesses = {side: standard_angles(model.robot, side, len(rows)) if legs is None else legs[:, leg.idx_q]
+               for side, leg in model.robot.legs.items()}
     rates = {side: np.zeros((6, 5, len(rows))) for side in guesses}
     moves = {side: np.zeros((6, len(rows))) for side in guesses}  # the legs' IK steps J⁻¹ e
     last = batch.body[rows][:, KNEE_FROM_POSE]
