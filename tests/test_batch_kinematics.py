@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from kinematic_models import centred_model, odd_axes_model, random_states, twin_chains_model
+from references import frame_placement, placements
 
 from gaitfix.kinematics.tree import BatchKinematics, UnsupportedModel, for_robot
 
@@ -34,9 +35,9 @@ def test_joint_and_frame_placements_match_pinocchio(biped130, odd_model):
     for model in (biped130.model, odd_model, twin_chains_model()):
         data, batch = model.createData(), BatchKinematics(model)
         q, _ = random_states(model, rng)
-        rotations, origins = batch.placements(q)
+        rotations, origins = placements(batch, q)
         frame = model.nframes - 1
-        frame_rotation, frame_origin = batch.frame_placement(rotations, origins, frame)
+        frame_rotation, frame_origin = frame_placement(batch, rotations, origins, frame)
         for k, qk in enumerate(q):
             pin.framesForwardKinematics(model, data, qk)
             for j in range(1, model.njoints):

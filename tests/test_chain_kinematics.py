@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from kinematic_models import SAMPLES, odd_axes_model
+from references import forward
 
 from gaitfix.kinematics.chain import ChainKinematics, stack_chains
 from gaitfix.kinematics.ik import LegIK, leg_ik
@@ -31,7 +32,7 @@ def test_chain_pose_and_local_jacobian_match_pinocchio(biped130, odd_model):
         data = model.createData()
         chain = ChainKinematics(BatchKinematics(model), ids, frame, reference)
         angles = rng.uniform(-1.2, 1.2, size=(SAMPLES, len(ids)))
-        rotation, origin, jacobian = chain.forward(angles)
+        rotation, origin, jacobian = forward(chain, angles)
         vectors = rng.normal(size=(3, len(ids)))
         pose = chain.pose(np.ascontiguousarray(angles.T), vectors=vectors)  # samples last
         some = chain.pose(np.ascontiguousarray(angles.T), rotations=(len(ids) - 1,))

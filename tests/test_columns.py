@@ -1,8 +1,9 @@
 """Products of vectors and rotations stored components first, samples last."""
 
 import numpy as np
+from references import in_order
 
-from gaitfix.geometry.columns import cross_columns, dot, in_order, right_times, rotated, times_columns, transposed_times
+from gaitfix.geometry.columns import cross_columns, dot, right_times, rotated, times_columns, transposed_times
 
 EPS = np.finfo(float).eps
 

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 import pytest
+from references import signed_distance
 from tolerances import LIMITER_ATOL, LIMITER_RTOL, LOOP_ATOL, LOOP_RTOL, assert_loop_close, assert_states_close
 
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
@@ -28,7 +29,6 @@ from gaitfix.compensation.loop.limits import (
 )
 from gaitfix.compensation.loop.models import PlaneState, Stabilizer, pendulum_acceleration
 from gaitfix.errors import DivergenceError
-from gaitfix.geometry.polygons import signed_distance
 from gaitfix.model.config import CompensationConfig
 
 ENGINES = ["python", pytest.param("compiled", marks=pytest.mark.skipif(

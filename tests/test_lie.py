@@ -5,17 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from references import free_flyer_difference, log3, log6, matrix_rpy, quaternion_matrix
 
-from gaitfix.geometry.lie import (
-    free_flyer_difference,
-    log3,
-    log6,
-    matrix_quaternion,
-    matrix_rpy,
-    quaternion_matrix,
-    rpy_matrix,
-    sin_cos,
-)
+from gaitfix.geometry.lie import free_flyer_steps_columns, matrix_quaternion, rpy_matrix, sin_cos
 
 EPS = np.finfo(float).eps  # 2.2e-16
 
@@ -39,6 +31,8 @@ def test_free_flyer_difference_is_pinocchios():
     q1 = np.array([pin.integrate(model, q, rng.normal(size=6) * 0.05) for q in q0])
     expected = [pin.difference(model, a, b) for a, b in zip(q0, q1)]
     np.testing.assert_allclose(free_flyer_difference(q0, q1), expected, rtol=0, atol=1e-12)
+    steps = free_flyer_steps_columns(np.ascontiguousarray(np.concatenate([q0, q1]).T), len(q0))  # q0[k] to q1[k]
+    np.testing.assert_allclose(steps.T, expected, rtol=0, atol=1e-12)
 
 
 def test_rpy_and_quaternion_conversions_are_pinocchios():

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from references import signed_distance
 from scipy.spatial import ConvexHull
 
 from gaitfix.compensation.loop.limits import SLACK, PreparedPolygon, friction_boxes, polygon_shape
-from gaitfix.geometry.polygons import chord, shrink_polygon, signed_distance
+from gaitfix.geometry.polygons import chord, shrink_polygon
 
 FAST = settings(max_examples=150, deadline=None)
 # Physical magnitudes (no subnormals: μF_z·|F| / |F| underflows for |F| ~ 1e-185 N).

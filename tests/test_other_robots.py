@@ -285,7 +285,7 @@ def test_walk_is_generated(case):
 
 def test_ik_round_trip_over_the_walk(case):
     """FK of the IK solution puts both soles on the pattern's foot poses (1e-8)."""
-    from gaitfix.kinematics.trajectory import poses_to_se3
+    from references import poses_to_se3
 
     robot, pattern, q = case.robot, case.pattern, case.report.dynamics.q
     model, data = robot.model, robot.model.createData()

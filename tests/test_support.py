@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
+from references import signed_distance
 
 from gaitfix.dynamics.support import support_polygons
-from gaitfix.geometry.polygons import convex_hull, margins, signed_distance
+from gaitfix.geometry.polygons import convex_hull, margins
 from gaitfix.kinematics.standard_posture import standard_posture
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
@@ -74,7 +75,7 @@ def test_tilted_foot_in_contact_is_rejected_with_row_and_column(biped130, standi
 
 
 def test_distances_match_a_dense_boundary_search():
-    from gaitfix.geometry.polygons import signed_distances
+    from references import signed_distances
     rng = np.random.default_rng(3)
     points = rng.uniform(-1.0, 2.0, (200, 2))
     hexagon = convex_hull(np.array([[0, 0], [1, 0], [1.5, 0.6], [1, 1.2], [0, 1.2], [-0.4, 0.6]], float))
@@ -114,7 +115,7 @@ def test_margins_are_each_samples_own_signed_distances_bit_for_bit():
     """margins measures all the samples at once (by corner count, each point against its own polygon's edges):
     the floats of signed_distances of each point and polygon alone, the sign of a zero included (points on
     corners and edges), NaN in flight."""
-    from gaitfix.geometry.polygons import signed_distances
+    from references import signed_distances
     rng = np.random.default_rng(5)
     hulls = [convex_hull(rng.normal(size=(m, 2))) for m in (3, 4, 4, 6, 9, 12)] + [SQUARE]
     polygons = [None if rng.random() < 0.1 else hulls[rng.integers(len(hulls))] for _ in range(600)]

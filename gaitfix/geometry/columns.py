@@ -75,15 +75,6 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def in_order(values: np.ndarray) -> np.ndarray:
-    """``Σ_j values[:, j]`` of an array (3, J, …), added one j after the other: numpy's ``sum`` adds a long
-    axis pairwise when it is contiguous (a batch of one sample), which rounds differently."""
-    out = values[:, 0].copy()
-    for j in range(1, values.shape[1]):
-        out += values[:, j]
-    return out
-
-
 def _spread(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """``rotation`` with axes of length 1 inserted before its last so that it broadcasts against ``vector``."""
     extra = vector.ndim + 1 - rotation.ndim

@@ -1,13 +1,11 @@
 """Rotations and rigid motions of N samples at once, as Pinocchio computes them one at a time.
 
-Arrays carry the samples first: rotations (N, 3, 3), vectors (N, 3),
-quaternions (N, 4) in Pinocchio's order ``(x, y, z, w)``; the ``*_columns``
-functions carry them last (rotations (3, 3, N), vectors (3, N): each entry a
-contiguous row of N values, which numpy processes several times faster than
-rows of 3), and the others call them on views. The formulas are
-Pinocchio's (``pin.log3``, ``pin.log6``, ``Quaternion.toRotationMatrix``,
-``pin.difference`` of a free flyer), so results agree to rounding
-(``tests/test_batch_kinematics.py``).
+The ``*_columns`` functions carry the samples last (rotations (3, 3, N), vectors (3, N): each entry
+a contiguous row of N values, which numpy processes several times faster than rows of 3);
+:func:`skew`, :func:`rpy_matrix` and :func:`matrix_quaternion` carry them first (rotations (N, 3, 3),
+vectors (N, 3), quaternions (N, 4) in Pinocchio's order ``(x, y, z, w)``). The formulas are
+Pinocchio's (``pin.log3``, ``pin.log6``, ``Quaternion.toRotationMatrix``, ``pin.difference`` of a
+free flyer), so results agree to rounding (``tests/test_lie.py``).
 
     exp:   R(a, θ) = I + sin θ [a]ₓ + (1 − cos θ) [a]ₓ²           (unit axis a)
     log3:  ω = θ s / |s|,  s = vee(R − Rᵀ) / 2,  θ = atan2(|s|, (tr R − 1) / 2)
@@ -32,8 +30,7 @@ def sin_cos(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
         sin θ = 2t / (1 + t²),      cos θ = (1 − t²) / (1 + t²)
 
-    numpy vectorises float64 ``tan`` (SIMD where the CPU has it) but not ``sin`` and ``cos``: for
-    the 6 × 2391 angles of a leg chain over the sample walk this takes 45 µs instead of 236 µs.
+    One vectorised ``tan`` in place of ``sin`` and ``cos`` (why: docs/performance.md, "Kinematics").
     Within 4 ε (8.9e-16) of ``np.sin`` and ``np.cos`` (``tests/test_lie.py``), exact at 0, and
     elementwise like them: a value's result does not depend on the array around it.
     """
@@ -50,13 +47,8 @@ def skew(axis: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
 
 
-def quaternion_matrix(quaternion: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) of quaternions (N, 4) ``(x, y, z, w)`` (Eigen's formula, not normalised)."""
-    return np.moveaxis(quaternion_matrix_columns(quaternion.T), -1, 0)
-
-
 def quaternion_matrix_columns(quaternion: np.ndarray) -> np.ndarray:
-    """:func:`quaternion_matrix` samples last: rotations (3, 3, N) of quaternions (4, N)."""
+    """Rotations (3, 3, N) of quaternions (4, N) ``(x, y, z, w)``, samples last (Eigen's formula, not normalised)."""
     x, y, z, w = quaternion
     tx, ty, tz = 2 * x, 2 * y, 2 * z
     twx, twy, twz = tx * w, ty * w, tz * w
@@ -69,17 +61,11 @@ def quaternion_matrix_columns(quaternion: np.ndarray) -> np.ndarray:
     return out
 
 
-def log3(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation vectors ω (N, 3) [rad] of rotations (N, 3, 3), and their angles θ (N,).
+def log3_columns(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation vectors ω (3, N) [rad] of rotations (3, 3, N), samples last, and their angles θ (N,).
 
     Accurate for θ up to π − :data:`NEAR_PI`; callers check ``θ`` for the rest.
     """
-    omega, theta = log3_columns(np.moveaxis(rotation, 0, -1))
-    return omega.T, theta
-
-
-def log3_columns(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`log3` samples last: ω (3, N) and θ (N,) of rotations (3, 3, N)."""
     s = 0.5 * np.stack([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
                         rotation[1, 0] - rotation[0, 1]])
     sine = np.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
@@ -90,13 +76,8 @@ def log3_columns(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return factor * s, theta
 
 
-def log6(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    """Twists ``(v, ω)`` (N, 6) of rigid motions (R (N, 3, 3), p (N, 3)), as ``pin.log6(M).vector``."""
-    return log6_columns(np.moveaxis(rotation, 0, -1), translation.T).T
-
-
 def log6_columns(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    """:func:`log6` samples last: twists (6, N) of rigid motions (R (3, 3, N), p (3, N))."""
+    """Twists ``(v, ω)`` (6, N) of rigid motions (R (3, 3, N), p (3, N)), samples last, as ``pin.log6(M).vector``."""
     omega, theta = log3_columns(rotation)
     t2 = theta * theta
     large = theta >= TAYLOR
@@ -114,27 +95,15 @@ def log6_columns(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     return out
 
 
-def relative(rotation0, translation0, rotation1, translation1) -> tuple[np.ndarray, np.ndarray]:
-    """``M0⁻¹ M1`` of two batches of rigid motions: rotation (N, 3, 3) and translation (N, 3)."""
-    rotation, translation = relative_columns(np.moveaxis(rotation0, 0, -1), translation0.T,
-                                             np.moveaxis(rotation1, 0, -1), translation1.T)
-    return np.moveaxis(rotation, -1, 0), translation.T
-
-
 def relative_columns(rotation0, translation0, rotation1, translation1) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`relative` samples last: rotations (3, 3, N), translations (3, N)."""
+    """``M0⁻¹ M1`` of two batches of rigid motions, samples last: rotations (3, 3, N), translations (3, N)."""
     return transposed_times(rotation0, rotation1), transposed_times(rotation0, translation1 - translation0)
 
 
-def free_flyer_difference(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    """``pin.difference`` of free-flyer configurations (N, 7) ``[x, y, z, qx, qy, qz, qw]``: log6(M0⁻¹ M1), (N, 6)."""
-    rotation, translation = relative(quaternion_matrix(q0[:, 3:]), q0[:, :3], quaternion_matrix(q1[:, 3:]), q1[:, :3])
-    return log6(rotation, translation)
-
-
 def free_flyer_steps_columns(q: np.ndarray, lag: int) -> np.ndarray:
-    """:func:`free_flyer_difference` of each configuration and the one ``lag`` samples later, samples last:
-    twists (6, N − lag) of free-flyer configurations (7, N) (each quaternion's matrix computed once)."""
+    """``pin.difference`` of each free-flyer configuration and the one ``lag`` samples later, ``log6(M_k⁻¹ M_k+lag)``,
+    samples last: twists (6, N − lag) of configurations (7, N) ``[x, y, z, qx, qy, qz, qw]`` (each quaternion's
+    matrix computed once)."""
     rotations, start, end = quaternion_matrix_columns(q[3:]), slice(None, -lag), slice(lag, None)
     return log6_columns(*relative_columns(rotations[..., start], q[:3, start], rotations[..., end], q[:3, end]))
 
@@ -180,14 +149,9 @@ def matrix_quaternion(rotation: np.ndarray) -> np.ndarray:
     return out
 
 
-def matrix_rpy(rotation: np.ndarray) -> np.ndarray:
-    """Roll-pitch-yaw (N, 3) [rad] of rotations (N, 3, 3), pitch in [−π/2, π/2] (``pin.rpy.matrixToRpy``
-    away from pitch = ±π/2, where roll and yaw are not defined apart)."""
-    return np.stack(_rpy_angles(np.moveaxis(rotation, 0, -1)), axis=-1)
-
-
 def matrix_rpy_columns(rotation: np.ndarray) -> np.ndarray:
-    """:func:`matrix_rpy` samples last: angles (3, …) of rotations (3, 3, …)."""
+    """Roll-pitch-yaw (3, …) [rad] of rotations (3, 3, …), samples last, pitch in [−π/2, π/2] (``pin.rpy.matrixToRpy``
+    away from pitch = ±π/2, where roll and yaw are not defined apart)."""
     return np.stack(_rpy_angles(rotation))
 
 

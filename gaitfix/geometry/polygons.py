@@ -33,14 +33,6 @@ def _cross(o, a, b) -> float:
     return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
 
-def signed_distance(point: np.ndarray, polygon: np.ndarray) -> float:
-    """Distance [m] from ``point`` (2,) to the edge of a convex CCW ``polygon`` (M, 2).
-
-    Positive inside, negative outside, zero on the edge.
-    """
-    return float(signed_distances(np.asarray(point, dtype=float)[None], polygon)[0])
-
-
 def shrink_polygon(polygon: np.ndarray, margin: float) -> np.ndarray:
     """A convex polygon (M, 2), either orientation, shrunk by ``margin`` [m] (its inner parallel body).
 
@@ -105,15 +97,6 @@ def chord(polygon: np.ndarray, axis: int, at: float) -> tuple[float, float] | No
     return min(values), max(values)
 
 
-def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Signed distances [m] of many points (K, 2) to one convex CCW polygon (M, 2), shape (K,).
-
-    Inside: the smallest distance to an edge line along the inward normal (−e_y, e_x) of each
-    CCW edge e; outside: minus the distance to the nearest point of the boundary.
-    """
-    return _edge_distances(points, *_edge_table([polygon]))
-
-
 def _edge_table(polygons: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The CCW edges of P ``polygons`` of M corners each (M, 2): their starts and vectors [m], each
     (P, M, 2), and their lengths [m] (P, M)."""
@@ -123,7 +106,7 @@ def _edge_table(polygons: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.
 
 
 def _edge_distances(points: np.ndarray, start: np.ndarray, edge: np.ndarray, length: np.ndarray) -> np.ndarray:
-    """:func:`signed_distances` of points (K, 2), each to the polygon of edges starting at ``start``
+    """Signed distances [m] of points (K, 2), each to the convex CCW polygon of edges starting at ``start``
     along ``edge`` (K, M, 2) of lengths ``length`` (K, M) [m] (:func:`_edge_table`; or (1, M, 2) and
     (1, M): one polygon for all), shape (K,)."""
     offset = points[:, None, :] - start
@@ -145,7 +128,9 @@ def margins(polygons: list[np.ndarray | None], *points: np.ndarray) -> tuple[np.
 
     The samples whose polygons have the same number of corners are measured together, every point
     set at once, each point against its own polygon's edges (gathered from the :func:`_edge_table`
-    of the distinct polygon objects): bit for bit :func:`signed_distances` of each.
+    of the distinct polygon objects). Inside: the smallest distance to an edge line along the inward
+    normal (−e_y, e_x) of each CCW edge e; outside: minus the distance to the nearest point of the
+    boundary. A sample's distance does not depend on the other samples.
     """
     out = tuple(np.full(len(p), np.nan) for p in points)
     ids = np.fromiter(map(id, polygons), dtype=np.int64, count=len(polygons))

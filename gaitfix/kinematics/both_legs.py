@@ -1,8 +1,8 @@
 """Both legs at once: their chains as one stacked chain, for the IK and every pass over the legs.
 
 A leg's chain pass (:meth:`~gaitfix.kinematics.chain.ChainKinematics.pose`, the sole
-Jacobian's solve) over N samples costs much less than half of one over 2N: numpy's cost per
-operation does not shrink with N (a pose over 2391 samples 0.65 ms, over 4782 0.87 ms). Mirrored
+Jacobian's solve) over 2N samples costs much less than two over N: numpy's cost per operation
+does not shrink with N (docs/performance.md, "Kinematics"). Mirrored
 legs differ only in their hips' placements, so they stack
 (:func:`~gaitfix.kinematics.chain.stack_chains`): :func:`solve_legs` runs one Newton iteration
 over both legs' targets, :func:`legs_pose` and :func:`legs_solve` one pose and one solve. Every

@@ -64,16 +64,6 @@ class ChainKinematics:
         self.revolute = np.array([batch.revolute[j] for j in self.joint_ids])
         self.parts, self.translations = 1, {}  # one chain (a stack: stack_chains)
 
-    def forward(self, angles: np.ndarray, jacobian: bool = True):
-        """Frame rotation (N, 3, 3), origin (N, 3) in the root frame, and its LOCAL Jacobian (N, 6, 6) or None.
-
-        Args:
-            angles: The chain's joint angles [rad] (or positions [m]), shape (N, len(joint_ids)).
-        """
-        pose = self.pose(np.ascontiguousarray(angles.T), jacobian)
-        return (pose.frame_rotation.transpose(2, 0, 1), pose.frame_origin.T,
-                None if pose.jacobian is None else pose.jacobian.transpose(2, 0, 1))
-
     def pose(self, angles: np.ndarray, jacobian: bool = True, rotations=None, vectors: np.ndarray | None = None,
              chains: np.ndarray | None = None) -> ChainPose:
         """Every chain joint's pose, the end frame's pose and its LOCAL Jacobian, relative to the root link,
@@ -125,8 +115,8 @@ def stack_chains(chains) -> ChainKinematics | None:
     :meth:`~ChainKinematics.pose` takes their samples side by side: angles (m, P·N), chain ``p``'s
     samples in columns ``p·N … (p+1)·N − 1`` (or any columns, with its ``chains``).
 
-    One pass over P·N samples costs much less than P passes over N (a leg's pose over 2391 samples
-    0.65 ms, over 4782 0.87 ms: numpy's cost per operation). The chains may differ only in the
+    One pass over P·N samples costs much less than P passes over N (numpy's cost per operation;
+    docs/performance.md, "Kinematics"). The chains may differ only in the
     translations of their joints' placements (mirrored legs: the hips' lateral offsets), which
     become per-column; every column's result is then the one its own chain gives, bit for bit
     (the same products in the same order). None when they differ in anything else (axes,

@@ -229,8 +229,8 @@ def newton_many(chain, order: np.ndarray, rotation: np.ndarray, translation: np.
 
 @lru_cache(maxsize=16)
 def leg_ik(robot, side: str) -> LegIK:
-    """The (cached) :class:`LegIK` of a robot's leg: its chain kinematics and pivot order are built once
-    (~1 ms), not per call."""
+    """The (cached) :class:`LegIK` of a robot's leg: its chain kinematics and pivot order are built once, not
+    per call."""
     return LegIK(robot, side)
 
 

@@ -199,7 +199,7 @@ class Bodies:
 
     def in_joint_order(self, values: np.ndarray) -> np.ndarray:
         """``Σ_b values[:, b]`` (3, …) of values (3, B, …) per body, added one body after the other in the order
-        of their joints (as :func:`~gaitfix.geometry.columns.in_order` adds them, whatever their slots)."""
+        of their joints (whatever their slots), as a loop adding ``values[:, b]`` to the running sum would."""
         out = values[:, self.order[0]].copy()
         for b in self.order[1:]:
             out += values[:, b]

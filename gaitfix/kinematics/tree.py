@@ -1,7 +1,7 @@
 """Forward kinematics, CoM and centroidal momentum of N configurations at once, in numpy.
 
-Pinocchio evaluates one configuration per call, ~10–50 µs of Python and
-binding overhead each; a gait pattern has thousands. Here every joint's
+Pinocchio evaluates one configuration per call, with Python and binding overhead each
+(docs/performance.md, "Kinematics"); a gait pattern has thousands. Here every joint's
 world pose is computed for all samples together, by the recursion over the
 tree (parent before child, ``λ(j)`` the parent of joint ``j``):
 
@@ -53,13 +53,6 @@ CHUNK = 4096
 
 class UnsupportedModel(Exception):
     """The model has a joint the batched kinematics does not handle (not a free-flyer root, not 1-DoF)."""
-
-
-def times(rotation: np.ndarray, constant: np.ndarray) -> np.ndarray:
-    """``R C`` for rotations (N, 3, 3) and one matrix (3, 3) → (N, 3, 3), or one vector (3,) → (N, 3)."""
-    n = len(rotation)
-    product = rotation.reshape(3 * n, 3) @ constant
-    return product.reshape(n, 3, 3) if constant.ndim == 2 else product.reshape(n, 3)
 
 
 def apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
@@ -165,13 +158,6 @@ class BatchKinematics:
         i = self.idx_q[j]
         return np.arctan2(q[:, i + 1], q[:, i]) if j in self.unbounded else q[:, i]
 
-    def placements(self, q: np.ndarray) -> tuple[list, list]:
-        """World rotations (N, 3, 3) and origins (N, 3) of every joint (index 0: the universe) for q (N, nq)
-        (views of :meth:`placements_columns`)."""
-        rotations, origins = self.placements_columns(q)
-        return ([np.moveaxis(rotations[:, :, j], -1, 0) for j in range(self.njoints)],
-                [origins[:, j].T for j in range(self.njoints)])
-
     def placements_columns(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World rotations (3, 3, J, N) and origins (3, J, N) of every joint (index 0: the universe) for
         q (N, nq), samples last."""
@@ -190,13 +176,6 @@ class BatchKinematics:
     def _bodies(self) -> Bodies:
         """The bodies' constants in the shapes the batched sums take (:class:`~gaitfix.kinematics.joint_stacks.Bodies`)."""
         return Bodies.of(self, self._stacks)
-
-    def frame_placement(self, rotations: list, origins: list, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
-        """World rotation (N, 3, 3) and origin (N, 3) of a frame, from :meth:`placements`."""
-        frame = self.model.frames[frame_id]
-        j = frame.parentJoint
-        return (times(rotations[j], np.array(frame.placement.rotation)),
-                origins[j] + times(rotations[j], np.array(frame.placement.translation)))
 
     def com(self, q: np.ndarray) -> np.ndarray:
         """Centre of mass [m] (N, 3), as ``pin.centerOfMass``."""

@@ -1,6 +1,6 @@
 """Many small dense linear systems ``A_k x_k = b_k`` at once, samples last, in numpy.
 
-``numpy.linalg.solve`` of N 6×6 systems calls LAPACK once per system (~0.4 µs each); here the
+``numpy.linalg.solve`` of N 6×6 systems calls LAPACK once per system; here the
 elimination runs over all samples together, each entry of the matrices a contiguous row of N
 values (arrays ``(m, m, N)``, right-hand sides ``(m, k, N)``), so one numpy operation serves
 every sample. Gaussian elimination takes its pivots in an order fixed beforehand (that of a

@@ -142,8 +142,7 @@ class KneeResult:
 
 @lru_cache(maxsize=8)
 def knee_model(robot) -> KneeModel:
-    """The (cached) :class:`KneeModel` of a robot: ~10 ms to build, and a long pattern's windows each
-    compensate their knees."""
+    """The (cached) :class:`KneeModel` of a robot, built once for all the windows of a long pattern."""
     return KneeModel(robot)
 
 
