@@ -98,3 +98,42 @@ def test_targets_beyond_reach_give_the_straight_leg(biped130, side):
     far[:, 2] -= 1.0
     angles = start.angles(rotation, far)
     assert angles[0, start.knee_index] == start.knee[-1]
+
+
+def test_the_standard_legs_constants_are_the_standard_posture_s(biped130):
+    """Hip centre in the root frame, ankle point in the sole frame, thigh + shin: as the posture's kinematics give them."""
+    import pinocchio as pin
+
+    from gaitfix.model.robot import hip_centre
+
+    posture = standard_posture(biped130)
+    data = biped130.model.createData()
+    pin.framesForwardKinematics(biped130.model, data, posture.q)
+    for side, leg in biped130.legs.items():
+        hip = hip_centre(biped130, leg, data)
+        np.testing.assert_array_equal(posture.hip_in_body[side], hip - posture.body_position)
+        ankle = data.oMi[leg.joint_ids[-1]].translation
+        np.testing.assert_allclose(data.oMf[leg.sole_frame].act(posture.ankle_in_sole[side]), ankle, rtol=0, atol=1e-15)
+        knee = data.oMi[leg.joint_ids[leg.knee_index]].translation
+        assert posture.leg_length[side] == pytest.approx(np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee))
+
+
+@pytest.mark.parametrize("consecutive", [True, False])
+def test_a_sample_solved_with_the_knee_backwards_falls_back_bent_the_standard_way(biped130, walk_pattern, consecutive):
+    """Started with the knee bent the other way, the batch converges there; the fallback solves those samples
+    alone, warm-started from the previous sample or their own start, to the standard side's solution."""
+    q = trajectory.joint_trajectory(biped130, walk_pattern.head(40))
+    targets, wanted = {}, {}
+    for side, leg in biped130.legs.items():
+        rotation, translation, _ = forward(leg_ik(biped130, side).chain(), q[:, leg.idx_q], False)
+        start, k, sign = q[:, leg.idx_q].copy(), leg.knee_index, standard_posture(biped130).knee_sign[side]
+        start[5::6, k] = -0.5 * sign  # a few samples from the knee backwards, the thigh and foot turned to match
+        start[5::6, k - 1] += 0.25 * sign
+        start[5::6, k + 1] += 0.25 * sign
+        batch = policy.solve_legs(biped130, {side: (rotation, translation, start)})[side]
+        assert not policy.knee_bent_as_standard(biped130, side, batch.angles).all()  # the batch alone: backwards
+        targets[side], wanted[side] = (rotation, translation, start), q[:, leg.idx_q]
+    solved = policy.solve_legs_bent(biped130, targets, "test", walk_pattern.t[:40], np.arange(1, 41), consecutive)
+    for side in biped130.legs:
+        assert policy.knee_bent_as_standard(biped130, side, solved[side]).all()
+        np.testing.assert_allclose(solved[side], wanted[side], rtol=0, atol=1e-7)
