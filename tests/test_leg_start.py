@@ -101,7 +101,8 @@ def test_targets_beyond_reach_give_the_straight_leg(biped130, side):
 
 
 def test_the_standard_legs_constants_are_the_standard_posture_s(biped130):
-    """Hip centre in the root frame, ankle point in the sole frame, thigh + shin: as the posture's kinematics give them."""
+    """Hip centre in the root frame, ankle point in the sole frame, thigh + shin: as the posture's kinematics
+    give them."""
     import pinocchio as pin
 
     from gaitfix.model.robot import hip_centre

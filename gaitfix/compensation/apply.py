@@ -175,8 +175,8 @@ def _start(robot, pattern: GaitPattern, body: np.ndarray, guess: np.ndarray | No
     """
     asked = pattern.columns["body_z"]
     if start is None:
-        return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None else start_angles(robot, pattern, leg)
-                              for side, leg in robot.legs.items()}
+        return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None
+                              else start_angles(robot, pattern, leg) for side, leg in robot.legs.items()}
     moved = body - start.body
     legs = {side: start.legs[side] + np.stack([dot(start.rates[1 + 6 * i + k], moved) for k in range(6)], axis=1)
             for i, side in enumerate(robot.legs)}

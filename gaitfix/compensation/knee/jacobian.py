@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitfix.geometry.columns import cross_columns, times_columns, transposed_times
-from gaitfix.kinematics.body_coordinates import KneeUnknown as U
+from gaitfix.kinematics.body_coordinates import KneeUnknown as Unknown
 from gaitfix.kinematics.both_legs import LegPoses, legs_solve
 
 
@@ -38,16 +38,18 @@ def equations_jacobian(model, rotation, at, local, rpy, first, total, poses, mom
     """
     n, mass, ratio = at.shape[1], model.mass, model.robot.mass / model.kinematics.total_mass
     spin = np.zeros((3, 2, n))  # δω of the unknowns pitch, roll (root frame)
-    spin[1, 0], spin[2, 0], spin[0, 1] = np.cos(at[U.ROLL]), -np.sin(at[U.ROLL]), 1.0
+    spin[1, 0], spin[2, 0], spin[0, 1] = np.cos(at[Unknown.ROLL]), -np.sin(at[Unknown.ROLL]), 1.0
     jacobian = np.zeros((5, 5, n))
     # the body moving rigidly: δp moves a first moment by m δp (world: H e_u in the heading frame)
-    shifted, turned = (U.X, U.Y, U.Z), slice(U.PITCH, U.ROLL + 1)  # the unknowns shifting, turning the body
+    shifted = (Unknown.X, Unknown.Y, Unknown.Z)  # the unknowns that shift the body
+    turned = slice(Unknown.PITCH, Unknown.ROLL + 1)  # and those that turn it
     heading = times_columns(local, rotation.transpose(1, 0, 2))  # H = (H R) Rᵀ
     jacobian[0:2, shifted] = mass.sum() * heading[:2]
     jacobian[2:4, shifted] = (model.height @ mass) * heading[:2]
-    jacobian[4, U.Z] = ratio * model.kinematics.total_mass
+    jacobian[4, Unknown.Z] = ratio * model.kinematics.total_mass
     jacobian[0:2, turned] = times_columns(local, cross_columns(spin, first.sum(axis=1)[:, None]))[:2]
-    jacobian[2:4, turned] = times_columns(local, cross_columns(spin, (model.height[:, None] * first).sum(axis=1)[:, None]))[:2]
+    first_by_height = (model.height[:, None] * first).sum(axis=1)
+    jacobian[2:4, turned] = times_columns(local, cross_columns(spin, first_by_height[:, None]))[:2]
     jacobian[4, turned] = ratio * (rotation[2, :, None] * cross_columns(spin, total[:, None])).sum(axis=0)
     # the links' plane-angle rates as row vectors (heading frame), weighted by their inertias
     sy, cy = np.sin(rpy[2]), np.cos(rpy[2])
@@ -55,8 +57,8 @@ def equations_jacobian(model, rotation, at, local, rpy, first, total, poses, mom
                      -model.inertia[:4, 1, None] * (cy * local[0, :, None] + sy * local[1, :, None]) / np.cos(rpy[1])],
                     axis=1)  # (3, 2, 4, n): component (root frame), plane, link
     jacobian[2:4, turned] += (rows.sum(axis=2)[:, :, None] * spin[:, None]).sum(axis=0)
-    jacobian[2, U.PITCH] += model.inertia[4, 0]  # the upper body turns with the body
-    jacobian[3, U.ROLL] -= model.inertia[4, 1]
+    jacobian[2, Unknown.PITCH] += model.inertia[4, 0]  # the upper body turns with the body
+    jacobian[3, Unknown.ROLL] -= model.inertia[4, 1]
     twists = {}
     for side, pose in poses.items():
         twist = twists[side] = np.zeros((6, 5, n))  # the sole target's motion in the sole frame, per unknown

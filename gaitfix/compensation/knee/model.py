@@ -21,7 +21,7 @@ from gaitfix.geometry.lie import (
     rpy_matrix_columns,
 )
 from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE, Pose
-from gaitfix.kinematics.body_coordinates import KneeUnknown as U
+from gaitfix.kinematics.body_coordinates import KneeUnknown as Unknown
 from gaitfix.kinematics.both_legs import legs_pose, legs_solve
 from gaitfix.kinematics.ik import leg_ik, step_scale
 from gaitfix.kinematics.leg_masses import leg_masses
@@ -233,8 +233,8 @@ class KneeModel:
             UnreachableError: a sole is out of its leg's reach, naming its time and row.
         """
         body, at = batch.body[rows], u.T
-        rotation = rpy_matrix_columns(np.stack([at[U.ROLL], at[U.PITCH], body[:, Pose.YAW]]))
-        position = np.stack([at[U.X], at[U.Y], at[U.Z]])
+        rotation = rpy_matrix_columns(np.stack([at[Unknown.ROLL], at[Unknown.PITCH], body[:, Pose.YAW]]))
+        position = np.stack([at[Unknown.X], at[Unknown.Y], at[Unknown.Z]])
         poses, moments, first = {}, {}, []  # first: the groups' first moments in the root frame
         targets = {}  # side to the sole's pose in the root frame, samples last
         for side in self.legs:
@@ -266,9 +266,8 @@ class KneeModel:
         standard = self.rotation_std  # M = H R R_link R_stdᵀ, (3, 3, 4, n)
         links = sum(links[:, c, None] * standard[:, :, c].T[None, :, :, None] for c in range(3))
         rpy = matrix_rpy_columns(links)  # (3, 4, n)
-        theta = np.concatenate([np.stack([rpy[1], -rpy[0]]) - batch.theta_t[..., rows],
-                                np.stack([at[U.PITCH] - body[:, Pose.PITCH], -(at[U.ROLL] - body[:, Pose.ROLL])])[:, None]],
-                               axis=1)
+        tilt = np.stack([at[Unknown.PITCH] - body[:, Pose.PITCH], -(at[Unknown.ROLL] - body[:, Pose.ROLL])])  # the root's
+        theta = np.concatenate([np.stack([rpy[1], -rpy[0]]) - batch.theta_t[..., rows], tilt[:, None]], axis=1)
         total = batch.upper[:, rows] + sum(moments[side][:, 0] for side in self.legs)  # root frame
         total_mass = self.kinematics.total_mass
         e15 = delta.sum(axis=1)

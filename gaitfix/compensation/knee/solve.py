@@ -118,8 +118,8 @@ def _held(jacobian: np.ndarray, rates: dict) -> np.ndarray:
     the legs' rates ``∂q/∂u`` (side to (6, 5, n)), ``u = (x, y, pitch, roll, z)``: the vertical equation's
     row is ``m ∂c_z/∂u``, so
     holding the CoM height takes ``δz = −Σ_d (∂c_z/∂u_d) δu_d / (∂c_z/∂z)`` and moves the legs by
-    ``∂q/∂u_d + (∂q/∂z) ∂z/∂u_d`` (``d`` = x, y, roll, pitch, :class:`~gaitfix.kinematics.body_coordinates.HeldDirection`;
-    samples without a Jacobian: zero)."""
+    ``∂q/∂u_d + (∂q/∂z) ∂z/∂u_d`` (``d`` = x, y, roll, pitch,
+    :class:`~gaitfix.kinematics.body_coordinates.HeldDirection`; samples without a Jacobian: zero)."""
     vertical = jacobian[:, 4]  # the vertical equation's row
     slope = np.where(vertical[:, KneeUnknown.Z] != 0.0, vertical[:, KneeUnknown.Z], np.inf)
     z = -vertical[:, HELD_FROM_KNEE].T / slope  # (4, n)

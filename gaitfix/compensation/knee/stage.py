@@ -93,7 +93,7 @@ from functools import lru_cache
 import numpy as np
 
 from gaitfix.compensation.knee.model import KneeModel, yaw_rotations
-from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE, KneeUnknown, columns
+from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE, KneeUnknown, Pose, columns
 from gaitfix.numerics.chunks import chunks
 from gaitfix.pattern.gait_pattern import GaitPattern
 
@@ -179,12 +179,12 @@ def _solve_distinct(robot, pattern: GaitPattern, tolerance: float, legs: np.ndar
     """:func:`compensate_knee` of a pattern whose samples are solved each (no repeated ones looked for)."""
     knee = knee_model(robot)
     batch = knee.batch(pattern)
-    parts = [knee.solve_many(batch, rows, tolerance, None if legs is None else legs[rows])
-             for rows in (np.arange(len(pattern))[part] for part in chunks(len(pattern), CHUNK))]  # samples apart
+    parts = [knee.solve_many(batch, np.arange(part.start, part.stop), tolerance, None if legs is None else legs[part])
+             for part in chunks(len(pattern), CHUNK)]  # samples apart
     solution, residual, iterations = (np.concatenate(arrays) for arrays in list(zip(*parts))[:3])
     predicted = {side: np.concatenate([part[3][side] for part in parts]) for side in robot.legs}
     held = np.concatenate([part[4] for part in parts], axis=-1)
-    rz = yaw_rotations(batch.body[:, 5])
+    rz = yaw_rotations(batch.body[:, Pose.YAW])
     delta = solution - batch.body[:, KNEE_FROM_POSE]
     shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, [KneeUnknown.X, KneeUnknown.Y]])  # into the heading frame
     tilt = np.stack([delta[:, KneeUnknown.PITCH], -delta[:, KneeUnknown.ROLL]], axis=1)  # the plane angles' changes
