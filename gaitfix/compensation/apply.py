@@ -23,9 +23,10 @@ from gaitfix.compensation.planes import heading_to_world, planes_to_moments
 from gaitfix.dynamics.centroidal import Dynamics, center_of_mass, evaluate
 from gaitfix.geometry.columns import dot, times_columns, transposed_times
 from gaitfix.geometry.lie import matrix_rpy_columns, rpy_matrix_columns
+from gaitfix.kinematics.body_coordinates import Pose, columns
 from gaitfix.kinematics.height_hold import DIRECTIONS, hold_height
-from gaitfix.kinematics.standard_posture import knee_bent_as_standard
-from gaitfix.kinematics.trajectory import configurations, joint_templates, joint_trajectory, leg_guess
+from gaitfix.kinematics.leg_start import knee_bent_as_standard, start_angles
+from gaitfix.kinematics.trajectory import configurations, joint_templates, joint_trajectory
 from gaitfix.kinematics.tree import UnsupportedModel
 from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.timing import timed
@@ -71,8 +72,7 @@ def modified_body(pattern: GaitPattern, modification: Modification, models) -> d
     turned = transposed_times(heading, rpy_matrix_columns(np.ascontiguousarray(pattern.body_rpy.T)))
     roll, pitch, turned_yaw = matrix_rpy_columns(times_columns(heading, times_columns(incline, turned)))
     unwrapped = yaw + np.angle(np.exp(1j * (turned_yaw - yaw)))  # keep the input's yaw unwrapped
-    names = [f"body_{a}" for a in ("x", "y", "z", "roll", "pitch", "yaw")]
-    return dict(zip(names, (*position.T, roll, pitch, unwrapped)))
+    return dict(zip(columns(Pose), (*position.T, roll, pitch, unwrapped)))
 
 
 def declared_zmp(pattern: GaitPattern, fz: np.ndarray) -> dict[str, np.ndarray]:
@@ -108,8 +108,8 @@ class HeightHold:
 
 HOLD_TOLERANCE = 1e-8
 """[m, rad] The height hold's Newton iteration stops when the soles' pose errors and the CoM height error
-are within this; the one more step it then takes squares the error, to rounding (the choice of 1e-8:
-docs/performance.md)."""
+are within this; the one more step it then takes squares the error, to rounding (the choice:
+docs/performance.md, "Kinematics")."""
 
 
 @timed("hold")
@@ -134,7 +134,7 @@ def hold_com_height(robot, pattern: GaitPattern, target: np.ndarray, tolerance: 
     """
     n, asked, sides = len(pattern), pattern.columns["body_z"], tuple(robot.legs)
     rpy = pattern.body_rpy
-    body = np.stack([pattern.columns["body_x"], pattern.columns["body_y"], rpy[:, 0], rpy[:, 1]])
+    body = np.stack([pattern.columns[name] for name in DIRECTIONS])
     z, legs = _start(robot, pattern, body, guess, start)
     templates = joint_templates(robot, pattern)
     position = pattern.body_position
@@ -175,8 +175,8 @@ def _start(robot, pattern: GaitPattern, body: np.ndarray, guess: np.ndarray | No
     """
     asked = pattern.columns["body_z"]
     if start is None:
-        return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None else leg_guess(robot, pattern, leg)
-                              for side, leg in robot.legs.items()}
+        return asked.copy(), {side: guess[:, leg.idx_q].copy() if guess is not None
+                              else start_angles(robot, pattern, leg) for side, leg in robot.legs.items()}
     moved = body - start.body
     legs = {side: start.legs[side] + np.stack([dot(start.rates[1 + 6 * i + k], moved) for k in range(6)], axis=1)
             for i, side in enumerate(robot.legs)}
@@ -224,8 +224,7 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         com_height: Detailed-model CoM height to keep [m] (N,), e.g. the input's; None: body_z unchanged.
         guess: Configurations (N, nq) to start the legs' IK from (e.g. those of ``pattern``).
         hold: The previous stage's :class:`HeightHold` to start the height hold from.
-        follow: Whether a stage follows that starts from this one's hold (False: its rates are not
-            computed).
+        follow: Whether a stage follows that starts from this one's hold (False: its rates are not computed).
     """
     yaw = pattern.body_rpy[:, 2]
     body = pattern.replaced(**modified_body(pattern, modification, models))  # computed columns: no checks

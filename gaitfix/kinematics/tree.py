@@ -1,7 +1,7 @@
 """Forward kinematics, CoM and centroidal momentum of N configurations at once, in numpy.
 
-Pinocchio evaluates one configuration per call, with Python and binding
-overhead each time; a gait pattern has thousands. Here every joint's
+Pinocchio evaluates one configuration per call, with Python and binding overhead each
+(docs/performance.md, "Kinematics"); a gait pattern has thousands. Here every joint's
 world pose is computed for all samples together, by the recursion over the
 tree (parent before child, ``λ(j)`` the parent of joint ``j``):
 
@@ -45,6 +45,7 @@ from gaitfix.geometry.columns import cross_columns, right_times, rotated, times_
 from gaitfix.geometry.lie import skew
 from gaitfix.kinematics.joint_stacks import Bodies, Stacks, nonzero_terms
 from gaitfix.model.robot import joint_motions
+from gaitfix.numerics.chunks import chunks
 
 CHUNK = 4096
 """Samples per chunk: bounds the memory of the per-joint arrays (3, 3, J, N)."""
@@ -52,13 +53,6 @@ CHUNK = 4096
 
 class UnsupportedModel(Exception):
     """The model has a joint the batched kinematics does not handle (not a free-flyer root, not 1-DoF)."""
-
-
-def times(rotation: np.ndarray, constant: np.ndarray) -> np.ndarray:
-    """``R C`` for rotations (N, 3, 3) and one matrix (3, 3) → (N, 3, 3), or one vector (3,) → (N, 3)."""
-    n = len(rotation)
-    product = rotation.reshape(3 * n, 3) @ constant
-    return product.reshape(n, 3, 3) if constant.ndim == 2 else product.reshape(n, 3)
 
 
 def apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
@@ -164,13 +158,6 @@ class BatchKinematics:
         i = self.idx_q[j]
         return np.arctan2(q[:, i + 1], q[:, i]) if j in self.unbounded else q[:, i]
 
-    def placements(self, q: np.ndarray) -> tuple[list, list]:
-        """World rotations (N, 3, 3) and origins (N, 3) of every joint (index 0: the universe) for q (N, nq)
-        (views of :meth:`placements_columns`)."""
-        rotations, origins = self.placements_columns(q)
-        return ([np.moveaxis(rotations[:, :, j], -1, 0) for j in range(self.njoints)],
-                [origins[:, j].T for j in range(self.njoints)])
-
     def placements_columns(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World rotations (3, 3, J, N) and origins (3, J, N) of every joint (index 0: the universe) for
         q (N, nq), samples last."""
@@ -190,16 +177,9 @@ class BatchKinematics:
         """The bodies' constants in the shapes the batched sums take (:class:`~gaitfix.kinematics.joint_stacks.Bodies`)."""
         return Bodies.of(self, self._stacks)
 
-    def frame_placement(self, rotations: list, origins: list, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
-        """World rotation (N, 3, 3) and origin (N, 3) of a frame, from :meth:`placements`."""
-        frame = self.model.frames[frame_id]
-        j = frame.parentJoint
-        return (times(rotations[j], np.array(frame.placement.rotation)),
-                origins[j] + times(rotations[j], np.array(frame.placement.translation)))
-
     def com(self, q: np.ndarray) -> np.ndarray:
         """Centre of mass [m] (N, 3), as ``pin.centerOfMass``."""
-        return np.concatenate([self._com(q[i:i + CHUNK]) for i in range(0, len(q), CHUNK)])
+        return np.concatenate([self._com(q[rows]) for rows in chunks(len(q), CHUNK)])
 
     def _com(self, q: np.ndarray) -> np.ndarray:
         rotations, origins = self._stacks.placements(self, q)
@@ -219,7 +199,7 @@ class BatchKinematics:
 
     def centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """CoM [m] and centroidal angular momentum [kg·m²/s], each (N, 3), for q (N, nq) and v (N, nv)."""
-        parts = [self._centroidal(q[i:i + CHUNK], v[i:i + CHUNK]) for i in range(0, len(q), CHUNK)]
+        parts = [self._centroidal(q[rows], v[rows]) for rows in chunks(len(q), CHUNK)]
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def _centroidal(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

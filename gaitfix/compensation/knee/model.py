@@ -20,13 +20,15 @@ from gaitfix.geometry.lie import (
     rpy_matrix,
     rpy_matrix_columns,
 )
-from gaitfix.kinematics.both_legs import legs_pose, legs_solve, solve_legs
+from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE, Pose
+from gaitfix.kinematics.body_coordinates import KneeUnknown as Unknown
+from gaitfix.kinematics.both_legs import legs_pose, legs_solve
 from gaitfix.kinematics.ik import leg_ik, step_scale
 from gaitfix.kinematics.leg_masses import leg_masses
-from gaitfix.kinematics.standard_posture import knee_bent_as_standard, solve_bent, standard_posture
+from gaitfix.kinematics.leg_start import solve_legs_bent, standard_angles
+from gaitfix.kinematics.standard_posture import standard_posture
 from gaitfix.kinematics.trajectory import joint_templates
 from gaitfix.kinematics.tree import apply, for_robot
-from gaitfix.model.robot import hip_centre
 from gaitfix.pattern.columns import FOOT_PREFIX, REQUIRED_COLUMNS
 from gaitfix.pattern.contract import MAX_TIME_STEP
 from gaitfix.pattern.gait_pattern import GaitPattern
@@ -143,7 +145,7 @@ class KneeModel:
                               "joints", str(robot.config.source), "robot.urdf")
         self.iks = {side: leg_ik(robot, side) for side in robot.legs}
         self.masses = masses = leg_masses(robot)
-        self.guess = {side: standard.q[leg.idx_q].copy() for side, leg in robot.legs.items()}
+        self.guess = {side: standard_angles(robot, side, 1)[0] for side in robot.legs}
         data = model.createData()
         pin.forwardKinematics(model, data, standard.q)
         subtrees = {j: list(model.subtrees[j]) for j in range(1, model.njoints)}
@@ -153,10 +155,9 @@ class KneeModel:
             groups += [[j for j in subtrees[ids[0]] if j not in subtrees[ids[kn]]],
                        [j for j in subtrees[ids[kn]] if j not in subtrees[ids[-1]]]]
             self.links += [ids[kn - 1], ids[kn]]
-            hip = hip_centre(robot, leg, data)
+            hip = standard.hip_in_body[side] + standard.body_position  # the standard body is upright
             lines.append((hip, data.oMi[ids[-1]].translation - hip))
-            self.hip[side] = hip - standard.body_position  # in the root frame: the standard body is upright
-            self.ankle[side] = model.frames[leg.sole_frame].placement.inverse().translation  # in the sole frame
+            self.hip[side], self.ankle[side] = standard.hip_in_body[side], standard.ankle_in_sole[side]
             self.legs[side] = _Leg(kn, masses.branches[side])
         groups.append(masses.still)  # the upper body
         inertias = [sum((data.oMi[j].act(model.inertias[j]) for j in g), pin.Inertia.Zero()) for g in groups]
@@ -171,13 +172,13 @@ class KneeModel:
         self.scale = (robot.mass * self.length, robot.mass * self.length**2)
         self.constant = np.zeros(5)
         rest = next(self.samples(_standing(robot)))
-        self.constant = self.equations(rest, rest.samples.body[0, [0, 1, 4, 3, 2]])
+        self.constant = self.equations(rest, rest.samples.body[0, KNEE_FROM_POSE])
 
     def batch(self, pattern: GaitPattern) -> Samples:
         """The samples of ``pattern``: the telescopic model, and the detailed model's bodies that do not
         move in the knee stage (upper body, branches of the legs) as first moments in their frames."""
         body = np.hstack([pattern.body_position, pattern.body_rpy])
-        rotation, heading = rpy_matrix(pattern.body_rpy), np.swapaxes(yaw_rotations(body[:, 5]), 1, 2)
+        rotation, heading = rpy_matrix(pattern.body_rpy), np.swapaxes(yaw_rotations(body[:, Pose.YAW]), 1, 2)
         still = self.masses.still_bodies(joint_templates(self.robot, pattern))
         upper, leg_first = still.upper, still.first
         soles, c_t, theta_t = {}, [], []
@@ -234,8 +235,8 @@ class KneeModel:
             UnreachableError: a sole is out of its leg's reach, naming its time and row.
         """
         body, at = batch.body[rows], u.T
-        rotation = rpy_matrix_columns(np.stack([at[3], at[2], body[:, 5]]))
-        position = np.stack([at[0], at[1], at[4]])
+        rotation = rpy_matrix_columns(np.stack([at[Unknown.ROLL], at[Unknown.PITCH], body[:, Pose.YAW]]))
+        position = np.stack([at[Unknown.X], at[Unknown.Y], at[Unknown.Z]])
         poses, moments, first = {}, {}, []  # first: the groups' first moments in the root frame
         targets = {}  # side to the sole's pose in the root frame, samples last
         for side in self.legs:
@@ -267,31 +268,21 @@ class KneeModel:
         standard = self.rotation_std  # M = H R R_link R_stdᵀ, (3, 3, 4, n)
         links = sum(links[:, c, None] * standard[:, :, c].T[None, :, :, None] for c in range(3))
         rpy = matrix_rpy_columns(links)  # (3, 4, n)
-        theta = np.concatenate([np.stack([rpy[1], -rpy[0]]) - batch.theta_t[..., rows],
-                                np.stack([at[2] - body[:, 4], -(at[3] - body[:, 3])])[:, None]], axis=1)
+        tilt = np.stack([at[Unknown.PITCH] - body[:, Pose.PITCH], -(at[Unknown.ROLL] - body[:, Pose.ROLL])])  # the root's
+        theta = np.concatenate([np.stack([rpy[1], -rpy[0]]) - batch.theta_t[..., rows], tilt[:, None]], axis=1)
         total = batch.upper[:, rows] + sum(moments[side][:, 0] for side in self.legs)  # root frame
         total_mass = self.kinematics.total_mass
         e15 = delta.sum(axis=1)
         e16 = (self.height[:, None] * delta).sum(axis=1) + (self.inertia.T[:, :, None] * theta).sum(axis=1)
-        e15z = self.robot.mass * ((rotation[2] * total).sum(axis=0) / total_mass + position[2] - body[:, 2])
+        e15z = self.robot.mass * ((rotation[2] * total).sum(axis=0) / total_mass + position[2] - body[:, Pose.Z])
         residual = np.concatenate([e15, e16, e15z[None]]).T - self.constant
         parts = (rotation, at, local, rpy, first, total, poses, moments, legs) if jacobian else None
         return Evaluation(residual, self, parts, errors)
     def _legs(self, batch: Samples, rows, targets: dict) -> dict:
         """Side to the leg angles (n, 6) reaching the sole poses in the body (``targets``: side to rotation
-        (n, 3, 3), translation (n, 3) [m] and guess (n, 6), :func:`~gaitfix.kinematics.both_legs.solve_legs`);
-        UnreachableError if none."""
-        out = {}
-        for side, solution in solve_legs(self.robot, targets).items():
-            (rotation, translation, guess), ik = targets[side], self.iks[side]
-            angles = solution.angles
-            bent = knee_bent_as_standard(self.robot, side, angles)
-            for i in np.flatnonzero(~(solution.converged & bent)):  # alone, as the trajectory does
-                k = int(rows[i])
-                angles[i] = solve_bent(ik, pin.SE3(rotation[i], translation[i]), guess[i], batch.source,
-                                          float(batch.t[k]), int(batch.rows[k]))
-            out[side] = angles
-        return out
+        (n, 3, 3), translation (n, 3) [m] and guess (n, 6)), a sample solved alone starting from its guess
+        (:func:`~gaitfix.kinematics.leg_start.solve_legs_bent`); UnreachableError if none."""
+        return solve_legs_bent(self.robot, targets, batch.source, batch.t[rows], batch.rows[rows], consecutive=False)
 
     def solve_many(self, batch: Samples, rows: np.ndarray, tolerance: float, legs: np.ndarray | None = None,
                    together: bool = True):

@@ -11,15 +11,15 @@ from __future__ import annotations
 import numpy as np
 
 from gaitfix.errors import InputError
-from gaitfix.kinematics.standard_posture import knee_bent_as_standard, standard_posture
+from gaitfix.kinematics.body_coordinates import HELD_FROM_KNEE, KNEE_FROM_POSE, KneeUnknown
+from gaitfix.kinematics.leg_start import knee_bent_as_standard, standard_angles
 from gaitfix.numerics.newton import NewtonSettings, solve_all
 
 MAX_ITERATIONS = 30
 """Newton steps per sample before giving up."""
 STEPPED_AT = 1
 """The evaluation of :func:`solve_samples` (0: the first) whose legs take a Newton step of their IK before
-it: the one after the first step, which moves the body by centimetres, too far for the legs' linearised
-step alone (why this one: docs/performance.md)."""
+it: the one after the first body step, the largest (why that one: docs/performance.md, "Kinematics")."""
 ON_SOLES = 1e-12
 """[m, rad] How close to their soles the legs moved with the body must end (else solved again): the
 solution's legs are then the pattern's joint trajectory, as the IK's polished solution would be."""
@@ -50,11 +50,11 @@ def solve_samples(model, batch, rows: np.ndarray, tolerance: float, legs: np.nda
         InputError: a sample not within ``tolerance`` after :data:`MAX_ITERATIONS` steps (naming the first).
     """
     norm = np.array([model.scale[0]] * 2 + [model.scale[1]] * 2 + [model.scale[0]])
-    guesses = {side: np.tile(standard_posture(model.robot).q[leg.idx_q], (len(rows), 1)) if legs is None
-               else legs[:, leg.idx_q] for side, leg in model.robot.legs.items()}
+    guesses = {side: standard_angles(model.robot, side, len(rows)) if legs is None else legs[:, leg.idx_q]
+               for side, leg in model.robot.legs.items()}
     rates = {side: np.zeros((6, 5, len(rows))) for side in guesses}
     moves = {side: np.zeros((6, len(rows))) for side in guesses}  # the legs' IK steps J⁻¹ e
-    last = batch.body[rows][:, [0, 1, 4, 3, 2]]
+    last = batch.body[rows][:, KNEE_FROM_POSE]
     count = np.zeros(len(rows), dtype=int)  # evaluations per sample
     off = np.zeros(len(rows), dtype=bool)  # legs off their soles after the last step (solved again)
     jacobians = np.zeros((len(rows), 5, 5))  # the last ∂r/∂u of each sample
@@ -118,10 +118,10 @@ def _held(jacobian: np.ndarray, rates: dict) -> np.ndarray:
     the legs' rates ``∂q/∂u`` (side to (6, 5, n)), ``u = (x, y, pitch, roll, z)``: the vertical equation's
     row is ``m ∂c_z/∂u``, so
     holding the CoM height takes ``δz = −Σ_d (∂c_z/∂u_d) δu_d / (∂c_z/∂z)`` and moves the legs by
-    ``∂q/∂u_d + (∂q/∂z) ∂z/∂u_d`` (``d`` = x, y, roll, pitch; samples without a Jacobian: zero)."""
-    directions = [0, 1, 3, 2]  # x, y, roll, pitch of u
-    vertical = jacobian[:, 4]
-    slope = np.where(vertical[:, 4] != 0.0, vertical[:, 4], np.inf)
-    z = -vertical[:, directions].T / slope  # (4, n)
-    legs = [rate[:, directions] + rate[:, 4:5] * z[None] for rate in rates.values()]
+    ``∂q/∂u_d + (∂q/∂z) ∂z/∂u_d`` (``d`` = x, y, roll, pitch,
+    :class:`~gaitfix.kinematics.body_coordinates.HeldDirection`; samples without a Jacobian: zero)."""
+    vertical = jacobian[:, 4]  # the vertical equation's row
+    slope = np.where(vertical[:, KneeUnknown.Z] != 0.0, vertical[:, KneeUnknown.Z], np.inf)
+    z = -vertical[:, HELD_FROM_KNEE].T / slope  # (4, n)
+    legs = [rate[:, HELD_FROM_KNEE] + rate[:, KneeUnknown.Z, None] * z[None] for rate in rates.values()]
     return np.concatenate([z[None]] + legs)

@@ -93,10 +93,12 @@ from functools import lru_cache
 import numpy as np
 
 from gaitfix.compensation.knee.model import KneeModel, yaw_rotations
+from gaitfix.kinematics.body_coordinates import KNEE_FROM_POSE, KneeUnknown, Pose, columns
+from gaitfix.numerics.chunks import chunks
 from gaitfix.pattern.gait_pattern import GaitPattern
 
-UNKNOWNS = ("body_x", "body_y", "body_pitch", "body_roll", "body_z")
-"""The pattern columns the compensation changes, in the order of the unknowns ``u``."""
+UNKNOWNS = columns(KneeUnknown)
+"""The pattern columns the compensation changes, in the order of the unknowns ``u`` (:class:`KneeUnknown`)."""
 CHUNK = 4096
 """Samples solved together at most (each on its own: the chunks only bound the memory)."""
 
@@ -140,8 +142,7 @@ class KneeResult:
 
 @lru_cache(maxsize=8)
 def knee_model(robot) -> KneeModel:
-    """The (cached) :class:`KneeModel` of a robot: built once, since a long pattern's windows each
-    compensate their knees."""
+    """The (cached) :class:`KneeModel` of a robot, built once for all the windows of a long pattern."""
     return KneeModel(robot)
 
 
@@ -178,15 +179,15 @@ def _solve_distinct(robot, pattern: GaitPattern, tolerance: float, legs: np.ndar
     """:func:`compensate_knee` of a pattern whose samples are solved each (no repeated ones looked for)."""
     knee = knee_model(robot)
     batch = knee.batch(pattern)
-    parts = [knee.solve_many(batch, rows, tolerance, None if legs is None else legs[rows])
-             for rows in np.array_split(np.arange(len(pattern)), -(-len(pattern) // CHUNK))]  # samples apart
+    parts = [knee.solve_many(batch, np.arange(part.start, part.stop), tolerance, None if legs is None else legs[part])
+             for part in chunks(len(pattern), CHUNK)]  # samples apart
     solution, residual, iterations = (np.concatenate(arrays) for arrays in list(zip(*parts))[:3])
     predicted = {side: np.concatenate([part[3][side] for part in parts]) for side in robot.legs}
     held = np.concatenate([part[4] for part in parts], axis=-1)
-    rz = yaw_rotations(batch.body[:, 5])
-    delta = solution - batch.body[:, [0, 1, 4, 3, 2]]
-    shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, :2])  # into the heading frame
-    correction = np.concatenate([shift, delta[:, 2:3], -delta[:, 3:4], delta[:, 4:5]], axis=1)
+    rz = yaw_rotations(batch.body[:, Pose.YAW])
+    delta = solution - batch.body[:, KNEE_FROM_POSE]
+    shift = np.einsum("nji,nj->ni", rz[:, :2, :2], delta[:, [KneeUnknown.X, KneeUnknown.Y]])  # into the heading frame
+    tilt = np.stack([delta[:, KneeUnknown.PITCH], -delta[:, KneeUnknown.ROLL]], axis=1)  # the plane angles' changes
     out = pattern.replaced(**{name: solution[:, i] for i, name in enumerate(UNKNOWNS)})  # computed: no checks
     return KneeResult(
         pattern=out,
@@ -194,9 +195,9 @@ def _solve_distinct(robot, pattern: GaitPattern, tolerance: float, legs: np.ndar
         rotational=residual[:, 2:4],
         vertical=residual[:, 4],
         iterations=iterations,
-        shift=correction[:, :2],
-        tilt=correction[:, 2:4],
-        lift=correction[:, 4],
+        shift=shift,
+        tilt=tilt,
+        lift=delta[:, KneeUnknown.Z],
         scale=knee.scale,
         tolerance=tolerance,
         legs=predicted,
