@@ -24,7 +24,7 @@ config sets in ``[compensation.sagittal]`` / ``[compensation.lateral]``
 replaces the identified one; :attr:`CompensationModels.provenance` says where
 each number came from.
 
-Accuracy (tests/test_identify.py, against :func:`gaitfix.dynamics.centroidal.evaluate`):
+Accuracy (tests/compensation/test_identify.py, against :func:`gaitfix.dynamics.centroidal.evaluate`):
 the flywheel matches the detailed model to well under 1 %. The point-mass
 pendulum leaves out the legs' angular momentum when the body shifts with the
 feet fixed: ``ΔM = m_p (h ẍ − g x) + J ẍ``; on biped130 ``J / m_p ≈ 0.066 m``,

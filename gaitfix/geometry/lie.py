@@ -7,7 +7,7 @@ contiguous row of N values, which numpy processes several times faster than
 rows of 3), and the others call them on views. The formulas are
 Pinocchio's (``pin.log3``, ``pin.log6``, ``Quaternion.toRotationMatrix``,
 ``pin.difference`` of a free flyer), so results agree to rounding
-(``tests/test_batch_kinematics.py``).
+(``tests/kinematics/test_tree.py``).
 
     exp:   R(a, θ) = I + sin θ [a]ₓ + (1 − cos θ) [a]ₓ²           (unit axis a)
     log3:  ω = θ s / |s|,  s = vee(R − Rᵀ) / 2,  θ = atan2(|s|, (tr R − 1) / 2)
@@ -34,7 +34,7 @@ def sin_cos(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     numpy vectorises float64 ``tan`` (SIMD where the CPU has it) but not ``sin`` and ``cos``: for
     the 6 × 2391 angles of a leg chain over the sample walk this takes 45 µs instead of 236 µs.
-    Within 4 ε (8.9e-16) of ``np.sin`` and ``np.cos`` (``tests/test_lie.py``), exact at 0, and
+    Within 4 ε (8.9e-16) of ``np.sin`` and ``np.cos`` (``tests/geometry/test_lie.py``), exact at 0, and
     elementwise like them: a value's result does not depend on the array around it.
     """
     t = np.tan(0.5 * angles)

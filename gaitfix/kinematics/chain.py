@@ -14,7 +14,7 @@ own frame), column ``i`` of the LOCAL Jacobian (``pin.LOCAL``, ``[linear; angula
 
     revolute:  Rᵀ [a_i × (p − p_i);  a_i],      prismatic:  Rᵀ [a_i;  0]
 
-(``tests/test_chain_kinematics.py`` checks them against Pinocchio to 1e-12). Several chains
+(``tests/kinematics/test_chain.py`` checks them against Pinocchio to 1e-12). Several chains
 alike (mirrored legs, differing only in their joints' placement translations) are posed as one
 over their samples side by side (:func:`stack_chains`). Arrays carry the samples last
 (:class:`ChainPose`); a sample's result does not depend, even in its last bit, on the others.

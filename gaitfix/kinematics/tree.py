@@ -19,7 +19,7 @@ centroidal angular momentum (about ``c``, world axes) are
     c = Σ m_j c_j / Σ m_j,     L_c = Σ R_j I_j R_jᵀ ω_j + m_j (c_j − c) × ċ_j,   ċ_j = v_j + ω_j × R_j l_j
 
 — ``pin.centerOfMass`` and ``pin.computeCentroidalMomentum(...).angular``
-(``tests/test_batch_kinematics.py`` checks them to 1e-12). The root must be a
+(``tests/kinematics/test_tree.py`` checks them to 1e-12). The root must be a
 free flyer (``[x, y, z, qx, qy, qz, qw]``, velocity ``(v, ω)`` in its own
 frame) and every other joint 1-DoF revolute (bounded or continuous) or prismatic; otherwise
 :class:`UnsupportedModel` is raised and callers use Pinocchio per sample.

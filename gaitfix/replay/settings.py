@@ -32,7 +32,7 @@ of the commanded motion:
 - ``stabilizer`` is the option that closes a loop (foot damping and foot
   force difference control, :mod:`gaitfix.replay.stabilizer`).
 
-Calibration (tests/test_replay.py), with these defaults: standing 5 s, CoP
+Calibration (tests/replay/test_replay.py), with these defaults: standing 5 s, CoP
 within 0.001 mm of the CoM projection and the contact forces within 1e-9 of
 m g; a ±2 cm, 0.3 Hz sideways sway, CoP within 0.25 mm (median 0.01 mm) of the
 detailed-model ZMP (before torque feedforward and the stiffer contacts: 0.13 mm

@@ -15,7 +15,7 @@ the legs' IK hold another still over the whole pattern, the windows run again
 locking it too), and adds them to a
 :class:`~gaitfix.reporting.metrics.ReportAccumulator`, whose summary of any
 split into blocks is that of the whole. So the summary is the whole-pattern
-report's, bit for bit (``tests/test_stream.py``). The one exception: a sample
+report's, bit for bit (``tests/reporting/test_stream.py``). The one exception: a sample
 whose leg IK does not converge from its batched start is solved from the sample
 before it (:func:`~gaitfix.kinematics.trajectory.joint_trajectory`); when that
 happens to three samples in a row across a window's start, the first of them

@@ -18,7 +18,7 @@ from click.testing import CliRunner
 from gaitfix.cli import cli
 from gaitfix.cli.types import FiniteFloat
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 ROBOT = ROOT / "samples" / "robots" / "biped130" / "biped130.toml"
 WALK = ROOT / "samples" / "patterns" / "biped130_walk_4kmh.csv"
 

@@ -165,7 +165,7 @@ def test_a_stretch_locking_other_joints_than_the_whole_differs_in_the_last_bits(
     """Why the locked joints are the whole's: rows 20-34 of the arms pattern hold r_elbow still, which
     moves elsewhere; locking it there (``lockable`` None) changes the CoM's last bits, the whole's
     locked joints give the whole's bits."""
-    from test_report_accumulator import arm_violations
+    from tests.reporting.test_metrics import arm_violations
 
     pattern = arm_violations(biped130)
     q = joint_trajectory(biped130, pattern)

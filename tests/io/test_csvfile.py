@@ -18,7 +18,7 @@ from gaitfix.io import read_pattern, write_pattern
 from gaitfix.io.csvfile import MAX_LINE_CHARS, read_csv_columns
 from gaitfix.pattern.gait_pattern import GaitPattern
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 WALK = ROOT / "samples" / "patterns" / "biped130_walk_4kmh.csv"
 
 

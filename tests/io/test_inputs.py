@@ -19,7 +19,7 @@ import pytest
 from gaitfix.errors import InputError
 from gaitfix.io.inputs import open_regular
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 ROBOT_DIR = ROOT / "samples" / "robots" / "biped130"
 WALK = ROOT / "samples" / "patterns" / "biped130_walk_4kmh.csv"
 FIFO = "not a regular file (a FIFO (named pipe)); gaitfix reads its inputs more than once: give a file"

@@ -32,7 +32,7 @@ from gaitfix.io.mcap_reader import read_mcap_columns
 from gaitfix.io.mcapfile import open_mcap_writer
 from gaitfix.pattern.gait_pattern import GaitPattern
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 
 
 def _rle_zstd(total: int) -> bytes:

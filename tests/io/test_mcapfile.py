@@ -25,7 +25,7 @@ from gaitfix.io.mcapfile import FRAME_TRANSFORMS_SCHEMA, rpy_to_quaternion
 from gaitfix.io.schema import load_schema, validate
 from gaitfix.pattern.gait_pattern import MAX_YAW_RATE, GaitPattern
 
-SCHEMA_FILE = Path(__file__).parents[1] / "schemas" / "gait_sample.schema.json"
+SCHEMA_FILE = Path(__file__).parents[2] / "schemas" / "gait_sample.schema.json"
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 

@@ -29,7 +29,7 @@ from gaitfix.io.schema import schema_text
 from gaitfix.pattern.gait_pattern import CONTACT_COLUMNS, GaitPattern
 
 METADATA = {"robot": "biped130", "options": {"ff": "ff3", "gain": 2.5}}
-WALK = Path(__file__).parents[1] / "samples" / "patterns" / "biped130_walk_4kmh.csv"
+WALK = Path(__file__).parents[2] / "samples" / "patterns" / "biped130_walk_4kmh.csv"
 
 
 # -- the oracle: the whole-pattern writers as they were before blocks, json.dumps per message ----------

@@ -21,7 +21,7 @@ from gaitfix.pattern.gait_pattern import (
     GaitPattern,
 )
 
-SCHEMA = Path(__file__).parents[1] / "schemas" / "gait_sample.schema.json"
+SCHEMA = Path(__file__).parents[2] / "schemas" / "gait_sample.schema.json"
 
 
 def test_bad_columns_name_row_and_column(bad_case):
@@ -262,7 +262,7 @@ def test_yaws_in_degrees_from_a_generated_turning_walk_are_rejected(tmp_path, de
     from gaitfix.io import read_pattern, write_pattern
     from gaitfix.model import load_robot
 
-    robot = load_robot(Path(__file__).parents[1] / "samples" / "robots" / "biped130" / "biped130.toml")
+    robot = load_robot(Path(__file__).parents[2] / "samples" / "robots" / "biped130" / "biped130.toml")
     walk = generate_walk(robot, speed_kmh=2.0, steps=8, turn=np.radians(deg_per_step))
     columns = {name: np.degrees(v) if name in YAW_COLUMNS else v for name, v in walk.columns.items()}
     path = tmp_path / "degrees.csv"
@@ -289,7 +289,7 @@ def test_headings_wrapped_into_minus_pi_pi_are_taken():
     GaitPattern.from_columns(cols)
 
 
-@pytest.mark.parametrize("name", sorted(Path(__file__).parent.joinpath("data", "placo").glob("*.csv")),
+@pytest.mark.parametrize("name", sorted(Path(__file__).parents[1].joinpath("data", "placo").glob("*.csv")),
                          ids=lambda p: p.stem)
 def test_placo_patterns_are_taken(name):
     """PlaCo's walks (straight and turning, three robots): none taken for degrees."""

@@ -243,7 +243,7 @@ def test_a_commanded_body_pitch_is_no_fall(biped130):
 
 
 # -- what it must show: the 4 km/h walk, raw and compensated -------------------------
-COMPENSATED_4KMH = Path(__file__).parent / "golden" / "biped130_walk_4kmh_default" / "expected.csv"
+COMPENSATED_4KMH = Path(__file__).parents[1] / "golden" / "biped130_walk_4kmh_default" / "expected.csv"
 """The default compensation (knee + FF-3 + FB) of the sample walk: the golden file is that output."""
 
 

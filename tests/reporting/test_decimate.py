@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from robots import BIPED130
-from test_stream import there_and_back
+from tests.reporting.test_stream import there_and_back
 
 from gaitfix.cli import cli
 from gaitfix.dynamics.centroidal import PER_SAMPLE

@@ -6,7 +6,7 @@ import tracemalloc
 import numpy as np
 import pytest
 from robots import PATTERNS
-from test_report_accumulator import arm_violations
+from tests.reporting.test_metrics import arm_violations
 
 from gaitfix.compensation.pipeline import compensate, output_pattern
 from gaitfix.io import read_pattern

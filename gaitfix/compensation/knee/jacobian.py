@@ -3,7 +3,7 @@
 :func:`equations_jacobian` differentiates :meth:`~gaitfix.compensation.knee.model.KneeModel.equations_many`
 from its intermediates: the body moving rigidly, and the legs following with their soles held
 (the inverse of their sole Jacobians), their groups' first moments and links' angles by the joints'
-axes. ``tests/test_knee.py`` checks it against central differences.
+axes. ``tests/compensation/knee/test_jacobian.py`` checks it against central differences.
 """
 
 from __future__ import annotations

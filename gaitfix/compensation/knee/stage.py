@@ -64,7 +64,7 @@ A group's first moment is a difference of what leg joints carry (thigh = hip's
 − knee's, …). The Jacobian is analytic (:mod:`gaitfix.compensation.knee.jacobian`): with the
 soles held, a body motion moves the legs by the inverse of their sole Jacobians,
 and the groups' first moments (:meth:`~gaitfix.kinematics.leg_masses.LegMasses.rates`)
-and the links' angles follow from the joints' axes (``tests/test_knee.py``
+and the links' angles follow from the joints' axes (``tests/compensation/knee/test_stage.py``
 checks it against finite differences).
 
 Convergence: ``|E15 − K15| ≤ tol · m L`` and ``|E16 − K16| ≤ tol · m L²`` per

@@ -4,7 +4,7 @@ and the legs' IK steps it carries for legs taken as given."""
 from __future__ import annotations
 
 import numpy as np
-from test_knee import OFFSET
+from tests.compensation.knee.test_stage import OFFSET
 
 from gaitfix.compensation.knee.model import KneeModel
 

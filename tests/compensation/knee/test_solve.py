@@ -19,7 +19,7 @@ def test_body_and_legs_together_is_the_nested_solve(biped130, name):
     from gaitfix.io import read_pattern
     from gaitfix.kinematics.trajectory import joint_trajectory
 
-    pattern = read_pattern(Path(__file__).parent.parent / "samples" / "patterns" / f"{name}.csv")
+    pattern = read_pattern(Path(__file__).parents[3] / "samples" / "patterns" / f"{name}.csv")
     knee = KneeModel(biped130)
     batch = knee.batch(pattern)
     rows = np.arange(len(pattern))

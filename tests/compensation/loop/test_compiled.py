@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_feedforward import CONFIG, MODELS, limiter_cases, loop_cases, square
-from test_nearest import polygons
+from tests.compensation.loop.test_feedforward import CONFIG, MODELS, limiter_cases, loop_cases, square
+from tests.geometry.test_nearest import polygons
 from tolerances import (
     LIMITER_ATOL,
     LIMITER_RTOL,
@@ -140,7 +140,7 @@ def test_random_polygons_and_states(points, seed, variant, flight, snapshot):
 @pytest.mark.parametrize("variant", ["ff1", "ff2", "ff3"])
 def test_a_divergence_is_raised_by_the_python_loop(monkeypatch, variant):
     """Beyond a bound, the compiled loop stops and the Python loop raises: the same error and partial result."""
-    from test_feedforward import diverging_inputs
+    from tests.compensation.loop.test_feedforward import diverging_inputs
 
     errors = []
     for enabled in (False, True):
@@ -197,7 +197,7 @@ def test_a_compensation_is_the_same(monkeypatch, biped130):
     from gaitfix.compensation.pipeline import compensate
     from gaitfix.io import read_pattern
 
-    sample_run = read_pattern(Path(__file__).parent.parent / "samples" / "patterns" / "biped130_run_6kmh.csv")
+    sample_run = read_pattern(Path(__file__).parents[3] / "samples" / "patterns" / "biped130_run_6kmh.csv")
     outputs = []
     for enabled in (False, True):
         monkeypatch.setattr(compiled_loop, "ENABLED", enabled)

@@ -1,0 +1,1 @@
+"""gaitfix's tests: tests/<package>/test_<module>.py for gaitfix/<package>/<module>.py (README, "Layout")."""
