@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install clean samples golden figures bench placo-patterns portability
+.PHONY: demo test test-fast install clean samples golden figures bench placo-patterns portability
 
 $(STAMP): pyproject.toml gaitfix/compensation/loop/_loop.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +22,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The inner loop: the suite without the tests marked slow (pyproject's markers: MuJoCo, video, the browser,
+# gaitfix in subprocesses, batch workers, signals, other robots, PlaCo, long patterns); `make test` runs them.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 # The whole suite on other numerical paths, one after the other, each in a fresh clone of HEAD (committed
 # work only; ~3 min each): OpenBLAS's Nehalem kernels, numpy without its SIMD targets above the baseline,

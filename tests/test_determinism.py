@@ -21,6 +21,8 @@ from robots import BIPED130
 
 from gaitfix.cli import cli
 
+pytestmark = pytest.mark.slow  # each command also in a fresh Python process
+
 ROBOT = ["--robot", str(BIPED130)]
 SHORT = ["--speed", "3", "--steps", "2", "--dt", "0.02"]
 

@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 from robots import BIPED130
 
+pytestmark = pytest.mark.slow  # each command in a subprocess
+
 HARNESS = r"""
 import errno, os, sys
 fault, folder = os.environ["FAULT"], os.path.abspath(os.environ["FAULT_DIR"])

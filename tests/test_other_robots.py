@@ -34,6 +34,8 @@ from robots import moved_pattern, standing_pattern_of
 
 from gaitfix.kinematics.standard_posture import standard_posture
 
+pytestmark = pytest.mark.slow  # Talos and G1: large models, MuJoCo replays
+
 SPEED_KMH = 1.5
 STEPS = 6
 GRAVITY = 9.81

@@ -27,6 +27,8 @@ from click.testing import CliRunner
 
 from gaitfix.cli import cli
 
+pytestmark = pytest.mark.slow  # ten PlaCo walks compensated
+
 PATTERNS = acceptance.pattern_files()
 NAMES = [p.stem for p in PATTERNS]
 ROBOT_NAMES = ("biped130", "talos", "g1")

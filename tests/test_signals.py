@@ -11,6 +11,8 @@ import pytest
 from processes import start_gaitfix, wait_for_handlers, wait_until
 from robots import BIPED130
 
+pytestmark = pytest.mark.slow  # gaitfix in subprocesses, signalled
+
 SIGNALS = [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)]
 
 

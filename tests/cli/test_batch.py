@@ -19,6 +19,8 @@ from gaitfix.cli import cli
 from gaitfix.cli.batch import FileResult, Job, output_names, run_job
 from gaitfix.reporting.table import format_batch
 
+pytestmark = pytest.mark.slow  # worker processes
+
 ROBOT = ["--robot", str(BIPED130)]
 COMMAND = importlib.import_module("gaitfix.cli.compensate")  # the module, not the command it defines
 FAST = ["--knee", "off", "--fb", "off"]  # a few seconds per 2-step walk

@@ -29,6 +29,7 @@ def test_version(run):
     assert result.exit_code == 0 and __version__ in result.output
 
 
+@pytest.mark.slow
 def test_help_does_not_import_pinocchio_or_mujoco():
     code = "import sys; from gaitfix.cli import main; sys.argv=['gaitfix','--help']\n" \
            "try: main()\nexcept SystemExit: pass\n" \
@@ -37,6 +38,7 @@ def test_help_does_not_import_pinocchio_or_mujoco():
     assert out.strip().splitlines()[-1] == "[]"
 
 
+@pytest.mark.slow
 def test_report_prints_the_table_and_writes_valid_json(run, tmp_path):
     out = tmp_path / "report.json"
     result = run("report", WALK_4KMH, *ROBOT, "--json", out)
@@ -46,6 +48,7 @@ def test_report_prints_the_table_and_writes_valid_json(run, tmp_path):
     assert summary["pattern"] == WALK_4KMH.name and summary["zmp_error"]["max_mm"] > 20
 
 
+@pytest.mark.slow
 def test_report_of_mcap_equals_report_of_csv(run, tmp_path):
     csv_json, mcap_json = tmp_path / "a.json", tmp_path / "b.json"
     run("report", WALK_4KMH, *ROBOT, "--json", csv_json)
@@ -55,6 +58,7 @@ def test_report_of_mcap_equals_report_of_csv(run, tmp_path):
     assert a == b
 
 
+@pytest.mark.slow
 def test_fail_above_exits_1(run):
     result = run("report", WALK_4KMH, *ROBOT, "--fail-above", 1)
     assert result.exit_code == 1
@@ -62,6 +66,7 @@ def test_fail_above_exits_1(run):
     assert run("report", WALK_4KMH, *ROBOT, "--fail-above", 1000).exit_code == 0
 
 
+@pytest.mark.slow
 def test_generate_walk_then_report(run, tmp_path):
     out = tmp_path / "walk.mcap"
     result = run("generate", "walk", *ROBOT, "--speed", 2, "--steps", 4, "-o", out)
@@ -69,6 +74,7 @@ def test_generate_walk_then_report(run, tmp_path):
     assert run("report", out, *ROBOT).exit_code == 0
 
 
+@pytest.mark.slow
 def test_convert_round_trip_is_bit_exact(run, tmp_path):
     mcap, back = tmp_path / "w.mcap", tmp_path / "w.csv"
     assert run("convert", WALK_4KMH, mcap).exit_code == 0
@@ -150,6 +156,7 @@ def short_walk(tmp_path_factory):
     return folder / "walk.csv", folder / "walk.mcap"
 
 
+@pytest.mark.slow
 def test_compensate_writes_pattern_table_and_report(run, tmp_path, short_walk):
     from gaitfix.io import read_metadata, read_pattern
     from gaitfix.io.schema import validate
@@ -173,6 +180,7 @@ def test_compensate_writes_pattern_table_and_report(run, tmp_path, short_walk):
     assert measured["max_mm"] == pytest.approx(summary["output"]["zmp_error"]["max_mm"], abs=1e-6)
 
 
+@pytest.mark.slow
 def test_compensate_creates_the_output_folder(run, tmp_path, short_walk):
     out = tmp_path / "new" / "folder" / "out.csv"
     result = run("compensate", short_walk[0], *ROBOT, "-o", out, "--report", tmp_path / "r" / "report.json")
@@ -180,6 +188,7 @@ def test_compensate_creates_the_output_folder(run, tmp_path, short_walk):
     assert out.exists() and (tmp_path / "r" / "report.json").exists()
 
 
+@pytest.mark.slow
 def test_compensate_out_dir_keeps_names_and_formats(run, tmp_path, short_walk):
     result = run("compensate", *short_walk, *ROBOT, "--out-dir", tmp_path / "out", "--ff", "ff2", "--fb", "off")
     assert result.exit_code == 0, result.output
@@ -195,6 +204,7 @@ def test_compensate_usage_errors_exit_2(run, short_walk, args, message):
     assert result.exit_code == 2 and message in result.stderr
 
 
+@pytest.mark.slow
 def test_compensate_divergence_exits_3_with_report_and_no_pattern(run, tmp_path, short_walk):
     config = tmp_path / "robot.toml"
     text = BIPED130.read_text().replace('urdf = "biped130.urdf"', f'urdf = "{BIPED130.parent / "biped130.urdf"}"')

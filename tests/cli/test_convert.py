@@ -25,6 +25,7 @@ def run():
     return lambda *args: runner.invoke(cli, ["convert", *map(str, args)], catch_exceptions=False)
 
 
+@pytest.mark.slow
 def test_csv_to_mcap_to_csv_and_mcap_to_csv_to_mcap_are_byte_exact(run, tmp_path):
     mcap, csv, mcap_again = tmp_path / "a.mcap", tmp_path / "b.csv", tmp_path / "c.mcap"
     for source, target in ((WALK_4KMH, mcap), (mcap, csv), (csv, mcap_again)):
@@ -34,6 +35,7 @@ def test_csv_to_mcap_to_csv_and_mcap_to_csv_to_mcap_are_byte_exact(run, tmp_path
     assert mcap_again.read_bytes() == mcap.read_bytes()
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_any_pattern_keeps_every_bit_both_ways(run, patterns, data):

@@ -136,6 +136,7 @@ FILE_CASES = [(c, o, v, s) for c, (_, victims) in COMMANDS.items() for o in FILE
               for s in SPELLINGS]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, option, victim, how", FILE_CASES)
 def test_a_file_output_aimed_at_an_input_is_refused(world, command, option, victim, how):
     before = {path: path.read_bytes() for path in world.rglob("*") if path.is_file()}
@@ -183,6 +184,7 @@ PAIR_CASES = [(c, a, b, s) for c, pairs in PAIRS.items() for a, b in pairs
               for s in ("same", "dot", "dotdot", "absolute", "symlinked folder", "double slash")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, first, second, how", PAIR_CASES)
 def test_two_file_outputs_on_one_path_are_refused(world, command, first, second, how):
     one, other = other_spellings(world)[how]
@@ -232,6 +234,7 @@ def test_batch_plots_of_two_inputs_do_not_collide_with_each_other(world):
 
 
 # -- no false alarm --------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("args", [
     ["report", PATTERN, "--robot", CFG, "--json", "out/w.csv", "--html", "robot/other.html", "--plots", "robot"],
     ["compensate", PATTERN, "--robot", CFG, "-o", "out/w.csv", "--report", "out/w.report.json", "--plots", "out"],
@@ -303,6 +306,7 @@ def respell(root: Path, parts: list[str], moves: list[int]) -> str:
     return "/".join(out)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(name=st.sampled_from(["file", "hard", "new"]), moves=st.lists(st.integers(0, 3), max_size=3),
        relative=st.booleans())

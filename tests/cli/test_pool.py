@@ -13,6 +13,8 @@ from processes import alive
 
 from gaitfix.cli.pool import WorkerLost, map_in_processes
 
+pytestmark = pytest.mark.slow  # worker processes
+
 
 def square(x: int) -> int:
     return x * x

@@ -39,6 +39,7 @@ def _closed_stdout() -> None:
     os.close(1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stdout, reason", [("closed_pipe", "Broken pipe"), ("full", "No space left on device"),
                                             ("closed", "Bad file descriptor")])
 def test_report_to_a_stdout_that_fails_is_one_line_exit_2_and_keeps_its_json(request, tmp_path, stdout, reason):
@@ -49,6 +50,7 @@ def test_report_to_a_stdout_that_fails_is_one_line_exit_2_and_keeps_its_json(req
     assert json.loads((tmp_path / "r.json").read_text())["pattern"] == WALK_4KMH.name  # the output is whole
 
 
+@pytest.mark.slow
 def test_compensate_to_a_closed_pipe_publishes_the_same_outputs(closed_pipe, tmp_path):
     args = ["compensate", WALK_4KMH, *ROBOT, *FAST]
     alone = gaitfix(*args, "-o", tmp_path / "a.csv", "--report", tmp_path / "a.json", stdout=subprocess.DEVNULL)
@@ -64,6 +66,7 @@ def test_help_to_a_full_disk_is_one_line(full):
     assert (result.returncode, result.stderr) == (2, "gaitfix: stdout: cannot write: No space left on device\n")
 
 
+@pytest.mark.slow
 def test_a_failed_check_keeps_its_exit_code_when_stdout_fails_too(closed_pipe):
     result = gaitfix("report", WALK_4KMH, *ROBOT, "--fail-above", "1", stdout=closed_pipe)
     assert result.returncode == 1
@@ -71,6 +74,7 @@ def test_a_failed_check_keeps_its_exit_code_when_stdout_fails_too(closed_pipe):
     assert "exceeds --fail-above 1 mm" in result.stderr
 
 
+@pytest.mark.slow
 def test_a_closed_descriptor_is_not_reused_for_an_output(tmp_path):
     """With stdout closed, the next file opened would get descriptor 1, and what a library prints there would land
     in it: gaitfix's main opens /dev/null on it first."""

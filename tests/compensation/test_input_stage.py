@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from gaitfix.compensation import input_stage
 from gaitfix.compensation.input_stage import InputStage, shared
@@ -32,6 +33,7 @@ def test_nested_shared_keeps_the_outer_memo(biped130, walk_pattern):
         assert input_stage.input_stage(biped130, head, 0.005) is first
 
 
+@pytest.mark.slow
 def test_auto_evaluates_the_input_once(biped130, walk_pattern, monkeypatch):
     """Both candidates of ``auto`` (with and without the knee stage) run the same padded input: its
     support, polygons and detailed-model dynamics are computed once, and the result is the one each

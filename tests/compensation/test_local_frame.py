@@ -57,6 +57,7 @@ def test_offset_is_zero_near_the_origin_and_a_grid_point_elsewhere(walk_pattern)
             assert np.max(np.abs(local.columns[name])) < GRID
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("offset", [1e3, 1e4])
 def test_cli_results_are_invariant_under_translation(tmp_path, walk_pattern, offset):
     """``gaitfix report`` and ``gaitfix compensate`` (window by window, its default) of the sample walk moved by
@@ -76,6 +77,7 @@ def test_cli_results_are_invariant_under_translation(tmp_path, walk_pattern, off
     assert_shifted_by(outputs[1], outputs[0], offset)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("options", [{"refine": True}, {"ff": "ff1", "knee": False}, {"ff": "ff2", "fb": False}])
 def test_every_stage_is_invariant_under_translation(biped130, walk_pattern, options):
     """The whole-pattern pipeline with the other variants, 10 km away: every stage's pattern and report."""
@@ -92,6 +94,7 @@ def test_every_stage_is_invariant_under_translation(biped130, walk_pattern, opti
     assert far.summary()["stages"]["input"]["support"] == near.summary()["stages"]["input"]["support"]
 
 
+@pytest.mark.slow
 def test_windows_in_different_local_frames_join(biped130, walk_pattern):
     """A walk crossing a grid line between two frames' cells (x from 1054.3 m to 1057.6 m, the cells meeting
     at 1056 m), in windows of 300 rows: the windows' frames differ, the output is the whole run's (within 1e-9,

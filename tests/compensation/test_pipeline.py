@@ -48,6 +48,7 @@ def assert_limits_kept(summary):
     assert summary["support"]["real_outside"] == 0
 
 
+@pytest.mark.slow
 def test_paper_pipeline_reaches_the_targets(paper, biped130, input_report, tmp_path):
     out = measured(paper, biped130, tmp_path)
     assert out["zmp_error"]["max_mm"] <= 10.0
@@ -61,6 +62,7 @@ def test_paper_pipeline_reaches_the_targets(paper, biped130, input_report, tmp_p
     assert errors[0] > 5 * errors[1] > 0 and errors[1] > errors[2]
 
 
+@pytest.mark.slow
 def test_knee_stage_then_ff_fb_reach_the_targets(with_knee, biped130, input_report, tmp_path):
     """Issue 4: the knee stage alone lowers the max error (the paper: 110 → 90 mm), knee + FF-3 + FB
     reaches max ≤ 10 mm and RMS ≤ 2 mm with less ZMP shift than the input's RMS error."""
@@ -74,6 +76,7 @@ def test_knee_stage_then_ff_fb_reach_the_targets(with_knee, biped130, input_repo
     assert_limits_kept(out)
 
 
+@pytest.mark.slow
 def test_knee_with_refine_reaches_the_offline_targets(biped130, walk_pattern, input_report, tmp_path):
     out = measured(compensate(walk_pattern, biped130, refine=True), biped130, tmp_path)
     assert out["zmp_error"]["max_mm"] <= 2.0
@@ -81,6 +84,7 @@ def test_knee_with_refine_reaches_the_offline_targets(biped130, walk_pattern, in
     assert_limits_kept(out)
 
 
+@pytest.mark.slow
 def test_refine_reaches_the_offline_targets(refined, biped130, input_report, tmp_path):
     out = measured(refined, biped130, tmp_path)
     assert out["zmp_error"]["max_mm"] <= 2.0
@@ -100,6 +104,7 @@ def test_output_starts_and_ends_at_rest(paper, walk_pattern):
         assert abs(values[-1]) < 1e-4 and abs(values[-1] - values[-2]) / out.dt < 1e-4
 
 
+@pytest.mark.slow
 def test_output_columns_and_round_trip(paper, biped130, tmp_path):
     out = output_pattern(paper, biped130, joints=True)
     for name in ("zmp0_x", "zmp0_y", "mdfd_mx", "mdfd_my", "mdfd_fx", "mdfd_fy", "pend_x", "pend_y",
@@ -117,6 +122,7 @@ def test_output_columns_and_round_trip(paper, biped130, tmp_path):
     assert np.abs(back.zmp[:, :2] - expected).max() < 1e-12
 
 
+@pytest.mark.slow
 def test_low_friction_is_kept(tmp_path, walk_pattern, input_report):
     """μ = 0.9 × the input's worst friction ratio: the input violates friction, the output must not."""
     mu = 0.9 * input_report["friction"]["worst_ratio"]
@@ -133,6 +139,7 @@ def test_low_friction_is_kept(tmp_path, walk_pattern, input_report):
     assert pendulum < 0.05 and flywheel < 0.1
 
 
+@pytest.mark.slow
 def test_rotating_and_shifting_the_input_rotates_and_shifts_the_output(biped130, walk_pattern, paper):
     angle, shift = np.deg2rad(35.0), np.array([1.5, -2.0])
     moved = compensate(moved_pattern(walk_pattern, angle, shift), biped130, knee=False)
@@ -148,6 +155,7 @@ def test_rotating_and_shifting_the_input_rotates_and_shifts_the_output(biped130,
         assert np.abs(out.columns[name] - expected.columns[name]).max() < 1e-6, name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["ff1", "ff2", "off"])
 def test_other_variants_run_and_fb_cleans_up(biped130, walk_pattern, variant):
     result = compensate(walk_pattern, biped130, ff=variant, knee=False)
@@ -160,6 +168,7 @@ def test_already_compensated_input_is_refused(biped130, paper):
         compensate(paper.pattern, biped130)
 
 
+@pytest.mark.slow
 def test_divergence_names_time_stage_and_quantity(tmp_path, walk_pattern):
     config = copy_biped130(tmp_path)
     config.write_text(config.read_text() + "\n[compensation]\nmax_pendulum = 0.002\n")
@@ -175,6 +184,7 @@ def test_divergence_names_time_stage_and_quantity(tmp_path, walk_pattern):
     assert "input" in summary["stages"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("turn_deg", [8.0, -8.0])
 def test_turning_walk_reaches_the_targets(biped130, turn_deg):
     from gaitfix.generate.walk import generate_walk
@@ -197,6 +207,7 @@ def test_the_shortest_standing_patterns_compensate(biped130, walk_pattern, sampl
     assert result.output.max_error_mm < 1.0
 
 
+@pytest.mark.slow
 def test_the_stages_end_rows_are_evaluated_as_each_stage_alone(biped130, walk_pattern):
     """_cut_ends (one batched evaluation of all the stages' end rows) gives, to the bit, what evaluate() of
     each stage's cut end rows gives: the trimmed stages are those of a per-stage re-evaluation."""

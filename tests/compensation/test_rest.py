@@ -66,6 +66,7 @@ RESTS = {"walk": 3.0, "run": 5.0, "slow": 5.5, "never": MAX_PAD}
 """The rest each case keeps [s] (measured with the pipeline run again from row 0)."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(RESTS))
 def test_the_continued_rest_gives_the_output_of_a_run_from_row_0(cases, name):
     """Every case, whether 3 s of rest sufficed or not: the same rest kept, every output column and
@@ -87,6 +88,7 @@ def test_the_continued_rest_gives_the_output_of_a_run_from_row_0(cases, name):
     assert np.max(np.abs(result.output.dynamics.q - expected["fb"].dynamics.q)) < 1e-9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["run", "slow"])
 def test_a_longer_rest_ends_at_rest_within_max_pad(cases, name):
     """More than 3 s needed: the output ends with the models at rest, its rest is the first multiple of
@@ -101,6 +103,7 @@ def test_a_longer_rest_ends_at_rest_within_max_pad(cases, name):
     assert not _at_rest(result.final.modification.rows(earlier - 2, earlier), dt)
 
 
+@pytest.mark.slow
 def test_never_at_rest_keeps_max_pad_as_before(cases):
     """Not at rest within MAX_PAD (a PID integral pole at 0.3 rad/s): as before issue 14, the whole
     MAX_PAD of rest is kept and the models are still moving at the output's end (exit 0)."""
@@ -115,6 +118,7 @@ def test_never_at_rest_keeps_max_pad_as_before(cases):
         "moving at its end)")
 
 
+@pytest.mark.slow
 def test_a_rest_that_suffices_says_so(cases):
     """The models at rest at the output's end: the JSON says so, and the table's note as before."""
     robot, pattern = cases["slow"]
@@ -137,6 +141,7 @@ def rows_run(monkeypatch) -> list[int]:
     return lengths
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("windowed", [False, True])
 def test_a_longer_rest_runs_the_input_once(cases, monkeypatch, windowed):
     """The 5.5 s case: the input's rows are run once; the rest beyond the first 3 s continues that run
@@ -152,6 +157,7 @@ def test_a_longer_rest_runs_the_input_once(cases, monkeypatch, windowed):
     assert lengths == [n + first, rest - first + 2 * windows.MARGIN]
 
 
+@pytest.mark.slow
 def test_the_shortest_rest_is_run_from_row_0_only(biped130, walk_pattern, monkeypatch):
     """At rest within 3 s: one run, as before."""
     lengths = rows_run(monkeypatch)
@@ -159,6 +165,7 @@ def test_the_shortest_rest_is_run_from_row_0_only(biped130, walk_pattern, monkey
     assert lengths == [len(walk_pattern) + round(REST_TRIES[0] / walk_pattern.dt) + BEYOND]
 
 
+@pytest.mark.slow
 def test_auto_runs_each_candidate_once(biped130, walk_pattern, monkeypatch):
     """The default knee choice (auto) runs the pipeline with the knee stage once with its rest, then the run
     without it either on a head of at most half the input (no rest: knee_choice's head) or once with its rest."""
@@ -191,6 +198,7 @@ def test_a_divergence_in_a_continuation_is_raised_by_a_run_from_row_0():
                      (404, 404 - margin, None)]
 
 
+@pytest.mark.slow
 def test_the_table_names_the_rest_kept(tmp_path):
     """`gaitfix compensate` (in windows) on the 5.5 s case: its table's note and its output say 5.5 s."""
     config = copy_biped130(tmp_path, config_text=BIPED130.read_text() + SLOW_PID.format(0.8))

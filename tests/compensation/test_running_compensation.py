@@ -31,6 +31,7 @@ def test_without_knee_compensation_the_models_run_away(biped130, run_pattern):
     assert error.summary["diverged"]["t_s"] == error.t  # the report up to that time exists
 
 
+@pytest.mark.slow
 def test_with_knee_compensation_they_stay_bounded_and_end_at_rest(biped130, run_with_knee):
     config = biped130.config.compensation
     pendulum, flywheel = run_with_knee.final.excursion()
@@ -40,6 +41,7 @@ def test_with_knee_compensation_they_stay_bounded_and_end_at_rest(biped130, run_
         assert abs(out.columns[name][-1]) < 1e-4
 
 
+@pytest.mark.slow
 def test_run_meets_the_stance_friction_and_flight_targets(biped130, run_with_knee):
     summary = report(run_with_knee.pattern, biped130, min_force=0.3).summary
     assert summary["zmp_error"]["max_mm"] <= 10.0
@@ -50,6 +52,7 @@ def test_run_meets_the_stance_friction_and_flight_targets(biped130, run_with_kne
     assert summary["support"]["desired_outside"] == 0
 
 
+@pytest.mark.slow
 def test_knee_stage_removes_the_vertical_force_in_flight(biped130, run_with_knee, run_pattern):
     """The uncompensated run needs a vertical force in flight (the legs' motion moves the CoM);
     the knee stage holds the CoM height to the pattern's body height, so flight is ballistic."""

@@ -37,6 +37,7 @@ def whole(biped130, walk_pattern):
     return compensate(walk_pattern, biped130)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("window", [300, 1024, 1786])  # 1786: a last window of one row
 def test_windowed_walk_is_the_whole_walk(biped130, walk_pattern, whole, window):
     """Windows much shorter than the walk (several steps cut mid-stance) give the whole run's output:
@@ -52,6 +53,7 @@ def test_windowed_walk_is_the_whole_walk(biped130, walk_pattern, whole, window):
     assert_summaries_close(result.summary()["stages"], whole.summary()["stages"])
 
 
+@pytest.mark.slow
 def test_windowed_running_is_the_whole_run(biped130):
     """With flight phases (a window edge in the air) and a longer rest."""
     running = read_pattern(PATTERNS / "biped130_run_6kmh.csv")
@@ -62,6 +64,7 @@ def test_windowed_running_is_the_whole_run(biped130):
     assert_summaries_close(result.summary()["output"], expected.summary()["output"])
 
 
+@pytest.mark.slow
 def test_a_short_rest_gives_the_samples_of_the_long_one(biped130, walk_pattern, whole, monkeypatch):
     """The stages are causal: the output with the first rest tried is the output with only MAX_PAD tried,
     to rounding (the stages then run over arrays of another length: 1e-9, as the windows above)."""
@@ -73,6 +76,7 @@ def test_a_short_rest_gives_the_samples_of_the_long_one(biped130, walk_pattern, 
 
 
 
+@pytest.mark.slow
 def test_an_error_in_a_later_window_names_the_file_row(biped130, walk_pattern):
     """A foot out of reach at row 1501 (of 1787) is named as row 1501 when the walk runs in windows,
     with the repeated samples solved once (the body raised over a stretch of equal rows)."""
@@ -113,12 +117,14 @@ def traced_peak(pattern, robot) -> float:
         tracemalloc.stop()
 
 
+@pytest.mark.slow
 def test_memory_does_not_grow_with_the_length(biped130, walk_pattern):
     """Windows bound the memory: three walks need no more working memory than one (the input aside)."""
     one, three = traced_peak(walk_pattern, biped130), traced_peak(laps(walk_pattern, 3), biped130)
     assert three < 1.25 * one, (one, three)
 
 
+@pytest.mark.slow
 def test_the_head_of_the_run_without_the_knee_stage_is_the_whole_runs(biped130, walk_pattern):
     """auto's head (windows.head_shift): the run without the knee stage on the rows up to 64 after a given
     peak gives those rows' shifts as the whole run does (causal stages; to rounding); the decision on the

@@ -148,6 +148,7 @@ def _stretches(robot, pattern, q, window: int, lockable) -> dict:
     return joined, np.concatenate(joints)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("rows", "window"), [(300, 3), (None, 500)])  # 3: fewer rows than their context
 def test_stretches_are_the_whole_evaluation_bit_for_bit(biped130, walk_pattern, rows, window):
     """With the whole pattern's time step and the joints it holds still locked: every row of every field

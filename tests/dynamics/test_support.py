@@ -73,6 +73,7 @@ def test_tilted_foot_in_contact_is_rejected_with_row_and_column(biped130, standi
     check_soles_on_ground(biped130, standing_pattern)
 
 
+@pytest.mark.slow
 def test_distances_match_a_dense_boundary_search():
     from gaitfix.geometry.polygons import signed_distances
     rng = np.random.default_rng(3)
@@ -89,6 +90,7 @@ def test_distances_match_a_dense_boundary_search():
     assert np.array_equal(got > 0, inside)
 
 
+@pytest.mark.slow
 def test_each_samples_polygon_is_its_own_hull_shared_by_the_samples_like_it(biped130, walk_pattern):
     from gaitfix.dynamics.support import sole_corners_world
 

@@ -148,6 +148,7 @@ def test_legs_reach_by_ik(walk, biped130):
     assert q.shape == (len(pattern), biped130.model.nq) and np.all(np.isfinite(q))
 
 
+@pytest.mark.slow
 def test_desired_zmp_inside_support_polygon(walk, biped130):
     _, _, pattern = walk
     corners = {side: biped130.legs[side].sole_corners[:, :2] for side in FOOT_PREFIX}
@@ -172,6 +173,7 @@ def test_desired_zmp_is_the_cart_table_zmp(walk, biped130):
     assert np.abs(zmp - pattern.zmp[:, :2]).max() < 1e-9
 
 
+@pytest.mark.slow
 def test_deterministic(biped130):
     first, second = generate_walk(biped130, 3.0, 6), generate_walk(biped130, 3.0, 6)
     assert list(first.columns) == list(second.columns)
@@ -179,6 +181,7 @@ def test_deterministic(biped130):
         assert np.array_equal(first.columns[name], second.columns[name]), name
 
 
+@pytest.mark.slow
 def test_cadence_rule_and_reach_limit(biped130, tmp_path):
     z_c = float(standard_posture(biped130).com[2])  # 0.682 m
     assert cadence_step_time(4.0 / 3.6, z_c) == 0.30  # L = 0.333 m
@@ -195,6 +198,7 @@ def test_cadence_rule_and_reach_limit(biped130, tmp_path):
     assert choose_step_time(load_robot(config), 4.0, 12) < cadence_step_time(4.0 / 3.6, 0.731)
 
 
+@pytest.mark.slow
 def test_given_step_time_and_bad_arguments(biped130):
     pattern = generate_walk(biped130, 2.0, 4, step_time=0.5, double_support_ratio=0.3, first_swing="left")
     down = touchdowns(pattern)
@@ -213,6 +217,7 @@ def test_given_step_time_and_bad_arguments(biped130):
 TURN_SPEED, TURN_STEPS = 2.0, 10  # [km/h], swings
 
 
+@pytest.mark.slow
 def test_straight_walk_is_the_shipped_sample(biped130):
     """turn = 0 (the default) is the straight generator of before: the shipped 4 km/h sample (0.34 s steps,
     Makefile), made on another machine, to rounding (tolerances.PATTERN_ATOL); turn=0.0 is the default bit for bit."""
@@ -237,6 +242,7 @@ def yaws(pattern) -> dict:
     return {side: pattern.foot(side).rpy[:, 2] for side in FOOT_PREFIX}
 
 
+@pytest.mark.slow
 def test_turning_walk_validates(turning, biped130):
     from gaitfix.dynamics.support import check_soles_on_ground
     from gaitfix.pattern.gait_pattern import GaitPattern
@@ -324,6 +330,7 @@ def test_turning_legs_reach_by_ik(turning, biped130):
     assert q.shape == (len(pattern), biped130.model.nq) and np.all(np.isfinite(q))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("turn", [0.12, -0.12])
 def test_massless_legs_follow_the_turning_walk_exactly(massless_legs_robot, turn):
     """The CoM offset turns with the body: the cart-table is exact for massless legs (0.022 mm measured;
@@ -344,6 +351,7 @@ def test_turning_reach_accounts_for_yaw(biped130):
     assert leg_extension(biped130, unturned) != pytest.approx(leg_extension(biped130, pattern.columns), abs=1e-4)
 
 
+@pytest.mark.slow
 def test_turning_arguments_and_cli(biped130, tmp_path):
     from click.testing import CliRunner
     from robots import BIPED130
@@ -368,6 +376,7 @@ def test_turning_arguments_and_cli(biped130, tmp_path):
     assert written.foot("left").rpy[-1, 2] == pytest.approx(np.radians(-5.0) * 4)
 
 
+@pytest.mark.slow
 def test_cli_step_time_gives_the_steps_and_is_recorded(biped130, tmp_path):
     import json
 

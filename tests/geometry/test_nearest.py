@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
@@ -186,6 +187,7 @@ def target(polygon, box, z):
 # --- the properties --------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(data=st.data())
 def test_where_friction_does_not_bind_the_zmp_goes_to_the_nearest_point(data):
@@ -199,6 +201,7 @@ def test_where_friction_does_not_bind_the_zmp_goes_to_the_nearest_point(data):
     assert np.hypot(*(got - expected)) <= TOL, (polygon.tolist(), box, z.tolist(), got, expected)
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(data=st.data())
 def test_the_target_minimises_the_flywheel_then_the_move(data):
@@ -236,6 +239,7 @@ def limiter_case(data):
     return polygon, fz, mu_fz, slope, force, p, z
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(data=st.data())
 def test_limit_planes_keeps_friction_and_polygon_and_the_least_flywheel(data):
@@ -270,6 +274,7 @@ def test_limit_planes_keeps_friction_and_polygon_and_the_least_flywheel(data):
         assert (f_s, m_s, f_l, m_l) == (force[0], moment[0], force[1], moment[1])
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(data=st.data())
 def test_limit_support_gives_the_cut_to_the_flywheel_where_friction_allows(data):

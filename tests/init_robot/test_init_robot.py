@@ -58,6 +58,7 @@ def write_edited(folder, edit_text) -> str:
 
 
 # -- biped130 ------------------------------------------------------------------------
+@pytest.mark.slow
 def test_biped130_reproduces_the_shipped_config(tmp_path):
     out = tmp_path / "cfg" / "biped130.toml"
     result = CliRunner().invoke(cli, ["init-robot", str(URDF), "-o", str(out)])
@@ -111,6 +112,7 @@ def hand_written(published, name: str):
     return load_robot(path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("urdf, rect_tolerance", [("TALOS_URDF", 8 * MM), ("TALOS_BOX_URDF", MM)],
                          ids=["mesh", "box"])
 def test_talos_matches_the_hand_written_config(published, urdf, rect_tolerance):
@@ -124,6 +126,7 @@ def test_talos_matches_the_hand_written_config(published, urdf, rect_tolerance):
     assert guessed.config.package_dirs[0] == robots.parents[1]  # package://example-robot-data/... resolves
 
 
+@pytest.mark.slow
 def test_talos_guess_works_with_the_rest(published):
     """load_robot, the standard posture (soles flat, knees bent), standing still, a short walk's report."""
     import gaitfix
@@ -147,6 +150,7 @@ def test_talos_guess_works_with_the_rest(published):
     assert summary["joint_limits"]["position_violations"] == 0
 
 
+@pytest.mark.slow
 def test_g1_matches_the_hand_written_config(published):
     """The contact spheres give the hand-written sole (35 mm below the ankle link, the heel-wide rectangle)."""
     robots, folder, other = published
@@ -162,6 +166,7 @@ ICUB_URDF = "icub_description/robots/icub_reduced.urdf"
 """iCub: root link x backward, y right; Collada (Y_UP) feet; sole frames x forward."""
 
 
+@pytest.mark.slow
 def test_icub_unedited_walks_and_compensates(published, tmp_path):
     """A newcomer's init-robot, generate walk, report, compensate on iCub, the config unedited: the body
     frame turned 180° about z, the feet 0.136 m apart with the left one on +y, soles long forward."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import pytest
 from conftest import assert_identical, standing_columns, traced_peak
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -40,6 +41,7 @@ def test_mixed_line_endings(tmp_path):
     assert_identical(read_pattern(path), expected)
 
 
+@pytest.mark.slow
 def test_cr_only_lines_across_the_counting_blocks(tmp_path):
     """More than 1 MiB of CR-only lines: every block of the line count counts its CRs."""
     pattern = GaitPattern.from_columns(standing_columns(n=12_000))
@@ -72,6 +74,7 @@ def test_a_huge_line_is_not_held(tmp_path):
     assert peak < 32e6, f"{peak / 1e6:.0f} MB"
 
 
+@pytest.mark.slow
 def test_a_wide_header_allocates_no_more_than_the_file_holds(tmp_path):
     """50 000 columns and 200 000 blank lines (1.5 MB; main: 80 GB of columns): columns sized by the bytes."""
     path = tmp_path / "wide.csv"
@@ -101,6 +104,7 @@ def _rows(draw, ending: str) -> str:
     return "".join(rows)
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(header=st.sampled_from([None, _HEADER, _HEADER[:3] + _HEADER[:3]]), ending=_ENDINGS, data=st.data(),
        raw=st.binary(max_size=40), bom=st.booleans())

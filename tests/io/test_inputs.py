@@ -42,6 +42,7 @@ def _one_line(done: subprocess.CompletedProcess, line: str) -> None:
     assert done.stderr.splitlines() == [line]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["walk.csv", "walk.mcap"])
 @pytest.mark.parametrize("command", ["report", "compensate"])
 def test_a_fifo_as_pattern(tmp_path, robot, name, command):
@@ -51,6 +52,7 @@ def test_a_fifo_as_pattern(tmp_path, robot, name, command):
     _one_line(done, f"gaitfix: {name}: {FIFO}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["walk.csv", "walk.mcap"])
 def test_a_fifo_for_convert_and_diff(tmp_path, name):
     os.mkfifo(tmp_path / name)
@@ -58,12 +60,14 @@ def test_a_fifo_for_convert_and_diff(tmp_path, name):
     _one_line(_gaitfix("diff", WALK, name, cwd=tmp_path), f"gaitfix: {name}: {FIFO}")
 
 
+@pytest.mark.slow
 def test_a_fifo_as_robot_config(tmp_path):
     os.mkfifo(tmp_path / "robot.toml")
     done = _gaitfix("report", WALK, "--robot", "robot.toml", cwd=tmp_path)
     _one_line(done, f"gaitfix: robot.toml: {FIFO}")
 
 
+@pytest.mark.slow
 def test_a_fifo_as_urdf(tmp_path, robot):
     (tmp_path / "biped130.urdf").unlink()
     os.mkfifo(tmp_path / "biped130.urdf")
@@ -73,6 +77,7 @@ def test_a_fifo_as_urdf(tmp_path, robot):
     _one_line(done, f"gaitfix: biped130.urdf: {FIFO}")
 
 
+@pytest.mark.slow
 def test_a_device_as_pattern(tmp_path, robot):
     """/dev/zero named walk.csv (main: read for ever)."""
     (tmp_path / "walk.csv").symlink_to("/dev/zero")

@@ -48,6 +48,7 @@ def test_writing_twice_gives_the_same_bytes(tmp_path, pattern):
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_any_valid_pattern_round_trips_bit_for_bit(patterns, data):

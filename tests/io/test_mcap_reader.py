@@ -147,6 +147,7 @@ def _run_reader(path: Path, timeout: float) -> tuple[subprocess.CompletedProcess
     return done, seconds, peak
 
 
+@pytest.mark.slow
 def test_a_64_kB_zip_bomb_is_rejected_at_once(tmp_path):
     """A 64 kB chunk inflating to 2 GiB (main: 2.1 GB of memory, no answer in 90 s): exit 2, one line naming
     the file and the chunk, in seconds and without inflating it."""
@@ -162,6 +163,7 @@ def test_a_64_kB_zip_bomb_is_rejected_at_once(tmp_path):
     assert peak < 200, f"{peak:.0f} MB"
 
 
+@pytest.mark.slow
 def test_bombs_within_the_budget_cost_bounded_time_and_memory(tmp_path):
     """As many 4 MiB bomb chunks as the budget takes, then one more: the reader inflates one chunk at a time
     and stops at the budget, whatever the number of chunks."""
@@ -223,6 +225,7 @@ def test_a_chunk_of_unknown_compression(tmp_path):
         read_pattern(path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compression", [CompressionType.LZ4, CompressionType.NONE, CompressionType.ZSTD])
 def test_every_compression_reads_as_written(tmp_path, compression):
     pattern = _pattern(3000)  # several chunks
@@ -241,6 +244,7 @@ def _small_file(compression: CompressionType, crcs: bool, count: int) -> bytes:
         return path.read_bytes()
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(compression=st.sampled_from([CompressionType.ZSTD, CompressionType.LZ4, CompressionType.NONE]),
        crcs=st.booleans(), count=st.sampled_from([6, 2**20, 2**34, 2**40]), cut=st.integers(0, 60),

@@ -69,6 +69,7 @@ def test_csv_to_mcap_to_csv_is_byte_exact(tmp_path, moving):
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "c.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_pattern_channel_layout(tmp_path, moving):
     path = tmp_path / "walk.mcap"
     write_pattern(moving, path)
@@ -87,6 +88,7 @@ def test_pattern_channel_layout(tmp_path, moving):
     assert messages[0][2].log_time == 3_250_000_000
 
 
+@pytest.mark.slow
 def test_tf_channel(tmp_path, moving):
     path = tmp_path / "walk.mcap"
     write_pattern(moving, path)
@@ -160,6 +162,7 @@ def test_negative_time_cannot_be_written(tmp_path):
     assert not path.exists() and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 @FAST
 @given(data=st.data())
 def test_any_valid_pattern_round_trips_bit_for_bit(patterns, data):
@@ -243,6 +246,7 @@ def test_missing_file(tmp_path):
         read_pattern(tmp_path / "nowhere.mcap")
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(cut=st.integers(0, 10**6), flips=st.lists(st.tuples(st.integers(0, 10**6), st.integers(1, 255)),
                                                  max_size=3))
@@ -356,6 +360,7 @@ def test_a_message_before_its_channel_record_is_read(tmp_path, columns):
     _assert_same_columns(read_mcap_columns(path), _expected(samples, list(range(N_SAMPLES))))
 
 
+@pytest.mark.slow
 def test_reading_holds_a_block_not_the_file(tmp_path):
     """20 000 rows: the columns (3.7 MB) plus one block of samples and one chunk, not every message.
 

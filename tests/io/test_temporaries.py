@@ -29,6 +29,7 @@ def test_temporaries_are_unnamed_while_written(tmp_path):
     assert _files(tmp_path) == ["out.txt"]
 
 
+@pytest.mark.slow
 def test_sigkill_leaves_no_temporary(tmp_path):
     code = ("import sys, time\nfrom gaitfix.io.atomic import atomic_write\n"
             "with atomic_write(sys.argv[1]) as stream:\n"

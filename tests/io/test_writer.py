@@ -124,6 +124,7 @@ KINDS = st.lists(st.booleans(), min_size=1, max_size=4)
 
 
 # -- same bytes whatever the blocks --------------------------------------------------------------
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data(), cuts=SPLITS, kinds=KINDS, rows=st.sampled_from([1, 2, 3, 4096]))
 def test_csv_blocks_give_the_bytes_of_one_write(patterns, data, cuts, kinds, rows):
@@ -136,6 +137,7 @@ def test_csv_blocks_give_the_bytes_of_one_write(patterns, data, cuts, kinds, row
         assert stream(Path(folder) / "blocks.csv", blocks_of(pattern, cuts, kinds)) == expected
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data(), cuts=SPLITS, kinds=KINDS, rows=st.sampled_from([1, 2, 3, 4096]))
 def test_mcap_blocks_give_the_bytes_of_one_write(patterns, data, cuts, kinds, rows):
@@ -148,6 +150,7 @@ def test_mcap_blocks_give_the_bytes_of_one_write(patterns, data, cuts, kinds, ro
         assert stream(Path(folder) / "blocks.mcap", blocks_of(pattern, cuts, kinds), METADATA) == expected
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".csv", ".mcap"])
 def test_long_pattern_over_several_chunks(tmp_path, suffix):
     """Blocks of odd sizes that cut across MCAP chunks (and across ROWS) give the reference bytes."""
@@ -306,6 +309,7 @@ def test_os_error_while_writing_a_block_is_an_input_error(tmp_path, pattern):
 
 
 # -- memory ----------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".csv", ".mcap"])
 def test_memory_is_per_block_not_per_file(tmp_path, suffix):
     """10 000 rows written in blocks of 500: Python's peak allocation stays a few MB while the file

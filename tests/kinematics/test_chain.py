@@ -21,6 +21,7 @@ def odd_model():
     return odd_axes_model()
 
 
+@pytest.mark.slow
 def test_chain_pose_and_local_jacobian_match_pinocchio(biped130, odd_model):
     """The biped's legs, and a chain of unaligned revolute and prismatic joints below a fixed one."""
     rng = np.random.default_rng(3)

@@ -57,6 +57,7 @@ def test_com_csv_and_mcap_read_as_the_body_pattern(biped130, turning_walk, write
             np.testing.assert_allclose(got.columns[name], body.columns[name], rtol=0, atol=1e-12, err_msg=name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, timings, units", [("report", (), REPORT_UNITS),
                                                      ("replay", ("wall_s", "realtime_factor"), REPLAY_UNITS)])
 def test_json_of_com_file_equals_json_of_body_file(turning_walk, write_raw_csv, tmp_path, command, timings, units):
@@ -73,6 +74,7 @@ def test_json_of_com_file_equals_json_of_body_file(turning_walk, write_raw_csv, 
     assert_summaries_close(b, a, units)
 
 
+@pytest.mark.slow
 def test_compensating_com_file_equals_compensating_body_file(turning_walk, write_raw_csv, tmp_path):
     folder, _, com = turning_walk
     write_raw_csv(folder / "com.csv", com)

@@ -29,6 +29,7 @@ def test_centre_of_mass_and_centroidal_momentum_match_pinocchio(biped130, odd_mo
         np.testing.assert_allclose(batch.com(q), expected_com, rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_joint_and_frame_placements_match_pinocchio(biped130, odd_model):
     rng = np.random.default_rng(2)
     for model in (biped130.model, odd_model, twin_chains_model()):

@@ -51,6 +51,7 @@ def turned(request, tmp_path_factory):
     return TURNS[request.param], load_robot(folder / "turned.toml")
 
 
+@pytest.mark.slow
 def test_the_original_has_no_body_rotation(original):
     assert original.config.body_rpy == (0.0, 0.0, 0.0)
     assert not original.model.existFrame(BODY_LINK)  # the URDF is read as it is
@@ -90,6 +91,7 @@ def test_frames_are_the_original_ones_for_the_same_body_pose(turned, original):
                                atol=SAME)
 
 
+@pytest.mark.slow
 def test_walk_report_and_compensation_are_the_original_ones(turned, original):
     """Same standard posture, generated walk, report and compensated pattern (1e-6: sole_rpy's 5 digits)."""
     _, robot = turned
@@ -109,6 +111,7 @@ def test_walk_report_and_compensation_are_the_original_ones(turned, original):
     assert finals[1]["max_mm"] < 1.0
 
 
+@pytest.mark.slow
 def test_the_mujoco_scene_is_the_original_one(turned, original):
     """The free joint sits on the body frame: the same qpos puts the soles where the original does."""
     mujoco = pytest.importorskip("mujoco")
@@ -130,6 +133,7 @@ def test_the_mujoco_scene_is_the_original_one(turned, original):
     np.testing.assert_allclose(sites[1], [standard_posture(original).feet[s] for s in ("left", "right")], atol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_replay_is_the_original_one(tmp_path, original):
     """MuJoCo's dynamics too: the compensated walk replayed on biped130 drawn x backward measures what it
     measures on the original, to 0.01 mm (the contacts amplify the last bits of the turned URDF's text:

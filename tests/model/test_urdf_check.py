@@ -158,6 +158,7 @@ def thigh_tree() -> tuple[ET.Element, ET.Element]:
     return root, next(link for link in root.findall("link") if link.get("name") == "l_thigh")
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(bad=NOT_NUMBERS, place=st.sampled_from(sorted(PLACES)))
 def test_any_non_number_or_non_finite_value_is_named(bad, place):
@@ -182,6 +183,7 @@ angle = st.floats(-math.pi, math.pi)
 coordinate = st.floats(-1.0, 1.0, allow_subnormal=False)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(mass=st.floats(0.0, 50.0, allow_subnormal=False), moments=st.tuples(principal, principal, principal),
        turn=st.tuples(angle, angle, angle), com=st.tuples(coordinate, coordinate, coordinate),
@@ -245,6 +247,7 @@ def assert_one_line(result, *fragments):
     assert not any(text in result.stderr for text in NATIVE_TEXT), result.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("old, new, fragments", [c[1:] for c in CLI_CASES], ids=[c[0] for c in CLI_CASES])
 def test_compensate_with_a_broken_urdf_exits_2_with_one_line(tmp_path, old, new, fragments):
     config, urdf = broken_config(tmp_path, old, new)
@@ -253,6 +256,7 @@ def test_compensate_with_a_broken_urdf_exits_2_with_one_line(tmp_path, old, new,
     assert not (tmp_path / "out.csv").exists()
 
 
+@pytest.mark.slow
 def test_report_with_an_all_zero_mass_urdf_exits_2(tmp_path):
     (tmp_path / "biped130.urdf").write_text(zero_masses(URDF_TEXT))
     (tmp_path / "biped130.toml").write_text(BIPED130.read_text())
@@ -260,12 +264,14 @@ def test_report_with_an_all_zero_mass_urdf_exits_2(tmp_path):
     assert_one_line(result, str(tmp_path / "biped130.urdf"), "zero mass")
 
 
+@pytest.mark.slow
 def test_init_robot_with_a_broken_urdf_exits_2_with_one_line(tmp_path):
     config, urdf = broken_config(tmp_path, THIGH_MASS, '<mass value="2,8" />')
     result = gaitfix("init-robot", urdf, "-o", tmp_path / "guess.toml")
     assert_one_line(result, str(urdf), "link 'l_thigh'", '<mass value="2,8">')
 
 
+@pytest.mark.slow
 def test_replay_quotes_mujoco_in_one_line(tmp_path):
     """MuJoCo rejects an inertia breaking the triangle inequality (which Pinocchio takes): its message,
     two lines of its own, is the one line."""
@@ -289,6 +295,7 @@ def published_urdfs():
     return sorted(robots.rglob("*.urdf")) if robots is not None else []
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not published_urdfs(), reason="example-robot-data is not installed")
 @pytest.mark.parametrize("body_rpy", [(0.0, 0.0, 0.0), (0.0, 0.0, math.pi)], ids=["as drawn", "body frame turned"])
 def test_every_published_urdf_loads_unless_it_is_broken(capfd, body_rpy):

@@ -151,6 +151,7 @@ def test_csv_and_mcap_of_the_same_pattern_are_equal(run):
     assert "equal within tolerance" in result.stdout and "|a - b| = 0" in result.stdout
 
 
+@pytest.mark.slow
 def test_different_files_exit_1_with_first_and_worst(run, tmp_path, walk):
     other = changed(walk, zmp_x=[(10, 1e-6), (30, 3e-3)], body_y=[(3, -2e-8)])
     write_pattern(walk, tmp_path / "walk.csv")

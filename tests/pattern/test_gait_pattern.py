@@ -255,6 +255,7 @@ def test_yaws_in_degrees_are_rejected(name, deg_per_step):
     assert info.value.column == name and info.value.row == 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("deg_per_step", [10.0, 2.0, -5.0])
 def test_yaws_in_degrees_from_a_generated_turning_walk_are_rejected(tmp_path, deg_per_step):
     """``generate walk --turn 10`` with its yaws written in degrees: rejected at once, not exit 3."""
@@ -289,6 +290,7 @@ def test_headings_wrapped_into_minus_pi_pi_are_taken():
     GaitPattern.from_columns(cols)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(Path(__file__).parents[1].joinpath("data", "placo").glob("*.csv")),
                          ids=lambda p: p.stem)
 def test_placo_patterns_are_taken(name):

@@ -26,6 +26,8 @@ from gaitfix.replay.feedforward import feedforward_torques, split_wrench
 from gaitfix.replay.scene import build_scene, mj_to_pin_quaternion, pin_to_mj_quaternion
 from gaitfix.replay.simulate import _place_on_ground, actuator_targets, in_actuator_order
 
+pytestmark = pytest.mark.slow  # MuJoCo simulations and a video
+
 
 def smootherstep(u: np.ndarray) -> np.ndarray:
     """0 → 1 with zero velocity and acceleration at both ends."""

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from robots import BIPED130
-from tests.reporting.test_stream import there_and_back
 
 from gaitfix.cli import cli
 from gaitfix.dynamics.centroidal import PER_SAMPLE
@@ -13,10 +12,12 @@ from gaitfix.reporting.decimate import PLOT_BUCKETS, PlotSamples, plotted_series
 from gaitfix.reporting.metrics import BlockSamples, report
 from gaitfix.reporting.plots import report_plots
 from gaitfix.reporting.stream import stream_report
+from tests.reporting.test_stream import there_and_back
 
 FIELDS = ("considered", "real_zmp", "desired_margin", "real_margin")
 
 
+@pytest.mark.slow
 def test_a_short_pattern_plots_every_sample_as_the_whole_report_does(biped130, walk_pattern):
     assert len(walk_pattern) <= PLOT_BUCKETS
     whole = report(walk_pattern, biped130)
@@ -70,6 +71,7 @@ def test_each_bucket_keeps_its_extremes_of_every_series(biped130, long_case, win
         assert np.array_equal(np.nanmin(own, axis=0), np.nanmin(mine, axis=0), equal_nan=True), k
 
 
+@pytest.mark.slow
 def test_report_plots_and_html_of_a_long_pattern(long_case, tmp_path):
     """More samples than buckets: the command draws the kept samples and writes the plots and the page."""
     pattern, whole = long_case

@@ -104,6 +104,7 @@ def load(path):
     return text, Page(text)
 
 
+@pytest.mark.slow
 def test_report_page_holds_the_table_every_plot_and_the_hashes(pages):
     folder, walk = pages
     text, page = load(folder / "report.html")
@@ -122,6 +123,7 @@ def test_report_page_holds_the_table_every_plot_and_the_hashes(pages):
     assert f"gaitfix {__version__}" in text and "biped130" in page.tables[0][2][1]
 
 
+@pytest.mark.slow
 def test_compensate_page_holds_the_stage_table_each_stage_report_and_four_plots(pages):
     folder, walk = pages
     _, page = load(folder / "compensate.html")
@@ -138,6 +140,7 @@ def test_compensate_page_holds_the_stage_table_each_stage_report_and_four_plots(
     assert options["--ff"] == "ff3" and options["--knee"] == "on" and options["--refine"] == "false"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["report.html", "compensate.html"])
 def test_pages_need_nothing_from_outside(pages, name):
     text, page = load(pages[0] / name)
@@ -150,6 +153,7 @@ def test_pages_need_nothing_from_outside(pages, name):
     assert not [a for a in page.attributes if a.startswith(("http", "//", "file:", "javascript:"))]
 
 
+@pytest.mark.slow
 def test_the_same_report_gives_the_same_page_byte_for_byte(pages):
     folder, walk = pages
     before = (folder / "report.html").read_bytes()
@@ -158,6 +162,7 @@ def test_the_same_report_gives_the_same_page_byte_for_byte(pages):
     assert result.exit_code == 0 and (folder / "report.html").read_bytes() == before
 
 
+@pytest.mark.slow
 def test_several_inputs_give_one_page_each_named_after_the_input(tmp_path, biped130):
     from gaitfix.io import write_pattern
 
@@ -180,6 +185,7 @@ def test_html_path_of_one_input_is_the_file_itself(tmp_path):
     assert html_path(tmp_path / "a.html", "x/walk.csv", 3) == tmp_path / "a.walk.csv.html"
 
 
+@pytest.mark.slow
 def test_divergence_still_writes_the_page_saying_so(tmp_path, biped130):
     from gaitfix.generate.walk import generate_walk
     from gaitfix.io import write_pattern
@@ -218,6 +224,7 @@ def run_chromium(browser, page, *args, tmp_path) -> str:
     return subprocess.run(command, capture_output=True, text=True, timeout=120, check=True).stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["report.html", "compensate.html"])
 def test_chromium_builds_every_image_and_table(browser, pages, name, tmp_path):
     source = Page((pages[0] / name).read_text())
@@ -241,6 +248,7 @@ def saturated(image: np.ndarray) -> int:
     return int(np.sum(image.max(axis=2) - image.min(axis=2) > 0.3))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["report.html", "compensate.html"])
 def test_chromium_draws_every_image_at_its_decoded_size(browser, pages, name, tmp_path):
     """The page is taller than the same page without its images by exactly the images' drawn height.

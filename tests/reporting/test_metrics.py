@@ -74,6 +74,7 @@ def cases(biped130, walk_pattern, tmp_path_factory) -> dict[str, Case]:
 CASES = ("walk", "walk slippery", "walk strict", "walk fb", "run", "arms")
 
 
+@pytest.mark.slow
 def test_the_cases_exercise_every_section(cases):
     """Each merge rule is tried on data that has it: friction violations beyond the listed times, flight,
     transitions, a ZMP shift, joint limits of both kinds."""
@@ -101,6 +102,7 @@ def fixed_splits(n: int) -> dict[str, list[int]]:
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("split", ["one block", "rows of 1", "1, 1, rest, 1", "halves", "blocks of 1000", "random 20"])
 @pytest.mark.parametrize("name", CASES)
 def test_blocks_give_the_summary_of_the_whole(cases, name, split):
@@ -108,6 +110,7 @@ def test_blocks_give_the_summary_of_the_whole(cases, name, split):
     assert accumulated(case, fixed_splits(len(case.pattern))[split]).summary() == case.whole.summary
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_random_splits_give_the_summary_of_the_whole(cases, data):
@@ -184,6 +187,7 @@ def _subset(summary: dict, reference: dict) -> dict:
             for key, value in reference.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", CASES)
 def test_summary_is_numpys_on_the_whole_arrays(cases, name):
     case = cases[name]
@@ -195,6 +199,7 @@ def test_summary_is_numpys_on_the_whole_arrays(cases, name):
     assert summary["duration_s"] == round(float(case.pattern.t[-1] - case.pattern.t[0]), 9)
 
 
+@pytest.mark.slow
 def test_joint_limits_are_listed_in_joint_order_with_the_first_of_tied_worst_values(cases):
     case = cases["arms"]
     t = case.pattern.t
@@ -223,6 +228,7 @@ def test_ties_keep_the_first_sample(biped130, standing_pattern):
 
 
 # -- what the accumulator refuses, keeps and times ---------------------------------------
+@pytest.mark.slow
 def test_blocks_that_do_not_continue_the_pattern_are_refused(biped130, cases):
     case = cases["arms"]
     p, d = case.pattern, case.dynamics
@@ -252,6 +258,7 @@ def test_report_checks_the_soles_even_with_the_dynamics_given(biped130, standing
     assert error.value.row == 31
 
 
+@pytest.mark.slow
 def test_the_accumulator_keeps_no_per_sample_arrays(cases):
     """State after 1-row blocks: numbers and at most MAX_LISTED_TIMES times per list, no array."""
     case = cases["walk slippery"]
@@ -272,6 +279,7 @@ def test_the_accumulator_keeps_no_per_sample_arrays(cases):
             stack.extend(getattr(value, "__dict__", {}).values())
 
 
+@pytest.mark.slow
 def test_add_and_report_are_timed_as_report(cases):
     case = cases["arms"]
     with Timer() as timer:

@@ -42,6 +42,7 @@ def short_compensation(biped130):
     return compensate(generate_walk(biped130, speed_kmh=3.0, steps=3), biped130)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sample", [RUN_6KMH.stem, WALK_4KMH.stem])
 def test_report_writes_the_three_plots_as_pngs_with_their_figure_size(report_plot_dirs, sample):
     folder = report_plot_dirs[sample]
@@ -53,6 +54,7 @@ def test_report_writes_the_three_plots_as_pngs_with_their_figure_size(report_plo
     assert (width, height) == (10 * DPI, 6 * DPI)
 
 
+@pytest.mark.slow
 def test_flight_is_shaded_on_the_run_only_and_double_support_on_both(report_plot_dirs):
     run = imread(report_plot_dirs[RUN_6KMH.stem] / "zmp_error.png")
     walk = imread(report_plot_dirs[WALK_4KMH.stem] / "zmp_error.png")
@@ -76,6 +78,7 @@ def test_plotted_error_is_the_reports_considered_error(biped130):
     assert np.max(np.abs(everywhere)) > 1.5 * np.nanmax(np.abs(error))  # what the gaps leave out
 
 
+@pytest.mark.slow
 def test_compensation_writes_the_four_plots(short_compensation, biped130, tmp_path):
     plots = compensation_plots(short_compensation, biped130)
     assert [p.name for p in plots] == ["zmp_error", "models", "moment_force", "zmp_top"]
@@ -87,6 +90,7 @@ def test_compensation_writes_the_four_plots(short_compensation, biped130, tmp_pa
         assert np.std(image[:, :, :3]) > 0.05  # not blank
 
 
+@pytest.mark.slow
 def test_report_plots_take_the_pattern_name_and_leave_out_the_model_states(biped130, walk_pattern):
     plots = report_plots(walk_pattern, report(walk_pattern, biped130), biped130)
     assert [p.name for p in plots] == list(REPORT_PLOTS)

@@ -6,7 +6,6 @@ import tracemalloc
 import numpy as np
 import pytest
 from robots import PATTERNS
-from tests.reporting.test_metrics import arm_violations
 
 from gaitfix.compensation.pipeline import compensate, output_pattern
 from gaitfix.io import read_pattern
@@ -15,6 +14,7 @@ from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting import stream
 from gaitfix.reporting.metrics import report
 from gaitfix.reporting.stream import WINDOW, stream_report
+from tests.reporting.test_metrics import arm_violations
 
 
 def there_and_back(pattern: GaitPattern, laps: int) -> GaitPattern:
@@ -27,6 +27,7 @@ def there_and_back(pattern: GaitPattern, laps: int) -> GaitPattern:
     return GaitPattern.from_columns(columns, f"{laps} laps of {pattern.source}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("window", [WINDOW, 500, 37])
 @pytest.mark.parametrize("name", ["biped130_walk_4kmh.csv", "biped130_walk_2kmh.csv", "biped130_run_6kmh.csv"])
 def test_the_samples_stream_to_the_whole_report(biped130, name, window):
@@ -40,12 +41,14 @@ def laps(walk_pattern):
     return there_and_back(walk_pattern, 3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("window", [WINDOW, 1000])
 def test_a_pattern_of_several_windows_streams_to_the_whole_report(biped130, laps, window):
     assert len(laps) > WINDOW + 1000  # two default windows, six of 1000 rows
     assert stream_report(laps, biped130, window=window).summary == report(laps, biped130).summary
 
 
+@pytest.mark.slow
 def test_a_compensated_pattern_with_joint_columns_streams_to_the_whole_report(biped130, walk_pattern):
     """zmp0_* (the ZMP shift), mdfd_*, and q_<joint> columns for every joint (the legs' IK starts there,
     the arms' columns are constant: locked)."""
@@ -88,6 +91,7 @@ def _peak(function) -> int:
         tracemalloc.stop()
 
 
+@pytest.mark.slow
 def test_memory_does_not_grow_with_the_length(biped130, walk_pattern):
     """The peak allocation of a report of 4 N rows exceeds that of N rows by less than the 3 N rows of
     input columns it has more (it holds one window's arrays, not the samples'); the whole-pattern

@@ -142,6 +142,7 @@ def test_the_robot_config_declares_the_pattern_model(tmp_path):
         load_robot(config)
 
 
+@pytest.mark.slow
 def test_cli_prints_the_choice_and_honours_a_declaration(tmp_path):
     from click.testing import CliRunner
 
@@ -183,6 +184,7 @@ def _pair(entry: dict) -> tuple[float, float]:
     return entry["max_mm"], entry["rms_mm"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_the_default_knee_stage_never_raises_the_error_nor_the_shift(inputs, name):
     from gaitfix import load_robot
@@ -202,6 +204,7 @@ def test_the_default_knee_stage_never_raises_the_error_nor_the_shift(inputs, nam
     assert default["knee"]["reference"] in ("telescopic", "none")
 
 
+@pytest.mark.slow
 def test_whole_body_ik_patterns_pass_through_and_alexanders_walk_too(inputs):
     """The telescopic reference raises their error (PlaCo's whole-body IK: the CoM is already exact;
     Alexander: a light pelvis on heavy legs), so the default leaves them as they are."""
@@ -219,6 +222,7 @@ def test_whole_body_ik_patterns_pass_through_and_alexanders_walk_too(inputs):
         assert list(default["stages"]) == ["input"] and default["knee"]["reference"] == "none"
 
 
+@pytest.mark.slow
 def test_the_knee_error_alone_does_not_decide(inputs):
     """On PlaCo's turning G1 walk (CoM input) the telescopic knee stage lowers the error, max and RMS,
     and yet the pipeline's output then shifts the ZMP further than with ``--knee off``: auto needs the
@@ -239,6 +243,7 @@ def test_the_knee_error_alone_does_not_decide(inputs):
     assert default["knee"]["reference"] == "none" and default["output"] == off["output"]
 
 
+@pytest.mark.slow
 def test_the_run_keeps_the_knee_stage_and_diverges_without_it(biped130):
     from gaitfix.compensation.pipeline import compensate
     from gaitfix.io import read_pattern
@@ -251,6 +256,7 @@ def test_the_run_keeps_the_knee_stage_and_diverges_without_it(biped130):
         compensate(run, biped130, knee=False)
 
 
+@pytest.mark.slow
 def test_the_report_json_with_its_knee_entry_keeps_the_schema(tmp_path):
     import json
 

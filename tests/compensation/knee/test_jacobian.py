@@ -4,9 +4,9 @@ and the legs' IK steps it carries for legs taken as given."""
 from __future__ import annotations
 
 import numpy as np
-from tests.compensation.knee.test_stage import OFFSET
 
 from gaitfix.compensation.knee.model import KneeModel
+from tests.compensation.knee.test_stage import OFFSET
 
 
 def test_the_jacobian_is_the_equations_derivative(biped130, walk_pattern):

@@ -10,6 +10,7 @@ from gaitfix.compensation.knee import solve as knee_solve
 from gaitfix.compensation.knee.model import KneeModel
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["biped130_walk_4kmh", "biped130_run_6kmh"])
 def test_body_and_legs_together_is_the_nested_solve(biped130, name):
     """Newton on the body and the legs together gives the nested solve's poses (the IK in every

@@ -48,6 +48,7 @@ def test_only_the_body_pose_changes(knee_walk, walk_pattern):
     assert np.max(np.abs(knee_walk.tilt[:, 0])) > 1e-3
 
 
+@pytest.mark.slow
 def test_residuals_below_the_tolerance_over_the_walk(biped130, walk_pattern, knee_walk):
     tol, (unit15, unit16) = knee_walk.tolerance, knee_walk.scale
     assert tol == 1e-9 and unit15 == pytest.approx(biped130.mass * standard_posture(biped130).com[2])
@@ -63,6 +64,7 @@ def test_residuals_below_the_tolerance_over_the_walk(biped130, walk_pattern, kne
             assert abs(residual[4]) <= 2 * tol * unit15, (s.t, residual)
 
 
+@pytest.mark.slow
 def test_matches_a_brute_force_solve(biped130, walk_pattern, knee_walk):
     """scipy's Levenberg–Marquardt from the uncompensated pose (+ an offset) finds the same body pose."""
     knee = KneeModel(biped130)
@@ -133,6 +135,7 @@ def test_non_convergence_names_the_time(biped130, walk_pattern, monkeypatch):
         compensate_knee(biped130, walk_pattern.head(5))
 
 
+@pytest.mark.slow
 def test_each_sample_is_solved_on_its_own(biped130, walk_pattern, knee_walk, monkeypatch):
     """In chunks (memory) or started from other legs, the samples give the same poses; polished far below tol."""
     from gaitfix.kinematics.trajectory import joint_trajectory

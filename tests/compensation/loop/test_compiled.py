@@ -16,8 +16,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tests.compensation.loop.test_feedforward import CONFIG, MODELS, limiter_cases, loop_cases, square
-from tests.geometry.test_nearest import polygons
 from tolerances import (
     LIMITER_ATOL,
     LIMITER_RTOL,
@@ -34,6 +32,8 @@ from gaitfix.compensation.loop.feedforward import LoopInputs, LoopState, run_loo
 from gaitfix.compensation.loop.limits import PreparedPolygon
 from gaitfix.compensation.loop.models import PlaneState
 from gaitfix.errors import DivergenceError
+from tests.compensation.loop.test_feedforward import CONFIG, MODELS, limiter_cases, loop_cases, square
+from tests.geometry.test_nearest import polygons
 
 pytestmark = pytest.mark.skipif(compiled_loop._loop is None,
                                 reason="the C extension (gaitfix/compensation/loop/_loop.c) was not built")
@@ -70,6 +70,7 @@ def test_the_compiled_loop_runs(monkeypatch):
     assert np.abs(result.force).max() > 0.0
 
 
+@pytest.mark.slow
 def test_limiter_case_by_case():
     """FF-3's limits at one sample, on every boundary :func:`limiter_cases` builds: from rest the loop's
     first sample asks F = F_full − M_err / h and M = M_base, so the inputs set what the limiter gets."""
@@ -86,6 +87,7 @@ def test_limiter_case_by_case():
         assert_same(python, compiled, limiter=True)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(data=st.data())
 def test_the_2d_limiter_on_soles_hulls_and_degenerate_polygons(data):
@@ -113,6 +115,7 @@ def test_the_2d_limiter_on_soles_hulls_and_degenerate_polygons(data):
 polygon_points = st.lists(st.tuples(st.integers(-8, 8), st.integers(-8, 8)), min_size=1, max_size=7)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(points=st.lists(polygon_points, min_size=1, max_size=4), seed=st.integers(0, 2**32 - 1),
        variant=st.sampled_from(["ff1", "ff2", "ff3"]), flight=st.booleans(), snapshot=st.integers(0, 80))
@@ -191,6 +194,7 @@ def test_pure_python_by_environment(monkeypatch):
         assert importlib.reload(compiled_loop).ENABLED
 
 
+@pytest.mark.slow
 def test_a_compensation_is_the_same(monkeypatch, biped130):
     """The 6 km/h run (flight phases, the limits binding) compensated with either loop: the same output
     (to tolerances.PATTERN_ATOL, as the loops agree to rounding; its mdfd_* to a ZMP LIMITER_ZMP_ATOL apart more)."""

@@ -580,6 +580,7 @@ def limiter_cases(rng, count):
         yield f, m, h, fz, mu_fz, zmp, polygon
 
 
+@pytest.mark.slow
 def test_fast_path_is_case_1(monkeypatch):
     """FF-3's limiter returns its inputs, untouched and without the geometry, exactly when the asked ZMP is in
     the polygon and the force in its friction box (limit_support's and limit_planes' case 1); the friction

@@ -245,6 +245,7 @@ def test_rejects_bad_arguments(args):
 # --- limit_force_moment: properties ---------------------------------------------------
 
 
+@pytest.mark.slow
 @given(points, points, slopes, rects())
 def test_output_inside_and_idempotent(force, moment, slope, rect):
     out = limit_force_moment(force, moment, slope, *rect)
@@ -256,6 +257,7 @@ def test_output_inside_and_idempotent(force, moment, slope, rect):
         assert out == (force, moment)
 
 
+@pytest.mark.slow
 @given(crossing_cases(slopes))
 def test_on_line_when_line_crosses(case):
     force, moment, slope, rect = case
@@ -264,6 +266,7 @@ def test_on_line_when_line_crosses(case):
     assert abs(line_offset(out, force, moment, slope)) <= 1e-9 * scale
 
 
+@pytest.mark.slow
 @given(crossing_cases())
 def test_crossing_is_nearer_edge_crossing(case):
     force, moment, slope, rect = case
@@ -287,6 +290,7 @@ def on_boundary(point, rect, tol):
     )
 
 
+@pytest.mark.slow
 @given(points, points, positive_slopes, rects())
 def test_miss_gives_corner_closest_to_line(force, moment, slope, rect):
     scale = scale_of(force, moment, rect)
@@ -300,6 +304,7 @@ def test_miss_gives_corner_closest_to_line(force, moment, slope, rect):
     assert d_out <= d.min() + 1e-9 * scale
 
 
+@pytest.mark.slow
 @settings(max_examples=200)
 @given(st.one_of(crossing_cases(), st.tuples(points, points, positive_slopes, rects())))
 def test_brute_force_cross_check(case):
@@ -335,6 +340,7 @@ def test_brute_force_cross_check(case):
 # --- both planes against a 2-D polygon (limit_planes, FF-3's _limit_both) -------------------------------
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(force=st.floats(-500.0, 500.0), moment=st.floats(-300.0, 300.0), slope=st.floats(0.3, 1.2),
        half=st.floats(0.0, 400.0), x0=st.floats(-0.2, 0.1), width=st.floats(0.0, 0.2), fz=st.floats(50.0, 1500.0),

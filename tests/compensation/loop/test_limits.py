@@ -67,6 +67,7 @@ def test_fixture_shapes():
 # --- friction_boxes -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @FAST
 @given(forces, forces, mu_fzs)
 def test_friction_box_half_widths_fill_the_disc(f_s, f_l, mu_fz):
@@ -75,6 +76,7 @@ def test_friction_box_half_widths_fill_the_disc(f_s, f_l, mu_fz):
     assert math.hypot(half_s, half_l) == pytest.approx(mu_fz, rel=1e-12, abs=1e-300)
 
 
+@pytest.mark.slow
 @FAST
 @given(forces, forces, mu_fzs)
 def test_friction_box_holds_a_force_inside_the_disc(f_s, f_l, mu_fz):
@@ -86,6 +88,7 @@ def test_friction_box_holds_a_force_inside_the_disc(f_s, f_l, mu_fz):
     assert abs(f_l) <= half_l * (1 + 1e-12) + 1e-12
 
 
+@pytest.mark.slow
 @FAST
 @given(forces, forces, mu_fzs, unit, unit)
 def test_friction_box_is_inside_the_disc(f_s, f_l, mu_fz, a, b):
@@ -95,6 +98,7 @@ def test_friction_box_is_inside_the_disc(f_s, f_l, mu_fz, a, b):
     assert math.hypot(half_s, half_l) == pytest.approx(mu_fz, rel=1e-12, abs=1e-300)
 
 
+@pytest.mark.slow
 @FAST
 @given(forces, forces, st.floats(1.0, 2000.0))
 def test_friction_box_clamp_projects_radially(f_s, f_l, mu_fz):
@@ -161,6 +165,7 @@ def test_shrink_hull_edges_move_in_by_the_margin(polygon, margin):
     assert area(shrunk) == pytest.approx(expected, rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("polygon", [OCTAGON, HEXAGON], ids=["octagon", "hexagon"])
 def test_shrunk_polygon_is_the_set_at_distance_margin(polygon):
     margin = 0.012
