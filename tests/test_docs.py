@@ -265,7 +265,7 @@ def test_markdown_links_resolve():
 
 
 FILE_PATH = re.compile(r"\b((?:[\w-]+/)*[\w-]+\.(?:py|c|json|toml))\b")
-"""A repository file named in prose: ``tests/test_lie.py``, ``schemas/robot.schema.json``, ``knee/stage.py``."""
+"""A repository file named in prose: ``tests/geometry/test_lie.py``, ``schemas/robot.schema.json``, ``knee/stage.py``."""
 
 
 def _missing_files(text: str, roots: tuple[Path, ...]) -> list[str]:
@@ -274,7 +274,7 @@ def _missing_files(text: str, roots: tuple[Path, ...]) -> list[str]:
 
 
 def test_file_paths_in_sources_exist():
-    """Paths like ``tests/test_lie.py`` or ``schemas/robot.schema.json`` in gaitfix's sources name files that exist."""
+    """Paths like ``tests/geometry/test_lie.py`` or ``schemas/robot.schema.json`` in gaitfix's sources name files that exist."""
     tops = ("tests/", "gaitfix/", "schemas/", "samples/", "docs/")  # not examples like ``a.csv/out.json``
     missing = {str(path.relative_to(ROOT)): found for path in _sources()
                if (found := [f for f in _missing_files(path.read_text(encoding="utf-8"), (ROOT,)) if f.startswith(tops)])}

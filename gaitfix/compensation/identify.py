@@ -27,7 +27,7 @@ each number came from.
 ``h`` is the CoM height ``c_z`` plus the lever of the legs' angular momentum when the
 body shifts with the feet fixed (``ΔM = m_p (c_z ẍ − g x) + J ẍ``, lever ``J / m_p``),
 which a point mass at the CoM leaves out; the ``h`` provenance quotes both terms.
-Accuracy against :func:`gaitfix.dynamics.centroidal.evaluate`: ``tests/test_identify.py``
+Accuracy against :func:`gaitfix.dynamics.centroidal.evaluate`: ``tests/compensation/test_identify.py``
 (numbers: docs/performance.md).
 """
 

@@ -5,7 +5,7 @@ a contiguous row of N values, which numpy processes several times faster than ro
 :func:`skew`, :func:`rpy_matrix` and :func:`matrix_quaternion` carry them first (rotations (N, 3, 3),
 vectors (N, 3), quaternions (N, 4) in Pinocchio's order ``(x, y, z, w)``). The formulas are
 Pinocchio's (``pin.log3``, ``pin.log6``, ``Quaternion.toRotationMatrix``, ``pin.difference`` of a
-free flyer), so results agree to rounding (``tests/test_lie.py``).
+free flyer), so results agree to rounding (``tests/geometry/test_lie.py``).
 
     exp:   R(a, θ) = I + sin θ [a]ₓ + (1 − cos θ) [a]ₓ²           (unit axis a)
     log3:  ω = θ s / |s|,  s = vee(R − Rᵀ) / 2,  θ = atan2(|s|, (tr R − 1) / 2)
@@ -31,7 +31,7 @@ def sin_cos(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         sin θ = 2t / (1 + t²),      cos θ = (1 − t²) / (1 + t²)
 
     One vectorised ``tan`` in place of ``sin`` and ``cos`` (why: docs/performance.md, "Kinematics").
-    Within 4 ε (8.9e-16) of ``np.sin`` and ``np.cos`` (``tests/test_lie.py``), exact at 0, and
+    Within 4 ε (8.9e-16) of ``np.sin`` and ``np.cos`` (``tests/geometry/test_lie.py``), exact at 0, and
     elementwise like them: a value's result does not depend on the array around it.
     """
     t = np.tan(0.5 * angles)

@@ -22,7 +22,7 @@ What they do (their measurements: ``docs/performance.md``, "Replay settings"):
 - ``stabilizer`` is the option that closes a loop (foot damping and foot
   force difference control, :mod:`gaitfix.replay.stabilizer`).
 
-``tests/test_replay.py`` calibrates these defaults: standing, the CoP on the
+``tests/replay/test_replay.py`` calibrates these defaults: standing, the CoP on the
 CoM projection and the contact forces summing to m g; a slow sideways sway,
 the CoP on the detailed-model ZMP.
 """
