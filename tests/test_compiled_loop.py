@@ -1,9 +1,11 @@
-"""The compiled loop (``gaitfix/compensation/loop/_loop.c``) gives the Python loop's floats (to tolerances.LOOP_RTOL:
-bit for bit as pyproject.toml builds it, to rounding where a build contracts into fused multiply-adds).
+"""The compiled loop (``gaitfix/compensation/loop/_loop.c``) against its Python reference
+(``gaitfix/compensation/loop/reference.py``): per quantity to tolerances.LOOP_RTOL (1e-12 of its
+largest magnitude), LIMITER_RTOL where FF-3's 2-D limiter binds.
 
 ``test_feedforward.py`` runs every loop test on both (its ``engine`` fixture); here: the limiter
-case by case on its boundaries, random polygons and states (hypothesis), where the compiled loop
-hands over to the Python one (the errors), the polygon table, and a whole compensation.
+case by case on its boundaries, random polygons and states (hypothesis), where and why the compiled
+loop stops (the errors, raised without the reference), the variants' codes, the polygon table, and a
+whole compensation.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from tolerances import (
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
 from gaitfix.compensation.loop import compiled as compiled_loop
 from gaitfix.compensation.loop.feedforward import LoopInputs, LoopState, run_loop
-from gaitfix.compensation.loop.limits import PreparedPolygon
+from gaitfix.compensation.loop.limits import PreparedPolygon, polygon_table
 from gaitfix.compensation.loop.models import PlaneState
 from gaitfix.errors import DivergenceError
 
@@ -41,7 +43,7 @@ FIELDS = ("pendulum", "flywheel", "moment", "force")
 
 
 def both(inputs, models=MODELS, config=CONFIG, variant="ff3", **options):
-    """``run_loop`` on the Python loop and on the compiled one."""
+    """``run_loop`` on the Python reference and on the compiled loop."""
     results = []
     for enabled in (False, True):
         with pytest.MonkeyPatch.context() as patch:
@@ -51,7 +53,7 @@ def both(inputs, models=MODELS, config=CONFIG, variant="ff3", **options):
 
 
 def assert_same(python, compiled, limiter=False):
-    """The compiled loop's results against the Python loop's, to tolerances.LOOP_RTOL and LOOP_ATOL
+    """The compiled loop's results against the reference's, per quantity to tolerances.LOOP_RTOL and LOOP_ATOL
     (``limiter``: where FF-3's 2-D limiter binds, to LIMITER_RTOL and LIMITER_ATOL)."""
     rtol, atol = (LIMITER_RTOL, LIMITER_ATOL) if limiter else (LOOP_RTOL, LOOP_ATOL)
     for name in FIELDS:
@@ -62,12 +64,22 @@ def assert_same(python, compiled, limiter=False):
 
 
 def test_the_compiled_loop_runs(monkeypatch):
-    """Not the Python loop under another name: the compiled run does not touch the Python limiter."""
-    from gaitfix.compensation.loop import feedforward
+    """Not the reference under another name: the compiled run touches neither it nor the Python limiter."""
+    from gaitfix.compensation.loop import feedforward, variants
     monkeypatch.setattr(compiled_loop, "ENABLED", True)
-    monkeypatch.setattr(feedforward, "_limit_both", None)  # the Python loop would call it
+    monkeypatch.setattr(feedforward, "run_reference", None)
+    monkeypatch.setattr(variants, "limit_support", None)  # FF-3's limit would call it
     result = run_loop(loop_cases()["binding"], MODELS, CONFIG, "ff3")
     assert np.abs(result.force).max() > 0.0
+
+
+def test_variant_codes_are_the_types():
+    """A variant's branch in C is its type's code: every variant has one, none shared."""
+    from gaitfix.compensation.loop.feedforward import VARIANTS
+    from gaitfix.compensation.loop.variants import VARIANTS as TYPES
+    assert compiled_loop.VARIANT_CODES == {name: variant.code for name, variant in TYPES.items()}
+    assert list(compiled_loop.VARIANT_CODES) == list(VARIANTS) == ["ff1", "ff2", "ff3"]
+    assert len(set(compiled_loop.VARIANT_CODES.values())) == len(VARIANTS)
 
 
 def test_limiter_case_by_case():
@@ -91,7 +103,7 @@ def test_limiter_case_by_case():
 def test_the_2d_limiter_on_soles_hulls_and_degenerate_polygons(data):
     """The 2-D limiter's geometry (nearest points, bisection, clipping) on the polygons test_nearest draws
     (yawed soles, two-foot hulls, shrunk and rounded edges, segments, points), asked ZMPs and forces around
-    them: the compiled loop's floats are the Python loop's (to tolerances.LIMITER_RTOL: assert_same)."""
+    them: the compiled loop's floats are the reference's (to tolerances.LIMITER_RTOL: assert_same)."""
     polygon = data.draw(polygons())
     fz = data.draw(st.floats(50.0, 1500.0))
     centre = polygon.mean(axis=0)
@@ -118,7 +130,7 @@ polygon_points = st.lists(st.tuples(st.integers(-8, 8), st.integers(-8, 8)), min
        variant=st.sampled_from(["ff1", "ff2", "ff3"]), flight=st.booleans(), snapshot=st.integers(0, 80))
 def test_random_polygons_and_states(points, seed, variant, flight, snapshot):
     """Polygons on a 1/64 m grid (chords through vertices, degenerate ones of one or two points), some
-    samples in flight, a moving start state: the same bits."""
+    samples in flight, a moving start state: the same floats (assert_same)."""
     rng = np.random.default_rng(seed)
     polygons = [np.array(p, dtype=float) / 64.0 for p in points]
     n = 80
@@ -138,39 +150,54 @@ def test_random_polygons_and_states(points, seed, variant, flight, snapshot):
 
 
 @pytest.mark.parametrize("variant", ["ff1", "ff2", "ff3"])
-def test_a_divergence_is_raised_by_the_python_loop(monkeypatch, variant):
-    """Beyond a bound, the compiled loop stops and the Python loop raises: the same error and partial result."""
+def test_a_divergence_is_where_the_compiled_loop_stopped(monkeypatch, variant):
+    """Beyond a bound, the compiled loop says where (sample, plane, model) and the same error is raised as the
+    reference raises, with its partial result, the reference not run."""
     from test_feedforward import diverging_inputs
 
+    from gaitfix.compensation.loop import feedforward
     errors = []
     for enabled in (False, True):
         monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
+        if enabled:
+            monkeypatch.setattr(feedforward, "run_reference", None)
         with pytest.raises(DivergenceError) as caught:
             run_loop(diverging_inputs(), MODELS, CONFIG, variant, stage="fb")
         errors.append(caught.value)
     assert str(errors[1]) == str(errors[0]) and errors[1].t == errors[0].t
+    assert (errors[1].stage, errors[1].quantity) == (errors[0].stage, errors[0].quantity) == ("fb", errors[0].quantity)
     assert_same(errors[0].partial, errors[1].partial)
 
 
-def test_a_rejected_limit_is_raised_by_the_python_loop(monkeypatch):
-    """A non-finite force reaches the limiter: its ValueError, from either."""
+@pytest.mark.parametrize("variant", ["ff2", "ff3"])
+def test_a_rejected_limit_is_where_the_compiled_loop_stopped(monkeypatch, variant):
+    """A non-finite force reaches the limiter: its ValueError from either, noting the stage and sample, the
+    reference not run."""
+    from gaitfix.compensation.loop import feedforward
     inputs = loop_cases()["binding"]
     force = inputs.force.copy()
     force[100, 0] = np.nan
     messages = []
     for enabled in (False, True):
         monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
+        if enabled:
+            monkeypatch.setattr(feedforward, "run_reference", None)
         with pytest.raises(ValueError) as caught:
-            run_loop(dataclasses.replace(inputs, force=force), MODELS, CONFIG, "ff3")
-        messages.append(str(caught.value))
+            run_loop(dataclasses.replace(inputs, force=force), MODELS, CONFIG, variant, stage="fb")
+        messages.append((str(caught.value), caught.value.__notes__))
     assert messages[0] == messages[1]
-    assert messages[0].startswith("forces and moments must be finite, got (nan, ")
+    assert messages[0][0].startswith("forces and moments must be finite, got (nan, " if variant == "ff3"
+                                     else "force range [nan, nan] is empty")
+    assert messages[0][1] == [f"stage fb ({variant}), sample 100 (t = {inputs.t[100]:.6g} s)"]
 
 
 def test_polygon_table():
-    """Samples sharing a polygon object share its entry; flight is −1; vertices and shapes as PreparedPolygon's; tails."""
+    """Samples sharing a polygon object share its entry; flight is −1; vertices and shapes as PreparedPolygon's; tails;
+    as a sequence the polygons as given."""
     a, b = square(0.03), np.array([[0.0, 0.0], [0.1, 0.0], [0.0, 0.05]])
-    table = compiled_loop.polygon_table([a, a, None, b, a])
+    table = polygon_table([a, a, None, b, a])
+    assert list(table) == [a, a, None, b, a] and table[3] is b and len(table) == 5
+    assert table.prepared(1).vertices == PreparedPolygon(b).vertices
     assert table.index.tolist() == [0, 0, -1, 1, 0]
     assert table.offsets.tolist() == [0, 4, 7]
     np.testing.assert_array_equal(table.vertices, np.concatenate([a, b]))
@@ -178,7 +205,9 @@ def test_polygon_table():
         prepared = PreparedPolygon(polygon)
         assert table.shapes[i].tolist() == [prepared.area2, prepared.slack]
     assert table[3:].index.tolist() == [1, 0]
-    empty = compiled_loop.polygon_table([None, None])
+    assert list(table[3:]) == [b, a]
+    assert polygon_table(table) is table
+    empty = polygon_table([None, None])
     assert empty.index.tolist() == [-1, -1] and empty.vertices.shape == (0, 2) and empty.shapes.shape == (0, 2)
 
 
@@ -192,7 +221,8 @@ def test_pure_python_by_environment(monkeypatch):
 
 
 def test_a_compensation_is_the_same(monkeypatch, biped130):
-    """The 6 km/h run (flight phases, the limits binding) compensated with either loop: the same output
+    """The 6 km/h run (flight phases, the limits binding) compensated with the compiled loop and the reference: the
+    same output
     (to tolerances.PATTERN_ATOL, as the loops agree to rounding; its mdfd_* to a ZMP LIMITER_ZMP_ATOL apart more)."""
     from gaitfix.compensation.pipeline import compensate
     from gaitfix.io import read_pattern

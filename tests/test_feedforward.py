@@ -19,7 +19,6 @@ from tolerances import LIMITER_ATOL, LIMITER_RTOL, LOOP_ATOL, LOOP_RTOL, assert_
 
 from gaitfix.compensation.identify import CompensationModels, PlaneModel
 from gaitfix.compensation.loop import compiled as compiled_loop
-from gaitfix.compensation.loop import feedforward
 from gaitfix.compensation.loop.feedforward import LoopInputs, LoopResult, LoopState, run_loop
 from gaitfix.compensation.loop.limiter import limit_force, limit_support
 from gaitfix.compensation.loop.limits import (
@@ -37,7 +36,7 @@ ENGINES = ["python", pytest.param("compiled", marks=pytest.mark.skipif(
 
 @pytest.fixture(autouse=True, params=ENGINES)
 def engine(request, monkeypatch):
-    """Every test here runs on the Python loop and on the compiled one (:mod:`gaitfix.compensation.loop.compiled`)."""
+    """Every test here runs on the Python reference and on the compiled loop (:mod:`gaitfix.compensation.loop.compiled`)."""
     monkeypatch.setattr(compiled_loop, "ENABLED", request.param == "compiled")
     return request.param
 
@@ -387,7 +386,7 @@ def test_divergence_guard(variant):
     assert np.all(np.abs(states[: k + 1]) <= bound)
     assert abs(states[k + 1]) > bound
     limiter = variant == "ff3"  # friction binds (0.01)
-    for name in ("pendulum", "flywheel"):  # partial from the Python loop, which raises (compiled_loop)
+    for name in ("pendulum", "flywheel"):  # partial: the rows before the divergence
         assert_loop_floats(getattr(partial, name), getattr(full, name)[: k + 1], limiter=limiter)
     for name in ("moment", "force"):  # every row complete, both planes
         assert_loop_floats(getattr(partial, name), getattr(full, name)[: k + 1], limiter=limiter)
@@ -410,7 +409,7 @@ def test_divergence_partial_last_row_complete():
     assert_loop_floats(partial.force, full.force[: k + 1])
 
 
-# --- the loop's arithmetic, against the loop written with the model objects ------------------------
+# --- the loop's arithmetic, against the module docstring's equations written out here ---------------
 
 
 def reference_limit_both(f, m, h, fz, mu_fz, zmp, polygon):
@@ -467,9 +466,9 @@ def bits(array):
 
 
 def assert_loop_floats(got, expected, err_msg="", limiter=False):
-    """Loop outputs against the Python loop's: from the Python loop bit for bit; from the compiled loop to
-    tolerances.LOOP_RTOL and LOOP_ATOL (``limiter``: where FF-3's 2-D limiter binds, LIMITER_RTOL and
-    LIMITER_ATOL; a build contracting into fused multiply-adds rounds otherwise)."""
+    """Loop outputs against the Python reference's arithmetic: from the reference bit for bit (the same
+    operations); from the compiled loop to tolerances.LOOP_RTOL and LOOP_ATOL (``limiter``: where FF-3's 2-D
+    limiter binds, LIMITER_RTOL and LIMITER_ATOL)."""
     if compiled_loop.ENABLED:
         rtol, atol = (LIMITER_RTOL, LIMITER_ATOL) if limiter else (LOOP_RTOL, LOOP_ATOL)
         assert_loop_close(got, expected, err_msg, rtol=rtol, atol=atol)
@@ -497,9 +496,9 @@ def loop_cases():
 
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("case", ["binding", "flight", "free-flight", "shifted"])
-def test_loop_is_the_per_object_loop_bit_for_bit(variant, case):
-    """The loop's local floats, precomputed g, m_p g, μ F_z and the limiter's fast path change no bit
-    (the compiled loop: no more than rounding, assert_loop_floats)."""
+def test_loop_is_the_equations(variant, case):
+    """The loop is the module docstring's equations written out with the models' objects (reference_loop):
+    the reference the same floats, the compiled loop to tolerances (assert_loop_floats)."""
     inputs = loop_cases()[case]
     expected, state = reference_loop(inputs, MODELS, CONFIG, variant)
     result = run_loop(inputs, MODELS, CONFIG, variant, snapshot=len(inputs.t))
@@ -594,7 +593,7 @@ def test_fast_path_is_case_1(monkeypatch):
     for f, m, h, fz, mu_fz, zmp, polygon in limiter_cases(rng, 6000):
         before = len(calls)
         prepared = PreparedPolygon(polygon)
-        got = feedforward._limit_both(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1], prepared)
+        got = limit_support(f[0], m[0], f[1], m[1], h[0], h[1], fz, mu_fz, zmp[0], zmp[1], prepared)
         z = (zmp[0] - m[0] / fz, zmp[1] - m[1] / fz)
         half = friction_boxes(f[0], f[1], mu_fz)
         in_box = all(-half[j] <= f[j] <= half[j] for j in range(2))

@@ -364,13 +364,13 @@ ISSUE_SOLE = np.array([[-0.1, -0.08], [0.1, -0.08], [0.1, -0.020000000000000004]
 
 def limited_zmp(polygon, asked, desired=(0.0, -0.05), fz=600.0, force=(0.0, 0.0), mu=0.8, slope=0.8):
     """The ZMP FF-3's limiter gives for the ``asked`` one (heading frame [m]), friction not binding."""
-    from gaitfix.compensation.loop import feedforward
     from gaitfix.compensation.loop.limits import PreparedPolygon
+    from gaitfix.compensation.loop.variants import FF3, SampleLimits
 
     p = np.asarray(desired, dtype=float)
     m = (p - np.asarray(asked, dtype=float)) * fz
-    f_s, m_s, f_l, m_l = feedforward._limit_both(force[0], m[0], force[1], m[1], slope, slope, fz, mu * fz,
-                                                 p[0], p[1], PreparedPolygon(polygon))
+    at = SampleLimits(fz, mu * fz, (p[0], p[1]), (slope, slope), PreparedPolygon(polygon))
+    _, (m_s, m_l) = FF3().limit(force, (m[0], m[1]), at)
     return p - np.array([m_s, m_l]) / fz
 
 

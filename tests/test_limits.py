@@ -253,7 +253,7 @@ def test_chord_ends_on_the_boundary(polygon, axis):
     assert chord(polygon, axis, lo - 1e-6) is None
 
 
-# --- PreparedPolygon, polygon_shape --------------------------------------------------------------
+# --- PreparedPolygon, polygon_shape, the polygon table --------------------------------------------------------------
 
 
 def random_polygons(rng, count):
@@ -305,12 +305,18 @@ def test_shrink_a_point_or_a_segment_is_empty():
     assert shrink_polygon(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.01).shape == (0, 2)
 
 
-def test_prepare_polygons_once_per_value():
-    from gaitfix.compensation.loop.limits import prepare_polygons
+def test_polygon_table_prepares_each_entry_once():
+    """The run's table (one entry per polygon object) gives each entry's PreparedPolygon, made once, the
+    vertices counter-clockwise and the area and slack of polygon_shape."""
+    from gaitfix.compensation.loop.limits import polygon_table
 
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    same_square, triangle = square.copy(), np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    prepared = prepare_polygons([square] * 4 + [same_square, None, triangle])
-    assert prepared[5] is None
-    assert all(p is prepared[0] for p in prepared[:5])  # one object per value
-    assert prepared[6].vertices == [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]
+    triangle = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]])  # clockwise
+    table = polygon_table([square] * 4 + [None, triangle])
+    assert table.index.tolist() == [0, 0, 0, 0, -1, 1] and table[4] is None
+    assert table.prepared(0) is table.prepared(0)
+    assert table.prepared(1).vertices == [(1.0, 0.0), (0.0, 1.0), (0.0, 0.0)]
+    for entry, polygon in enumerate((square, triangle)):
+        vertices, area2, slack = polygon_shape(polygon.tolist())
+        prepared = table.prepared(entry)
+        assert (prepared.vertices, prepared.area2, prepared.slack) == (vertices, area2, slack)

@@ -21,6 +21,7 @@ from functools import cached_property
 import numpy as np
 
 from gaitfix.compensation.loop.feedforward import prepare_loop_polygons
+from gaitfix.compensation.loop.limits import PolygonTable, polygon_table
 from gaitfix.compensation.planes import world_to_heading
 from gaitfix.dynamics.centroidal import Dynamics, evaluate
 from gaitfix.dynamics.support import support_polygons
@@ -87,25 +88,27 @@ def _content(pattern: GaitPattern) -> bytes:
     return digest.digest()
 
 
-def heading_polygons(pattern: GaitPattern, margin: float, support: list) -> list:
-    """Per sample the support polygon (``support``) shrunk by ``margin`` [m], in heading coordinates (or None).
+def heading_polygons(pattern: GaitPattern, margin: float, support: list) -> PolygonTable:
+    """Per sample the support polygon (``support``) shrunk by ``margin`` [m], in heading coordinates (or None),
+    as the run's :class:`~gaitfix.compensation.loop.limits.PolygonTable` (the loops' limits read it).
 
-    Each polygon is shrunk once and turned once per distinct yaw, all the yaws of its samples
-    in one go (a turning walk has a yaw per sample). A polygon narrower than two margins stands as its centre.
+    Each polygon is shrunk once and turned once per distinct yaw, all the yaws of its samples in one go
+    (a turning walk has a yaw per sample): one table entry per polygon and yaw. A polygon narrower than
+    two margins stands as its centre.
     """
     yaw = pattern.columns["body_yaw"]
     groups: dict[int, list[int]] = {}  # samples per polygon object (the support list holds them)
     for k, polygon in enumerate(support):
         if polygon is not None:
             groups.setdefault(id(polygon), []).append(k)
-    out: list = [None] * len(support)
+    entries: list = []
+    index = np.full(len(support), -1, dtype=np.int64)
     for samples in groups.values():
         polygon = support[samples[0]]
         small = shrink_polygon(polygon, margin)
         small = small if len(small) else polygon.mean(axis=0, keepdims=True)  # narrower than 2 margins: its centre
         angles, which = np.unique(yaw[samples], return_inverse=True)
         corners = np.repeat(small[None], len(angles), axis=0).reshape(-1, 2)
-        turned = list(world_to_heading(corners, np.repeat(angles, len(small))).reshape(len(angles), len(small), 2))
-        for k, i in zip(samples, which.reshape(-1).tolist()):
-            out[k] = turned[i]
-    return out
+        index[samples] = len(entries) + which.reshape(-1)
+        entries += list(world_to_heading(corners, np.repeat(angles, len(small))).reshape(len(angles), len(small), 2))
+    return polygon_table(entries, index)

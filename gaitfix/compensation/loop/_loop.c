@@ -1,20 +1,14 @@
-/* The compensation loop of gaitfix.compensation.loop.feedforward.run_loop, compiled.
+/* The compensation loop compiled: the fast path of gaitfix.compensation.loop.feedforward.run_loop.
  *
  * Takenaka 2009, Sec. IV A-C (FF-1, FF-2, FF-3; Eq. 1, 4, 6-8, 13-14, Fig. 9-10), run per sample
- * over both planes. It is a transcription of the Python loop: the same floating-point operations
- * in the same order (C evaluates a + b + c as (a + b) + c, as Python does; built without
- * contraction into fused multiply-adds), min and max with Python's tie and NaN rules, and the
- * 2-D limiter's geometry of gaitfix.geometry.nearest: built as pyproject.toml says, the same
- * bits. The tests run both on the same inputs and compare the outputs with the tolerances of
- * tests/tolerances.py (LOOP_*, and LIMITER_* where the 2-D limiter binds), which a build
- * contracting into fused multiply-adds also meets.
- *
- * What the Python loop raises for (a state beyond its bound, a limiter given a non-finite force)
- * is not reported from here: the call returns the status, and the caller runs the
- * Python loop, which raises with its message and partial result.
+ * over both planes: what gaitfix.compensation.loop.reference computes with the models' objects
+ * (PlaneState, Stabilizer, the variants' limiters, the 2-D limiter's geometry of
+ * gaitfix.geometry.nearest), min and max with Python's tie and NaN rules. tests/test_compiled_loop.py
+ * compares the two with the tolerances of tests/tolerances.py (LOOP_*, and LIMITER_* where the 2-D
+ * limiter binds).
  *
  * Entry point: run(params, inputs, index, vertices, offsets, shapes, state, out, variant,
- *                  snapshot, snapshot_state) -> status
+ *                  snapshot, snapshot_state, stop) -> status
  *   params    15 doubles: dt, dt2, m_p, h, I (sagittal), m_p, h, I (lateral), k_p, k_d, k_i,
  *             k_theta, k_rate, max_pendulum, max_flywheel
  *   inputs    13 x N doubles, rows fz, g, m_p g (s, l), mu fz, M_err (s, l), M_base (s, l),
@@ -26,11 +20,14 @@
  *   state     12 doubles: (previous, current, integral) of the sagittal and
  *             lateral pendulums, then of the sagittal and lateral flywheels
  *   out       8 x N doubles written: x_s, x_l, theta_s, theta_l, M_s, M_l, F_s, F_l
- *   variant   1, 2 or 3 (FF-1, FF-2, FF-3)
+ *   variant   the variant's code (gaitfix.compensation.loop.variants): 1 FF-1, 2 FF-2, 3 FF-3
  *   snapshot  the sample before which the state is copied to snapshot_state (N: after the last;
  *             -1: none)
- *   status    0 done; 1 a state went beyond its bound; 2 a limit the Python limiter raises
- *             ValueError for (the loop stops there).
+ *   stop      8 doubles written where the loop stops before the last sample: the sample k, the
+ *             plane (0 sagittal, 1 lateral), the model (0 pendulum, 1 flywheel) and its value after
+ *             k (status 1), then k's asked F_s, M_s, F_l, M_l (status 2)
+ *   status    0 done; 1 a model went beyond its bound after sample k (out written up to k);
+ *             2 the limiter rejected sample k's inputs (out written up to k - 1).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -192,7 +189,7 @@ static void zmp_target(const double *v, Py_ssize_t count, double area2, double s
     if (box_gap(near_x, near_y, box) <= slack) return;
     double apart = 0.0;
     int inside = contains(v, count, area2, 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3]));
-    for (Py_ssize_t i = 0; i < count; i++) { /* the edges' least gaps, found again below (the same floats) */
+    for (Py_ssize_t i = 0; i < count; i++) { /* the edges' least gaps (found again below) */
         const double *a = v + 2 * i, *b = v + 2 * ((i + 1) % count);
         double gap;
         least_gap(a[0], a[1], b[0] - a[0], b[1] - a[1], box, &gap);
@@ -250,7 +247,7 @@ static void friction_boxes(double force_s, double force_l, double mu_fz, double 
     *half_l = mu_fz * fabs(force_l) / norm;
 }
 
-/* limiter.limit_force: 0 where it raises ValueError */
+/* limiter.limit_force: 0 where it rejects its inputs */
 static int limit_force(double *force, double force_min, double force_max) {
     if (!(force_min <= force_max) || *force != *force) return 0;
     *force = *force < force_min ? force_min : *force > force_max ? force_max : *force;
@@ -278,7 +275,7 @@ static double needed(double force, double z, double near, double slope, double f
     return near == z || slope == 0.0 ? force : force + (z - near) * fz / slope;
 }
 
-/* limiter.limit_planes: 0 where it raises ValueError */
+/* limiter.limit_planes: 0 where it rejects its inputs */
 static int limit_both(double *f_s, double *m_s, double *f_l, double *m_l, double h_s, double h_l, double fz,
                       double mu_fz, double p_s, double p_l, const Polygon *polygon) {
     if (!(isfinite(*f_s) && isfinite(*m_s) && isfinite(*f_l) && isfinite(*m_l))) return 0;
@@ -307,7 +304,7 @@ static int limit_both(double *f_s, double *m_s, double *f_l, double *m_l, double
     return 1;
 }
 
-/* feedforward._limit_both (limiter.limit_support): 0 where it raises ValueError */
+/* limiter.limit_support: 0 where it rejects its inputs */
 static int limit_support(double *f_s, double *m_s, double *f_l, double *m_l, double h_s, double h_l, double fz,
                          double mu_fz, double p_s, double p_l, const Polygon *polygon) {
     if (!(isfinite(*f_s) && isfinite(*m_s) && isfinite(*f_l) && isfinite(*m_l))) return 0;
@@ -338,7 +335,7 @@ static int sized(Py_buffer *buffer, Py_ssize_t count, Py_ssize_t size, const cha
 
 static int run_samples(const double *params, const double *inputs, const int64_t *index, const Polygon *polygons,
                        const double *state, double *out, Py_ssize_t n, int variant, Py_ssize_t snapshot,
-                       double *snapshot_state) {
+                       double *snapshot_state, double *stop) {
     const double dt = params[0], dt2 = params[1];
     const double m_p_s = params[2], h_s = params[3], inertia_s = params[4];
     const double m_p_l = params[5], h_l = params[6], inertia_l = params[7];
@@ -381,20 +378,22 @@ static int run_samples(const double *params, const double *inputs, const int64_t
         double f_s = stab_s / h_s + bias_s, f_l = stab_l / h_l + bias_l; /* Eq. 7 */
         double m_s = b_s + stab_s + wheel_s, m_l = b_l + stab_l + wheel_l; /* Fig. 9 */
 
+        const double asked[4] = {f_s, m_s, f_l, m_l};
         if (ff3) { /* Fig. 10 (limiter.limit_support) */
             if (polygon == NULL) {
                 f_s = m_s = f_l = m_l = 0.0;
             } else if (!limit_support(&f_s, &m_s, &f_l, &m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon)) {
                 status = 2;
-                break;
             }
         } else if (ff2) { /* Eq. 8 */
             double half_s = 0.0, half_l = 0.0;
             if (polygon != NULL) friction_boxes(f_s, f_l, mu_fz, &half_s, &half_l);
-            if (!limit_force(&f_s, -half_s, half_s) || !limit_force(&f_l, -half_l, half_l)) {
-                status = 2;
-                break;
-            }
+            if (!limit_force(&f_s, -half_s, half_s) || !limit_force(&f_l, -half_l, half_l)) status = 2;
+        }
+        if (status == 2) {
+            stop[0] = (double)k;
+            memcpy(stop + 4, asked, sizeof asked);
+            break;
         }
 
         stab_s = h_s * (f_s - bias_s); /* Eq. 8: M_pend_stab_ltd */
@@ -428,11 +427,16 @@ static int run_samples(const double *params, const double *inputs, const int64_t
         wp_l = w_l;
         w_l = next;
 
-        if (!(-max_pendulum <= x_s && x_s <= max_pendulum && -max_flywheel <= w_s && w_s <= max_flywheel
-              && -max_pendulum <= x_l && x_l <= max_pendulum && -max_flywheel <= w_l && w_l <= max_flywheel)) {
-            status = 1;
-            break;
+        const double models[4] = {x_s, w_s, x_l, w_l}, bounds[2] = {max_pendulum, max_flywheel};
+        for (int i = 0; i < 4; i++) {
+            if (!(-bounds[i % 2] <= models[i] && models[i] <= bounds[i % 2])) { /* NaN fails too */
+                const double where[4] = {(double)k, (double)(i / 2), (double)(i % 2), models[i]};
+                memcpy(stop, where, sizeof where);
+                status = 1;
+                break;
+            }
         }
+        if (status) break;
     }
     if (status == 0 && snapshot == n) {
         double now[12] = {xp_s, x_s, xi_s, xp_l, x_l, xi_l, wp_s, w_s, wi_s, wp_l, w_l, wi_l};
@@ -442,13 +446,13 @@ static int run_samples(const double *params, const double *inputs, const int64_t
 }
 
 static PyObject *run(PyObject *Py_UNUSED(module), PyObject *args) {
-    Py_buffer params, inputs, index, vertices, offsets, shapes, state, out, snapshot_state;
+    Py_buffer params, inputs, index, vertices, offsets, shapes, state, out, snapshot_state, stop;
     int variant;
     Py_ssize_t snapshot;
-    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*w*inw*", &params, &inputs, &index, &vertices, &offsets, &shapes,
-                          &state, &out, &variant, &snapshot, &snapshot_state))
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*w*inw*w*", &params, &inputs, &index, &vertices, &offsets, &shapes,
+                          &state, &out, &variant, &snapshot, &snapshot_state, &stop))
         return NULL;
-    Py_buffer *all[] = {&params, &inputs, &index, &vertices, &offsets, &shapes, &state, &out, &snapshot_state};
+    Py_buffer *all[] = {&params, &inputs, &index, &vertices, &offsets, &shapes, &state, &out, &snapshot_state, &stop};
     PyObject *result = NULL;
     Polygon *polygons = NULL;
     Py_ssize_t n = index.len / (Py_ssize_t)sizeof(int64_t), count = offsets.len / (Py_ssize_t)sizeof(int64_t) - 1;
@@ -456,7 +460,7 @@ static PyObject *run(PyObject *Py_UNUSED(module), PyObject *args) {
           && sized(&index, n, sizeof(int64_t), "index") && count >= 0
           && sized(&shapes, 2 * count, sizeof(double), "shapes") && sized(&state, 12, sizeof(double), "state")
           && sized(&out, 8 * n, sizeof(double), "out")
-          && sized(&snapshot_state, 12, sizeof(double), "snapshot_state")))
+          && sized(&snapshot_state, 12, sizeof(double), "snapshot_state") && sized(&stop, 8, sizeof(double), "stop")))
         goto done;
     if (variant < 1 || variant > 3) {
         PyErr_Format(PyExc_ValueError, "variant %d; valid: 1, 2, 3", variant);
@@ -487,7 +491,7 @@ static PyObject *run(PyObject *Py_UNUSED(module), PyObject *args) {
     int status;
     Py_BEGIN_ALLOW_THREADS
     status = run_samples(params.buf, inputs.buf, which, polygons, state.buf, out.buf, n, variant, snapshot,
-                         snapshot_state.buf);
+                         snapshot_state.buf, stop.buf);
     Py_END_ALLOW_THREADS
     result = PyLong_FromLong(status);
 done:
@@ -502,7 +506,7 @@ static PyMethodDef methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, .m_name = "_loop", .m_doc = "gaitfix.compensation.loop.feedforward's loop, compiled.",
+    PyModuleDef_HEAD_INIT, .m_name = "_loop", .m_doc = "gaitfix.compensation.loop.feedforward's loop, compiled (its fast path).",
     .m_size = -1, .m_methods = methods,
 };
 

@@ -1,15 +1,12 @@
-"""The compensation loop compiled (``_loop.c``), where the extension was built at install.
+"""The compensation loop compiled (``_loop.c``), where the extension was built at install: the fast path.
 
-The loop of :func:`~gaitfix.compensation.loop.feedforward.run_loop` is sequential — sample k's
-moments set the models' state at k + 1 — so it cannot be batched in numpy; in Python it costs
-~4 µs a sample and pass, in C ~0.02 µs. ``_loop.c`` transcribes it operation by operation (the
-same floats, built without contraction into fused multiply-adds as pyproject.toml says; the tests
-compare both to 1e-12 relative, which a build with them also meets), polygons given as a
-:class:`PolygonTable`.
-The Python loop stays the reference and the fallback: it runs where the extension is not built
-(no C compiler at install), with ``GAITFIX_PURE_PYTHON=1`` in the environment, and for a run the
-compiled loop stops in (a state beyond its bound, a limit the limiter rejects), so that those
-errors are raised by one piece of code, with its messages and partial results.
+The loop is sequential — sample k's moments set the models' state at k + 1 — so it cannot be batched
+in numpy. ``_loop.c`` computes what :mod:`~gaitfix.compensation.loop.reference` computes (tested
+against it to 1e-12 relative), the polygons read from the run's
+:class:`~gaitfix.compensation.loop.limits.PolygonTable`, one branch per variant
+(:data:`VARIANT_CODES`). Where it stops before the last sample it says where and why
+(:class:`Stop`), and the caller raises. Without the extension, or with ``GAITFIX_PURE_PYTHON=1`` in
+the environment, the reference runs.
 """
 
 from __future__ import annotations
@@ -19,89 +16,76 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitfix.compensation.loop.limits import polygon_shape
+from gaitfix.compensation.loop.limits import PolygonTable
+from gaitfix.compensation.loop.variants import VARIANTS
 
 try:
     from gaitfix.compensation.loop import _loop
-except ImportError:  # not built: the Python loop runs
+except ImportError:  # not built: the Python reference runs
     _loop = None
 
 ENABLED = _loop is not None and not os.environ.get("GAITFIX_PURE_PYTHON")
 """Whether :func:`~gaitfix.compensation.loop.feedforward.run_loop` runs the compiled loop (tests switch it)."""
-VARIANT_CODES = {"ff1": 1, "ff2": 2, "ff3": 3}
-DONE = 0
-"""``_loop.run``'s status when it ran every sample (1: a state beyond its bound, 2: a limit rejected)."""
+VARIANT_CODES = {name: variant.code for name, variant in VARIANTS.items()}
+"""Per variant its branch in ``_loop.c``."""
+DONE, DIVERGED, REJECTED = 0, 1, 2
+"""``_loop.run``'s status: every sample ran; a model went beyond its bound; a limiter rejected its inputs."""
+MODELS = ("pendulum", "flywheel")
 
 
 @dataclass(frozen=True)
-class PolygonTable:
-    """Per sample its support polygon for the compiled loop: distinct polygons, vertices one after the other.
+class Stop:
+    """Where and why the compiled loop stopped.
 
     Attributes:
-        index: Per sample the polygon's number, −1 in flight (no polygon), shape (N,) int64.
-        vertices: Every polygon's vertices (x, y) [m], counter-clockwise, shape (V, 2).
-        offsets: Polygon i's vertices are ``vertices[offsets[i]:offsets[i + 1]]``, shape (P + 1,) int64.
-        shapes: Per polygon twice its area [m²] and its ties' slack [m] as
-            :func:`~gaitfix.compensation.loop.limits.polygon_shape` computes them, shape (P, 2).
+        diverged: True: a model went beyond its bound after ``sample``; False: the limiter rejected
+            ``sample``'s force and moment.
+        sample: The sample (its outputs are written where it diverged, not where it was rejected).
+        plane: The plane that diverged, 0 sagittal, 1 lateral.
+        model: ``"pendulum"`` or ``"flywheel"``, the model that diverged.
+        value: Its displacement [m] or inclination [rad] after the sample.
+        force: The rejected sample's asked ``(F_s, F_l)`` [N].
+        moment: The rejected sample's asked ``(M_s, M_l)`` [N·m].
     """
 
-    index: np.ndarray
-    vertices: np.ndarray
-    offsets: np.ndarray
-    shapes: np.ndarray
-
-    def __getitem__(self, rows: slice) -> "PolygonTable":
-        """The table of the samples ``rows`` (a slice, as :meth:`LoopInputs.tail` takes it)."""
-        return PolygonTable(self.index[rows], self.vertices, self.offsets, self.shapes)
-
-
-def polygon_table(polygons: list) -> PolygonTable:
-    """The :class:`PolygonTable` of the loop's per-sample polygons (arrays (M, 2), or None in flight);
-    samples sharing a polygon object share its entry."""
-    index = np.full(len(polygons), -1, dtype=np.int64)
-    numbers: dict = {}  # id() is safe: ``polygons`` holds every object meanwhile
-    arrays, shapes = [], []
-    for k, polygon in enumerate(polygons):
-        if polygon is None:
-            continue
-        number = numbers.get(id(polygon))
-        if number is None:
-            vertices, area2, slack = polygon_shape(np.asarray(polygon, dtype=float).reshape(-1, 2).tolist())
-            number = numbers[id(polygon)] = len(arrays)
-            arrays.append(np.array(vertices, dtype=float).reshape(-1, 2))
-            shapes.append((area2, slack))
-        index[k] = number
-    offsets = np.zeros(len(arrays) + 1, dtype=np.int64)
-    np.cumsum([len(a) for a in arrays], out=offsets[1:])
-    vertices = np.ascontiguousarray(np.concatenate(arrays) if arrays else np.zeros((0, 2)))
-    return PolygonTable(index, vertices, offsets, np.array(shapes, dtype=float).reshape(-1, 2))
+    diverged: bool
+    sample: int
+    plane: int
+    model: str
+    value: float
+    force: tuple[float, float]
+    moment: tuple[float, float]
 
 
-def run(params: tuple, inputs: np.ndarray, table: PolygonTable, supported: np.ndarray, start: tuple,
-        variant: str, snapshot: int | None) -> tuple[np.ndarray, tuple | None] | None:
-    """The loop over N samples in C, or None where the Python loop must run it (module docstring).
+def run(params: tuple, inputs: np.ndarray, table: PolygonTable, supported: np.ndarray, start: list,
+        variant: str, snapshot: int | None) -> tuple[np.ndarray, list | None, Stop | None]:
+    """The loop over N samples in C.
 
     Args:
         params: ``(Δt, Δt², m_p, h, I (sagittal), m_p, h, I (lateral), k_p, k_d, k_i, k_θ, k_θ̇,
-            max_pendulum, max_flywheel)`` as ``run_loop`` computes them.
+            max_pendulum, max_flywheel)``.
         inputs: Rows ``F_z, g, m_p g (s, l), μ F_z, M_err (s, l), M_base (s, l), F (s, l), p (s, l)``,
             shape (13, N).
         table: The samples' polygons; ``supported`` (N,) masks the samples that have limits.
-        start: The models' 12 state floats (previous, current, integral of the sagittal and lateral
-            pendulums, then flywheels).
-        variant: ``"ff1"``, ``"ff2"`` or ``"ff3"``.
+        start: The models' 12 state floats (:meth:`~gaitfix.compensation.loop.values.LoopState.floats`).
+        variant: A name of :data:`VARIANT_CODES`.
         snapshot: The sample before which the state is returned (N: after the last), or None.
 
     Returns:
-        ``(out (8, N): x_s, x_l, θ_s, θ_l, M_s, M_l, F_s, F_l; the snapshot's 12 state floats or None)``.
+        ``(out, taken, stop)``: ``out`` (8, N) rows x_s, x_l, θ_s, θ_l, M_s, M_l, F_s, F_l (those
+        before ``stop.sample`` written, and its own where it diverged); the snapshot's 12 state floats
+        or None; None where every sample ran, else the :class:`Stop`.
     """
     n = inputs.shape[1]
     out = np.empty((8, n))
     taken = np.zeros(12)
+    stopped = np.zeros(8)
     status = _loop.run(np.asarray(params, dtype=float), np.ascontiguousarray(inputs, dtype=float),
-                          np.where(supported, table.index, -1), table.vertices, table.offsets, table.shapes,
-                          np.array(start, dtype=float), out, VARIANT_CODES[variant],
-                          -1 if snapshot is None else snapshot, taken)
-    if status != DONE:
-        return None
-    return out, None if snapshot is None else tuple(taken.tolist())
+                       np.where(supported, table.index, -1), table.vertices, table.offsets, table.shapes,
+                       np.array(start, dtype=float), out, VARIANT_CODES[variant],
+                       -1 if snapshot is None else snapshot, taken, stopped)
+    if status == DONE:
+        return out, None if snapshot is None else taken.tolist(), None
+    sample, plane, model, value, f_s, m_s, f_l, m_l = stopped.tolist()
+    return out, None, Stop(status == DIVERGED, int(sample), int(plane), MODELS[int(model)], value, (f_s, f_l),
+                           (m_s, m_l))

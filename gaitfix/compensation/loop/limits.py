@@ -1,4 +1,4 @@
-"""Force and moment limits of one sample (method.md, "Limits"): friction boxes, the shrunk support polygon.
+"""Force and moment limits of one sample: friction boxes, the shrunk support polygon and its per-run table.
 
 - **Friction**: ``|F_xy| ≤ μ' F_z`` (a disc, ``μ' = (1 − margin) μ``). Per
   plane it becomes ``|F_s| ≤ μ' F_z |cos φ|``, ``|F_l| ≤ μ' F_z |sin φ|``,
@@ -9,8 +9,9 @@
 - **Support polygon**: the modified ZMP ``p' = p − (M_s, M_l) / F_z`` (heading
   frame) must stay inside the support polygon shrunk by a margin
   (:func:`~gaitfix.geometry.polygons.shrink_polygon`); FF-3's limiter takes both planes at once against it
-  (:func:`~gaitfix.compensation.loop.limiter.limit_planes`), the polygon prepared once
-  per value (:class:`PreparedPolygon`, :func:`polygon_shape`).
+  (:func:`~gaitfix.compensation.loop.limiter.limit_planes`). A run's polygons are one
+  :class:`PolygonTable`, built once (:func:`polygon_table`): the compiled loop reads its arrays, the
+  Python loop its :class:`PreparedPolygon` entries.
 
 In flight (no foot in contact by the flags) the limits are {0}: nothing is declared.
 """
@@ -18,15 +19,16 @@ In flight (no foot in contact by the flags) the limits are {0}: nothing is decla
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 
 import numpy as np
 
 
 def friction_boxes(force_s: float, force_l: float, mu_fz: float) -> tuple[float, float]:
-    """Half-widths [N] of the sagittal and lateral force intervals for the asked force (F_s, F_l).
-
-    ``|F| = √(F_s² + F_l²)`` as written, not ``math.hypot`` (whose own algorithm C's ``hypot`` does not
-    repeat to the last bit): the compiled loop (``_loop.c``) computes the same floats."""
+    """Half-widths [N] of the sagittal and lateral force intervals for the asked force (F_s, F_l):
+    ``μ F_z |F_s| / |F|`` and ``μ F_z |F_l| / |F|`` with ``|F| = √(F_s² + F_l²)``; ``μ F_z / √2`` each
+    for ``F = 0``."""
     norm = math.sqrt(force_s * force_s + force_l * force_l)
     if norm == 0.0:
         return mu_fz * math.sqrt(0.5), mu_fz * math.sqrt(0.5)
@@ -61,7 +63,7 @@ def polygon_shape(vertices: list) -> tuple[list, float, float]:
 
 
 class PreparedPolygon:
-    """A support polygon (M, 2) prepared for the loop's per-sample limits (:func:`polygon_shape`).
+    """A support polygon (M, 2) as the limiter takes it (:func:`polygon_shape`).
 
     Args:
         polygon: The vertices (M, 2) [m], convex, either orientation.
@@ -78,22 +80,81 @@ class PreparedPolygon:
         self.vertices, self.area2, self.slack = polygon_shape(
             np.asarray(polygon, dtype=float).reshape(-1, 2).tolist())
 
+    @classmethod
+    def of_shape(cls, vertices: list, area2: float, slack: float) -> "PreparedPolygon":
+        """The polygon of a :func:`polygon_shape` already computed."""
+        prepared = cls.__new__(cls)
+        prepared.vertices, prepared.area2, prepared.slack = vertices, area2, slack
+        return prepared
 
-def prepare_polygons(polygons: list) -> list:
-    """:class:`PreparedPolygon` per sample (None in flight) of the loop's ``polygons``: one per distinct
-    polygon (a walk has a few dozen), found by object, then by value."""
-    keys: dict = {}  # polygon object to its value; id() is safe: ``polygons`` holds every object meanwhile
-    by_value: dict = {}
-    prepared = []
-    for polygon in polygons:
-        if polygon is None:
-            prepared.append(None)
-            continue
-        if id(polygon) not in keys:
-            array = np.asarray(polygon, dtype=float)
-            keys[id(polygon)] = (array.shape, array.tobytes())
-        key = keys[id(polygon)]
-        if key not in by_value:
-            by_value[key] = PreparedPolygon(np.asarray(polygon, dtype=float))
-        prepared.append(by_value[key])
-    return prepared
+
+@dataclass(frozen=True)
+class PolygonTable:
+    """A run's support polygons, per sample one of P distinct entries (or none, in flight).
+
+    As a sequence it is the per-sample polygons as given (arrays (M, 2) [m], or None).
+
+    Attributes:
+        index: Per sample its entry, −1 in flight (no polygon), shape (N,) int64.
+        polygons: The entries as given, arrays (M_i, 2) [m], heading frame.
+        vertices: The entries' vertices (x, y) [m], counter-clockwise, one entry after the other, shape (V, 2).
+        offsets: Entry i's vertices are ``vertices[offsets[i]:offsets[i + 1]]``, shape (P + 1,) int64.
+        shapes: Per entry twice its area [m²] and its ties' slack [m] (:func:`polygon_shape`), shape (P, 2).
+    """
+
+    index: np.ndarray
+    polygons: list
+    vertices: np.ndarray
+    offsets: np.ndarray
+    shapes: np.ndarray
+    _prepared: list = field(default_factory=list, compare=False, repr=False)
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, rows):
+        """Sample ``rows``' polygon (an int: its array or None), or the table of the samples ``rows`` (a slice)."""
+        if isinstance(rows, slice):
+            return PolygonTable(self.index[rows], self.polygons, self.vertices, self.offsets, self.shapes,
+                                self._prepared)
+        entry = int(self.index[rows])
+        return None if entry < 0 else self.polygons[entry]
+
+    def __iter__(self) -> Iterator:
+        for entry in self.index.tolist():
+            yield None if entry < 0 else self.polygons[entry]
+
+    def prepared(self, entry: int) -> PreparedPolygon:
+        """Entry ``entry`` as the limiter takes it (made once, on first use)."""
+        if not self._prepared:
+            self._prepared.extend([None] * len(self.polygons))
+        if self._prepared[entry] is None:
+            begin, end = self.offsets[entry], self.offsets[entry + 1]
+            self._prepared[entry] = PreparedPolygon.of_shape(
+                [tuple(vertex) for vertex in self.vertices[begin:end].tolist()], *self.shapes[entry].tolist())
+        return self._prepared[entry]
+
+
+def polygon_table(polygons: list, index: np.ndarray | None = None) -> PolygonTable:
+    """The :class:`PolygonTable` of distinct ``polygons`` (arrays (M, 2) [m]) and per sample its ``index``
+    into them (−1: none); without ``index``, ``polygons`` are per sample (or None) and samples sharing a
+    polygon object share its entry. A :class:`PolygonTable` is returned as it is."""
+    if isinstance(polygons, PolygonTable):
+        return polygons
+    if index is None:
+        numbers: dict = {}  # id() is safe: ``polygons`` holds every object meanwhile
+        distinct = []
+        index = np.full(len(polygons), -1, dtype=np.int64)
+        for k, polygon in enumerate(polygons):
+            if polygon is not None:
+                if id(polygon) not in numbers:
+                    numbers[id(polygon)] = len(distinct)
+                    distinct.append(polygon)
+                index[k] = numbers[id(polygon)]
+        polygons = distinct
+    shapes = [polygon_shape(np.asarray(p, dtype=float).reshape(-1, 2).tolist()) for p in polygons]
+    offsets = np.zeros(len(shapes) + 1, dtype=np.int64)
+    np.cumsum([len(vertices) for vertices, _, _ in shapes], out=offsets[1:])
+    vertices = np.array([v for vertices, _, _ in shapes for v in vertices], dtype=float).reshape(-1, 2)
+    return PolygonTable(np.asarray(index, dtype=np.int64), list(polygons), np.ascontiguousarray(vertices),
+                        offsets, np.array([shape[1:] for shape in shapes], dtype=float).reshape(-1, 2))
