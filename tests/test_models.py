@@ -2,7 +2,7 @@
 
 The models are stepped with :meth:`PlaneState.advance` (Störmer–Verlet,
 ``x_{k+1} = 2 x_k − x_{k−1} + Δt² a_k``), exactly as
-:func:`gaitfix.compensation.loop.feedforward.run_loop` steps them; the reference
+:mod:`gaitfix.compensation.loop.reference` steps them; the reference
 solutions are analytic (cosh/sinh, parabola, matrix exponential of the
 closed loop's companion matrix).
 """

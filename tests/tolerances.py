@@ -4,7 +4,7 @@ Bitwise equality is asserted where the promise is bitwise: the same computation 
 on the same build and machine (determinism, ``tests/test_determinism.py``; a pattern cut in chunks or
 windows where the code computes each sample alone; lossless CSV ⇄ MCAP round trips). What one machine
 computed and another compares (the shipped samples, golden files), and what two different paths
-compute (the compiled loop against the Python loop, windows against the whole pattern, a CoM file
+compute (the compiled loop against its Python reference, windows against the whole pattern, a CoM file
 against its body file) agree to rounding only, and rounding changes with the BLAS kernels
 (``OPENBLAS_CORETYPE``), numpy's SIMD targets (``NPY_DISABLE_CPU_FEATURES``) and the compiler's
 contraction into fused multiply-adds. ``tests/portability/run.sh`` (``make portability``) runs the
@@ -20,15 +20,15 @@ PATTERN_ATOL = 1e-9
 (exact): the shipped samples regenerated here (their generator's gains come from a Riccati solve in
 LAPACK/BLAS) differ from the files by up to 2.1e-11 m (the walk's zmp_x; 1.7e-11 m with
 ``OPENBLAS_CORETYPE=Nehalem``); the 6 km/h run compensated with the compiled loop built with fused
-multiply-adds against the Python loop by 2.2e-11 m (zmp_x, through the stages after the loop).
+multiply-adds against the Python reference by 2.2e-11 m (zmp_x, through the stages after the loop).
 Any change of a generator or a stage moves these by micrometres or more."""
 PATTERN_RTOL = 1e-9
 """Relative part of the pattern comparison, for the forces: the regenerated run's F_z differs by 7.1e-9 N
 of 490 N (it is m·z̈ of those positions), the compensated run's mdfd_fx by 1.1e-9 N."""
 
 LOOP_RTOL = 1e-12
-"""The compiled loop against the Python loop, relative to each output's largest magnitude. Built as
-pyproject.toml says (``-ffp-contract=off``) the two agree bit for bit on x86-64; a build that contracts
+"""The compiled loop against its Python reference, per quantity relative to its largest magnitude. Built as
+pyproject.toml says (``-ffp-contract=off``) the two agree exactly on x86-64; a build that contracts
 ``a·b + c`` into fused multiply-adds (``-ffp-contract=fast -march=native``) rounds those once instead
 of twice: measured up to 8e-15 of the largest value (moments of 14.7 N·m 1.1e-13 N·m apart;
 ``tests/portability/run.sh fma``)."""
@@ -41,16 +41,16 @@ rounding 1e-15 N·m), angles of ±1e-19 rad whose every bit changes with the rou
 LIMITER_ZMP_ATOL = 2e-9
 """[m] the ZMP FF-3's 2-D limiter returns (:func:`~gaitfix.geometry.nearest.zmp_target`) from inputs that
 agree to rounding, along two paths (the compiled loop built with fused multiply-adds against the Python
-loop). Where friction binds and an edge of the polygon touches the box B of reachable ZMPs at one point,
+reference). Where friction binds and an edge of the polygon touches the box B of reachable ZMPs at one point,
 the ZMP slides along the edge to where ``gap = d* + ε`` (ε = 1e-14 m for soles within 1 m), found by
 bisection: ``gap ≈ d* + s² / (2 d*)`` there, so the slide ``s = √(2 ε d*)`` moves by
 ``δ √(d* / (2 ε))`` for a rounding δ of ``gap`` or ``d*``: 4 ulps of a ``d*`` of 0.5 m amplified
 5·10⁶ times, 2.2e-9 m (and never more than the slide itself, ≤ 1e-7 m). Measured: 1.2e-10 m on
 ``test_feedforward.limiter_cases`` (d* = 0.41 m; 52 of 2192 limited samples beyond 1e-12 m, every one a
 bisected edge end), 1.0e-9 m on a sole drawn by ``test_compiled_loop``'s hypothesis test. Built as
-pyproject.toml says, the two paths give the same bits."""
+pyproject.toml says, the two paths agree exactly."""
 LIMITER_RTOL = 1e-7
-"""The compiled loop against the Python loop where FF-3's 2-D limiter binds, relative to each output's
+"""The compiled loop against its Python reference where FF-3's 2-D limiter binds, relative to each output's
 largest magnitude as :data:`LOOP_RTOL`: a ZMP :data:`LIMITER_ZMP_ATOL` apart against ZMP offsets
 ``p − q`` of 2 cm or more — moments ``(p − q) F_z``, the forces and states they drive (the slide's
 conditioning grows with d*, the distance friction leaves between the ZMP and what the pendulum reaches,

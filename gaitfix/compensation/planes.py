@@ -1,4 +1,4 @@
-"""The sagittal and lateral planes, in the body's heading frame (method.md, "Planes and signs").
+"""The sagittal and lateral planes, in the body's heading frame, and their signs.
 
 The heading frame is the world frame rotated about z by the body's yaw ψ.
 Per plane, a position, a force, a moment and an angle:

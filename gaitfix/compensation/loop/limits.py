@@ -11,7 +11,7 @@
   (:func:`~gaitfix.geometry.polygons.shrink_polygon`); FF-3's limiter takes both planes at once against it
   (:func:`~gaitfix.compensation.loop.limiter.limit_planes`). A run's polygons are one
   :class:`PolygonTable`, built once (:func:`polygon_table`): the compiled loop reads its arrays, the
-  Python loop its :class:`PreparedPolygon` entries.
+  Python reference its :class:`PreparedPolygon` entries.
 
 In flight (no foot in contact by the flags) the limits are {0}: nothing is declared.
 """

@@ -12,7 +12,7 @@ flight.
 
 Both are integrated on the pattern's own time grid with the central second
 difference — the same difference gaitfix uses to measure the detailed model
-(method.md, "Derivatives") — so the moment a model produces at sample k is
+(:mod:`gaitfix.dynamics.centroidal`) — so the moment a model produces at sample k is
 exactly what the measurement will see there:
 
     x_{k+1} = 2 x_k − x_{k−1} + Δt² (g_eff x_k + M_k / m_p) / h

@@ -41,43 +41,54 @@ def run_reference(inputs: LoopInputs, planes: tuple, config, variant: Variant, s
     running = LoopState.of(start.pendulums, start.flywheels)  # copies, stepped in place
     pendulums, flywheels = running.pendulums, running.flywheels
     slopes = (planes[0].h, planes[1].h)
-    out = LoopResult(*(np.zeros((n, 2)) for _ in range(4)))
+    mass, friction = float(inputs.mass), float(inputs.friction)  # Python floats: numpy scalars are slow
+    times = inputs.t.tolist()
+    out = {name: [] for name in ("pendulum", "flywheel", "moment", "force")}  # per sample sagittal, lateral
     state = None
-    for k in range(n):
+    samples = zip(inputs.fz.tolist(), inputs.polygons.index.tolist(), inputs.force.tolist(),
+                  inputs.moment_error.tolist(), inputs.moment_base.tolist(), inputs.zmp.tolist())
+    for k, (fz, entry, detailed, error, base, zmp) in enumerate(samples):
         if k == snapshot:
             state = LoopState.of(pendulums, flywheels)
-        fz = float(inputs.fz[k])
-        g = max(fz / inputs.mass, 0.0)  # g_eff = F_z / m, 0 in flight
-        entry = int(inputs.polygons.index[k])
+        g = max(fz / mass, 0.0)  # g_eff = F_z / m, 0 in flight
         polygon = inputs.polygons.prepared(entry) if entry >= 0 and fz > 0.0 else None
-        limits = SampleLimits(fz, inputs.friction * fz, tuple(inputs.zmp[k].tolist()), slopes, polygon)
-        error, base, detailed = inputs.moment_error[k].tolist(), inputs.moment_base[k].tolist(), inputs.force[k].tolist()
+        out["pendulum"] += pendulums[0].current, pendulums[1].current
+        out["flywheel"] += flywheels[0].current, flywheels[1].current
 
         bias, force, moment = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
         for j, (model, x, w) in enumerate(zip(planes, pendulums, flywheels)):
-            out.pendulum[k, j], out.flywheel[k, j] = x.current, w.current
             stab = pid.pendulum_moment(x.current, x.rate(dt), x.integral, model.m_p, model.h, g)
             wheel = pd.flywheel_moment(w.current, w.rate(dt), model.I) if variant.flywheel else 0.0
             bias[j] = detailed[j] + (model.m_p * g * x.current - error[j]) / model.h  # Eq. 6
             force[j] = stab / model.h + bias[j]  # Eq. 7
             moment[j] = base[j] + stab + wheel  # Fig. 9
         try:
-            force, moment = variant.limit((force[0], force[1]), (moment[0], moment[1]), limits)
+            force, moment = variant.limit((force[0], force[1]), (moment[0], moment[1]),
+                                          SampleLimits(fz, friction * fz, (zmp[0], zmp[1]), slopes, polygon))
         except ValueError as rejected:
-            raise where_rejected(rejected, stage, variant.name, k, float(inputs.t[k])) from None
+            raise where_rejected(rejected, stage, variant.name, k, times[k]) from None
+        declared = [0.0, 0.0]
         for j, (model, x, w) in enumerate(zip(planes, pendulums, flywheels)):
             stab = model.h * (force[j] - bias[j])  # Eq. 8: M_pend_stab_ltd
             wheel = moment[j] - base[j] - stab if variant.flywheel else 0.0  # Eq. 14: M_wheel_stab_ltd
-            out.moment[k, j], out.force[k, j] = base[j] + stab + wheel, force[j]  # Eq. 13
+            declared[j] = base[j] + stab + wheel  # Eq. 13
             x.advance(pendulum_acceleration(x.current, stab - error[j], model.m_p, model.h, g), dt)  # Eq. 1, 9
             w.advance(wheel / model.I, dt)  # Eq. 4, 10
+        out["moment"] += declared
+        out["force"] += force
 
         for j in range(2):
             for model, value, bound in (("pendulum", pendulums[j].current, config.max_pendulum),
                                         ("flywheel", flywheels[j].current, config.max_flywheel)):
                 if not -bound <= value <= bound:  # NaN fails too
-                    raise divergence(j, model, value, config, float(inputs.t[min(k + 1, n - 1)]), stage,
-                                     out.rows(k + 1))
+                    raise divergence(j, model, value, config, times[min(k + 1, n - 1)], stage, _result(out))
     if snapshot == n:
         state = LoopState.of(pendulums, flywheels)
-    return LoopResult(out.pendulum, out.flywheel, out.moment, out.force, state)
+    return _result(out, state)
+
+
+def _result(out: dict, state: LoopState | None = None) -> LoopResult:
+    """The :class:`LoopResult` of ``out``'s lists, two floats per sample (lists of floats: nothing for the
+    cyclic garbage collector to scan, whose passes over per-sample tuples would cost a third of the loop)."""
+    return LoopResult(*(np.array(out[name], dtype=float).reshape(-1, 2)
+                        for name in ("pendulum", "flywheel", "moment", "force")), state=state)
