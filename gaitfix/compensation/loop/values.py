@@ -51,8 +51,8 @@ class LoopInputs:
             :class:`~gaitfix.compensation.loop.limits.PolygonTable` (a list of arrays (M, 2) is made one).
         mass: Total mass [kg].
         friction: Friction coefficient used for the limits (margin applied).
-        prepared: The same polygons' table where the caller holds it apart (it is then used as
-            ``polygons``' table); None: ``polygons``.
+        prepared: The run's table of the same polygons where the caller passes it apart: it becomes
+            ``polygons`` (and this field None); None: ``polygons`` as given.
     """
 
     t: np.ndarray
