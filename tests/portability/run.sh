@@ -39,7 +39,7 @@ print("numpy baseline:", *m.__cpu_baseline__, "| dispatch targets disabled:", *m
 sys.exit(1 if on else 0)'
         fi
         if [ "$case" = fma ]; then
-            so=$(ls gaitfix/compensation/_loop*.so)
+            so=$(ls gaitfix/compensation/loop/_loop*.so)
             fused=$(objdump -d "$so" | grep -c vfmadd || true)
             echo "$so: $fused vfmadd instructions"
             [ "$fused" -gt 0 ]
