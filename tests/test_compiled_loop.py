@@ -166,7 +166,7 @@ def test_a_divergence_is_where_the_compiled_loop_stopped(monkeypatch, variant):
         errors.append(caught.value)
     assert str(errors[1]) == str(errors[0]) and errors[1].t == errors[0].t
     assert (errors[1].stage, errors[1].quantity) == (errors[0].stage, errors[0].quantity) == ("fb", errors[0].quantity)
-    assert_same(errors[0].partial, errors[1].partial)
+    assert_same(errors[0].partial, errors[1].partial, limiter=variant == "ff3")  # friction binds (0.01)
 
 
 @pytest.mark.parametrize("variant", ["ff2", "ff3"])
