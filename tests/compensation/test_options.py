@@ -52,3 +52,11 @@ def test_compensate_takes_the_value_or_the_keywords(biped130, walk_pattern):
 def test_windows_refuse_refine(biped130, walk_pattern):
     with pytest.raises(InputError, match="refine is not causal"):
         compensate_windows(walk_pattern, biped130, lambda rows, dynamics: None, Options(refine=True))
+
+
+def test_the_cli_variants_are_the_loops_types():
+    """options.FF_VARIANTS (light, for the command line) names the loop's variant types, and "off"."""
+    from gaitfix.compensation.loop.variants import VARIANTS
+    from gaitfix.compensation.options import FF_VARIANTS
+
+    assert FF_VARIANTS == (*VARIANTS, "off")
