@@ -202,23 +202,9 @@ ROLES = _role_references()
 DOC_PATHS = _doc_references()
 README_SECTIONS = _readme_references()
 
-PENDING = {
-    ("gaitfix/compensation/loop/feedforward.py", "gaitfix.compensation.feedback"):
-        "FB runs in compensation/pipeline.py; the loop's helper rewrites this docstring",
-    ("gaitfix/compensation/loop/compiled.py", "LoopInputs.tail"):
-        "LoopInputs lives in loop/feedforward.py; the loop's helper rewrites this docstring",
-}
-"""Dangling references in modules other helpers are rewriting (strict: the entry goes when they are fixed)."""
-
-
 def _params(rows, target_index):
-    """``rows`` as pytest params, those in :data:`PENDING` marked as expected to fail."""
-    params = []
-    for row in rows:
-        reason = PENDING.get((row[0], row[target_index]))
-        marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
-        params.append(pytest.param(*row, marks=marks, id=f"{row[0]}:{row[1]}:{row[target_index]}"))
-    return params
+    """``rows`` as pytest params, each named by its file, line and target."""
+    return [pytest.param(*row, id=f"{row[0]}:{row[1]}:{row[target_index]}") for row in rows]
 
 
 def test_references_are_found():
