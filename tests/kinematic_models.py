@@ -1,5 +1,5 @@
-"""Models and random states shared by the kinematics tests (test_batch_kinematics, test_joint_stacks,
-test_chain_kinematics)."""
+"""Models and random states shared by the kinematics tests (tests/kinematics/test_tree.py, test_joint_stacks.py,
+test_chain.py)."""
 
 from __future__ import annotations
 

@@ -47,7 +47,7 @@ bisection: ``gap ≈ d* + s² / (2 d*)`` there, so the slide ``s = √(2 ε d*)`
 ``δ √(d* / (2 ε))`` for a rounding δ of ``gap`` or ``d*``: 4 ulps of a ``d*`` of 0.5 m amplified
 5·10⁶ times, 2.2e-9 m (and never more than the slide itself, ≤ 1e-7 m). Measured: 1.2e-10 m on
 ``test_feedforward.limiter_cases`` (d* = 0.41 m; 52 of 2192 limited samples beyond 1e-12 m, every one a
-bisected edge end), 1.0e-9 m on a sole drawn by ``test_compiled_loop``'s hypothesis test. Built as
+bisected edge end), 1.0e-9 m on a sole drawn by ``tests/compensation/loop/test_compiled.py``'s hypothesis test. Built as
 pyproject.toml says, the two paths agree exactly."""
 LIMITER_RTOL = 1e-7
 """The compiled loop against its Python reference where FF-3's 2-D limiter binds, relative to each output's
