@@ -70,7 +70,7 @@ REST_ACCELERATION = 1e-5  # [m/s²] at rest: cart acceleration at most this
 CADENCE_COEFFICIENT = 0.8  # cadence rule: step length over z_c at Froude number 1
 FROUDE_EXPONENT = 0.3
 STEP_TIME_PER_SECOND = 100  # the step time is a whole number of 10 ms
-MIN_STEP_TIME = 0.15  # [s] shortest step time the reach limit may shorten to
+MIN_STEP_TIME = 0.15  # [s] shortest step time: given, or the reach limit shortening the cadence rule's
 REACH_LIMIT = 0.99  # largest hip-pitch-to-ankle distance over the leg's thigh + shin
 MAX_TURN = math.pi / 4  # [rad] largest heading change per step (the soles' clearance limits it first)
 
@@ -203,8 +203,9 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
         )
     if first_swing not in FOOT_PREFIX:
         raise InputError(f"first_swing must be 'left' or 'right', not {first_swing!r}")
-    if step_time is not None and not step_time > 0:
-        raise InputError(f"step_time must be positive, got {step_time!r}")
+    if step_time is not None and not step_time >= MIN_STEP_TIME:
+        raise InputError(f"generate walk: step_time {step_time!r} s is shorter than {MIN_STEP_TIME:g} s (almost 7 "
+                         "steps a second, faster than any legged robot's cadence)")
     if not (math.isfinite(turn) and abs(turn) <= MAX_TURN):
         limit = f"{MAX_TURN:.3g} rad ({math.degrees(MAX_TURN):.0f}°)"
         raise InputError(f"turn must be a number of at most {limit} per step, got {turn!r}")

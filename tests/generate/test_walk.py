@@ -401,3 +401,10 @@ def test_cli_step_time_gives_the_steps_and_is_recorded(biped130, tmp_path):
     assert json.loads(read_metadata(out)["options"])["step_time"] == 0.5
     stretched = CliRunner().invoke(cli, args[:-1] + ["5", "-o", str(tmp_path / "far.csv")])
     assert stretched.exit_code == 2 and "stretches" in stretched.output
+
+
+@pytest.mark.parametrize("step_time", [1e-3, 0.149, 0.0, -0.5])
+def test_a_step_time_shorter_than_any_cadence_is_refused(biped130, step_time):
+    """``generate walk --step-time 1e-3`` wrote a walk of steps shorter than its samples' spacing allows."""
+    with pytest.raises(InputError, match=r"generate walk: step_time .* s is shorter than 0.15 s"):
+        generate_walk(biped130, speed_kmh=2.0, steps=4, step_time=step_time)
