@@ -11,6 +11,8 @@ from gaitfix.compensation.windows import compensate_windows
 from gaitfix.errors import UnreachableError
 from gaitfix.io import read_pattern
 from gaitfix.numerics.chunks import chunk_bounds
+from gaitfix.pattern.gait_pattern import GaitPattern
+from gaitfix.reporting import report
 
 
 def windowed(pattern, robot, window, **options):
@@ -61,7 +63,18 @@ def test_windowed_running_is_the_whole_run(biped130):
     columns, _, result = windowed(running, biped130, 700)
     assert max(largest_difference(columns, expected.pattern).values()) < 1e-8
     assert result.padded_s == expected.padded_s
-    assert_summaries_close(result.summary()["output"], expected.summary()["output"])
+    got, want = result.summary()["output"], expected.summary()["output"]
+    times = got["support"].pop("t_min_margin_s"), want["support"].pop("t_min_margin_s")
+    assert_summaries_close(got, want)
+    # The limiter holds the ZMP on the shrunk polygon's edge at several samples: the least margin is a
+    # plateau whose samples agree to rounding, so either run may name another of them. Each time named
+    # is a time of the least margin in both outputs.
+    for pattern in (expected.pattern, GaitPattern.from_columns(columns)):
+        samples = report(pattern, biped130)
+        least = np.nanmin(samples.desired_margin[samples.considered])
+        for t in times:
+            (k,) = np.flatnonzero(np.abs(pattern.t - t) < 1e-9)
+            assert samples.considered[k] and samples.desired_margin[k] <= least + 1e-9, (t, least)
 
 
 @pytest.mark.slow

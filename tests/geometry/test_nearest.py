@@ -278,9 +278,9 @@ def test_limit_planes_keeps_friction_and_polygon_and_the_least_flywheel(data):
 @PROPERTY
 @given(data=st.data())
 def test_limit_support_gives_the_cut_to_the_flywheel_where_friction_allows(data):
-    """FF-3's limiter as the loop runs it: where the asked force is in its friction box, the force is the
-    asked one (the pendulum's moment unchanged) and the ZMP P's nearest point (brute force, 1e-9 m), the
-    flywheel taking the whole cut F_z (z − n); where it is not, limit_planes' answer bit for bit."""
+    """FF-3's limiter as the loop runs it: the force clamped to the asked force's friction box (the
+    asked one where it is inside), the pendulum's moment following it along h, and the ZMP P's point
+    nearest the one that leaves (brute force, 1e-9 m), the flywheel taking the whole cut F_z (z − n)."""
     from gaitfix.compensation.loop.limits import friction_boxes
 
     polygon, fz, mu_fz, slope, force, p, z = limiter_case(data)
@@ -289,17 +289,13 @@ def test_limit_support_gives_the_cut_to_the_flywheel_where_friction_allows(data)
     args = (force[0], moment[0], force[1], moment[1], *slope, fz, mu_fz, *p.tolist(), prepared)
     got = limit_support(*args)
     half = friction_boxes(force[0], force[1], mu_fz)
-    if not all(-half[j] <= force[j] <= half[j] for j in range(2)):
-        event("friction binds")
-        assert got == limit_planes(*args)
-        return
-    event("friction free")
-    assert [got[0], got[2]] == force
+    clamped = [min(max(force[j], -half[j]), half[j]) for j in range(2)]
+    event("friction binds" if clamped != list(force) else "friction free")
+    assert [got[0], got[2]] == clamped
+    left = z - np.array([slope[j] * (clamped[j] - force[j]) for j in range(2)]) / fz  # the ZMP friction leaves
     q = p - np.array([got[1], got[3]]) / fz
-    near = brute_nearest(polygon, z)
+    near = brute_nearest(polygon, left)
     assert np.hypot(*(q - near)) <= TOL
-    wheel = np.array([got[1], got[3]]) - moment  # M_ltd − M_u, the pendulum's share unchanged
-    np.testing.assert_allclose(wheel, (z - near) * fz, atol=fz * TOL)
 
 
 def test_the_straight_walks_rounded_edge_is_not_a_corner():

@@ -47,13 +47,6 @@ typedef struct {
     double area2, slack; /* limits.polygon_shape */
 } Polygon;
 
-/* nearest.box_gap; box = lo_x, lo_y, hi_x, hi_y */
-static double box_gap(double x, double y, const double *box) {
-    double dx = x < box[0] ? box[0] - x : x > box[2] ? x - box[2] : 0.0;
-    double dy = y < box[1] ? box[1] - y : y > box[3] ? y - box[3] : 0.0;
-    return sqrt(dx * dx + dy * dy);
-}
-
 /* nearest.contains */
 static int contains(const double *v, Py_ssize_t count, double area2, double x, double y) {
     if (!(area2 > 0.0)) return 0;
@@ -93,148 +86,7 @@ static void nearest_point(const double *v, Py_ssize_t count, double area2, doubl
     }
 }
 
-/* nearest._least_gap: t of the segment's point nearest to the box, its gap in *gap */
-static double least_gap(double ax, double ay, double dx, double dy, const double *box, double *gap) {
-    double ts[7] = {0.0, 1.0, project(ax, ay, dx, dy, box[0], box[1]), project(ax, ay, dx, dy, box[2], box[1]),
-                    project(ax, ay, dx, dy, box[2], box[3]), project(ax, ay, dx, dy, box[0], box[3]), 0.0};
-    int count = 6;
-    double enter = 0.0, leave = 1.0;
-    const double a[2] = {ax, ay}, d[2] = {dx, dy};
-    for (int j = 0; j < 2; j++) {
-        double lo = box[j], hi = box[2 + j];
-        if (d[j] == 0.0) {
-            if (a[j] < lo || a[j] > hi) {
-                enter = 1.0;
-                leave = 0.0;
-            }
-        } else {
-            double t_lo = (lo - a[j]) / d[j], t_hi = (hi - a[j]) / d[j];
-            if (t_hi < t_lo) {
-                double swap = t_lo;
-                t_lo = t_hi;
-                t_hi = swap;
-            }
-            enter = py_max(enter, t_lo);
-            leave = py_min(leave, t_hi);
-        }
-    }
-    if (enter <= leave) ts[count++] = enter;
-    double best_t = 0.0, best = INFINITY;
-    for (int i = 0; i < count; i++) {
-        double g = box_gap(ax + ts[i] * dx, ay + ts[i] * dy, box);
-        if (g < best) {
-            best_t = ts[i];
-            best = g;
-        }
-    }
-    *gap = best;
-    return best_t;
-}
-
 #define BISECTIONS 64 /* nearest.BISECTIONS */
-
-/* nearest._edge_candidate: 0 where it gives None */
-static int edge_candidate(double ax, double ay, double dx, double dy, double least_t, double least, const double *box,
-                          double reach, double x, double y, double *t) {
-    double t_near = project(ax, ay, dx, dy, x, y);
-    if (box_gap(ax + t_near * dx, ay + t_near * dy, box) <= reach) {
-        *t = t_near;
-        return 1;
-    }
-    if (!(least <= reach)) return 0;
-    double t_in = least_t, t_out = t_near;
-    for (int i = 0; i < BISECTIONS; i++) {
-        double middle = 0.5 * (t_in + t_out);
-        if (middle == t_in || middle == t_out) break;
-        if (box_gap(ax + middle * dx, ay + middle * dy, box) <= reach)
-            t_in = middle;
-        else
-            t_out = middle;
-    }
-    *t = t_in;
-    return 1;
-}
-
-/* nearest._clip */
-static void clip(const double *v, Py_ssize_t count, double ax, double ay, double dx, double dy, double *t0,
-                 double *t1) {
-    *t0 = 0.0;
-    *t1 = 1.0;
-    for (Py_ssize_t i = 0; i < count; i++) {
-        const double *p = v + 2 * i, *q = v + 2 * ((i + 1) % count);
-        double ex = q[0] - p[0], ey = q[1] - p[1];
-        double c0 = ex * (ay - p[1]) - ey * (ax - p[0]);
-        double c1 = ex * dy - ey * dx;
-        if (c1 == 0.0) {
-            if (c0 < 0.0) {
-                *t0 = 1.0;
-                *t1 = 0.0;
-                return;
-            }
-        } else if (c1 > 0.0) {
-            *t0 = py_max(*t0, -c0 / c1);
-        } else {
-            *t1 = py_min(*t1, -c0 / c1);
-        }
-    }
-}
-
-/* nearest.zmp_target; the polygon has at least one vertex */
-static void zmp_target(const double *v, Py_ssize_t count, double area2, double slack, const double *box, double x,
-                       double y, double *qx, double *qy) {
-    double near_x, near_y;
-    nearest_point(v, count, area2, x, y, &near_x, &near_y);
-    *qx = near_x;
-    *qy = near_y;
-    if (box_gap(near_x, near_y, box) <= slack) return;
-    double apart = 0.0;
-    int inside = contains(v, count, area2, 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3]));
-    for (Py_ssize_t i = 0; i < count; i++) { /* the edges' least gaps (found again below) */
-        const double *a = v + 2 * i, *b = v + 2 * ((i + 1) % count);
-        double gap;
-        least_gap(a[0], a[1], b[0] - a[0], b[1] - a[1], box, &gap);
-        apart = i == 0 ? gap : py_min(apart, gap);
-    }
-    if (inside) apart = 0.0;
-    double reach = apart + slack, best = INFINITY;
-    if (box_gap(near_x, near_y, box) <= reach) return;
-    for (Py_ssize_t i = 0; i < count; i++) {
-        const double *a = v + 2 * i, *b = v + 2 * ((i + 1) % count);
-        double dx = b[0] - a[0], dy = b[1] - a[1], gap, t;
-        double least_t = least_gap(a[0], a[1], dx, dy, box, &gap);
-        if (edge_candidate(a[0], a[1], dx, dy, least_t, gap, box, reach, x, y, &t)) {
-            double px = a[0] + t * dx, py = a[1] + t * dy;
-            double d2 = (px - x) * (px - x) + (py - y) * (py - y);
-            if (d2 < best) {
-                best = d2;
-                *qx = px;
-                *qy = py;
-            }
-        }
-    }
-    if (area2 > 0.0) {
-        const double sides[4][4] = {{box[0] - reach, box[1], 0.0, box[3] - box[1]},
-                                    {box[2] + reach, box[1], 0.0, box[3] - box[1]},
-                                    {box[0], box[1] - reach, box[2] - box[0], 0.0},
-                                    {box[0], box[3] + reach, box[2] - box[0], 0.0}};
-        for (int i = 0; i < 4; i++) {
-            const double *side = sides[i];
-            double t0, t1;
-            clip(v, count, side[0], side[1], side[2], side[3], &t0, &t1);
-            if (t0 <= t1) {
-                double t = project(side[0], side[1], side[2], side[3], x, y);
-                t = t < t0 ? t0 : t > t1 ? t1 : t;
-                double px = side[0] + t * side[2], py = side[1] + t * side[3];
-                double d2 = (px - x) * (px - x) + (py - y) * (py - y);
-                if (d2 < best) {
-                    best = d2;
-                    *qx = px;
-                    *qy = py;
-                }
-            }
-        }
-    }
-}
 
 /* limits.friction_boxes */
 static void friction_boxes(double force_s, double force_l, double mu_fz, double *half_s, double *half_l) {
@@ -254,56 +106,6 @@ static int limit_force(double *force, double force_min, double force_max) {
     return 1;
 }
 
-/* limiter._reach */
-static void reach(double z, double force, double slope, double half, double fz, double *lo, double *hi) {
-    if (slope == 0.0) {
-        *lo = *hi = z;
-        return;
-    }
-    double low = z - slope * (half - force) / fz, high = z + slope * (half + force) / fz;
-    if (low <= high) {
-        *lo = low;
-        *hi = high;
-    } else {
-        *lo = high;
-        *hi = low;
-    }
-}
-
-/* limiter._needed */
-static double needed(double force, double z, double near, double slope, double fz) {
-    return near == z || slope == 0.0 ? force : force + (z - near) * fz / slope;
-}
-
-/* limiter.limit_planes: 0 where it rejects its inputs */
-static int limit_both(double *f_s, double *m_s, double *f_l, double *m_l, double h_s, double h_l, double fz,
-                      double mu_fz, double p_s, double p_l, const Polygon *polygon) {
-    if (!(isfinite(*f_s) && isfinite(*m_s) && isfinite(*f_l) && isfinite(*m_l))) return 0;
-    if (!(0.0 <= mu_fz && mu_fz < INFINITY)) return 0;
-    double z_s = p_s - *m_s / fz, z_l = p_l - *m_l / fz;
-    const double desired[2] = {p_s, p_l};
-    const double *v = polygon->count > 0 ? polygon->vertices : desired;
-    Py_ssize_t count = polygon->count > 0 ? polygon->count : 1;
-    double near_s, near_l, half_s, half_l;
-    nearest_point(v, count, polygon->area2, z_s, z_l, &near_s, &near_l);
-    friction_boxes(needed(*f_s, z_s, near_s, h_s, fz), needed(*f_l, z_l, near_l, h_l, fz), mu_fz, &half_s, &half_l);
-    if (-half_s <= *f_s && *f_s <= half_s && -half_l <= *f_l && *f_l <= half_l && near_s == z_s && near_l == z_l)
-        return 1;
-    double box[4], q_s, q_l;
-    reach(z_s, *f_s, h_s, half_s, fz, &box[0], &box[2]);
-    reach(z_l, *f_l, h_l, half_l, fz, &box[1], &box[3]);
-    zmp_target(v, count, polygon->area2, polygon->slack, box, z_s, z_l, &q_s, &q_l);
-    double reached = clamp(q_s, box[0], box[2]);
-    double pushed = h_s == 0.0 ? *f_s : *f_s + (z_s - reached) * fz / h_s;
-    *f_s = clamp(pushed, -half_s, half_s);
-    if (q_s != z_s) *m_s = (p_s - q_s) * fz;
-    reached = clamp(q_l, box[1], box[3]);
-    pushed = h_l == 0.0 ? *f_l : *f_l + (z_l - reached) * fz / h_l;
-    *f_l = clamp(pushed, -half_l, half_l);
-    if (q_l != z_l) *m_l = (p_l - q_l) * fz;
-    return 1;
-}
-
 /* limiter.limit_support: 0 where it rejects its inputs */
 static int limit_support(double *f_s, double *m_s, double *f_l, double *m_l, double h_s, double h_l, double fz,
                          double mu_fz, double p_s, double p_l, const Polygon *polygon) {
@@ -311,8 +113,12 @@ static int limit_support(double *f_s, double *m_s, double *f_l, double *m_l, dou
     if (!(0.0 <= mu_fz && mu_fz < INFINITY)) return 0;
     double half_s, half_l;
     friction_boxes(*f_s, *f_l, mu_fz, &half_s, &half_l);
-    if (!(-half_s <= *f_s && *f_s <= half_s && -half_l <= *f_l && *f_l <= half_l))
-        return limit_both(f_s, m_s, f_l, m_l, h_s, h_l, fz, mu_fz, p_s, p_l, polygon);
+    double g_s = *f_s < -half_s ? -half_s : *f_s > half_s ? half_s : *f_s;
+    double g_l = *f_l < -half_l ? -half_l : *f_l > half_l ? half_l : *f_l;
+    if (g_s != *f_s) *m_s = *m_s + h_s * (g_s - *f_s);
+    if (g_l != *f_l) *m_l = *m_l + h_l * (g_l - *f_l);
+    *f_s = g_s;
+    *f_l = g_l;
     double z_s = p_s - *m_s / fz, z_l = p_l - *m_l / fz;
     const double desired[2] = {p_s, p_l};
     const double *v = polygon->count > 0 ? polygon->vertices : desired;

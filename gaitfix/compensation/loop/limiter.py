@@ -15,10 +15,10 @@ the others: one plane): plain Python floats and :mod:`math`, no numpy. Forces ar
   support polygon: the ZMP moves to the point of the polygon nearest the asked one
   that the pendulum reaches within friction (its geometry in
   :mod:`gaitfix.geometry.nearest`).
-- :func:`limit_support` is FF-3's limiter as the loop runs it: where the asked force is within
-  friction, the ZMP goes to the polygon's nearest point with the force as asked, so that the
-  flywheel, not the pendulum, takes the moment the polygon cuts; else :func:`limit_planes`.
-  That departs from Fig. 10 (README, "How the compensation works").
+- :func:`limit_support` is FF-3's limiter as the loop runs it: the force limited by friction as
+  FF-2 limits it (the pendulum's moment following), then the ZMP to the polygon's nearest point,
+  so that the flywheel, not the pendulum, takes the moment the polygon cuts. That departs from
+  Fig. 10 (docs/method.md, "Limits").
 """
 
 from __future__ import annotations
@@ -210,25 +210,29 @@ def limit_support(
     force_s: float, moment_s: float, force_l: float, moment_l: float, slope_s: float, slope_l: float,
     fz: float, mu_fz: float, zmp_s: float, zmp_l: float, polygon,
 ) -> tuple[float, float, float, float]:
-    """FF-3's limiter of both planes as the loop runs it: the flywheel takes what the polygon cuts.
+    """FF-3's limiter of both planes as the loop runs it: friction on the pendulum, the polygon's cut on
+    the flywheel.
 
-    With ``z``, P, its point ``n`` nearest to z and the friction box ``|F_j| ≤ half_j`` of the asked
-    force F (:func:`~gaitfix.compensation.loop.limits.friction_boxes` of F: it holds F exactly when the
-    disc ``|F| ≤ μ F_z`` does, to rounding) as in :func:`limit_planes`:
+    1. Friction: the force is clamped to the friction box of the asked force F
+       (:func:`~gaitfix.compensation.loop.limits.friction_boxes` of F: it holds F exactly when the disc
+       ``|F| ≤ μ F_z`` does, to rounding), ``F'_j = clamp(F_j, ±half_j)`` — FF-2's limit — and the
+       pendulum's moment follows its force along Fig. 10's line, ``M'_j = M_j + h_j (F'_j − F_j)``
+       (the asked ``M_j`` where friction does not bind).
+    2. Support: with ``z = p − M' / F_z`` (heading frame), P the shrunk support polygon and ``n`` its
+       point nearest to z, the output moment is ``M''_j = (p_j − n_j) F_z`` (``M'_j`` where
+       ``n_j = z_j``): the ZMP goes to the point of P nearest the one friction left, and the
+       flywheel takes the whole cut, ``M_wheel_stab_ltd = M_wheel_stab + F_z (z_j − n_j)`` (Eq. 14).
+       Where z is in P and friction does not bind, the inputs are returned unchanged.
 
-    1. F in its friction box: the output is ``F_j`` (as asked) and ``M_j = (p_j − n_j) F_z`` (the
-       asked ``M_j`` where ``n_j = z_j``): the ZMP moves to the point of P nearest the asked one, and
-       the pendulum's moment stays the unlimited ``M_pend_stab`` (Eq. 8 with ``F_ltd = F_unltd``),
-       so the flywheel takes the whole cut, ``M_wheel_stab_ltd = M_wheel_stab + F_z (z_j − n_j)``
-       (Eq. 14). Where z is in P this is :func:`limit_planes`' case 1, the inputs unchanged.
-    2. Otherwise (friction binds): :func:`limit_planes`.
+    The result is continuous in the inputs: at the friction disc's edge step 1 moves nothing, so an
+    asked force on either side of it (rounding) gives nearly the same output.
 
-    Fig. 10 moves a polygon-limited moment along the pendulum's line, ``ΔM = h ΔF``. The pendulum is
-    unstable (``g / h``): what it absorbs while the ZMP is held at the polygon grows until its
-    stabiliser gives it back, later, as a ZMP shift where the asked ZMP may be well inside the
-    support (on G1's PlaCo walks up to 86–95 mm beyond the input's distance outside the soles). The
-    flywheel (Eq. 4) is a double integrator whose PD gives back only the impulse taken. Its
-    divergence bound ``max_flywheel`` still applies.
+    Fig. 10 (and :func:`limit_planes`) move a polygon-limited moment along the pendulum's line,
+    ``ΔM = h ΔF``. The pendulum is unstable (``g / h``): what it absorbs while the ZMP is held at the
+    polygon grows until its stabiliser gives it back, later, as a ZMP shift where the asked ZMP may
+    be well inside the support (on G1's PlaCo walks up to 86–95 mm beyond the input's distance outside
+    the soles). The flywheel (Eq. 4) is a double integrator whose PD gives back only the impulse
+    taken. Its divergence bound ``max_flywheel`` still applies.
 
     Args and raises: as :func:`limit_planes`.
 
@@ -237,12 +241,14 @@ def limit_support(
     """
     _check_limiter_inputs(force_s, moment_s, force_l, moment_l, mu_fz)
     half_s, half_l = friction_boxes(force_s, force_l, mu_fz)
-    if not (-half_s <= force_s <= half_s and -half_l <= force_l <= half_l):
-        return limit_planes(force_s, moment_s, force_l, moment_l, slope_s, slope_l, fz, mu_fz, zmp_s, zmp_l, polygon)
-    z_s, z_l = zmp_s - moment_s / fz, zmp_l - moment_l / fz
+    f_s = -half_s if force_s < -half_s else half_s if force_s > half_s else force_s
+    f_l = -half_l if force_l < -half_l else half_l if force_l > half_l else force_l
+    m_s = moment_s if f_s == force_s else moment_s + slope_s * (f_s - force_s)
+    m_l = moment_l if f_l == force_l else moment_l + slope_l * (f_l - force_l)
+    z_s, z_l = zmp_s - m_s / fz, zmp_l - m_l / fz
     near_s, near_l = nearest_point(polygon.vertices or [(zmp_s, zmp_l)], polygon.area2, z_s, z_l)
-    return (float(force_s), float(moment_s) if near_s == z_s else (zmp_s - near_s) * fz,
-            float(force_l), float(moment_l) if near_l == z_l else (zmp_l - near_l) * fz)
+    return (float(f_s), float(m_s) if near_s == z_s else (zmp_s - near_s) * fz,
+            float(f_l), float(m_l) if near_l == z_l else (zmp_l - near_l) * fz)
 
 
 def _check_limiter_inputs(force_s: float, moment_s: float, force_l: float, moment_l: float, mu_fz: float) -> None:

@@ -582,8 +582,8 @@ def limiter_cases(rng, count):
 @pytest.mark.slow
 def test_fast_path_is_case_1(monkeypatch):
     """FF-3's limiter returns its inputs, untouched and without the geometry, exactly when the asked ZMP is in
-    the polygon and the force in its friction box (limit_support's and limit_planes' case 1); the friction
-    box's geometry (zmp_target) runs exactly when the asked force is outside its box; in between (the force
+    the polygon and the force in its friction box (limit_support's and limit_planes' case 1); limit_planes'
+    geometry (zmp_target) never runs; a force outside its box is clamped to it; in between (the force
     inside, the ZMP outside) the force is the asked one and the ZMP the polygon's nearest point."""
     from gaitfix.compensation.loop import limiter
     from gaitfix.geometry import nearest
@@ -600,7 +600,9 @@ def test_fast_path_is_case_1(monkeypatch):
         in_box = all(-half[j] <= f[j] <= half[j] for j in range(2))
         near = nearest.nearest_point(prepared.vertices or [tuple(zmp)], prepared.area2, *z)
         case_1 = in_box and near == z
-        assert (len(calls) > before) == (not in_box)
+        assert len(calls) == before
+        if not in_box:
+            assert [got[0], got[2]] == [min(max(f[j], -half[j]), half[j]) for j in range(2)]
         if case_1:
             assert bits(got).tolist() == bits([f[0], m[0], f[1], m[1]]).tolist()
             fast += 1
