@@ -39,16 +39,11 @@ rounding 1e-15 N·m), angles of ±1e-19 rad whose every bit changes with the rou
 2.4e-17 apart. The states otherwise reach 1e-3 – 1e-1."""
 
 LIMITER_ZMP_ATOL = 2e-9
-"""[m] the ZMP FF-3's 2-D limiter returns (:func:`~gaitfix.geometry.nearest.zmp_target`) from inputs that
-agree to rounding, along two paths (the compiled loop built with fused multiply-adds against the Python
-reference). Where friction binds and an edge of the polygon touches the box B of reachable ZMPs at one point,
-the ZMP slides along the edge to where ``gap = d* + ε`` (ε = 1e-14 m for soles within 1 m), found by
-bisection: ``gap ≈ d* + s² / (2 d*)`` there, so the slide ``s = √(2 ε d*)`` moves by
-``δ √(d* / (2 ε))`` for a rounding δ of ``gap`` or ``d*``: 4 ulps of a ``d*`` of 0.5 m amplified
-5·10⁶ times, 2.2e-9 m (and never more than the slide itself, ≤ 1e-7 m). Measured: 1.2e-10 m on
-``test_feedforward.limiter_cases`` (d* = 0.41 m; 52 of 2192 limited samples beyond 1e-12 m, every one a
-bisected edge end), 1.0e-9 m on a sole drawn by ``tests/compensation/loop/test_compiled.py``'s hypothesis test. Built as
-pyproject.toml says, the two paths agree exactly."""
+"""[m] the ZMP FF-3's limiter returns (:func:`~gaitfix.compensation.loop.limiter.limit_support`) from inputs
+that agree to rounding, along two paths (the compiled loop built with fused multiply-adds against the Python
+reference): the point of a polygon's edge nearest to a ZMP that friction moved, both computed from rounded
+inputs. The bound is the one the 2-D Fig. 10 rule needed for its bisected ties (2.2e-9 m), which the nearest
+point stays well within. Built as pyproject.toml says, the two paths agree exactly."""
 LIMITER_RTOL = 1e-7
 """The compiled loop against its Python reference where FF-3's 2-D limiter binds, relative to each output's
 largest magnitude as :data:`LOOP_RTOL`: a ZMP :data:`LIMITER_ZMP_ATOL` apart against ZMP offsets

@@ -86,7 +86,6 @@ static void nearest_point(const double *v, Py_ssize_t count, double area2, doubl
     }
 }
 
-#define BISECTIONS 64 /* nearest.BISECTIONS */
 
 /* limits.friction_boxes */
 static void friction_boxes(double force_s, double force_l, double mu_fz, double *half_s, double *half_l) {

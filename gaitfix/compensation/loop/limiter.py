@@ -1,20 +1,16 @@
 """Ground reaction force and moment limiters (Takenaka 2009, Fig. 10 / Eq. 6–8, 13–14).
 
-Pure scalar functions, called once per sample (:func:`limit_planes`: both planes;
+Pure scalar functions, called once per sample (:func:`limit_support`: both planes;
 the others: one plane): plain Python floats and :mod:`math`, no numpy. Forces are in N, moments in N·m, the slope ``h``
 (pendulum height) in m.
 
 - :func:`limit_force` is the FF-2 limiter (Eq. 7–8): ``F_ltd = clamp(F_unltd)``.
-- :func:`limit_force_moment` is Fig. 10's FF-3 limiter in one plane, the 1-D reference
-  :func:`limit_planes` reduces to (and is tested against). Moving a point
+- :func:`limit_force_moment` is Fig. 10's FF-3 limiter in one plane, as the paper states it
+  (the reference the tests hold the paper's rule to). Moving a point
   ``(F, M)`` along the line of slope ``dM/dF = h`` changes only the inverted
   pendulum's share, since ``ΔM_pend = h ΔF_pend`` (Eq. 3); any other move
   changes the flywheel's share ``M_wheel_stab_ltd = M_ltd − h (F_ltd − F_bias)``
   (Eq. 13–14), which the limiter keeps as small as it can.
-- :func:`limit_planes` is the same rule for both planes at once, against a 2-D
-  support polygon: the ZMP moves to the point of the polygon nearest the asked one
-  that the pendulum reaches within friction (its geometry in
-  :mod:`gaitfix.geometry.nearest`).
 - :func:`limit_support` is FF-3's limiter as the loop runs it: the force limited by friction as
   FF-2 limits it (the pendulum's moment following), then the ZMP to the polygon's nearest point,
   so that the flywheel, not the pendulum, takes the moment the polygon cuts. That departs from
@@ -26,7 +22,7 @@ from __future__ import annotations
 import math
 
 from gaitfix.compensation.loop.limits import friction_boxes
-from gaitfix.geometry.nearest import nearest_point, zmp_target
+from gaitfix.geometry.nearest import nearest_point
 
 
 def limit_force(force: float, force_min: float, force_max: float) -> float:
@@ -129,83 +125,6 @@ def limit_force_moment(
     return float(force_min), float(moment_max)
 
 
-def limit_planes(
-    force_s: float, moment_s: float, force_l: float, moment_l: float, slope_s: float, slope_l: float,
-    fz: float, mu_fz: float, zmp_s: float, zmp_l: float, polygon,
-) -> tuple[float, float, float, float]:
-    """FF-3 limiter of both planes against a support polygon (Fig. 10 in 2-D).
-
-    Per plane j the line ``L_j(s) = (F_j + s, M_j + h_j s)`` moves only the pendulum's share;
-    the ZMP ``z = p − M / F_z`` (heading frame) follows it as ``z_j − h_j s / F_z``. Let P be the
-    (shrunk) support polygon, ``n`` its point nearest to z, and ``N = F + F_z (z − n) / h`` (per
-    plane) the force with which the pendulum alone puts the ZMP at n. The friction disc
-    ``|F| ≤ μ F_z`` is taken as its inscribed box along N's direction
-    (:func:`~gaitfix.compensation.loop.limits.friction_boxes` of N: it holds N whenever the disc does),
-    ``|F_j| ≤ half_j``, and the ZMPs the pendulum reaches in it form the box
-
-        B = { z − (h_s s_s, h_l s_l) / F_z : −half_j − F_j ≤ s_j ≤ half_j − F_j };
-
-    any other ZMP ``q`` takes a flywheel moment ``F_z ‖b − q‖`` [N·m] from the pendulum's point
-    ``b ∈ B``. With ``gap(q) = min_{b ∈ B} ‖q − b‖``:
-
-    1. ``z ∈ P`` and ``F`` in the friction box: returned unchanged.
-    2. Otherwise the output ZMP is
-
-           q = argmin { ‖q − z‖ : q ∈ P, gap(q) ≤ d* + ε },   d* = min_{q ∈ P} gap(q),
-
-       the least flywheel moment ``F_z d*`` first, then the least move of the ZMP [m];
-       pairs within ``ε`` (:data:`~gaitfix.compensation.loop.limits.SLACK` times the polygon's
-       scale, rounding) of the least count as ties, so that an edge parallel to B's up to
-       rounding does not throw the ZMP to its far end. Where friction does not bind
-       (``|N| ≤ μ F_z``, so ``n ∈ B``) this is ``q = n``, the point of P nearest to z. Where it
-       binds, the flywheel takes ``F_z d*`` (``≤ F_z (d* + ε)``) and q is, among the ZMPs that
-       need no more, the nearest to z (within ``√(2 ε d*)``: :mod:`~gaitfix.geometry.nearest`).
-       Each plane's force is then at the pendulum's point ``b = clamp(q, B)``:
-       ``F_j = clamp(F_j + (z_j − b_j) F_z / h_j, ±half_j)``, its moment ``M_j = (p_j − q_j) F_z``
-       (the asked ``M_j`` where ``q_j = z_j``); for ``h_j = 0`` the pendulum cannot move the ZMP,
-       ``B_j = {z_j}``, ``N_j = F_j`` and ``F_j = clamp(F_j, ±half_j)``.
-
-    In one plane (the other unbound, its force 0) this is :func:`limit_force_moment`: a crossing
-    takes the ``s`` nearest 0, a miss the corner ``(F_max, M_min)`` or ``(F_min, M_max)`` (its ZMP
-    within ε). A polygon without interior follows the same rule (a segment: its nearest points; a
-    point: the ZMP goes there); one without vertices stands for the desired ZMP ``p`` alone (the
-    pipeline gives a polygon narrower than two margins its centre instead).
-
-    Args:
-        force_s, moment_s, force_l, moment_l: Unlimited forces [N] and moments [N·m], finite.
-        slope_s, slope_l: The planes' ``h`` [m], checked (:func:`check_slope`).
-        fz: Vertical force [N], > 0.
-        mu_fz: The friction disc's radius ``μ F_z`` [N], finite, ``≥ 0``.
-        zmp_s, zmp_l: The desired ZMP p the moments are about [m].
-        polygon: P as :class:`~gaitfix.compensation.loop.limits.PreparedPolygon` (heading frame).
-
-    Returns:
-        ``(F_s, M_s, F_l, M_l)`` limited.
-
-    Raises:
-        ValueError: A non-finite force or moment, or a friction radius that is not finite and ``≥ 0``.
-    """
-    _check_limiter_inputs(force_s, moment_s, force_l, moment_l, mu_fz)
-    z_s, z_l = zmp_s - moment_s / fz, zmp_l - moment_l / fz
-    vertices, area2 = polygon.vertices or [(zmp_s, zmp_l)], polygon.area2
-    near_s, near_l = nearest_point(vertices, area2, z_s, z_l)
-    half_s, half_l = friction_boxes(_needed(force_s, z_s, near_s, slope_s, fz), _needed(force_l, z_l, near_l, slope_l, fz),
-                                    mu_fz)
-    if -half_s <= force_s <= half_s and -half_l <= force_l <= half_l and near_s == z_s and near_l == z_l:
-        return float(force_s), float(moment_s), float(force_l), float(moment_l)
-    lo_s, hi_s = _reach(z_s, force_s, slope_s, half_s, fz)
-    lo_l, hi_l = _reach(z_l, force_l, slope_l, half_l, fz)
-    q_s, q_l = zmp_target(vertices, area2, polygon.slack, (lo_s, lo_l, hi_s, hi_l), z_s, z_l)
-    out = []
-    for q, z, p, force, moment, slope, half, lo, hi in ((q_s, z_s, zmp_s, force_s, moment_s, slope_s, half_s, lo_s,
-                                                         hi_s), (q_l, z_l, zmp_l, force_l, moment_l, slope_l, half_l,
-                                                                 lo_l, hi_l)):
-        reached = _clamp(q, lo, hi)
-        pushed = force if slope == 0.0 else force + (z - reached) * fz / slope
-        out += [_clamp(pushed, -half, half), float(moment) if q == z else (p - q) * fz]
-    return out[0], out[1], out[2], out[3]
-
-
 def limit_support(
     force_s: float, moment_s: float, force_l: float, moment_l: float, slope_s: float, slope_l: float,
     fz: float, mu_fz: float, zmp_s: float, zmp_l: float, polygon,
@@ -227,14 +146,26 @@ def limit_support(
     The result is continuous in the inputs: at the friction disc's edge step 1 moves nothing, so an
     asked force on either side of it (rounding) gives nearly the same output.
 
-    Fig. 10 (and :func:`limit_planes`) move a polygon-limited moment along the pendulum's line,
+    Fig. 10 (:func:`limit_force_moment`) moves a polygon-limited moment along the pendulum's line,
     ``ΔM = h ΔF``. The pendulum is unstable (``g / h``): what it absorbs while the ZMP is held at the
     polygon grows until its stabiliser gives it back, later, as a ZMP shift where the asked ZMP may
     be well inside the support (on G1's PlaCo walks up to 86–95 mm beyond the input's distance outside
     the soles). The flywheel (Eq. 4) is a double integrator whose PD gives back only the impulse
     taken. Its divergence bound ``max_flywheel`` still applies.
 
-    Args and raises: as :func:`limit_planes`.
+    Args:
+        force_s, force_l: Asked forces ``F_j`` [N], heading frame (sagittal, lateral).
+        moment_s, moment_l: Asked moments ``M_j`` about the desired ZMP [N·m].
+        slope_s, slope_l: Pendulum heights ``h_j`` [m] (``≥ 0``).
+        fz: Vertical force ``F_z`` [N], ``> 0``.
+        mu_fz: Friction radius ``μ' F_z`` [N], finite, ``≥ 0``.
+        zmp_s, zmp_l: Desired ZMP ``p`` [m], heading frame.
+        polygon: The shrunk support polygon, a
+            :class:`~gaitfix.compensation.loop.limits.PreparedPolygon` (heading frame; no vertices: the
+            desired ZMP alone).
+
+    Raises:
+        ValueError: A force or moment that is not finite, or a friction radius not finite and ``≥ 0``.
 
     Returns:
         ``(F_s, M_s, F_l, M_l)`` limited.
@@ -259,22 +190,8 @@ def _check_limiter_inputs(force_s: float, moment_s: float, force_l: float, momen
         raise ValueError(f"the friction limit mu F_z must be finite and >= 0, got {mu_fz}")
 
 
-def _needed(force: float, z: float, near: float, slope: float, fz: float) -> float:
-    """``N_j = F_j + F_z (z_j − n_j) / h_j`` [N]: the force putting the ZMP at ``n_j`` (``F_j`` where it stays
-    or ``h_j = 0``)."""
-    return force if near == z or slope == 0.0 else force + (z - near) * fz / slope
-
-
-def _reach(z: float, force: float, slope: float, half: float, fz: float) -> tuple[float, float]:
-    """The interval [m] of ZMPs ``z − h s / F_z`` the pendulum reaches with ``|F + s| ≤ half``."""
-    if slope == 0.0:
-        return z, z
-    lo, hi = z - slope * (half - force) / fz, z + slope * (half + force) / fz
-    return (lo, hi) if lo <= hi else (hi, lo)
-
-
 def check_slope(slope: float) -> None:
-    """Raise ValueError unless a pendulum slope ``h`` [m] (:func:`limit_planes`, :func:`limit_force_moment`) is
+    """Raise ValueError unless a pendulum slope ``h`` [m] (:func:`limit_force_moment`) is
     finite and ``≥ 0``."""
     if not 0.0 <= slope < math.inf:
         raise ValueError(f"slope must be finite and >= 0, got {slope}")

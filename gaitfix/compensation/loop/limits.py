@@ -2,14 +2,14 @@
 
 - **Friction**: ``|F_xy| ≤ μ' F_z`` (a disc, ``μ' = (1 − margin) μ``). Per
   plane it becomes ``|F_s| ≤ μ' F_z |cos φ|``, ``|F_l| ≤ μ' F_z |sin φ|``,
-  with φ the direction of the force the compensation asks for (FF-2; FF-3 takes
-  the force its ZMP needs, :func:`~gaitfix.compensation.loop.limiter.limit_planes`): the box is
+  with φ the direction of the force the compensation asks for (FF-2 and FF-3,
+  :func:`~gaitfix.compensation.loop.limiter.limit_support`): the box is
   inscribed in the disc (so any limited pair stays inside the cone), and a
   force inside the disc is inside its box (so nothing is limited needlessly).
 - **Support polygon**: the modified ZMP ``p' = p − (M_s, M_l) / F_z`` (heading
   frame) must stay inside the support polygon shrunk by a margin
   (:func:`~gaitfix.geometry.polygons.shrink_polygon`); FF-3's limiter takes both planes at once against it
-  (:func:`~gaitfix.compensation.loop.limiter.limit_planes`). A run's polygons are one
+  (:func:`~gaitfix.compensation.loop.limiter.limit_support`). A run's polygons are one
   :class:`PolygonTable`, built once (:func:`polygon_table`): the compiled loop reads its arrays, the
   Python reference its :class:`PreparedPolygon` entries.
 
@@ -36,8 +36,7 @@ def friction_boxes(force_s: float, force_l: float, mu_fz: float) -> tuple[float,
 
 
 SLACK = 1e-14
-"""Relative slack of the limiter's ties (:func:`~gaitfix.geometry.nearest.zmp_target`): a polygon's ties
-are taken to ``ε = SLACK · max(1 m, its largest |coordinate|)`` [m], ≥ 45 ulps of its coordinates (and
+"""Relative slack of a polygon's ties (:attr:`PreparedPolygon.slack`): ties are taken to ``ε = SLACK · max(1 m, its largest |coordinate|)`` [m], ≥ 45 ulps of its coordinates (and
 some 1000 times the rounding :func:`~gaitfix.geometry.polygons.shrink_polygon` leaves in a sole's edges)."""
 
 

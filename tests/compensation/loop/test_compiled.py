@@ -156,9 +156,8 @@ def test_random_polygons_and_states(points, seed, variant, flight, snapshot):
 def test_a_divergence_is_where_the_compiled_loop_stopped(monkeypatch, variant):
     """Beyond a bound, the compiled loop says where (sample, plane, model) and the same error is raised as the
     reference raises, with its partial result, the reference not run."""
-    from tests.compensation.loop.test_feedforward import diverging_inputs
-
     from gaitfix.compensation.loop import feedforward
+    from tests.compensation.loop.test_feedforward import diverging_inputs
     errors = []
     for enabled in (False, True):
         monkeypatch.setattr(compiled_loop, "ENABLED", enabled)

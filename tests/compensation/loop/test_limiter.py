@@ -337,30 +337,7 @@ def test_brute_force_cross_check(case):
         )
 
 
-# --- both planes against a 2-D polygon (limit_planes, FF-3's _limit_both) -------------------------------
-
-
-@pytest.mark.slow
-@settings(max_examples=300, deadline=None)
-@given(force=st.floats(-500.0, 500.0), moment=st.floats(-300.0, 300.0), slope=st.floats(0.3, 1.2),
-       half=st.floats(0.0, 400.0), x0=st.floats(-0.2, 0.1), width=st.floats(0.0, 0.2), fz=st.floats(50.0, 1500.0),
-       lateral=st.floats(-1.0, 1.0))
-def test_limit_planes_in_one_plane_is_fig_10(force, moment, slope, half, x0, width, fz, lateral):
-    """A rectangle, the lateral ZMP inside it and no lateral force: the friction box is ±μF_z × {0}, the
-    sagittal plane is limit_force_moment's (its ZMP within the ties' ε, its force to rounding), the lateral
-    one unchanged to rounding."""
-    from gaitfix.compensation.loop.limiter import limit_planes
-    from gaitfix.compensation.loop.limits import PreparedPolygon
-
-    x1, y0, y1 = x0 + width, -0.05, 0.03
-    polygon = PreparedPolygon(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
-    p_s, p_l, f_l = 0.01, -0.01, 0.0
-    m_l = (p_l - (y0 + (y1 - y0) * (lateral + 1.0) / 2.0)) * fz
-    got = limit_planes(force, moment, f_l, m_l, slope, 0.8, fz, half, p_s, p_l, polygon)
-    f, m = limit_force_moment(force, moment, slope, -half, half, (p_s - x1) * fz, (p_s - x0) * fz)
-    assert got[2:] == pytest.approx((f_l, m_l), abs=1e-9)  # q_l is computed (a point of an edge): to rounding
-    assert got[0] == pytest.approx(f, abs=1e-9 * max(1.0, abs(f)) + polygon.slack * fz / slope)
-    assert got[1] == pytest.approx(m, abs=1e-9 + 2 * polygon.slack * fz)
+# --- both planes against a 2-D polygon (limit_support) ---------------------------------------------
 
 
 # the issue's straight-walk sole shrunk by 5 mm: its top edge from (0.095, −0.02500000000000001) to
