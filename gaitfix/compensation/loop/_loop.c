@@ -7,7 +7,7 @@
  * compares the two with the tolerances of tests/tolerances.py (LOOP_*, and LIMITER_* where the 2-D
  * limiter binds).
  *
- * Entry point: run(params, inputs, index, vertices, offsets, shapes, state, out, variant,
+ * Entry point: run(params, inputs, index, vertices, offsets, areas, state, out, variant,
  *                  snapshot, snapshot_state, stop) -> status
  *   params    15 doubles: dt, dt2, m_p, h, I (sagittal), m_p, h, I (lateral), k_p, k_d, k_i,
  *             k_theta, k_rate, max_pendulum, max_flywheel
@@ -16,7 +16,7 @@
  *   index     N int64: the sample's polygon, -1 where not supported (no limits)
  *   vertices  2 V doubles, the polygons' vertices (x, y) one polygon after the other, counter-clockwise
  *   offsets   P + 1 int64: polygon i's vertices are offsets[i] ... offsets[i + 1] - 1
- *   shapes    2 P doubles: twice the area and the ties' slack of each polygon (limits.polygon_shape)
+ *   areas     P doubles: twice the area of each polygon (limits.polygon_shape)
  *   state     12 doubles: (previous, current, integral) of the sagittal and
  *             lateral pendulums, then of the sagittal and lateral flywheels
  *   out       8 x N doubles written: x_s, x_l, theta_s, theta_l, M_s, M_l, F_s, F_l
@@ -44,7 +44,7 @@ static inline double clamp(double value, double low, double high) {
 typedef struct {
     const double *vertices; /* (count, 2), counter-clockwise */
     Py_ssize_t count;
-    double area2, slack; /* limits.polygon_shape */
+    double area2; /* limits.polygon_shape */
 } Polygon;
 
 /* nearest.contains */
@@ -251,19 +251,19 @@ static int run_samples(const double *params, const double *inputs, const int64_t
 }
 
 static PyObject *run(PyObject *Py_UNUSED(module), PyObject *args) {
-    Py_buffer params, inputs, index, vertices, offsets, shapes, state, out, snapshot_state, stop;
+    Py_buffer params, inputs, index, vertices, offsets, areas, state, out, snapshot_state, stop;
     int variant;
     Py_ssize_t snapshot;
-    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*w*inw*w*", &params, &inputs, &index, &vertices, &offsets, &shapes,
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*w*inw*w*", &params, &inputs, &index, &vertices, &offsets, &areas,
                           &state, &out, &variant, &snapshot, &snapshot_state, &stop))
         return NULL;
-    Py_buffer *all[] = {&params, &inputs, &index, &vertices, &offsets, &shapes, &state, &out, &snapshot_state, &stop};
+    Py_buffer *all[] = {&params, &inputs, &index, &vertices, &offsets, &areas, &state, &out, &snapshot_state, &stop};
     PyObject *result = NULL;
     Polygon *polygons = NULL;
     Py_ssize_t n = index.len / (Py_ssize_t)sizeof(int64_t), count = offsets.len / (Py_ssize_t)sizeof(int64_t) - 1;
     if (!(sized(&params, 15, sizeof(double), "params") && sized(&inputs, 13 * n, sizeof(double), "inputs")
           && sized(&index, n, sizeof(int64_t), "index") && count >= 0
-          && sized(&shapes, 2 * count, sizeof(double), "shapes") && sized(&state, 12, sizeof(double), "state")
+          && sized(&areas, count, sizeof(double), "areas") && sized(&state, 12, sizeof(double), "state")
           && sized(&out, 8 * n, sizeof(double), "out")
           && sized(&snapshot_state, 12, sizeof(double), "snapshot_state") && sized(&stop, 8, sizeof(double), "stop")))
         goto done;
@@ -272,7 +272,7 @@ static PyObject *run(PyObject *Py_UNUSED(module), PyObject *args) {
         goto done;
     }
     const int64_t *first = offsets.buf, *which = index.buf;
-    const double *shape = shapes.buf;
+    const double *area = areas.buf;
     Py_ssize_t vertex_count = vertices.len / (Py_ssize_t)(2 * sizeof(double));
     polygons = PyMem_Calloc(count > 0 ? count : 1, sizeof(Polygon));
     if (polygons == NULL) {
@@ -285,7 +285,7 @@ static PyObject *run(PyObject *Py_UNUSED(module), PyObject *args) {
             goto done;
         }
         polygons[i] = (Polygon){(const double *)vertices.buf + 2 * first[i], first[i + 1] - first[i],
-                                shape[2 * i], shape[2 * i + 1]};
+                                area[i]};
     }
     for (Py_ssize_t k = 0; k < n; k++) {
         if (which[k] >= count) {

@@ -81,7 +81,7 @@ def run(params: tuple, inputs: np.ndarray, table: PolygonTable, supported: np.nd
     taken = np.zeros(12)
     stopped = np.zeros(8)
     status = _loop.run(np.asarray(params, dtype=float), np.ascontiguousarray(inputs, dtype=float),
-                       np.where(supported, table.index, -1), table.vertices, table.offsets, table.shapes,
+                       np.where(supported, table.index, -1), table.vertices, table.offsets, table.areas,
                        np.array(start, dtype=float), out, VARIANT_CODES[variant],
                        -1 if snapshot is None else snapshot, taken, stopped)
     if status == DONE:

@@ -35,19 +35,13 @@ def friction_boxes(force_s: float, force_l: float, mu_fz: float) -> tuple[float,
     return mu_fz * abs(force_s) / norm, mu_fz * abs(force_l) / norm
 
 
-SLACK = 1e-14
-"""Relative slack of a polygon's ties (:attr:`PreparedPolygon.slack`): ties are taken to ``ε = SLACK · max(1 m, its largest |coordinate|)`` [m], ≥ 45 ulps of its coordinates (and
-some 1000 times the rounding :func:`~gaitfix.geometry.polygons.shrink_polygon` leaves in a sole's edges)."""
-
-
-def polygon_shape(vertices: list) -> tuple[list, float, float]:
+def polygon_shape(vertices: list) -> tuple[list, float]:
     """A polygon's vertices (``[x, y]`` floats [m]) as the limiter takes them.
 
     Returns:
-        ``(vertices, area2, slack)``: the vertices as ``(x, y)`` tuples in counter-clockwise
-        order (reversed when clockwise), twice the area
-        ``Σ x_i y_{i+1} − x_{i+1} y_i`` [m²] (``≥ 0``; 0 for a segment, a point or no vertex: no interior),
-        and the ties' slack ``ε`` [m] (:data:`SLACK`).
+        ``(vertices, area2)``: the vertices as ``(x, y)`` tuples in counter-clockwise
+        order (reversed when clockwise) and twice the area
+        ``Σ x_i y_{i+1} − x_{i+1} y_i`` [m²] (``≥ 0``; 0 for a segment, a point or no vertex: no interior).
     """
     count = len(vertices)
     area2 = 0.0
@@ -55,10 +49,7 @@ def polygon_shape(vertices: list) -> tuple[list, float, float]:
         (ax, ay), (bx, by) = vertices[i], vertices[(i + 1) % count]
         area2 += ax * by - bx * ay
     ordered = [(float(x), float(y)) for x, y in (vertices[::-1] if area2 < 0.0 else vertices)]
-    scale = 1.0
-    for x, y in ordered:
-        scale = max(scale, abs(x), abs(y))
-    return ordered, (-area2 if area2 < 0.0 else area2), SLACK * scale
+    return ordered, (-area2 if area2 < 0.0 else area2)
 
 
 class PreparedPolygon:
@@ -70,20 +61,18 @@ class PreparedPolygon:
     Attributes:
         vertices: The vertices as ``(x, y)`` floats [m], counter-clockwise.
         area2: Twice its area [m²], 0 without interior.
-        slack: The ties' slack ``ε`` [m].
     """
 
-    __slots__ = ("area2", "slack", "vertices")
+    __slots__ = ("area2", "vertices")
 
     def __init__(self, polygon: np.ndarray):
-        self.vertices, self.area2, self.slack = polygon_shape(
-            np.asarray(polygon, dtype=float).reshape(-1, 2).tolist())
+        self.vertices, self.area2 = polygon_shape(np.asarray(polygon, dtype=float).reshape(-1, 2).tolist())
 
     @classmethod
-    def of_shape(cls, vertices: list, area2: float, slack: float) -> "PreparedPolygon":
+    def of_shape(cls, vertices: list, area2: float) -> "PreparedPolygon":
         """The polygon of a :func:`polygon_shape` already computed."""
         prepared = cls.__new__(cls)
-        prepared.vertices, prepared.area2, prepared.slack = vertices, area2, slack
+        prepared.vertices, prepared.area2 = vertices, area2
         return prepared
 
 
@@ -98,14 +87,14 @@ class PolygonTable:
         polygons: The entries as given, arrays (M_i, 2) [m], heading frame.
         vertices: The entries' vertices (x, y) [m], counter-clockwise, one entry after the other, shape (V, 2).
         offsets: Entry i's vertices are ``vertices[offsets[i]:offsets[i + 1]]``, shape (P + 1,) int64.
-        shapes: Per entry twice its area [m²] and its ties' slack [m] (:func:`polygon_shape`), shape (P, 2).
+        areas: Per entry twice its area [m²] (:func:`polygon_shape`), shape (P,).
     """
 
     index: np.ndarray
     polygons: list
     vertices: np.ndarray
     offsets: np.ndarray
-    shapes: np.ndarray
+    areas: np.ndarray
     _prepared: list = field(default_factory=list, compare=False, repr=False)
 
     def __len__(self) -> int:
@@ -114,7 +103,7 @@ class PolygonTable:
     def __getitem__(self, rows):
         """Sample ``rows``' polygon (an int: its array or None), or the table of the samples ``rows`` (a slice)."""
         if isinstance(rows, slice):
-            return PolygonTable(self.index[rows], self.polygons, self.vertices, self.offsets, self.shapes,
+            return PolygonTable(self.index[rows], self.polygons, self.vertices, self.offsets, self.areas,
                                 self._prepared)
         entry = int(self.index[rows])
         return None if entry < 0 else self.polygons[entry]
@@ -130,7 +119,7 @@ class PolygonTable:
         if self._prepared[entry] is None:
             begin, end = self.offsets[entry], self.offsets[entry + 1]
             self._prepared[entry] = PreparedPolygon.of_shape(
-                [tuple(vertex) for vertex in self.vertices[begin:end].tolist()], *self.shapes[entry].tolist())
+                [tuple(vertex) for vertex in self.vertices[begin:end].tolist()], float(self.areas[entry]))
         return self._prepared[entry]
 
 
@@ -153,7 +142,7 @@ def polygon_table(polygons: list, index: np.ndarray | None = None) -> PolygonTab
         polygons = distinct
     shapes = [polygon_shape(np.asarray(p, dtype=float).reshape(-1, 2).tolist()) for p in polygons]
     offsets = np.zeros(len(shapes) + 1, dtype=np.int64)
-    np.cumsum([len(vertices) for vertices, _, _ in shapes], out=offsets[1:])
-    vertices = np.array([v for vertices, _, _ in shapes for v in vertices], dtype=float).reshape(-1, 2)
+    np.cumsum([len(vertices) for vertices, _ in shapes], out=offsets[1:])
+    vertices = np.array([v for vertices, _ in shapes for v in vertices], dtype=float).reshape(-1, 2)
     return PolygonTable(np.asarray(index, dtype=np.int64), list(polygons), np.ascontiguousarray(vertices),
-                        offsets, np.array([shape[1:] for shape in shapes], dtype=float).reshape(-1, 2))
+                        offsets, np.array([area2 for _, area2 in shapes], dtype=float))

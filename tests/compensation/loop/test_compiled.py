@@ -156,16 +156,9 @@ def test_random_polygons_and_states(points, seed, variant, flight, snapshot):
 def test_a_divergence_is_where_the_compiled_loop_stopped(monkeypatch, variant):
     """Beyond a bound, the compiled loop says where (sample, plane, model) and the same error is raised as the
     reference raises, with its partial result, the reference not run."""
-    from gaitfix.compensation.loop import feedforward
     from tests.compensation.loop.test_feedforward import diverging_inputs
-    errors = []
-    for enabled in (False, True):
-        monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
-        if enabled:
-            monkeypatch.setattr(feedforward, "run_reference", None)
-        with pytest.raises(DivergenceError) as caught:
-            run_loop(diverging_inputs(), MODELS, CONFIG, variant, stage="fb")
-        errors.append(caught.value)
+    errors = raised_by_both(monkeypatch, DivergenceError, lambda: run_loop(diverging_inputs(), MODELS, CONFIG,
+                                                                            variant, stage="fb"))
     assert str(errors[1]) == str(errors[0]) and errors[1].t == errors[0].t
     assert (errors[1].stage, errors[1].quantity) == (errors[0].stage, errors[0].quantity) == ("fb", errors[0].quantity)
     assert_same(errors[0].partial, errors[1].partial, limiter=variant == "ff3")  # friction binds (0.01)
@@ -175,18 +168,12 @@ def test_a_divergence_is_where_the_compiled_loop_stopped(monkeypatch, variant):
 def test_a_rejected_limit_is_where_the_compiled_loop_stopped(monkeypatch, variant):
     """A non-finite force reaches the limiter: its ValueError from either, noting the stage and sample, the
     reference not run."""
-    from gaitfix.compensation.loop import feedforward
     inputs = loop_cases()["binding"]
     force = inputs.force.copy()
     force[100, 0] = np.nan
-    messages = []
-    for enabled in (False, True):
-        monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
-        if enabled:
-            monkeypatch.setattr(feedforward, "run_reference", None)
-        with pytest.raises(ValueError) as caught:
-            run_loop(dataclasses.replace(inputs, force=force), MODELS, CONFIG, variant, stage="fb")
-        messages.append((str(caught.value), caught.value.__notes__))
+    errors = raised_by_both(monkeypatch, ValueError, lambda: run_loop(dataclasses.replace(inputs, force=force), MODELS,
+                                                                       CONFIG, variant, stage="fb"))
+    messages = [(str(error), error.__notes__) for error in errors]
     assert messages[0] == messages[1]
     assert messages[0][0].startswith("forces and moments must be finite, got (nan, " if variant == "ff3"
                                      else "force range [nan, nan] is empty")
@@ -194,7 +181,7 @@ def test_a_rejected_limit_is_where_the_compiled_loop_stopped(monkeypatch, varian
 
 
 def test_polygon_table():
-    """Samples sharing a polygon object share its entry; flight is −1; vertices and shapes as PreparedPolygon's; tails;
+    """Samples sharing a polygon object share its entry; flight is −1; vertices and areas as PreparedPolygon's; tails;
     as a sequence the polygons as given."""
     a, b = square(0.03), np.array([[0.0, 0.0], [0.1, 0.0], [0.0, 0.05]])
     table = polygon_table([a, a, None, b, a])
@@ -205,12 +192,12 @@ def test_polygon_table():
     np.testing.assert_array_equal(table.vertices, np.concatenate([a, b]))
     for i, polygon in enumerate((a, b)):
         prepared = PreparedPolygon(polygon)
-        assert table.shapes[i].tolist() == [prepared.area2, prepared.slack]
+        assert table.areas[i] == prepared.area2
     assert table[3:].index.tolist() == [1, 0]
     assert list(table[3:]) == [b, a]
     assert polygon_table(table) is table
     empty = polygon_table([None, None])
-    assert empty.index.tolist() == [-1, -1] and empty.vertices.shape == (0, 2) and empty.shapes.shape == (0, 2)
+    assert empty.index.tolist() == [-1, -1] and empty.vertices.shape == (0, 2) and empty.areas.shape == (0,)
 
 
 def test_pure_python_by_environment(monkeypatch):
@@ -237,3 +224,19 @@ def test_a_compensation_is_the_same(monkeypatch, biped130):
         outputs.append(compensate(sample_run, biped130).pattern)
     assert_patterns_close(outputs[1], outputs[0], limited_fz=float(np.max(outputs[0].stack("fz"))),
                           limited_h=float(np.min(sample_run.stack("body_z"))))  # the pendulums' height, about
+
+
+def raised_by_both(monkeypatch, kind, call) -> list:
+    """The exceptions of type ``kind`` that ``call()`` raises from the Python reference, then from the compiled
+    loop with the reference patched out (so that nothing reruns in Python to raise)."""
+    from gaitfix.compensation.loop import feedforward
+
+    errors = []
+    for enabled in (False, True):
+        monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
+        if enabled:
+            monkeypatch.setattr(feedforward, "run_reference", None)
+        with pytest.raises(kind) as caught:
+            call()
+        errors.append(caught.value)
+    return errors

@@ -245,8 +245,9 @@ def test_ff3_first_sample_closed_form():
     b = np.array([-0.02, -0.02 + PLANE.h * (190.0 - mu_fz) / fz])
     q = b - (b[1] - b[0] - 0.05) / 2.0 * np.array([-1.0, 1.0])
     np.testing.assert_allclose(result.force[0], [0.0, mu_fz], atol=1e-9)
-    # (the slack of the 2-D Fig. 10's ties once, kept as a bound: the nearest point is exact to rounding)
-    slide = np.sqrt(2.0 * PreparedPolygon(diamond).slack * np.hypot(*(b - q)))
+    # the bound the 2-D Fig. 10 rule's ties needed (a slide of √(2 ε d*), ε = 1e-14 m), kept: the nearest
+    # point is exact to rounding, well within it
+    slide = np.sqrt(2.0 * 1e-14 * np.hypot(*(b - q)))
     np.testing.assert_allclose(result.moment[0], -q * fz, atol=fz * slide)
     assert signed_distance(modified_zmp(inputs, result)[0], diamond) == pytest.approx(0.0, abs=1e-12)
     # the shares, and the models' first step: x_1 = dt² (M_pend / m_p) / h, θ_1 = dt² M_wheel / I

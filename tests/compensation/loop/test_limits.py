@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from references import signed_distance
 from scipy.spatial import ConvexHull
 
-from gaitfix.compensation.loop.limits import SLACK, PreparedPolygon, friction_boxes, polygon_shape
+from gaitfix.compensation.loop.limits import PreparedPolygon, friction_boxes, polygon_shape
 from gaitfix.geometry.polygons import chord, shrink_polygon
 
 FAST = settings(max_examples=150, deadline=None)
@@ -291,17 +291,16 @@ def random_polygons(rng, count):
     return out
 
 
-def test_polygon_shape_is_counter_clockwise_with_its_area_and_slack():
+def test_polygon_shape_is_counter_clockwise_with_its_area():
     rng = np.random.default_rng(7)
     for polygon in [SQUARE, TRIANGLE, DIAMOND, OCTAGON, HEXAGON, *random_polygons(rng, 300)]:
-        vertices, area2, slack = polygon_shape(polygon.tolist())
+        vertices, area2 = polygon_shape(polygon.tolist())
         following = np.roll(polygon, -1, axis=0)
         signed = float(np.sum(polygon[:, 0] * following[:, 1] - following[:, 0] * polygon[:, 1]))
         assert vertices == [tuple(v) for v in (polygon[::-1] if signed < 0.0 else polygon).tolist()]
         true_area2 = abs(signed)
         assert area2 == pytest.approx(true_area2, rel=1e-12, abs=1e-15) and area2 >= 0.0
-        assert slack == SLACK * max(1.0, float(np.abs(polygon).max()))
-    assert polygon_shape([]) == ([], 0.0, SLACK)  # no vertex: no interior
+    assert polygon_shape([]) == ([], 0.0)  # no vertex: no interior
     prepared = PreparedPolygon(SQUARE[::-1])
     assert prepared.vertices == [tuple(v) for v in SQUARE.tolist()] and prepared.area2 > 0.0
 
@@ -313,7 +312,7 @@ def test_shrink_a_point_or_a_segment_is_empty():
 
 def test_polygon_table_prepares_each_entry_once():
     """The run's table (one entry per polygon object) gives each entry's PreparedPolygon, made once, the
-    vertices counter-clockwise and the area and slack of polygon_shape."""
+    vertices counter-clockwise and the area of polygon_shape."""
     from gaitfix.compensation.loop.limits import polygon_table
 
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
@@ -323,6 +322,6 @@ def test_polygon_table_prepares_each_entry_once():
     assert table.prepared(0) is table.prepared(0)
     assert table.prepared(1).vertices == [(1.0, 0.0), (0.0, 1.0), (0.0, 0.0)]
     for entry, polygon in enumerate((square, triangle)):
-        vertices, area2, slack = polygon_shape(polygon.tolist())
+        vertices, area2 = polygon_shape(polygon.tolist())
         prepared = table.prepared(entry)
-        assert (prepared.vertices, prepared.area2, prepared.slack) == (vertices, area2, slack)
+        assert (prepared.vertices, prepared.area2) == (vertices, area2)
