@@ -27,6 +27,7 @@ LAYERS = (
     ("kinematics",),
     ("dynamics",),
     ("reporting",),
+    ("visuals",),
     ("init_robot", "generate"),
     ("compensation",),
     ("replay",),

@@ -10,6 +10,9 @@ Layout (``docs/gait-pattern.md``):
   world -> body, world -> lfoot, world -> rfoot (translation [m],
   quaternion x, y, z, w). Written, not needed on input.
 - Metadata record ``gaitfix``: ``version`` plus the caller's entries.
+- Other channels and attachments a caller adds (:meth:`McapWriter.add_channel`,
+  :meth:`McapWriter.add_messages`, :meth:`McapWriter.attach`): the 3D scene of
+  :mod:`gaitfix.visuals`; readers of the pattern skip them.
 
 Chunks are zstd-compressed (``zstandard`` is a dependency of ``mcap``). The
 output holds no dates or paths, so writing the same pattern twice gives the
@@ -192,6 +195,30 @@ class McapWriter(BlockWriter):
         self._writer = writer
         self._sample = ""
         self._tf = tf_template()
+
+    def add_channel(self, topic: str, schema_name: str, schema_encoding: str, schema_data: bytes,
+                    message_encoding: str) -> int:
+        """Register another channel (and its schema) before its first message; returns its id.
+
+        Args:
+            topic: The channel's topic, e.g. ``/robot/tf``.
+            schema_name: The schema's name, e.g. ``foxglove.FrameTransforms``.
+            schema_encoding: ``protobuf`` (a FileDescriptorSet) or ``jsonschema``.
+            schema_data: The schema's bytes.
+            message_encoding: ``protobuf`` or ``json``.
+        """
+        schema = self._writer.register_schema(schema_name, schema_encoding, schema_data)
+        return self._writer.register_channel(topic, message_encoding, schema)
+
+    def add_messages(self, channel: int, log_times: list[int], payloads: list[bytes], first: int) -> None:
+        """Messages of ``channel`` at ``log_times`` [ns] (publish time the same), ``sequence`` from ``first`` up."""
+        add = self._writer.add_message
+        for seq, ns, payload in zip(range(first, first + len(log_times)), log_times, payloads):
+            add(channel, ns, payload, ns, seq)
+
+    def attach(self, name: str, media_type: str, data: bytes, log_time: int = 0) -> None:
+        """An attachment (a file travelling with the pattern: the robot's URDF) at ``log_time`` [ns]."""
+        self._writer.add_attachment(log_time, log_time, name, media_type, data)
 
     def _begin(self, names: tuple[str, ...]) -> None:
         self._sample = sample_template(names)

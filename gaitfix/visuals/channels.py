@@ -1,0 +1,218 @@
+"""The visual channels of a gaitfix MCAP: the robot walking, the pattern's points, plottable metrics.
+
+Beside ``/gait/pattern`` and ``/tf`` (:mod:`gaitfix.io.mcapfile`), a pattern written with a robot
+carries (log time = publish time = the sample's ``round(t · 1e9)`` ns, REP-103 axes):
+
+- ``/robot/tf`` (``foxglove.FrameTransforms``, protobuf): per sample every URDF link's transform in
+  its parent link, the root link's in ``world`` (:mod:`gaitfix.visuals.links`), then the scene's
+  points in ``world`` (translation [m], identity rotation but ``friction``'s, x along ``F_xy``):
+  ``zmp_desired`` (``zmp_x, zmp_y``), ``zmp_input`` (``zmp0_x, zmp0_y``, when the pattern has them),
+  ``zmp_detailed`` (``p + Δ``, Δ the detailed model's equivalent ZMP error, 0 where ``F_z ≤ 0``, as
+  :meth:`~gaitfix.reporting.metrics.ReportAccumulator.add`), ``com`` (``c``), ``com_ground`` (``c``
+  at the desired ZMP's height) and ``friction`` (at ``zmp_detailed``);
+- ``/gait/scene`` (``foxglove.SceneUpdate``, protobuf): :mod:`gaitfix.visuals.scene`;
+- ``/gait/metrics`` (``gaitfix.GaitMetrics``, JSON, :data:`METRICS_SCHEMA`): per sample the ZMP
+  error [mm], the friction ratio ``|F_xy| / F_z`` and use (over μ), and the pattern's
+  pendulum and flywheel states when it has them (``pend_*`` [m], ``wheel_*`` [rad]); null where
+  ``F_z ≤ 0``;
+- ``/robot_description`` (``std_msgs/String``-shaped JSON, once at the first sample) and an
+  attachment: the robot's URDF text (for Foxglove's URDF layer).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+from collections.abc import Iterator
+
+import numpy as np
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from google.protobuf.descriptor_pb2 import FileDescriptorSet
+
+from gaitfix.dynamics.centroidal import Dynamics, evaluate
+from gaitfix.dynamics.support import support_polygons
+from gaitfix.io import open_pattern_writer
+from gaitfix.io.mcapfile import McapWriter
+from gaitfix.pattern.gait_pattern import GaitPattern
+from gaitfix.visuals.links import WORLD, link_transforms, link_tree
+from gaitfix.visuals.scene import POINTS, SceneChanges, point_entities
+from gaitfix.visuals.wire import TransformsEncoder
+
+ROBOT_TF_TOPIC = "/robot/tf"
+SCENE_TOPIC = "/gait/scene"
+METRICS_TOPIC = "/gait/metrics"
+DESCRIPTION_TOPIC = "/robot_description"
+STATE_COLUMNS = ("pend_x", "pend_y", "wheel_pitch", "wheel_roll")
+"""The compensation models' states copied to ``/gait/metrics`` when the pattern has them."""
+METRIC_FIELDS = ("zmp_error_x_mm", "zmp_error_y_mm", "zmp_error_mm", "friction_ratio", "friction_use")
+_NULLABLE = {"type": ["number", "null"]}
+METRICS_SCHEMA = {
+    "title": "gaitfix.GaitMetrics",
+    "description": "Per-sample measures of a gait pattern on the detailed model (SI units but mm for the ZMP error)",
+    "type": "object",
+    "properties": {**{name: _NULLABLE for name in METRIC_FIELDS}, **{name: {"type": "number"} for name in STATE_COLUMNS}},
+    "required": list(METRIC_FIELDS),
+    "additionalProperties": False,
+}
+DESCRIPTION_SCHEMA = {"title": "std_msgs/String", "type": "object", "properties": {"data": {"type": "string"}},
+                      "required": ["data"]}
+
+
+def descriptor_set(message_class) -> bytes:
+    """The serialized ``FileDescriptorSet`` of a protobuf message class: its file and every file it imports
+    (dependencies first), the schema data MCAP's ``protobuf`` encoding takes."""
+    files, seen = FileDescriptorSet(), set()
+
+    def add(file) -> None:
+        if file.name in seen:
+            return
+        seen.add(file.name)
+        for dependency in file.dependencies:
+            add(dependency)
+        file.CopyToProto(files.file.add())
+
+    add(message_class.DESCRIPTOR.file)
+    return files.SerializeToString()
+
+
+def log_times(t: np.ndarray) -> list[int]:
+    """``round(t · 1e9)`` [ns] per sample, as ``/gait/pattern``'s (the pattern writer checks the range)."""
+    return [round(v * 1e9) for v in t.tolist()]
+
+
+def _cells(values: np.ndarray) -> list[str]:
+    """Floats as JSON text (``repr``), NaN as ``null``."""
+    return ["null" if math.isnan(v) else repr(v) for v in values.tolist()]
+
+
+class VisualWriter:
+    """A pattern writer that also writes the visual channels of each block (module docstring).
+
+    Args:
+        writer: The open MCAP writer of the pattern.
+        robot: The :class:`~gaitfix.model.robot.Robot` whose URDF the links are.
+    """
+
+    def __init__(self, writer: McapWriter, robot):
+        self.writer, self.robot = writer, robot
+        tree = link_tree(robot)
+        self._links = len(tree.names)
+        self._points: list[str] | None = None
+        self._encoder: TransformsEncoder | None = None
+        self._scene = SceneChanges()
+        self._tf = writer.add_channel(ROBOT_TF_TOPIC, "foxglove.FrameTransforms", "protobuf",
+                                      descriptor_set(FrameTransforms), "protobuf")
+        self._scene_channel = writer.add_channel(SCENE_TOPIC, "foxglove.SceneUpdate", "protobuf",
+                                                 descriptor_set(SceneUpdate), "protobuf")
+        self._metrics = writer.add_channel(METRICS_TOPIC, "gaitfix.GaitMetrics", "jsonschema",
+                                           json.dumps(METRICS_SCHEMA).encode(), "json")
+        self._description = writer.add_channel(DESCRIPTION_TOPIC, "std_msgs/String", "jsonschema",
+                                               json.dumps(DESCRIPTION_SCHEMA).encode(), "json")
+        self._urdf = robot.config.urdf.read_text(encoding="utf-8")
+        writer.attach(robot.config.urdf.name, "application/xml", self._urdf.encode())
+        self._scene_count = 0
+        self._template = ""
+
+    @property
+    def metadata(self) -> dict:
+        """The MCAP ``gaitfix`` metadata record's entries (the pattern writer's)."""
+        return self.writer.metadata
+
+    def write(self, block: GaitPattern, dynamics: Dynamics) -> None:
+        """Append the rows of ``block`` (the pattern writer's :meth:`~gaitfix.io.writer.BlockWriter.write`) and
+        their visual messages, from their detailed-model ``dynamics`` (the rows of the whole pattern's
+        :func:`~gaitfix.dynamics.centroidal.evaluate`)."""
+        first = self.writer.rows
+        self.writer.write(block)
+        times = log_times(block.t)
+        if self._points is None:
+            self._start(block, times[0])
+        zmp = block.zmp
+        error = np.nan_to_num(dynamics.zmp_error)
+        detailed = zmp.copy()
+        detailed[:, :2] += error
+        com = dynamics.com
+        ground = np.column_stack([com[:, :2], zmp[:, 2]])
+        points = {"zmp_desired": zmp, "zmp_detailed": detailed, "com": com, "com_ground": ground}
+        if "zmp_input" in self._points:
+            points["zmp_input"] = np.column_stack([block.columns["zmp0_x"], block.columns["zmp0_y"], zmp[:, 2]])
+        translations, quaternions = link_transforms(self.robot, dynamics.q)
+        n = len(times)
+        point_translations = np.stack([points[name] for name in self._points] + [detailed], axis=1)
+        point_quaternions = np.zeros((n, len(self._points) + 1, 4))
+        point_quaternions[:, :, 3] = 1.0
+        force = dynamics.force
+        yaw = np.arctan2(force[:, 1], force[:, 0])
+        point_quaternions[:, -1, 2], point_quaternions[:, -1, 3] = np.sin(yaw / 2), np.cos(yaw / 2)
+        messages = self._encoder.encode(times, np.concatenate([translations, point_translations], axis=1),
+                                        np.concatenate([quaternions, point_quaternions], axis=1))
+        self.writer.add_messages(self._tf, times, messages, first)
+        fz = np.where(force[:, 2] > 0, force[:, 2], np.nan)
+        ratio = np.linalg.norm(force[:, :2], axis=1) / fz
+        use = ratio / self.robot.config.friction
+        scene_times, scene = self._scene.updates(times, support_polygons(self.robot, block), zmp[:, 2], use)
+        self.writer.add_messages(self._scene_channel, scene_times, scene, self._scene_count)
+        self._scene_count += len(scene)
+        error_mm = dynamics.zmp_error * 1e3
+        fields = [_cells(error_mm[:, 0]), _cells(error_mm[:, 1]), _cells(np.hypot(error_mm[:, 0], error_mm[:, 1])),
+                  _cells(ratio), _cells(use)]
+        fields += [list(map(repr, block.columns[name].tolist())) for name in STATE_COLUMNS if name in block.columns]
+        template = self._template
+        self.writer.add_messages(self._metrics, times, [(template % row).encode() for row in zip(*fields)], first)
+
+    def _start(self, block: GaitPattern, ns: int) -> None:
+        """The first block: the point frames present, the spheres, the URDF on its topic."""
+        has_input = "zmp0_x" in block.columns and "zmp0_y" in block.columns
+        self._points = [name for name in POINTS if name != "zmp_input" or has_input]
+        frames = link_tree(self.robot).pairs + [(WORLD, name) for name in self._points] + [(WORLD, "friction")]
+        self._encoder = TransformsEncoder(frames)
+        names = [*METRIC_FIELDS, *(name for name in STATE_COLUMNS if name in block.columns)]
+        self._template = "{" + ",".join(json.dumps(name) + ":%s" for name in names) + "}"
+        self.writer.add_messages(self._scene_channel, [ns], [point_entities(ns, self._points)], 0)
+        self._scene_count = 1
+        self.writer.add_messages(self._description, [ns], [json.dumps({"data": self._urdf}).encode()], 0)
+
+
+class PlainWriter:
+    """A pattern writer without visual channels, with :class:`VisualWriter`'s ``write(block, dynamics)``."""
+
+    def __init__(self, writer):
+        self.writer = writer
+
+    @property
+    def metadata(self) -> dict:
+        return self.writer.metadata
+
+    def write(self, block: GaitPattern, dynamics: Dynamics | None = None) -> None:
+        self.writer.write(block)
+
+
+@contextlib.contextmanager
+def open_visual_writer(path: str | os.PathLike, robot=None, metadata: dict | None = None,
+                       visuals: bool = True) -> Iterator[VisualWriter | PlainWriter]:
+    """:func:`~gaitfix.io.open_pattern_writer` of ``path``, with the visual channels when it is an MCAP file,
+    ``robot`` is given and ``visuals``; its ``write(block, dynamics)`` takes each block's dynamics (ignored
+    without visual channels)."""
+    with open_pattern_writer(path, metadata) as writer:
+        if visuals and robot is not None and isinstance(writer, McapWriter):
+            yield VisualWriter(writer, robot)
+        else:
+            yield PlainWriter(writer)
+
+
+def wants_dynamics(path: str | os.PathLike, robot=None, visuals: bool = True) -> bool:
+    """Whether :func:`open_visual_writer` of these arguments writes visual channels (so needs the dynamics)."""
+    return visuals and robot is not None and os.fspath(path).lower().endswith(".mcap")
+
+
+def write_visual_pattern(pattern: GaitPattern, path: str | os.PathLike, robot=None, metadata: dict | None = None,
+                         visuals: bool = True, dynamics: Dynamics | None = None) -> None:
+    """:func:`~gaitfix.io.write_pattern` with the visual channels (:func:`open_visual_writer`); the dynamics
+    are evaluated here (legs by IK) unless given."""
+    with open_visual_writer(path, robot, metadata, visuals) as writer:
+        if isinstance(writer, VisualWriter) and dynamics is None:
+            dynamics = evaluate(robot, pattern)
+        writer.write(pattern, dynamics)
