@@ -46,6 +46,7 @@ class Job:
             file per input (:func:`gaitfix.reporting.html.write_compensation_html`).
         html_count: Number of inputs of the command.
         given: The command's options as the user gave them, for the HTML report.
+        visuals: An MCAP output carries the visual channels (:mod:`gaitfix.visuals.channels`).
     """
 
     source: str
@@ -58,6 +59,7 @@ class Job:
     html: str | None = None
     html_count: int = 1
     given: dict = field(default_factory=dict)
+    visuals: bool = True
 
 
 @dataclass(frozen=True)
@@ -164,10 +166,11 @@ def _metadata(robot, result) -> dict:
 def _compensate_whole(job: Job, robot, pattern):
     """:func:`~gaitfix.compensation.pipeline.compensate` of the job, its output written at the end."""
     from gaitfix.compensation.pipeline import compensate, output_pattern
-    from gaitfix.io import write_pattern
+    from gaitfix.visuals.channels import write_visual_pattern
 
     result = compensate(pattern, robot, job.options)
-    write_pattern(output_pattern(result, robot, joints=job.joints), job.target, metadata=_metadata(robot, result))
+    write_visual_pattern(output_pattern(result, robot, joints=job.joints), job.target, robot,
+                         _metadata(robot, result), job.visuals, result.output.dynamics)
     return result
 
 
@@ -175,13 +178,13 @@ def _compensate_in_windows(job: Job, robot, pattern):
     """:func:`~gaitfix.compensation.windows.compensate_windows` of the job, its output rows written as they come."""
     from gaitfix.compensation.pipeline import with_joint_columns
     from gaitfix.compensation.windows import compensate_windows
-    from gaitfix.io import open_pattern_writer
     from gaitfix.timing import section
+    from gaitfix.visuals.channels import open_visual_writer
 
-    with open_pattern_writer(job.target) as writer:
+    with open_visual_writer(job.target, robot, visuals=job.visuals) as writer:
         def write(rows, dynamics) -> None:
             with section("write"):
-                writer.write(with_joint_columns(rows, robot, dynamics.q) if job.joints else rows)
+                writer.write(with_joint_columns(rows, robot, dynamics.q) if job.joints else rows, dynamics)
 
         result = compensate_windows(pattern, robot, write, job.options)
         writer.metadata.update(_metadata(robot, result))

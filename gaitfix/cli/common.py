@@ -99,6 +99,11 @@ def usage_line(error: click.exceptions.UsageError) -> str:
     return f"{ctx.command_path}: {message}{hint}"
 
 
+no_visuals_option = click.option(
+    "--no-visuals", "no_visuals", is_flag=True,
+    help="MCAP output: leave out the 3D scene and plot channels for Foxglove (the robot's links, ZMPs, support "
+         "polygon, friction, metrics; README, 'Foxglove'): a smaller file, written faster.")
+
 robot_option = click.option(
     "--robot",
     "robot_path",

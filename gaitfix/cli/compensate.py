@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import click
 
-from gaitfix.cli.common import given_options, robot_option
+from gaitfix.cli.common import given_options, no_visuals_option, robot_option
 from gaitfix.compensation.options import FF_VARIANTS, PATTERN_MODELS, Options
 
 
@@ -44,8 +44,9 @@ from gaitfix.compensation.options import FF_VARIANTS, PATTERN_MODELS, Options
               help="Feedback stage (Sec. IV E).")
 @click.option("--refine", is_flag=True,
               help="Offline: non-causal passes on the residual that also give back ZMP shift.")
+@no_visuals_option
 def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path, joints, plots_dir, html_path, knee,
-               pattern_model, ff, fb, refine):
+               pattern_model, ff, fb, refine, no_visuals):
     """Compensate gait patterns for the dynamics error of the robot's URDF model.
 
     Runs the knee compensation, FF (default FF-3, with friction and
@@ -84,7 +85,7 @@ def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path,
     robot = load_robot(robot_path)
     options = Options(ff=ff, fb=fb == "on", refine=refine, knee=knee == "on",
                       pattern_model=pattern_model if knee == "on" else None)  # None: the robot config's
-    jobs = [replace(job, options=options) for job in jobs]
+    jobs = [replace(job, options=options, visuals=not no_visuals) for job in jobs]
     if output is None:
         _batch(jobs, workers, robot, quiet)
         return

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from gaitfix.cli.common import GaitfixGroup, robot_option
+from gaitfix.cli.common import GaitfixGroup, no_visuals_option, robot_option
 from gaitfix.cli.types import FiniteFloat
 
 
@@ -23,7 +23,8 @@ def generate():
 @click.option("--turn", type=FiniteFloat(unit="deg"), default=0.0, show_default=True, metavar="DEG",
               help="Heading change per step [deg], positive to the left (none on the first and last steps).")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
-def walk(robot_path, speed, steps, dt, step_time, turn, output):
+@no_visuals_option
+def walk(robot_path, speed, steps, dt, step_time, turn, output, no_visuals):
     """A walk, straight or turning, from the cart-table model with Kajita's preview control.
 
     Starts and ends standing in double support at the robot's standard
@@ -32,8 +33,8 @@ def walk(robot_path, speed, steps, dt, step_time, turn, output):
     import math
 
     from gaitfix.generate.walk import generate_walk
-    from gaitfix.io import write_pattern
     from gaitfix.model import load_robot
+    from gaitfix.visuals.channels import write_visual_pattern
 
     _check_output(robot_path, output)
     robot = load_robot(robot_path)
@@ -43,7 +44,7 @@ def walk(robot_path, speed, steps, dt, step_time, turn, output):
         options["step_time"] = step_time  # only when given: default walks' metadata as before
     if turn:
         options["turn_deg"] = turn  # only when turning: straight walks' metadata as before
-    write_pattern(pattern, output, metadata={"robot": robot.name, "options": options})
+    write_visual_pattern(pattern, output, robot, {"robot": robot.name, "options": options}, not no_visuals)
     click.echo(f"wrote {output}: {len(pattern)} samples, {pattern.duration:.3f} s")
 
 
@@ -53,21 +54,22 @@ def walk(robot_path, speed, steps, dt, step_time, turn, output):
 @click.option("--steps", type=int, required=True, metavar="N", help="Number of running steps (stance + flight).")
 @click.option("--dt", type=FiniteFloat(unit="s"), default=0.005, show_default=True, help="Sample period [s].")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output pattern (.csv or .mcap).")
-def run(robot_path, speed, steps, dt, output):
+@no_visuals_option
+def run(robot_path, speed, steps, dt, output, no_visuals):
     """A run with flight phases, from a point mass at the CoM (no knees).
 
     Starts and ends standing in double support at the robot's standard
     posture; the desired ZMP is the point mass's own ZMP, flights ballistic.
     """
     from gaitfix.generate.run import generate_run
-    from gaitfix.io import write_pattern
     from gaitfix.model import load_robot
+    from gaitfix.visuals.channels import write_visual_pattern
 
     _check_output(robot_path, output)
     robot = load_robot(robot_path)
     pattern = generate_run(robot, speed_kmh=speed, steps=steps, dt=dt)
     options = {"generator": "run", "speed_kmh": speed, "steps": steps, "dt": dt}
-    write_pattern(pattern, output, metadata={"robot": robot.name, "options": options})
+    write_visual_pattern(pattern, output, robot, {"robot": robot.name, "options": options}, not no_visuals)
     click.echo(f"wrote {output}: {len(pattern)} samples, {pattern.duration:.3f} s")
 
 

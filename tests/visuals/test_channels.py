@@ -1,0 +1,177 @@
+"""gaitfix.visuals.channels: every message valid by its published schema, the scene what ``gaitfix report``
+measures, and the pattern channel as it was (read, reported, diffed, converted losslessly)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from foxglove_messages import decoded_messages
+from robots import BIPED130
+
+from gaitfix.cli import cli as main
+from gaitfix.dynamics.support import support_polygons
+from gaitfix.io import read_metadata, read_pattern, write_pattern
+from gaitfix.reporting.metrics import ReportAccumulator, report
+from gaitfix.visuals.channels import (
+    DESCRIPTION_TOPIC,
+    METRICS_TOPIC,
+    ROBOT_TF_TOPIC,
+    SCENE_TOPIC,
+    STATE_COLUMNS,
+    write_visual_pattern,
+)
+from gaitfix.visuals.links import link_tree
+from gaitfix.visuals.scene import FRICTION, POINTS, POLYGON
+
+
+@pytest.fixture(scope="module")
+def compensated(biped130, walk_pattern):
+    from gaitfix.compensation.pipeline import compensate
+
+    return compensate(walk_pattern, biped130)
+
+
+@pytest.fixture(scope="module")
+def files(biped130, compensated, tmp_path_factory):
+    """The compensated walk with and without the visual channels."""
+    folder = tmp_path_factory.mktemp("channels")
+    visual, plain = folder / "visual.mcap", folder / "plain.mcap"
+    write_visual_pattern(compensated.pattern, visual, biped130, {"robot": biped130.name},
+                         dynamics=compensated.output.dynamics)
+    write_pattern(compensated.pattern, plain, {"robot": biped130.name})
+    return visual, plain
+
+
+@pytest.fixture(scope="module")
+def messages(files):
+    return decoded_messages(files[0])  # every message validated against its schema
+
+
+def test_every_channel_is_there_and_valid(messages, compensated):
+    n = len(compensated.pattern)
+    assert {topic: len(m) for topic, m in messages.items() if topic != SCENE_TOPIC} == {
+        "/gait/pattern": n, "/tf": n, ROBOT_TF_TOPIC: n, METRICS_TOPIC: n, DESCRIPTION_TOPIC: 1}
+    assert 0 < len(messages[SCENE_TOPIC]) < n
+    times = [ns for ns, _ in messages[ROBOT_TF_TOPIC]]
+    assert times == [round(t * 1e9) for t in compensated.pattern.t.tolist()]
+    assert [ns for ns, _ in messages[METRICS_TOPIC]] == times
+
+
+def test_urdf_travels_with_the_file(files, biped130, messages):
+    from mcap.reader import make_reader
+
+    urdf = biped130.config.urdf.read_text()
+    with open(files[0], "rb") as stream:
+        attachments = list(make_reader(stream).iter_attachments())
+    assert [(a.name, a.media_type, a.data.decode()) for a in attachments] == [
+        (biped130.config.urdf.name, "application/xml", urdf)]
+    assert messages[DESCRIPTION_TOPIC][0][1] == {"data": urdf}
+
+
+def _points(messages, robot) -> dict[str, np.ndarray]:
+    """World position (N, 3) of each scene point's frame (children of world after the links)."""
+    links = len(link_tree(robot).names)
+    out: dict[str, list] = {}
+    for _, message in messages[ROBOT_TF_TOPIC]:
+        for transform in message.transforms[links:]:
+            assert transform.parent_frame_id == "world"
+            t = transform.translation
+            out.setdefault(transform.child_frame_id, []).append([t.x, t.y, t.z])
+    return {name: np.array(values) for name, values in out.items()}
+
+
+def test_points_are_what_report_computes(messages, biped130, compensated):
+    pattern, dynamics = compensated.pattern, compensated.output.dynamics
+    samples = ReportAccumulator(biped130).add(pattern, dynamics)
+    points = _points(messages, biped130)
+    assert set(points) == {*POINTS, FRICTION}
+    np.testing.assert_array_equal(points["zmp_detailed"][:, :2], samples.real_zmp)
+    np.testing.assert_array_equal(points["zmp_desired"], pattern.zmp)
+    np.testing.assert_array_equal(points["zmp_input"][:, :2], np.column_stack([pattern.columns["zmp0_x"],
+                                                                                 pattern.columns["zmp0_y"]]))
+    np.testing.assert_array_equal(points["com"], dynamics.com)
+    np.testing.assert_array_equal(points["com_ground"][:, :2], dynamics.com[:, :2])
+    np.testing.assert_array_equal(points["friction"], points["zmp_detailed"])
+
+
+def test_polygon_is_the_reports(messages, biped130, compensated):
+    """At every sample the polygon last sent is the support polygon the report measures margins against."""
+    pattern = compensated.pattern
+    expected = support_polygons(biped130, pattern)
+    updates = iter(messages[SCENE_TOPIC])
+    pending = next(updates, None)
+    current = None
+    for k, ns in enumerate(round(t * 1e9) for t in pattern.t.tolist()):
+        while pending is not None and pending[0] <= ns:
+            update = pending[1]
+            for entity in update.entities:
+                if entity.id == POLYGON:
+                    assert entity.frame_id == "world" and not entity.frame_locked
+                    current = np.array([[p.x, p.y] for p in entity.lines[0].points])
+            if any(d.id == POLYGON for d in update.deletions):
+                current = None
+            pending = next(updates, None)
+        if expected[k] is None:
+            assert current is None
+        else:
+            np.testing.assert_array_equal(current, expected[k])
+
+
+def test_metrics_are_the_reports(messages, biped130, compensated):
+    pattern, dynamics = compensated.pattern, compensated.output.dynamics
+    summary = report(pattern, biped130, dynamics=dynamics).summary
+    metrics = [m for _, m in messages[METRICS_TOPIC]]
+    considered = ~pattern.in_flight & (dynamics.force[:, 2] > 0.1 * dynamics.weight)
+    ratio = np.array([m["friction_ratio"] for m in metrics], dtype=float)
+    error = np.array([m["zmp_error_mm"] for m in metrics], dtype=float)
+    assert round(float(ratio[considered].max()), 6) == summary["friction"]["worst_ratio"]
+    assert round(float(error[considered].max()), 2) == pytest.approx(summary["zmp_error"]["max_mm"], abs=0.006)
+    np.testing.assert_allclose([m["friction_use"] for m in metrics], ratio / biped130.config.friction)
+    for name in STATE_COLUMNS:
+        assert [m[name] for m in metrics] == pattern.columns[name].tolist()
+
+
+def test_pattern_channel_reads_as_before(files):
+    visual, plain = (read_pattern(path) for path in files)
+    assert list(visual.columns) == list(plain.columns)
+    for name in plain.columns:
+        assert visual.columns[name].tobytes() == plain.columns[name].tobytes()
+    assert read_metadata(files[0]) == read_metadata(files[1])
+
+
+def test_report_and_diff_read_a_visual_file(files, tmp_path):
+    runner = CliRunner()
+    outputs = []
+    for path in files:
+        result = runner.invoke(main, ["report", str(path), "--robot", str(BIPED130), "--json", str(tmp_path / "r.json")])
+        assert result.exit_code == 0, result.output
+        outputs.append((tmp_path / "r.json").read_text().replace(path.name, "NAME"))
+    assert outputs[0] == outputs[1]
+    result = runner.invoke(main, ["diff", str(files[0]), str(files[1]), "--atol", "0"])
+    assert result.exit_code == 0, result.output
+
+
+def test_mcap_csv_mcap_lossless(files, tmp_path):
+    runner = CliRunner()
+    csv, back = tmp_path / "walk.csv", tmp_path / "back.mcap"
+    assert runner.invoke(main, ["convert", str(files[0]), str(csv)]).exit_code == 0
+    result = runner.invoke(main, ["convert", str(csv), str(back), "--robot", str(BIPED130)])
+    assert result.exit_code == 0, result.output
+    original, again = read_pattern(files[0]), read_pattern(back)
+    for name in original.columns:
+        assert again.columns[name].tobytes() == original.columns[name].tobytes()
+    assert ROBOT_TF_TOPIC in decoded_messages(back)
+
+
+def test_no_visuals_writes_the_plain_file(tmp_path):
+    runner = CliRunner()
+    plain, visual = tmp_path / "plain.mcap", tmp_path / "visual.mcap"
+    common = ["generate", "walk", "--robot", str(BIPED130), "--speed", "2", "--steps", "2"]
+    assert runner.invoke(main, [*common, "-o", str(plain), "--no-visuals"]).exit_code == 0
+    assert runner.invoke(main, [*common, "-o", str(visual)]).exit_code == 0
+    pattern = read_pattern(plain)
+    write_pattern(pattern, tmp_path / "again.mcap", read_metadata(plain))
+    assert plain.read_bytes() == (tmp_path / "again.mcap").read_bytes()
+    assert visual.stat().st_size > plain.stat().st_size
+    assert set(decoded_messages(plain)) == {"/gait/pattern", "/tf"}
