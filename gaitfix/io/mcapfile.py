@@ -8,7 +8,9 @@ Layout (``docs/gait-pattern.md``):
   round(t * 1e9)`` ns, so ``t`` must not be negative.
 - ``/tf``: one ``foxglove.FrameTransforms`` message per sample with
   world -> body, world -> lfoot, world -> rfoot (translation [m],
-  quaternion x, y, z, w). Written, not needed on input.
+  quaternion x, y, z, w). Written, not needed on input; left to the caller
+  with ``frames=False`` (the visual channels' ``/tf`` holds these frames and
+  every link's: :mod:`gaitfix.visuals.channels`).
 - Metadata record ``gaitfix``: ``version`` plus the caller's entries.
 - Other channels and attachments a caller adds (:meth:`McapWriter.add_channel`,
   :meth:`McapWriter.add_messages`, :meth:`McapWriter.attach`): the 3D scene of
@@ -181,7 +183,7 @@ class McapWriter(BlockWriter):
     one small chunk index per chunk for the summary).
     """
 
-    def __init__(self, stream: IO[bytes], source: str, metadata: dict | None = None):
+    def __init__(self, stream: IO[bytes], source: str, metadata: dict | None = None, frames: bool = True):
         super().__init__(source)
         writer = Writer(stream, compression=COMPRESSION)
         writer.start(profile="", library=f"gaitfix/{gaitfix.__version__} {LIBRARY_IDENTIFIER}")
@@ -190,7 +192,7 @@ class McapWriter(BlockWriter):
         tf_schema = writer.register_schema(
             "foxglove.FrameTransforms", "jsonschema", json.dumps(FRAME_TRANSFORMS_SCHEMA).encode())
         self._sample_channel = writer.register_channel(PATTERN_TOPIC, "json", sample_schema)
-        self._tf_channel = writer.register_channel(TF_TOPIC, "json", tf_schema)
+        self._tf_channel = writer.register_channel(TF_TOPIC, "json", tf_schema) if frames else None
         self.metadata = dict(metadata or {})
         self._writer = writer
         self._sample = ""
@@ -233,8 +235,12 @@ class McapWriter(BlockWriter):
         sample, tf = self._sample, self._tf
         cells = {name: format_cells(name, values) for name, values in columns.items()}
         samples = zip(*cells.values())
-        tfs = zip(*_tf_fields(columns, cells, log_times))
         add, sample_channel, tf_channel = self._writer.add_message, self._sample_channel, self._tf_channel
+        if tf_channel is None:
+            for seq, ns, fields in zip(range(first, first + len(log_times)), log_times, samples):
+                add(sample_channel, ns, (sample % fields).encode(), ns, seq)
+            return
+        tfs = zip(*_tf_fields(columns, cells, log_times))
         for seq, ns, fields, tf_fields in zip(range(first, first + len(log_times)), log_times, samples, tfs):
             add(sample_channel, ns, (sample % fields).encode(), ns, seq)
             add(tf_channel, ns, (tf % tf_fields).encode(), ns, seq)
@@ -244,15 +250,17 @@ class McapWriter(BlockWriter):
         self._writer.finish()
 
 
-def open_mcap_writer(path: str | os.PathLike, metadata: dict | None = None) -> AbstractContextManager[McapWriter]:
+def open_mcap_writer(path: str | os.PathLike, metadata: dict | None = None,
+                     frames: bool = True) -> AbstractContextManager[McapWriter]:
     """An :class:`McapWriter` on ``path``, atomic (:func:`~gaitfix.io.writer.open_block_writer`).
 
     Args:
         path: The ``.mcap`` file to create or replace.
         metadata: Extra entries of the ``gaitfix`` metadata record (robot name, options, ...);
             values that are not strings are stored as JSON, ``version`` is always gaitfix's own.
+        frames: Write the ``/tf`` channel of the pattern's frames (False: the caller writes ``/tf``).
 
     Raises:
         InputError: The file cannot be written.
     """
-    return open_block_writer(path, "wb", lambda stream: McapWriter(stream, str(path), metadata))
+    return open_block_writer(path, "wb", lambda stream: McapWriter(stream, str(path), metadata, frames))

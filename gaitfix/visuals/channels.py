@@ -3,13 +3,16 @@
 Beside ``/gait/pattern`` and ``/tf`` (:mod:`gaitfix.io.mcapfile`), a pattern written with a robot
 carries (log time = publish time = the sample's ``round(t · 1e9)`` ns, REP-103 axes):
 
-- ``/robot/tf`` (``foxglove.FrameTransforms``, protobuf): per sample every URDF link's transform in
-  its parent link, the root link's in ``world`` (:mod:`gaitfix.visuals.links`), then the scene's
-  points in ``world`` (translation [m], identity rotation but ``friction``'s, x along ``F_xy``):
+- ``/tf`` (``foxglove.FrameTransforms``, protobuf, in place of the pattern writer's JSON one): per
+  sample every URDF link's transform in its parent link, the root link's in ``world``
+  (:mod:`gaitfix.visuals.links`), then the pattern writer's frames ``body``, ``lfoot``, ``rfoot``
+  (``pattern/body``, … where the URDF has a link of that name) as it writes them, then the
+  scene's points in ``world`` (translation [m], identity rotation but ``friction``'s, x along ``F_xy``):
   ``zmp_desired`` (``zmp_x, zmp_y``), ``zmp_input`` (``zmp0_x, zmp0_y``, when the pattern has them),
   ``zmp_detailed`` (``p + Δ``, Δ the detailed model's equivalent ZMP error, 0 where ``F_z ≤ 0``, as
   :meth:`~gaitfix.reporting.metrics.ReportAccumulator.add`), ``com`` (``c``), ``com_ground`` (``c``
-  at the desired ZMP's height) and ``friction`` (at ``zmp_detailed``);
+  at the desired ZMP's height) and ``friction`` (``zmp_detailed`` plus the friction use as a
+  vector, :mod:`gaitfix.visuals.scene`);
 - ``/gait/scene`` (``foxglove.SceneUpdate``, protobuf): :mod:`gaitfix.visuals.scene`;
 - ``/gait/metrics`` (``gaitfix.GaitMetrics``, JSON, :data:`METRICS_SCHEMA`): per sample the ZMP
   error [mm], the friction ratio ``|F_xy| / F_z`` and use (over μ), and the pattern's
@@ -35,13 +38,13 @@ from google.protobuf.descriptor_pb2 import FileDescriptorSet
 from gaitfix.dynamics.centroidal import Dynamics, evaluate
 from gaitfix.dynamics.support import support_polygons
 from gaitfix.io import open_pattern_writer
-from gaitfix.io.mcapfile import McapWriter
+from gaitfix.io.mcapfile import TF_FRAMES, TF_TOPIC, McapWriter, open_mcap_writer, rpy_to_quaternion
 from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.visuals.links import WORLD, link_transforms, link_tree
-from gaitfix.visuals.scene import POINTS, SceneChanges, point_entities
+from gaitfix.visuals.scene import FRICTION, FRICTION_RADIUS, POINTS, SceneChanges, point_entities
 from gaitfix.visuals.wire import TransformsEncoder
 
-ROBOT_TF_TOPIC = "/robot/tf"
+ROBOT_TF_TOPIC = TF_TOPIC
 SCENE_TOPIC = "/gait/scene"
 METRICS_TOPIC = "/gait/metrics"
 DESCRIPTION_TOPIC = "/robot_description"
@@ -88,11 +91,17 @@ def _cells(values: np.ndarray) -> list[str]:
     return ["null" if math.isnan(v) else repr(v) for v in values.tolist()]
 
 
+def pattern_frame(name: str, links: tuple[str, ...]) -> str:
+    """The frame id of the pattern's frame ``name`` (``body``, ``lfoot``, ``rfoot``): itself, or ``pattern/name``
+    when the URDF has a link of that name."""
+    return f"pattern/{name}" if name in links else name
+
+
 class VisualWriter:
     """A pattern writer that also writes the visual channels of each block (module docstring).
 
     Args:
-        writer: The open MCAP writer of the pattern.
+        writer: The open MCAP writer of the pattern, made without its ``/tf`` (``frames=False``).
         robot: The :class:`~gaitfix.model.robot.Robot` whose URDF the links are.
     """
 
@@ -130,30 +139,35 @@ class VisualWriter:
         times = log_times(block.t)
         if self._points is None:
             self._start(block, times[0])
-        zmp = block.zmp
+        zmp, force = block.zmp, dynamics.force
         error = np.nan_to_num(dynamics.zmp_error)
         detailed = zmp.copy()
         detailed[:, :2] += error
         com = dynamics.com
         ground = np.column_stack([com[:, :2], zmp[:, 2]])
-        points = {"zmp_desired": zmp, "zmp_detailed": detailed, "com": com, "com_ground": ground}
+        fz = np.where(force[:, 2] > 0, force[:, 2], np.nan)
+        ratio = np.linalg.norm(force[:, :2], axis=1) / fz
+        use = ratio / self.robot.config.friction
+        friction = detailed.copy()
+        friction[:, :2] += np.nan_to_num(FRICTION_RADIUS * force[:, :2] / (self.robot.config.friction * fz[:, None]))
+        points = {"zmp_desired": zmp, "zmp_detailed": detailed, "com": com, "com_ground": ground, FRICTION: friction}
         if "zmp_input" in self._points:
             points["zmp_input"] = np.column_stack([block.columns["zmp0_x"], block.columns["zmp0_y"], zmp[:, 2]])
         translations, quaternions = link_transforms(self.robot, dynamics.q)
         n = len(times)
-        point_translations = np.stack([points[name] for name in self._points] + [detailed], axis=1)
-        point_quaternions = np.zeros((n, len(self._points) + 1, 4))
+        frame_translations = np.stack([np.column_stack([block.columns[f"{frame}_{a}"] for a in "xyz"])
+                                       for frame in TF_FRAMES], axis=1)
+        frame_quaternions = np.stack([rpy_to_quaternion(np.column_stack([block.columns[f"{frame}_{a}"] for a in
+                                                                         ("roll", "pitch", "yaw")]))
+                                      for frame in TF_FRAMES], axis=1)
+        point_translations = np.stack([points[name] for name in self._points], axis=1)
+        point_quaternions = np.zeros((n, len(self._points), 4))
         point_quaternions[:, :, 3] = 1.0
-        force = dynamics.force
-        yaw = np.arctan2(force[:, 1], force[:, 0])
-        point_quaternions[:, -1, 2], point_quaternions[:, -1, 3] = np.sin(yaw / 2), np.cos(yaw / 2)
-        messages = self._encoder.encode(times, np.concatenate([translations, point_translations], axis=1),
-                                        np.concatenate([quaternions, point_quaternions], axis=1))
+        messages = self._encoder.encode(
+            times, np.concatenate([translations, frame_translations, point_translations], axis=1),
+            np.concatenate([quaternions, frame_quaternions, point_quaternions], axis=1))
         self.writer.add_messages(self._tf, times, messages, first)
-        fz = np.where(force[:, 2] > 0, force[:, 2], np.nan)
-        ratio = np.linalg.norm(force[:, :2], axis=1) / fz
-        use = ratio / self.robot.config.friction
-        scene_times, scene = self._scene.updates(times, support_polygons(self.robot, block), zmp[:, 2], use)
+        scene_times, scene = self._scene.updates(times, support_polygons(self.robot, block), zmp[:, 2])
         self.writer.add_messages(self._scene_channel, scene_times, scene, self._scene_count)
         self._scene_count += len(scene)
         error_mm = dynamics.zmp_error * 1e3
@@ -167,7 +181,9 @@ class VisualWriter:
         """The first block: the point frames present, the spheres, the URDF on its topic."""
         has_input = "zmp0_x" in block.columns and "zmp0_y" in block.columns
         self._points = [name for name in POINTS if name != "zmp_input" or has_input]
-        frames = link_tree(self.robot).pairs + [(WORLD, name) for name in self._points] + [(WORLD, "friction")]
+        tree = link_tree(self.robot)
+        frames = (tree.pairs + [(WORLD, pattern_frame(name, tree.names)) for name in TF_FRAMES]
+                  + [(WORLD, name) for name in self._points])
         self._encoder = TransformsEncoder(frames)
         names = [*METRIC_FIELDS, *(name for name in STATE_COLUMNS if name in block.columns)]
         self._template = "{" + ",".join(json.dumps(name) + ":%s" for name in names) + "}"
@@ -196,10 +212,11 @@ def open_visual_writer(path: str | os.PathLike, robot=None, metadata: dict | Non
     """:func:`~gaitfix.io.open_pattern_writer` of ``path``, with the visual channels when it is an MCAP file,
     ``robot`` is given and ``visuals``; its ``write(block, dynamics)`` takes each block's dynamics (ignored
     without visual channels)."""
-    with open_pattern_writer(path, metadata) as writer:
-        if visuals and robot is not None and isinstance(writer, McapWriter):
+    if wants_dynamics(path, robot, visuals):
+        with open_mcap_writer(path, metadata, frames=False) as writer:
             yield VisualWriter(writer, robot)
-        else:
+    else:
+        with open_pattern_writer(path, metadata) as writer:
             yield PlainWriter(writer)
 
 

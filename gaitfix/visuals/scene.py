@@ -1,20 +1,20 @@
 """``foxglove.SceneUpdate`` messages: the pattern's points, support polygon and friction use in the 3D scene.
 
-The points move with every sample, the rest changes seldom, so:
+The points move with every sample, the polygon changes seldom, so:
 
 - each point of :data:`POINTS` is a sphere entity sent once, at the first sample, locked to a
-  frame of its own name (``frame_locked``, lifetime 0: for ever) that the sample's
-  ``/robot/tf`` message places (:mod:`gaitfix.visuals.channels`);
+  frame of its own name (``frame_locked``, lifetime 0: for ever) that the sample's ``/tf``
+  message places (:mod:`gaitfix.visuals.channels`);
+- the friction use ``u = |F_xy| / (μ F_z)`` is drawn as the friction disc: a circle of radius
+  :data:`FRICTION_RADIUS` [m] locked to ``zmp_detailed`` (its edge is u = 1) and the ``friction`` sphere at
+  ``zmp_detailed + FRICTION_RADIUS · F_xy / (μ F_z)`` (so at distance ``FRICTION_RADIUS · u`` from the
+  ZMP, towards ``F_xy``; on the ZMP where ``F_z ≤ 0``), both sent once;
 - the support polygon (:func:`~gaitfix.dynamics.support.support_polygons`, the one ``gaitfix
   report`` measures margins against) is a line loop in ``world`` at the ground, sent when it
-  changes and deleted in flight;
-- the friction use ``u = |F_xy| / (μ F_z)`` is an arrow at the detailed-model ZMP, in the frame
-  ``friction`` (x along ``F_xy``), of length ``ARROW_LENGTH · min(u, 1.5)`` [m] and colour from green
-  (0) to red (u ≥ 1), sent when ``u`` moves to another step of :data:`USE_STEP`; deleted where
-  ``F_z ≤ 0``.
+  changes and deleted in flight.
 
 Messages are built with the classes of ``foxglove-schemas-protobuf`` (Foxglove's published
-schemas); they are few (one per polygon change and friction step).
+schemas); they are few (one per polygon change).
 """
 
 from __future__ import annotations
@@ -34,14 +34,15 @@ POINTS = {
     "zmp_detailed": ((0.9, 0.15, 0.1, 1.0), 0.04),
     "com": ((0.15, 0.35, 0.95, 1.0), 0.06),
     "com_ground": ((0.15, 0.35, 0.95, 0.6), 0.03),
+    "friction": ((1.0, 0.5, 0.0, 1.0), 0.025),
 }
 """Point name (entity id and frame id) to its sphere's colour (r, g, b, a) and diameter [m]."""
 POLYGON = "support_polygon"
 FRICTION = "friction"
-ARROW_LENGTH = 0.3
-"""[m] Arrow shaft length at friction use 1."""
-USE_STEP = 0.05
-"""Friction use steps at which the arrow is sent again."""
+FRICTION_DISC = "friction_disc"
+FRICTION_RADIUS = 0.2
+"""[m] Radius of the friction disc: the ``friction`` sphere's distance from the ZMP at friction use 1."""
+CIRCLE_POINTS = 48
 POLYGON_LIFT = 0.001
 """[m] The polygon is drawn this far above the desired ZMP's height (not hidden by a ground plane)."""
 
@@ -51,8 +52,16 @@ def _stamp(message, ns: int) -> None:
 
 
 def point_entities(ns: int, names: list[str]) -> bytes:
-    """The spheres of the points ``names`` (of :data:`POINTS`), each locked to its frame, at ``ns`` [ns]."""
+    """The spheres of the points ``names`` (of :data:`POINTS`), each locked to its frame, and the friction disc,
+    at ``ns`` [ns]."""
     update = SceneUpdate()
+    disc = update.entities.add(frame_id="zmp_detailed", id=FRICTION_DISC, frame_locked=True)
+    _stamp(disc, ns)
+    circle = disc.lines.add(type=1, thickness=0.004, scale_invariant=False)  # LINE_LOOP
+    circle.pose.orientation.w = 1.0
+    circle.color.CopyFrom(Color(r=1.0, g=0.5, b=0.0, a=0.7))
+    for angle in np.linspace(0.0, 2.0 * math.pi, CIRCLE_POINTS, endpoint=False).tolist():
+        circle.points.add(x=FRICTION_RADIUS * math.cos(angle), y=FRICTION_RADIUS * math.sin(angle))
     for name in names:
         (r, g, b, a), size = POINTS[name]
         entity = update.entities.add(frame_id=name, id=name, frame_locked=True)
@@ -86,51 +95,27 @@ def polygon_entity(ns: int, polygon: np.ndarray | None, height: float) -> bytes:
     return update.SerializeToString()
 
 
-def friction_entity(ns: int, use: float) -> bytes:
-    """The friction arrow of use ``use`` (module docstring); NaN: its deletion."""
-    if math.isnan(use):
-        return _deletion(ns, FRICTION)
-    update = SceneUpdate()
-    entity = update.entities.add(frame_id=FRICTION, id=FRICTION, frame_locked=True)
-    _stamp(entity, ns)
-    arrow = entity.arrows.add(shaft_length=ARROW_LENGTH * min(use, 1.5), shaft_diameter=0.015,
-                              head_length=0.04, head_diameter=0.035)
-    arrow.pose.orientation.w = 1.0
-    red = min(max(use, 0.0), 1.0)
-    arrow.color.CopyFrom(Color(r=red, g=1.0 - red, b=0.1, a=1.0))
-    return update.SerializeToString()
-
-
 class SceneChanges:
-    """The scene updates of consecutive blocks: sent where the polygon or the friction step changes."""
+    """The scene updates of consecutive blocks: sent where the support polygon changes."""
 
     def __init__(self):
         self._polygon: object = ()  # no sample yet: the first one sends
-        self._step: float | None = None
 
-    def updates(self, log_times: list[int], polygons: list, heights: np.ndarray, uses: np.ndarray
-                ) -> tuple[list[int], list[bytes]]:
+    def updates(self, log_times: list[int], polygons: list, heights: np.ndarray) -> tuple[list[int], list[bytes]]:
         """The (log time [ns], message) of the updates a block of samples needs, in time order.
 
         Args:
             log_times: The samples' times [ns].
             polygons: Their support polygons (M, 2) [m] or None (flight), samples alike sharing an object.
             heights: The desired ZMP's height [m] per sample.
-            uses: The friction use per sample (NaN where F_z ≤ 0).
         """
         times, messages = [], []
-        steps = np.where(np.isnan(uses), np.nan, np.round(uses / USE_STEP))
         for k, ns in enumerate(log_times):
             polygon = polygons[k]
             if polygon is not self._polygon and not _same(polygon, self._polygon):
                 times.append(ns)
                 messages.append(polygon_entity(ns, polygon, float(heights[k])))
             self._polygon = polygon
-            step = float(steps[k])
-            if self._step is None or not (step == self._step or (math.isnan(step) and math.isnan(self._step))):
-                times.append(ns)
-                messages.append(friction_entity(ns, step * USE_STEP if not math.isnan(step) else math.nan))
-            self._step = step
         return times, messages
 
 

@@ -53,6 +53,43 @@ def timestamp_field(ns: int) -> bytes:
     return b"\x0a" + varint(len(body)) + body
 
 
+def _varints(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`varint` of each value (N,) uint64, as bytes (N, 10) (the first ``length`` of a row) and lengths (N,)."""
+    out = np.zeros((len(values), 10), dtype=np.uint8)
+    lengths = np.ones(len(values), dtype=np.intp)
+    rest = values.copy()
+    for i in range(10):
+        more = rest >= 0x80
+        out[:, i] = (rest & 0x7F) | np.where(more, 0x80, 0).astype(np.uint64)
+        lengths += more
+        rest >>= np.uint64(7)
+    return out, lengths
+
+
+def timestamp_fields(log_times: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`timestamp_field` of every time (N,) [ns] uint64, grouped by the fields' layout: (rows, fields
+    (k, width)) per group of rows whose seconds and nanoseconds take the same bytes."""
+    sec, nsec = log_times // np.uint64(10**9), log_times % np.uint64(10**9)
+    (sec_bytes, sec_length), (nsec_bytes, nsec_length) = _varints(sec), _varints(nsec)
+    sec_length[sec == 0], nsec_length[nsec == 0] = 0, 0  # zero fields left out
+    groups = []
+    layouts = sec_length * 16 + nsec_length
+    for layout in np.unique(layouts).tolist():
+        rows = np.flatnonzero(layouts == layout)
+        ls, ln = divmod(layout, 16)
+        body = (1 + ls if ls else 0) + (1 + ln if ln else 0)
+        fields = np.empty((len(rows), 2 + body), dtype=np.uint8)
+        fields[:, 0], fields[:, 1] = 0x0A, body
+        at = 2
+        if ls:
+            fields[:, at], fields[:, at + 1:at + 1 + ls] = 0x08, sec_bytes[rows, :ls]
+            at += 1 + ls
+        if ln:
+            fields[:, at], fields[:, at + 1:at + 1 + ln] = 0x10, nsec_bytes[rows, :ln]
+        groups.append((rows, fields))
+    return groups
+
+
 class TransformsEncoder:
     """Encodes ``foxglove.FrameTransforms`` messages of fixed frames (parent, child pairs), many samples at once.
 
@@ -75,36 +112,34 @@ class TransformsEncoder:
         Returns:
             N messages, as bytes.
         """
-        stamps = [timestamp_field(ns) for ns in log_times]
-        widths = np.fromiter(map(len, stamps), dtype=np.intp, count=len(stamps))
         doubles = np.concatenate([translations, quaternions], axis=2).astype("<f8")  # (N, L, 7)
-        out: list[bytes] = [b""] * len(stamps)
-        for width in np.unique(widths).tolist():
-            rows = np.flatnonzero(widths == width)
-            for row, message in zip(rows.tolist(), self._rows(doubles[rows], [stamps[k] for k in rows], width)):
+        out: list[bytes] = [b""] * len(log_times)
+        for rows, stamps in timestamp_fields(np.asarray(log_times, dtype=np.uint64)):
+            for row, message in zip(rows.tolist(), self._rows(doubles[rows], stamps)):
                 out[row] = message
         return out
 
-    def _rows(self, doubles: np.ndarray, stamps: list[bytes], width: int) -> list[bytes]:
-        """The messages of samples whose timestamp fields are all ``width`` bytes long: a byte matrix (n, row)
-        filled by three gathers (the constant bytes, the doubles' bytes, the timestamp's)."""
-        n = len(stamps)
-        constants, constant_columns, double_columns, stamp_columns = bytearray(), [], [], []
-        columns = 0
-        for names in self._names:
+    def _rows(self, doubles: np.ndarray, stamps: np.ndarray) -> list[bytes]:
+        """The messages of samples whose timestamp fields are all ``width`` bytes long: one record per sample
+        of a packed structured dtype (the constant bytes, each double, each copy of the timestamp a field),
+        its constant bytes copied from one template row, the others field by field."""
+        n, width = stamps.shape
+        fields, template = [], bytearray()
+        for link, names in enumerate(self._names):
             head = b"\x0a" + varint(len(names) + 2 + 27 + 2 + 36 + width) + names
             for k in range(7):
                 tag = (head + VECTOR if k == 0 else QUATERNION if k == 3 else b"") + DOUBLE_TAGS[k if k < 3 else k - 3]
-                constants += tag
-                constant_columns.extend(range(columns, columns + len(tag)))
-                double_columns.extend(range(columns + len(tag), columns + len(tag) + 8))
-                columns += len(tag) + 8
-            stamp_columns.extend(range(columns, columns + width))
-            columns += width
-        matrix = np.empty((n, columns), dtype=np.uint8)
-        matrix[:, constant_columns] = np.frombuffer(bytes(constants), dtype=np.uint8)
-        matrix[:, double_columns] = np.ascontiguousarray(doubles).view(np.uint8).reshape(n, -1)
-        stamp_bytes = np.frombuffer(b"".join(stamps), dtype=np.uint8).reshape(n, 1, width)
-        matrix[:, stamp_columns] = np.broadcast_to(stamp_bytes, (n, len(self._names), width)).reshape(n, -1)
-        data = matrix.tobytes()
-        return [data[i * columns:(i + 1) * columns] for i in range(n)]
+                fields += [(f"c{link}_{k}", f"V{len(tag)}"), (f"d{link}_{k}", "<f8")]
+                template += tag + bytes(8)
+            fields.append((f"s{link}", f"V{width}"))
+            template += bytes(width)
+        records = np.empty(n, dtype=np.dtype(fields))
+        matrix = records.view(np.uint8).reshape(n, len(template))
+        matrix[:] = np.frombuffer(bytes(template), dtype=np.uint8)
+        stamp_values = np.ascontiguousarray(stamps).view(f"V{width}").reshape(n)
+        for link in range(len(self._names)):
+            for k in range(7):
+                records[f"d{link}_{k}"] = doubles[:, link, k]
+            records[f"s{link}"] = stamp_values
+        data, size = records.tobytes(), len(template)
+        return [data[i * size:(i + 1) * size] for i in range(n)]

@@ -22,7 +22,7 @@ from gaitfix.visuals.channels import (
     write_visual_pattern,
 )
 from gaitfix.visuals.links import link_tree
-from gaitfix.visuals.scene import FRICTION, POINTS, POLYGON
+from gaitfix.visuals.scene import FRICTION_RADIUS, POINTS, POLYGON
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +51,7 @@ def messages(files):
 def test_every_channel_is_there_and_valid(messages, compensated):
     n = len(compensated.pattern)
     assert {topic: len(m) for topic, m in messages.items() if topic != SCENE_TOPIC} == {
-        "/gait/pattern": n, "/tf": n, ROBOT_TF_TOPIC: n, METRICS_TOPIC: n, DESCRIPTION_TOPIC: 1}
+        "/gait/pattern": n, ROBOT_TF_TOPIC: n, METRICS_TOPIC: n, DESCRIPTION_TOPIC: 1}
     assert 0 < len(messages[SCENE_TOPIC]) < n
     times = [ns for ns, _ in messages[ROBOT_TF_TOPIC]]
     assert times == [round(t * 1e9) for t in compensated.pattern.t.tolist()]
@@ -69,30 +69,46 @@ def test_urdf_travels_with_the_file(files, biped130, messages):
     assert messages[DESCRIPTION_TOPIC][0][1] == {"data": urdf}
 
 
-def _points(messages, robot) -> dict[str, np.ndarray]:
-    """World position (N, 3) of each scene point's frame (children of world after the links)."""
+def _points(messages, robot, rotations: bool = False) -> dict[str, np.ndarray]:
+    """World position (N, 3) (or orientation (N, 4)) of each frame after the links (children of world)."""
     links = len(link_tree(robot).names)
     out: dict[str, list] = {}
     for _, message in messages[ROBOT_TF_TOPIC]:
         for transform in message.transforms[links:]:
             assert transform.parent_frame_id == "world"
-            t = transform.translation
-            out.setdefault(transform.child_frame_id, []).append([t.x, t.y, t.z])
+            t, r = transform.translation, transform.rotation
+            out.setdefault(transform.child_frame_id, []).append([r.x, r.y, r.z, r.w] if rotations else [t.x, t.y, t.z])
     return {name: np.array(values) for name, values in out.items()}
+
+
+def test_pattern_frames_as_the_pattern_writer_writes_them(messages, biped130, compensated):
+    from gaitfix.io.mcapfile import TF_FRAMES, rpy_to_quaternion
+
+    pattern = compensated.pattern
+    positions, rotations = _points(messages, biped130), _points(messages, biped130, rotations=True)
+    for frame in TF_FRAMES:
+        np.testing.assert_array_equal(positions[frame], np.column_stack([pattern.columns[f"{frame}_{a}"] for a in "xyz"]))
+        rpy = np.column_stack([pattern.columns[f"{frame}_{a}"] for a in ("roll", "pitch", "yaw")])
+        np.testing.assert_array_equal(rotations[frame], rpy_to_quaternion(rpy))
 
 
 def test_points_are_what_report_computes(messages, biped130, compensated):
     pattern, dynamics = compensated.pattern, compensated.output.dynamics
     samples = ReportAccumulator(biped130).add(pattern, dynamics)
     points = _points(messages, biped130)
-    assert set(points) == {*POINTS, FRICTION}
+    assert set(points) == {*POINTS, "body", "lfoot", "rfoot"}
     np.testing.assert_array_equal(points["zmp_detailed"][:, :2], samples.real_zmp)
     np.testing.assert_array_equal(points["zmp_desired"], pattern.zmp)
     np.testing.assert_array_equal(points["zmp_input"][:, :2], np.column_stack([pattern.columns["zmp0_x"],
                                                                                  pattern.columns["zmp0_y"]]))
     np.testing.assert_array_equal(points["com"], dynamics.com)
     np.testing.assert_array_equal(points["com_ground"][:, :2], dynamics.com[:, :2])
-    np.testing.assert_array_equal(points["friction"], points["zmp_detailed"])
+    force, mu = dynamics.force, biped130.config.friction
+    use = np.linalg.norm(force[:, :2], axis=1) / (mu * force[:, 2])
+    np.testing.assert_allclose(np.linalg.norm(points["friction"] - points["zmp_detailed"], axis=1),
+                               FRICTION_RADIUS * use, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(points["friction"][:, :2] - points["zmp_detailed"][:, :2],
+                               FRICTION_RADIUS * force[:, :2] / (mu * force[:, 2:]), rtol=1e-12, atol=1e-15)
 
 
 def test_polygon_is_the_reports(messages, biped130, compensated):
@@ -161,7 +177,7 @@ def test_mcap_csv_mcap_lossless(files, tmp_path):
     original, again = read_pattern(files[0]), read_pattern(back)
     for name in original.columns:
         assert again.columns[name].tobytes() == original.columns[name].tobytes()
-    assert ROBOT_TF_TOPIC in decoded_messages(back)
+    assert METRICS_TOPIC in decoded_messages(back)
 
 
 def test_no_visuals_writes_the_plain_file(tmp_path):

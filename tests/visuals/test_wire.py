@@ -41,3 +41,15 @@ def test_timestamp_field_is_the_classes_own():
     for ns in (0, 5, 10**9, 3 * 10**9 + 7):
         stamp = Timestamp(seconds=ns // 10**9, nanos=ns % 10**9).SerializeToString()
         assert timestamp_field(ns) == b"\x0a" + varint(len(stamp)) + stamp
+
+
+def test_timestamp_fields_in_bulk_are_the_single_ones():
+    from gaitfix.visuals.wire import timestamp_fields
+
+    times = np.array([0, 1, 127, 128, 10**9, 10**9 + 1, 2**28, 999_999_999, 5 * 10**12 + 3, 2**62], dtype=np.uint64)
+    seen = 0
+    for rows, fields in timestamp_fields(times):
+        for row, field in zip(rows.tolist(), fields):
+            assert field.tobytes() == timestamp_field(int(times[row]))
+            seen += 1
+    assert seen == len(times)
