@@ -170,7 +170,7 @@ def _compensate_whole(job: Job, robot, pattern):
 
     result = compensate(pattern, robot, job.options)
     write_visual_pattern(output_pattern(result, robot, joints=job.joints), job.target, robot,
-                         _metadata(robot, result), job.visuals, result.output.dynamics)
+                         _metadata(robot, result), job.visuals, result.output.dynamics, result.summary())
     return result
 
 
@@ -188,6 +188,7 @@ def _compensate_in_windows(job: Job, robot, pattern):
 
         result = compensate_windows(pattern, robot, write, job.options)
         writer.metadata.update(_metadata(robot, result))
+        writer.add_stages(result.summary())
     return result
 
 

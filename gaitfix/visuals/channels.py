@@ -19,7 +19,10 @@ carries (log time = publish time = the sample's ``round(t · 1e9)`` ns, REP-103 
   pendulum and flywheel states when it has them (``pend_*`` [m], ``wheel_*`` [rad]); null where
   ``F_z ≤ 0``;
 - ``/robot_description`` (``std_msgs/String``-shaped JSON, once at the first sample) and an
-  attachment: the robot's URDF text (for Foxglove's URDF layer).
+  attachment: the robot's URDF text (for Foxglove's URDF layer);
+- ``/gait/stages`` (``gaitfix.StageTable``, JSON, :data:`STAGES_SCHEMA`; a compensation's output only, once
+  at the first sample, written at the end): the stage table ``gaitfix compensate`` prints, one object
+  per row keyed by the column headers, and its notes.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ from gaitfix.dynamics.support import support_polygons
 from gaitfix.io import open_pattern_writer
 from gaitfix.io.mcapfile import TF_FRAMES, TF_TOPIC, McapWriter, open_mcap_writer, rpy_to_quaternion
 from gaitfix.pattern.gait_pattern import GaitPattern
+from gaitfix.reporting.table import STAGE_HEADER, knee_summary_note, padding_note, stage_rows
 from gaitfix.visuals.links import WORLD, link_transforms, link_tree
 from gaitfix.visuals.scene import FRICTION, FRICTION_RADIUS, POINTS, SceneChanges, point_entities
 from gaitfix.visuals.wire import TransformsEncoder
@@ -48,6 +52,7 @@ ROBOT_TF_TOPIC = TF_TOPIC
 SCENE_TOPIC = "/gait/scene"
 METRICS_TOPIC = "/gait/metrics"
 DESCRIPTION_TOPIC = "/robot_description"
+STAGES_TOPIC = "/gait/stages"
 STATE_COLUMNS = ("pend_x", "pend_y", "wheel_pitch", "wheel_roll")
 """The compensation models' states copied to ``/gait/metrics`` when the pattern has them."""
 METRIC_FIELDS = ("zmp_error_x_mm", "zmp_error_y_mm", "zmp_error_mm", "friction_ratio", "friction_use")
@@ -59,6 +64,14 @@ METRICS_SCHEMA = {
     "properties": {**{name: _NULLABLE for name in METRIC_FIELDS}, **{name: {"type": "number"} for name in STATE_COLUMNS}},
     "required": list(METRIC_FIELDS),
     "additionalProperties": False,
+}
+STAGES_SCHEMA = {
+    "title": "gaitfix.StageTable",
+    "description": "The stage table of gaitfix compensate: one row per stage, cells as printed",
+    "type": "object",
+    "properties": {"stages": {"type": "array", "items": {"type": "object", "additionalProperties": {"type": "string"}}},
+                   "notes": {"type": "array", "items": {"type": "string"}}},
+    "required": ["stages", "notes"],
 }
 DESCRIPTION_SCHEMA = {"title": "std_msgs/String", "type": "object", "properties": {"data": {"type": "string"}},
                       "required": ["data"]}
@@ -124,6 +137,7 @@ class VisualWriter:
         writer.attach(robot.config.urdf.name, "application/xml", self._urdf.encode())
         self._scene_count = 0
         self._template = ""
+        self._first_ns = 0
 
     @property
     def metadata(self) -> dict:
@@ -177,8 +191,18 @@ class VisualWriter:
         template = self._template
         self.writer.add_messages(self._metrics, times, [(template % row).encode() for row in zip(*fields)], first)
 
+    def add_stages(self, summary: dict) -> None:
+        """The ``/gait/stages`` message of a compensation's summary
+        (:meth:`~gaitfix.compensation.stages.Compensation.summary`), at the first sample's time."""
+        channel = self.writer.add_channel(STAGES_TOPIC, "gaitfix.StageTable", "jsonschema",
+                                          json.dumps(STAGES_SCHEMA).encode(), "json")
+        rows = [dict(zip(STAGE_HEADER, row)) for row in stage_rows(summary)]
+        notes = [note for note in (padding_note(summary), knee_summary_note(summary)) if note]
+        self.writer.add_messages(channel, [self._first_ns], [json.dumps({"stages": rows, "notes": notes}).encode()], 0)
+
     def _start(self, block: GaitPattern, ns: int) -> None:
         """The first block: the point frames present, the spheres, the URDF on its topic."""
+        self._first_ns = ns
         has_input = "zmp0_x" in block.columns and "zmp0_y" in block.columns
         self._points = [name for name in POINTS if name != "zmp_input" or has_input]
         tree = link_tree(self.robot)
@@ -205,6 +229,9 @@ class PlainWriter:
     def write(self, block: GaitPattern, dynamics: Dynamics | None = None) -> None:
         self.writer.write(block)
 
+    def add_stages(self, summary: dict) -> None:
+        """Nothing: no visual channels."""
+
 
 @contextlib.contextmanager
 def open_visual_writer(path: str | os.PathLike, robot=None, metadata: dict | None = None,
@@ -226,10 +253,12 @@ def wants_dynamics(path: str | os.PathLike, robot=None, visuals: bool = True) ->
 
 
 def write_visual_pattern(pattern: GaitPattern, path: str | os.PathLike, robot=None, metadata: dict | None = None,
-                         visuals: bool = True, dynamics: Dynamics | None = None) -> None:
+                         visuals: bool = True, dynamics: Dynamics | None = None, stages: dict | None = None) -> None:
     """:func:`~gaitfix.io.write_pattern` with the visual channels (:func:`open_visual_writer`); the dynamics
-    are evaluated here (legs by IK) unless given."""
+    are evaluated here (legs by IK) unless given; ``stages``: a compensation's summary for ``/gait/stages``."""
     with open_visual_writer(path, robot, metadata, visuals) as writer:
         if isinstance(writer, VisualWriter) and dynamics is None:
             dynamics = evaluate(robot, pattern)
         writer.write(pattern, dynamics)
+        if stages is not None:
+            writer.add_stages(stages)

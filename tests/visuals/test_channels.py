@@ -191,3 +191,26 @@ def test_no_visuals_writes_the_plain_file(tmp_path):
     assert plain.read_bytes() == (tmp_path / "again.mcap").read_bytes()
     assert visual.stat().st_size > plain.stat().st_size
     assert set(decoded_messages(plain)) == {"/gait/pattern", "/tf"}
+
+
+def test_compensate_writes_the_stage_table(tmp_path):
+    from robots import WALK_4KMH
+
+    runner = CliRunner()
+    out, plain = tmp_path / "out.mcap", tmp_path / "plain.mcap"
+    result = runner.invoke(main, ["compensate", str(WALK_4KMH), "--robot", str(BIPED130), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    stages = decoded_messages(out)["/gait/stages"]
+    assert len(stages) == 1
+    table = stages[0][1]
+    assert [row["stage"] for row in table["stages"]] == ["input", "knee", "ff", "fb"]
+    printed = result.output.splitlines()
+    for row in table["stages"]:
+        assert any(line.split() == " ".join(row.values()).split() for line in printed)
+    assert all(note in result.output for note in table["notes"])
+    result = runner.invoke(main, ["compensate", str(WALK_4KMH), "--robot", str(BIPED130), "-o", str(plain),
+                                  "--no-visuals"])
+    assert result.exit_code == 0, result.output
+    assert set(decoded_messages(plain)) == {"/gait/pattern", "/tf"}
+    for name, column in read_pattern(plain).columns.items():
+        assert read_pattern(out).columns[name].tobytes() == column.tobytes()
