@@ -214,3 +214,37 @@ def test_compensate_writes_the_stage_table(tmp_path):
     assert set(decoded_messages(plain)) == {"/gait/pattern", "/tf"}
     for name, column in read_pattern(plain).columns.items():
         assert read_pattern(out).columns[name].tobytes() == column.tobytes()
+
+
+def test_layout_names_topics_and_fields_the_files_have(tmp_path):
+    """docs/foxglove/gaitfix-layout.json: every panel it lays out exists, every topic path it reads is in a
+    compensated walk's MCAP, with that field in its messages."""
+    import json
+
+    from robots import ROOT, WALK_4KMH
+
+    layout = json.loads((ROOT / "docs" / "foxglove" / "gaitfix-layout.json").read_text())
+    ids = set()
+
+    def panels(node):
+        if isinstance(node, str):
+            ids.add(node)
+        else:
+            panels(node["first"]), panels(node["second"])
+
+    panels(layout["layout"])
+    assert ids == set(layout["configById"])
+    out = tmp_path / "out.mcap"
+    assert CliRunner().invoke(main, ["compensate", str(WALK_4KMH), "--robot", str(BIPED130), "-o", str(out)]).exit_code == 0
+    messages = decoded_messages(out)
+    paths = [p["value"] for config in layout["configById"].values() for p in config.get("paths", [])]
+    paths += [config["topicPath"] for config in layout["configById"].values() if "topicPath" in config]
+    assert paths
+    for path in paths:
+        topic, _, field = path.partition(".")
+        assert topic in messages, path
+        assert field in messages[topic][0][1], path
+    three = layout["configById"]["3D!gaitfix"]
+    assert three["layers"]["urdf"]["topic"] in messages
+    assert set(three["topics"]) <= set(messages)
+    assert three["followTf"] in {t.child_frame_id for t in messages["/tf"][0][1].transforms}
