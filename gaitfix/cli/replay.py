@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from gaitfix.cli.common import robot_option, write_json
+from gaitfix.cli.common import no_visuals_option, robot_option, write_json
 from gaitfix.errors import CheckFailed
 
 
@@ -25,7 +25,12 @@ from gaitfix.errors import CheckFailed
 @click.option("--torque-feedforward/--no-torque-feedforward", default=None,
               help="Add the detailed model's joint torques to the position servos (open loop either way); "
                    "default on, or the config's [replay] torque_feedforward.")
-def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, stabilizer, torque_feedforward):
+@click.option("--mcap", "mcap_path", type=click.Path(dir_okay=False), metavar="FILE.mcap",
+              help="Write the pattern with the Foxglove channels and the measured centre of pressure here "
+                   "(README, 'Foxglove').")
+@no_visuals_option
+def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, stabilizer, torque_feedforward,
+           mcap_path, no_visuals):
     """Replay PATTERN in MuJoCo (open loop unless --stabilizer) and measure what the robot does.
 
     Builds the robot from its URDF (one box per sole, free root, position
@@ -58,7 +63,11 @@ def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, 
     checks = parse_checks(fail_on)
     check_outputs([Use("PATTERN", pattern_path), *robot_inputs(robot_path)],
                   [*given(("--json", json_path)), *plot_outputs("--plots", plots_dir, REPLAY_PLOTS),
-                   *given(("--video", video_path))])
+                   *given(("--video", video_path)), *given(("--mcap", mcap_path))])
+    if mcap_path is not None and not mcap_path.lower().endswith(".mcap"):
+        from gaitfix.errors import InputError
+
+        raise InputError(f"--mcap {mcap_path}: the file name must end in .mcap")
     robot = load_robot(robot_path)
     pattern = load_pattern(pattern_path, robot)
     settings = replace(replay_settings(robot), stabilizer=stabilizer)
@@ -75,6 +84,11 @@ def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, 
             from gaitfix.replay.plots import plot_replay
 
             plot_replay(result.replay, pattern, robot, plots_dir, result.model_zmp)
+        if mcap_path:
+            from gaitfix.visuals.channels import write_visual_pattern
+
+            write_visual_pattern(pattern, mcap_path, robot, {"robot": robot.name, "replay": result.summary},
+                                 not no_visuals, cop=result.replay.zmp)
     click.echo(format_summary(result.summary))
     failed = failures(result.summary, checks)
     if failed:

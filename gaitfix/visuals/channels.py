@@ -11,8 +11,9 @@ carries (log time = publish time = the sample's ``round(t · 1e9)`` ns, REP-103 
   ``zmp_desired`` (``zmp_x, zmp_y``), ``zmp_input`` (``zmp0_x, zmp0_y``, when the pattern has them),
   ``zmp_detailed`` (``p + Δ``, Δ the detailed model's equivalent ZMP error, 0 where ``F_z ≤ 0``, as
   :meth:`~gaitfix.reporting.metrics.ReportAccumulator.add`), ``com`` (``c``), ``com_ground`` (``c``
-  at the desired ZMP's height) and ``friction`` (``zmp_detailed`` plus the friction use as a
-  vector, :mod:`gaitfix.visuals.scene`);
+  at the desired ZMP's height), ``friction`` (``zmp_detailed`` plus the friction use as a
+  vector, :mod:`gaitfix.visuals.scene`) and, from ``gaitfix replay --mcap``, ``cop_measured`` (the
+  simulation's centre of pressure on the ground; 1 m below the desired ZMP where it has none);
 - ``/gait/scene`` (``foxglove.SceneUpdate``, protobuf): :mod:`gaitfix.visuals.scene`;
 - ``/gait/metrics`` (``gaitfix.GaitMetrics``, JSON, :data:`METRICS_SCHEMA`): per sample the ZMP
   error [mm], the friction ratio ``|F_xy| / F_z`` and use (over μ), and the pattern's
@@ -116,10 +117,11 @@ class VisualWriter:
     Args:
         writer: The open MCAP writer of the pattern, made without its ``/tf`` (``frames=False``).
         robot: The :class:`~gaitfix.model.robot.Robot` whose URDF the links are.
+        measured: Each block comes with a measured centre of pressure (``cop_measured``).
     """
 
-    def __init__(self, writer: McapWriter, robot):
-        self.writer, self.robot = writer, robot
+    def __init__(self, writer: McapWriter, robot, measured: bool = False):
+        self.writer, self.robot, self.measured = writer, robot, measured
         tree = link_tree(robot)
         self._links = len(tree.names)
         self._points: list[str] | None = None
@@ -144,10 +146,11 @@ class VisualWriter:
         """The MCAP ``gaitfix`` metadata record's entries (the pattern writer's)."""
         return self.writer.metadata
 
-    def write(self, block: GaitPattern, dynamics: Dynamics) -> None:
+    def write(self, block: GaitPattern, dynamics: Dynamics, cop: np.ndarray | None = None) -> None:
         """Append the rows of ``block`` (the pattern writer's :meth:`~gaitfix.io.writer.BlockWriter.write`) and
         their visual messages, from their detailed-model ``dynamics`` (the rows of the whole pattern's
-        :func:`~gaitfix.dynamics.centroidal.evaluate`)."""
+        :func:`~gaitfix.dynamics.centroidal.evaluate`) and, when ``measured``, the measured centre of pressure
+        ``cop`` (n, 2) [m] (NaN where there is none)."""
         first = self.writer.rows
         self.writer.write(block)
         times = log_times(block.t)
@@ -165,6 +168,10 @@ class VisualWriter:
         friction = detailed.copy()
         friction[:, :2] += np.nan_to_num(FRICTION_RADIUS * force[:, :2] / (self.robot.config.friction * fz[:, None]))
         points = {"zmp_desired": zmp, "zmp_detailed": detailed, "com": com, "com_ground": ground, FRICTION: friction}
+        if self.measured:
+            missing = np.isnan(cop).any(axis=1)
+            points["cop_measured"] = np.column_stack([np.where(missing[:, None], zmp[:, :2], cop),
+                                                      zmp[:, 2] - missing.astype(float)])
         if "zmp_input" in self._points:
             points["zmp_input"] = np.column_stack([block.columns["zmp0_x"], block.columns["zmp0_y"], zmp[:, 2]])
         translations, quaternions = link_transforms(self.robot, dynamics.q)
@@ -204,7 +211,8 @@ class VisualWriter:
         """The first block: the point frames present, the spheres, the URDF on its topic."""
         self._first_ns = ns
         has_input = "zmp0_x" in block.columns and "zmp0_y" in block.columns
-        self._points = [name for name in POINTS if name != "zmp_input" or has_input]
+        self._points = [name for name in POINTS if (name != "zmp_input" or has_input)
+                        and (name != "cop_measured" or self.measured)]
         tree = link_tree(self.robot)
         frames = (tree.pairs + [(WORLD, pattern_frame(name, tree.names)) for name in TF_FRAMES]
                   + [(WORLD, name) for name in self._points])
@@ -226,7 +234,7 @@ class PlainWriter:
     def metadata(self) -> dict:
         return self.writer.metadata
 
-    def write(self, block: GaitPattern, dynamics: Dynamics | None = None) -> None:
+    def write(self, block: GaitPattern, dynamics: Dynamics | None = None, cop: np.ndarray | None = None) -> None:
         self.writer.write(block)
 
     def add_stages(self, summary: dict) -> None:
@@ -235,13 +243,13 @@ class PlainWriter:
 
 @contextlib.contextmanager
 def open_visual_writer(path: str | os.PathLike, robot=None, metadata: dict | None = None,
-                       visuals: bool = True) -> Iterator[VisualWriter | PlainWriter]:
+                       visuals: bool = True, measured: bool = False) -> Iterator[VisualWriter | PlainWriter]:
     """:func:`~gaitfix.io.open_pattern_writer` of ``path``, with the visual channels when it is an MCAP file,
     ``robot`` is given and ``visuals``; its ``write(block, dynamics)`` takes each block's dynamics (ignored
-    without visual channels)."""
+    without visual channels); ``measured``: as :class:`VisualWriter`'s."""
     if wants_dynamics(path, robot, visuals):
         with open_mcap_writer(path, metadata, frames=False) as writer:
-            yield VisualWriter(writer, robot)
+            yield VisualWriter(writer, robot, measured)
     else:
         with open_pattern_writer(path, metadata) as writer:
             yield PlainWriter(writer)
@@ -253,12 +261,14 @@ def wants_dynamics(path: str | os.PathLike, robot=None, visuals: bool = True) ->
 
 
 def write_visual_pattern(pattern: GaitPattern, path: str | os.PathLike, robot=None, metadata: dict | None = None,
-                         visuals: bool = True, dynamics: Dynamics | None = None, stages: dict | None = None) -> None:
+                         visuals: bool = True, dynamics: Dynamics | None = None, stages: dict | None = None,
+                         cop: np.ndarray | None = None) -> None:
     """:func:`~gaitfix.io.write_pattern` with the visual channels (:func:`open_visual_writer`); the dynamics
-    are evaluated here (legs by IK) unless given; ``stages``: a compensation's summary for ``/gait/stages``."""
-    with open_visual_writer(path, robot, metadata, visuals) as writer:
+    are evaluated here (legs by IK) unless given; ``stages``: a compensation's summary for ``/gait/stages``;
+    ``cop``: a replay's measured centre of pressure (N, 2) [m]."""
+    with open_visual_writer(path, robot, metadata, visuals, measured=cop is not None) as writer:
         if isinstance(writer, VisualWriter) and dynamics is None:
             dynamics = evaluate(robot, pattern)
-        writer.write(pattern, dynamics)
+        writer.write(pattern, dynamics, cop)
         if stages is not None:
             writer.add_stages(stages)

@@ -35,6 +35,7 @@ POINTS = {
     "com": ((0.15, 0.35, 0.95, 1.0), 0.06),
     "com_ground": ((0.15, 0.35, 0.95, 0.6), 0.03),
     "friction": ((1.0, 0.5, 0.0, 1.0), 0.025),
+    "cop_measured": ((0.6, 0.1, 0.8, 1.0), 0.04),
 }
 """Point name (entity id and frame id) to its sphere's colour (r, g, b, a) and diameter [m]."""
 POLYGON = "support_polygon"

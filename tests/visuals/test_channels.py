@@ -248,3 +248,30 @@ def test_layout_names_topics_and_fields_the_files_have(tmp_path):
     assert three["layers"]["urdf"]["topic"] in messages
     assert set(three["topics"]) <= set(messages)
     assert three["followTf"] in {t.child_frame_id for t in messages["/tf"][0][1].transforms}
+
+
+def test_measured_cop_is_a_point(biped130, walk_pattern, tmp_path):
+    pattern = walk_pattern.rows(0, 200)
+    cop = pattern.zmp[:, :2] + 0.01
+    cop[50:60] = np.nan  # no vertical force: the point goes 1 m under the ground
+    path = tmp_path / "replayed.mcap"
+    write_visual_pattern(pattern, path, biped130, cop=cop)
+    messages = decoded_messages(path)
+    points = _points(messages, biped130)["cop_measured"]
+    inside = ~np.isnan(cop).any(axis=1)
+    np.testing.assert_array_equal(points[inside, :2], cop[inside])
+    np.testing.assert_array_equal(points[~inside, 2], pattern.zmp[~inside, 2] - 1.0)
+    assert any(e.id == "cop_measured" for _, update in messages[SCENE_TOPIC] for e in update.entities)
+
+
+@pytest.mark.slow
+def test_replay_writes_the_mcap(biped130, standing_pattern, tmp_path):
+    from gaitfix.io import write_pattern as write
+
+    source, out = tmp_path / "stand.csv", tmp_path / "stand.mcap"
+    write(standing_pattern, source)
+    result = CliRunner().invoke(main, ["replay", str(source), "--robot", str(BIPED130), "--mcap", str(out)])
+    assert result.exit_code == 0, result.output
+    messages = decoded_messages(out)
+    assert "cop_measured" in _points(messages, biped130)
+    assert "replay" in read_metadata(out)
