@@ -96,7 +96,7 @@ def test_points_are_what_report_computes(messages, biped130, compensated):
     pattern, dynamics = compensated.pattern, compensated.output.dynamics
     samples = ReportAccumulator(biped130).add(pattern, dynamics)
     points = _points(messages, biped130)
-    assert set(points) == {*POINTS, "body", "lfoot", "rfoot"}
+    assert set(points) == {*POINTS, "body", "lfoot", "rfoot"} - {"cop_measured"}  # no replay here
     np.testing.assert_array_equal(points["zmp_detailed"][:, :2], samples.real_zmp)
     np.testing.assert_array_equal(points["zmp_desired"], pattern.zmp)
     np.testing.assert_array_equal(points["zmp_input"][:, :2], np.column_stack([pattern.columns["zmp0_x"],
