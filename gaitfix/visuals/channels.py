@@ -20,7 +20,8 @@ carries (log time = publish time = the sample's ``round(t · 1e9)`` ns, REP-103 
   pendulum and flywheel states when it has them (``pend_*`` [m], ``wheel_*`` [rad]); null where
   ``F_z ≤ 0``;
 - ``/robot_description`` (``std_msgs/String``-shaped JSON, once at the first sample) and an
-  attachment: the robot's URDF text (for Foxglove's URDF layer);
+  attachment: the robot's URDF text, its mesh visuals as boxes (:mod:`gaitfix.visuals.urdf_primitives`), for
+  Foxglove's URDF layer;
 - ``/gait/stages`` (``gaitfix.StageTable``, JSON, :data:`STAGES_SCHEMA`; a compensation's output only, once
   at the first sample, written at the end): the stage table ``gaitfix compensate`` prints, one object
   per row keyed by the column headers, and its notes.
@@ -47,6 +48,7 @@ from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.table import STAGE_HEADER, knee_summary_note, padding_note, stage_rows
 from gaitfix.visuals.links import WORLD, link_transforms, link_tree
 from gaitfix.visuals.scene import FRICTION, FRICTION_RADIUS, POINTS, SceneChanges, point_entities
+from gaitfix.visuals.urdf_primitives import primitive_urdf
 from gaitfix.visuals.wire import TransformsEncoder
 
 ROBOT_TF_TOPIC = TF_TOPIC
@@ -135,7 +137,7 @@ class VisualWriter:
                                            json.dumps(METRICS_SCHEMA).encode(), "json")
         self._description = writer.add_channel(DESCRIPTION_TOPIC, "std_msgs/String", "jsonschema",
                                                json.dumps(DESCRIPTION_SCHEMA).encode(), "json")
-        self._urdf = robot.config.urdf.read_text(encoding="utf-8")
+        self._urdf = primitive_urdf(robot)
         writer.attach(robot.config.urdf.name, "application/xml", self._urdf.encode())
         self._scene_count = 0
         self._template = ""
