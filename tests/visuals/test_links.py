@@ -52,3 +52,17 @@ def test_transforms_equal_pinocchio_fk(biped130, walk_pattern, walk_file):
         for name, frame in zip(tree.names, tree.frames):
             assert np.abs(world[name].translation - data.oMf[frame].translation).max() < 1e-9
             assert np.abs(world[name].rotation - data.oMf[frame].rotation).max() < 1e-9
+
+
+def test_joint_steps_equal_relative_world_poses(biped130, walk_pattern):
+    """The joints' transforms (the batched path) and the relative world poses (the fallback) agree."""
+    from gaitfix.geometry.lie import quaternion_matrix_columns
+    from gaitfix.visuals.links import _from_world_poses, link_steps, link_transforms
+
+    assert link_steps(biped130) is not None
+    q = joint_trajectory(biped130, walk_pattern.rows(0, 300))
+    (t1, q1), (t2, q2) = link_transforms(biped130, q), _from_world_poses(biped130, q)
+    np.testing.assert_allclose(t1, t2, atol=1e-12)
+    for link in range(t1.shape[1]):
+        np.testing.assert_allclose(quaternion_matrix_columns(q1[:, link].T), quaternion_matrix_columns(q2[:, link].T),
+                                   atol=1e-12)
