@@ -2,9 +2,9 @@
 
 ``gaitfix compensate a.csv b.mcap --out-dir DIR --jobs N`` plans one :class:`Job`
 per input (:func:`plan_jobs`: ``DIR/<input file name>`` and the report
-``DIR/<NAME>.report.json``), runs them (:func:`run_jobs`: in this process for
-one worker, else in a pool of ``spawn``-ed processes, each loading the robot
-once) and gets a :class:`FileResult` per input, in input order. A failing file
+``DIR/<NAME>.report.json``), runs them (:func:`gaitfix.cli.executors.run_jobs`: in
+this process, in ``spawn``-ed processes or on a Dask cluster, each worker loading
+the robot once) and gets a :class:`FileResult` per input, in input order. A failing file
 does not stop the others; its record holds the exit code it would have had
 alone (2 bad input, 3 diverged, 4 internal error) and the one-line message.
 Every file is compensated by the same :func:`compensate_file` a single-file
@@ -17,7 +17,7 @@ import signal
 import time
 import traceback
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -73,6 +73,7 @@ class FileResult:
         after: (max, RMS) ZMP error of the output [mm], or None if none was written.
         seconds: Wall time of the job [s].
         killed: Its worker process was killed by a signal from outside, on every attempt (:func:`lost_result`).
+        samples: Samples of the input, or None if it was not read (for the progress bar's samples per second).
     """
 
     source: str
@@ -83,6 +84,7 @@ class FileResult:
     after: tuple[float, float] | None
     seconds: float
     killed: bool = False
+    samples: int | None = None
 
     @property
     def status(self) -> str:
@@ -99,9 +101,9 @@ def output_names(sources: Sequence[str]) -> list[str]:
 
 def plan_jobs(sources: Sequence[str], out_dir: str, robot: str, options: Options, joints: bool = False,
               report: str | None = None, plots: str | None = None, html: str | None = None,
-              given: dict | None = None) -> list[Job]:
-    """One job per input: ``out_dir/<file name>``, report ``out_dir/<NAME>.report.json`` (or ``report``,
-    one input), plots in ``plots/<NAME>`` (``plots`` itself for one input); NAME from :func:`output_names`.
+              given: dict | None = None, report_dir: str | None = None) -> list[Job]:
+    """One job per input: ``out_dir/<file name>``, report ``out_dir/<NAME>.report.json`` (``report_dir/…`` if
+    given; ``report`` for one input), plots in ``plots/<NAME>`` (``plots`` itself for one input); NAME from :func:`output_names`.
 
     Raises:
         InputError: two inputs with the same file name (an output replacing an input, or another output:
@@ -116,7 +118,7 @@ def plan_jobs(sources: Sequence[str], out_dir: str, robot: str, options: Options
         seen[name] = source
     names = output_names(sources)
     return [Job(source=source, target=str(Path(out_dir) / Path(source).name), robot=robot, options=options,
-                joints=joints, report=report or str(Path(out_dir) / f"{name}.report.json"),
+                joints=joints, report=report or str(Path(report_dir or out_dir) / f"{name}.report.json"),
                 plots=None if plots is None else str(Path(plots) / name if len(sources) > 1 else Path(plots)),
                 html=html, html_count=len(sources), given=given or {})
             for source, name in zip(sources, names)]
@@ -228,16 +230,17 @@ def run_job(job: Job, robot=None) -> FileResult:
         robot: Its robot if already loaded in this process (else loaded from ``job.robot`` once).
     """
     started = time.perf_counter()
-    before = after = None
+    before = after = samples = None
     code, message = DONE, ""
     try:
         summary = compensate_file(job, robot or _robot(job.robot)).summary()
         before, after = _errors(summary, "input"), _errors(summary, "output")
+        samples = summary["stages"]["input"]["samples"]
     except GaitfixError as error:
         code, message = error.exit_code, str(error)
         summary = getattr(error, "summary", None)
         if summary and "input" in summary.get("stages", {}):
-            before = _errors(summary, "input")
+            before, samples = _errors(summary, "input"), summary["stages"]["input"]["samples"]
     except Exception as error:  # a bug: the others go on; the record keeps the last frame
         where = traceback.extract_tb(error.__traceback__)[-1]
         code = INTERNAL_ERROR
@@ -245,37 +248,8 @@ def run_job(job: Job, robot=None) -> FileResult:
                    f"{error} ({Path(where.filename).name}:{where.lineno})")
     if not message.startswith(job.source):
         message = f"{job.source}: {message}" if message else ""
-    return FileResult(job.source, job.target, code, message, before, after, time.perf_counter() - started)
-
-
-def run_jobs(jobs: Sequence[Job], workers: int = 1, robot=None,
-             on_done: Callable[[FileResult], None] | None = None) -> list[FileResult]:
-    """Run ``jobs`` with ``workers`` processes (1: in this process, with ``robot`` if given); results in job order.
-
-    ``on_done`` is called with each result as it completes (for a progress bar). Worker processes
-    (:func:`gaitfix.cli.pool.map_in_processes`) die with this process and when it is interrupted (SIGINT,
-    SIGTERM, SIGHUP: nothing queued is started, the exception goes on). A worker that dies under its file
-    (SIGKILL of the out-of-memory killer, a crash) costs that file only: it is run once more, alone, and if
-    that worker dies too its record is :func:`lost_result`.
-    """
-    if workers < 1:
-        raise InputError(f"--jobs {workers} must be at least 1")
-    done = on_done or (lambda result: None)
-    if workers == 1 or len(jobs) <= 1:
-        results = []
-        for job in jobs:
-            results.append(run_job(job, robot))
-            done(results[-1])
-        return results
-    from gaitfix.allocator import reuse_freed_arrays
-    from gaitfix.cli.pool import WorkerLost, map_in_processes
-
-    def record(index: int, outcome) -> FileResult:
-        return lost_result(jobs[index], outcome) if isinstance(outcome, WorkerLost) else outcome
-
-    outcomes = map_in_processes(run_job, jobs, min(workers, len(jobs)), initializer=reuse_freed_arrays,
-                                on_done=lambda index, outcome: done(record(index, outcome)))  # as the command
-    return [record(index, outcome) for index, outcome in enumerate(outcomes)]
+    return FileResult(job.source, job.target, code, message, before, after, time.perf_counter() - started,
+                      samples=samples)
 
 
 KILLED = 2

@@ -21,6 +21,18 @@ from gaitfix.compensation.options import FF_VARIANTS, PATTERN_MODELS, Options
                    "prints one summary table, exit code of the worst failure.")
 @click.option("--jobs", "workers", type=click.IntRange(min=1), default=1, show_default=True, metavar="N",
               help="With --out-dir: compensate N files at a time, in worker processes (1: in this process).")
+@click.option("--scheduler", metavar="ADDR", envvar="DASK_SCHEDULER_ADDRESS", show_envvar=True,
+              help="With --out-dir: run the files on the Dask cluster of this scheduler (tcp://HOST:PORT; needs "
+                   "pip install 'gaitfix[cluster]'). From the environment it applies unless --jobs or --cluster is "
+                   "given.")
+@click.option("--cluster", metavar="local:N",
+              help="With --out-dir: run the files on a Dask cluster of N worker processes started on this machine.")
+@click.option("--shared-fs", is_flag=True,
+              help="With --scheduler or --cluster: the workers read the inputs and robot and write the outputs at "
+                   "their paths (a filesystem they share with this machine) instead of receiving and returning "
+                   "the bytes; for inputs above 256 MiB.")
+@click.option("--report-dir", type=click.Path(file_okay=False),
+              help="With --out-dir: write the reports (NAME.report.json) here instead of the --out-dir folder.")
 @click.option("--quiet", is_flag=True, help="With --out-dir: no progress bar (there is none when stderr is not a terminal).")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False),
               help="Write every stage's report as JSON here (one INPUT).")
@@ -44,7 +56,7 @@ from gaitfix.compensation.options import FF_VARIANTS, PATTERN_MODELS, Options
               help="Feedback stage (Sec. IV E).")
 @click.option("--refine", is_flag=True,
               help="Offline: non-causal passes on the residual that also give back ZMP shift.")
-def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path, joints, plots_dir, html_path, knee,
+def compensate(inputs, robot_path, output, out_dir, workers, scheduler, cluster, shared_fs, report_dir, quiet, report_path, joints, plots_dir, html_path, knee,
                pattern_model, ff, fb, refine):
     """Compensate gait patterns for the dynamics error of the robot's URDF model.
 
@@ -69,16 +81,23 @@ def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path,
         raise InputError(f"-o takes one input, got {len(inputs)}; use --out-dir for several")
     if report_path is not None and len(inputs) > 1:
         raise InputError("--report takes one input; with --out-dir every report is written as DIR/NAME.report.json")
+    scheduler = _scheduler(scheduler, output is not None or cluster is not None)
+    if output is not None:
+        for name, value in (("--scheduler", scheduler), ("--cluster", cluster), ("--report-dir", report_dir),
+                            ("--shared-fs", shared_fs or None)):
+            if value is not None:
+                raise InputError(f"{name} is for --out-dir batches; with -o one file runs here")
     from gaitfix.cli.batch import Job, compensate_file, plan_jobs
     from gaitfix.cli.paths import Use, check_outputs, robot_inputs
     from gaitfix.model import load_robot
 
     given = given_options() if html_path else {}
     if output is None:
-        jobs = plan_jobs(inputs, out_dir, robot_path, Options(), joints, report_path, plots_dir, html_path, given)
+        jobs = plan_jobs(inputs, out_dir, robot_path, Options(), joints, report_path, plots_dir, html_path, given,
+                         report_dir)
     else:
         jobs = [Job(inputs[0], output, robot_path, Options(), joints, report_path, plots_dir, html_path, given=given)]
-    report_option = "--report" if report_path else "--out-dir"
+    report_option = "--report" if report_path else "--report-dir" if report_dir else "--out-dir"
     check_outputs([*(Use("INPUT", source) for source in inputs), *robot_inputs(robot_path)],
                   [use for job in jobs for use in _outputs(job, "-o" if output else "--out-dir", report_option)])
     robot = load_robot(robot_path)
@@ -86,7 +105,10 @@ def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path,
                       pattern_model=pattern_model if knee == "on" else None)  # None: the robot config's
     jobs = [replace(job, options=options) for job in jobs]
     if output is None:
-        _batch(jobs, workers, robot, quiet)
+        from gaitfix.cli.executors import open_executor
+
+        with open_executor(jobs, workers, robot, robot_path, scheduler, cluster, shared_fs) as executor:
+            _batch(jobs, executor, quiet)
         return
     from gaitfix.reporting.table import format_stages
 
@@ -111,15 +133,27 @@ def _stderr_is_terminal() -> bool:
     return sys.stderr.isatty()
 
 
-def _batch(jobs, workers: int, robot, quiet: bool) -> None:
+def _scheduler(scheduler: str | None, overridden: bool) -> str | None:
+    """``--scheduler``'s address; one from DASK_SCHEDULER_ADDRESS only when ``overridden`` is false (no -o, no
+    --cluster) and --jobs was not given."""
+    from click.core import ParameterSource
+
+    ctx = click.get_current_context()
+    if ctx.get_parameter_source("scheduler") is ParameterSource.ENVIRONMENT:
+        if overridden or ctx.get_parameter_source("workers") is not ParameterSource.DEFAULT or not scheduler:
+            return None
+    return scheduler
+
+
+def _batch(jobs, executor, quiet: bool) -> None:
     """Run the jobs with a progress bar on stderr, print each failure and the summary table, exit with the worst code."""
-    from gaitfix.cli.batch import run_jobs, worst_exit_code
+    from gaitfix.cli.batch import worst_exit_code
+    from gaitfix.cli.executors import run_jobs
+    from gaitfix.cli.progress import BatchProgress
     from gaitfix.reporting.table import format_batch
 
-    hidden = quiet or not _stderr_is_terminal()
-    with click.progressbar(length=len(jobs), label="compensating", file=sys.stderr,
-                           hidden=hidden) as bar:
-        results = run_jobs(jobs, workers, robot, on_done=lambda result: bar.update(1))
+    with BatchProgress(len(jobs), hidden=quiet or not _stderr_is_terminal()) as progress:
+        results = run_jobs(jobs, executor, on_done=progress.update)
     for result in results:
         if result.exit_code:
             click.echo(f"gaitfix: {result.message}", err=True)

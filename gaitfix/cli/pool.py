@@ -1,7 +1,8 @@
 """Worker processes that die with their parent, where a dead worker costs only its own item.
 
 :func:`map_in_processes` runs ``function(item)`` for each item in ``spawn``-ed
-worker processes, one item at a time per worker, results in item order. What
+worker processes, one item at a time per worker, results in item order
+(:func:`imap_in_processes`: each as it ends). What
 :class:`concurrent.futures.ProcessPoolExecutor` does not:
 
 - **A worker killed** (the out-of-memory killer's SIGKILL, a crash) loses only
@@ -33,7 +34,8 @@ import os
 import signal
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import closing
 from dataclasses import dataclass
 from multiprocessing import get_context
 from multiprocessing.connection import wait
@@ -99,17 +101,18 @@ class _Worker:
         self.conn.send(item)
 
 
-def map_in_processes(function: Callable, items: Sequence, workers: int, initializer: Callable | None = None,
-                     on_done: Callable[[int, object], None] | None = None) -> list:
-    """``function(item)`` of every item in at most ``workers`` processes; per item its result or :class:`WorkerLost`.
+def imap_in_processes(function: Callable, items: Sequence, workers: int,
+                      initializer: Callable | None = None) -> Iterator[tuple[int, object]]:
+    """``(index, outcome)`` of every item as it ends, run in at most ``workers`` processes; the outcome is
+    ``function(item)`` or :class:`WorkerLost`.
 
     ``function``, ``initializer`` (run once in each worker), the items and the results are pickled
-    (module-level functions). ``on_done(index, outcome)`` is called in this process as each item ends.
+    (module-level functions). Closing the generator before its end (``contextlib.closing``, an exception of
+    the consumer) stops every worker, as an exception in this process does.
     """
     context = get_context("spawn")
     queue = deque(range(len(items)))
     attempts = [0] * len(items)
-    outcomes: list = [None] * len(items)
     live: list[_Worker] = []
     finished = 0
     try:
@@ -131,14 +134,27 @@ def map_in_processes(function: Callable, items: Sequence, workers: int, initiali
                         queue.append(index)
                         continue
                     outcome = WorkerLost(worker.process.exitcode)
-                outcomes[index] = outcome
                 finished += 1
-                if on_done is not None:
-                    on_done(index, outcome)
+                yield index, outcome
         _close(live)
-    except BaseException:
+    except BaseException:  # GeneratorExit included: closed before its end
         _stop(live)
         raise
+
+
+def map_in_processes(function: Callable, items: Sequence, workers: int, initializer: Callable | None = None,
+                     on_done: Callable[[int, object], None] | None = None) -> list:
+    """``function(item)`` of every item in at most ``workers`` processes; per item its result or :class:`WorkerLost`.
+
+    As :func:`imap_in_processes`, in item order; ``on_done(index, outcome)`` is called in this process as each
+    item ends.
+    """
+    outcomes: list = [None] * len(items)
+    with closing(imap_in_processes(function, items, workers, initializer)) as ended:
+        for index, outcome in ended:
+            outcomes[index] = outcome
+            if on_done is not None:
+                on_done(index, outcome)
     return outcomes
 
 
