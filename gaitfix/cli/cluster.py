@@ -10,9 +10,9 @@ on the workers of a Dask scheduler (``--scheduler tcp://HOST:PORT``, or
   record and its outputs' bytes, written here (:mod:`gaitfix.cli.shipping`).
   With ``shared_fs`` the tasks carry the jobs' paths only; the workers read
   the inputs and robot and write the outputs themselves.
-- **A window of tasks**: at most :data:`WINDOW` tasks per worker thread are
-  submitted at a time, the next as one ends: the scheduler holds the inputs
-  of a window, not of the batch.
+- **A window of tasks**: at most :data:`WINDOW` tasks per worker thread (of
+  the cluster at the start; at least 2 tasks) are submitted at a time, the next
+  as one ends: the scheduler holds the inputs of a window, not of the batch.
 - **A worker that dies** under a task: the scheduler runs the task again on
   another worker (up to its ``distributed.scheduler.allowed-failures``, 3 by
   default); its outputs are written once, when its one result arrives. When
@@ -67,7 +67,8 @@ def connect(scheduler: str | None, local_workers: int | None):
     logging.getLogger("distributed").setLevel(logging.ERROR)  # a worker's death is a record, not log lines
     if scheduler is None:
         cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=logging.ERROR,
+                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})  # its HTTP server: any port
         try:
             return Client(cluster, set_as_default=False), cluster
         except BaseException:
@@ -120,10 +121,12 @@ class DaskExecutor:
         token = uuid.uuid4().hex[:8]
         robot = None if self.shared_fs else self.client.scatter(robot_files(self.robot_path), broadcast=True,
                                                                 hash=False)
-        queue, running, ended = deque(range(len(jobs))), {}, as_completed(loop=self.client.loop)
+        window = WINDOW * max(1, sum(self.client.nthreads().values()))  # no call into the client's loop after:
+        queue, running = deque(range(len(jobs))), {}  # a signal there would leave it inconsistent
+        ended = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)  # results fetched by it
         try:
             while queue or running:
-                while queue and len(running) < WINDOW * max(1, sum(self.client.nthreads().values())):
+                while queue and len(running) < window:
                     index = queue.popleft()
                     key = f"gaitfix-{token}-{index}-{Path(jobs[index].source).name}"
                     if self.shared_fs:
@@ -139,29 +142,32 @@ class DaskExecutor:
                     ended.add(future)
                 if not running:
                     continue
-                future = next(ended)
+                future, outcome = next(ended)
                 index = running.pop(future)
-                yield index, self._record(jobs[index], future)
+                yield index, _record(jobs[index], future.status, outcome)
         finally:
             if running:
                 self.client.cancel(list(running), force=True)
 
-    def _record(self, job, future) -> FileResult:
-        """The task's record (its outputs written, if shipped), or that of its failure."""
-        from distributed import KilledWorker
 
-        from gaitfix.cli.shipping import Shipment, receive
+def _record(job, status: str, outcome) -> FileResult:
+    """The record of a task that ended with ``status`` and ``outcome`` (its value, or for ``"error"`` the
+    exception's ``(type, value, traceback)``): its outputs written if shipped, or the record of its failure."""
+    from distributed import KilledWorker
 
-        try:
-            outcome = future.result()
-        except KilledWorker:
+    from gaitfix.cli.shipping import Shipment, receive
+
+    if status == "error":
+        error = outcome[1]
+        if isinstance(error, KilledWorker):
             return FileResult(job.source, job.target, KILLED, f"{job.source}: its Dask worker died on every attempt "
                               "(the scheduler's allowed-failures; as the out-of-memory killer does: fewer worker "
                               "threads or more memory per worker)", None, None, 0.0, killed=True)
-        except Exception as error:  # the task could not run (lost data, a scheduler gone): the others go on
-            return _failed(job, INTERNAL_ERROR, f"{job.source}: internal error (a bug, or the cluster's): the Dask "
-                           f"task failed: {type(error).__name__}: {error}")
-        return receive(outcome) if isinstance(outcome, Shipment) else outcome
+        return _failed(job, INTERNAL_ERROR, f"{job.source}: internal error (a bug, or the cluster's): the Dask "
+                       f"task failed: {type(error).__name__}: {error}")
+    if isinstance(outcome, BaseException):  # cancelled from elsewhere (the scheduler restarted)
+        return _failed(job, INTERNAL_ERROR, f"{job.source}: the Dask task was cancelled: {type(outcome).__name__}")
+    return receive(outcome) if isinstance(outcome, Shipment) else outcome
 
 
 def _failed(job, code: int, message: str) -> FileResult:
