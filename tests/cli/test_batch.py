@@ -135,6 +135,39 @@ def test_progress_bar_only_on_a_terminal_and_not_quiet(bad_input, tmp_path, monk
     assert sum(line.startswith("gaitfix: ") for line in result.stderr.splitlines()) == 1
 
 
+def test_progress_counts_done_and_failed_files_and_samples(walks, bad_input, tmp_path, monkeypatch):
+    import click._termui_impl
+
+    monkeypatch.setattr(COMMAND, "_stderr_is_terminal", lambda: True)
+    monkeypatch.setattr(click._termui_impl, "isatty", lambda stream: True)  # the bar drawn, as on a terminal
+    result = invoke("compensate", walks[0], bad_input, *ROBOT, *FAST, "--out-dir", tmp_path / "out")
+    assert result.exit_code == 2
+    last = result.stderr.split("\r")[-1].splitlines()[0]  # the bar's last state
+    assert "2/2" in last and "1 done, 1 failed" in last and "samples/s" in last, last
+
+
+def test_progress_rate_is_input_samples_over_the_wall_time(monkeypatch):
+    from gaitfix.cli import progress
+
+    clock = iter([10.0, 12.0])
+    monkeypatch.setattr(progress.time, "perf_counter", lambda: next(clock))
+    bar = progress.BatchProgress(3, hidden=True)
+    with bar:
+        bar.update(FileResult("a.csv", "o/a.csv", 0, "", None, None, 1.0, samples=1000))
+        bar.update(FileResult("b.csv", "o/b.csv", 2, "b.csv: bad", None, None, 0.0))
+        assert bar._counts(None) == "1 done, 1 failed, 500 samples/s"
+
+
+def test_report_dir_takes_the_reports(walks, tmp_path):
+    result = invoke("compensate", *walks[:2], *ROBOT, *FAST, "--out-dir", tmp_path / "out", "--report-dir",
+                    tmp_path / "reports")
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["a.csv", "b.mcap"]
+    assert sorted(p.name for p in (tmp_path / "reports").iterdir()) == ["a.report.json", "b.report.json"]
+    result = invoke("compensate", walks[0], *ROBOT, "-o", tmp_path / "x.csv", "--report-dir", tmp_path / "r")
+    assert result.exit_code == 2 and "--report-dir is for --out-dir batches" in result.stderr
+
+
 def test_run_job_records_the_failure_instead_of_raising(bad_input, tmp_path):
     job = Job(str(bad_input), str(tmp_path / "bad.csv"), str(BIPED130), Options(knee=False, fb=False))
     result = run_job(job)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import shutil
 import signal
 import time
 from pathlib import Path
@@ -13,7 +14,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 from processes import alive, start_gaitfix, wait_until
-from robots import BIPED130, sha256
+from robots import BIPED130, PATTERNS, sha256
 
 from gaitfix.cli import cli
 
@@ -22,6 +23,7 @@ distributed = pytest.importorskip("distributed")
 
 ROBOT = ["--robot", str(BIPED130)]
 FAST = ["--knee", "off", "--fb", "off"]
+RUN_6KMH = PATTERNS / "biped130_run_6kmh.csv"  # diverges without the knee stage (exit 3)
 CLUSTER_MODULE = importlib.import_module("gaitfix.cli.cluster")
 SHIPPING = importlib.import_module("gaitfix.cli.shipping")
 
@@ -88,7 +90,7 @@ def test_every_executor_writes_the_same_bytes_and_summary(patterns, one_by_one, 
     """--jobs 1, --jobs 2, --cluster local:2, --scheduler ADDR, DASK_SCHEDULER_ADDRESS, --shared-fs: the outputs,
     reports, failure lines and summary rows (the time apart) of one-by-one runs."""
     cluster, _ = dask_cluster
-    inputs = [*patterns[:5], _bad(tmp_path)]
+    inputs = [*patterns[:5], _bad(tmp_path), shutil.copy(RUN_6KMH, tmp_path / "run.csv")]  # exit 2, exit 3
     ways = {"jobs 1": [], "jobs 2": ["--jobs", 2], "local": ["--cluster", "local:2"],
             "scheduler": ["--scheduler", cluster.scheduler_address], "environment": [],
             "shared": ["--scheduler", cluster.scheduler_address, "--shared-fs"]}
@@ -97,12 +99,17 @@ def test_every_executor_writes_the_same_bytes_and_summary(patterns, one_by_one, 
         env = {"DASK_SCHEDULER_ADDRESS": cluster.scheduler_address} if way == "environment" else None
         out = tmp_path / way.replace(" ", "")
         result = invoke("compensate", *inputs, *ROBOT, *FAST, "--out-dir", out, *options, env=env)
-        assert result.exit_code == 2, (way, result.output)
-        assert _hashes(out) == {name: one_by_one[name] for name in _hashes(out)}, way
-        assert len(_hashes(out)) == 10, way  # five patterns and their reports, nothing of the bad input
+        assert result.exit_code == 3, (way, result.output)
+        assert {n: h for n, h in _hashes(out).items() if n.startswith("w")} == {n: one_by_one[n] for n in
+                                                                               _hashes(out) if n.startswith("w")}
+        assert len(_hashes(out)) == 11, way  # five patterns and their reports, the run's report, nothing of bad.csv
+        seen.setdefault("run.report.json", set()).add(sha256(out / "run.report.json"))
         seen[way] = (_rows(result.stdout), result.stderr)
+    assert len(seen.pop("run.report.json")) == 1  # the diverged run's report up to that time: one content
     assert all(value == seen["jobs 1"] for value in seen.values()), seen
-    assert seen["jobs 1"][1].startswith(f"gaitfix: {inputs[-1]}: missing column")
+    assert seen["jobs 1"][1].startswith(f"gaitfix: {inputs[-2]}: missing column")
+    assert seen["jobs 1"][1].splitlines()[1].startswith(f"gaitfix: {inputs[-1]}: stage ff")
+    assert [row[1] for row in seen["jobs 1"][0][-2:]] == ["bad", "diverged"]
 
 
 def test_the_environment_s_scheduler_gives_way_to_jobs(patterns, tmp_path, monkeypatch):
