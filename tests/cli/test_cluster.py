@@ -241,3 +241,43 @@ def test_shipped_outputs_are_written_all_or_none(tmp_path):
     assert (record.exit_code, record.after) == (2, None) and record.message.startswith("a.csv: ")
     assert "cannot write" in record.message
     assert not (tmp_path / "a.csv").exists()  # not one of the two
+
+
+def test_a_gaitfix_error_is_the_task_s_result_not_its_exception(tmp_path):
+    """What keeps the scheduler from retrying a bad input: the task returns its record (client paths in it)."""
+    from gaitfix.cli.batch import Job
+    from gaitfix.compensation.options import Options
+
+    bad = _bad(tmp_path)
+    job = Job(str(bad), str(tmp_path / "out" / "bad.csv"), str(BIPED130), Options(), report=str(tmp_path / "r.json"))
+    shipment = SHIPPING.run_shipped(SHIPPING.ship(job), SHIPPING.robot_files(BIPED130))
+    assert (shipment.result.exit_code, shipment.result.status, shipment.files) == (2, "bad input", ())
+    assert shipment.result.message.startswith(f"{bad}: missing column")
+    assert (shipment.result.source, shipment.result.target) == (job.source, job.target)
+
+
+def test_a_task_whose_workers_all_died_is_killed_exit_2():
+    from gaitfix.cli.batch import Job
+    from gaitfix.compensation.options import Options
+
+    job = Job("a.csv", "o/a.csv", str(BIPED130), Options())
+    error = distributed.KilledWorker("gaitfix-x-0-a.csv", "tcp://127.0.0.1:1", [])
+    record = CLUSTER_MODULE._record(job, "error", (type(error), error, None))
+    assert (record.exit_code, record.status) == (2, "killed") and record.message.startswith("a.csv: its Dask worker")
+    other = CLUSTER_MODULE._record(job, "error", (ValueError, ValueError("lost"), None))
+    assert (other.exit_code, other.status) == (4, "internal error") and "ValueError: lost" in other.message
+
+
+def test_each_worker_loads_the_robot_once(patterns, dask_cluster, tmp_path):
+    cluster, client = dask_cluster
+    result = invoke("compensate", *patterns[:6], *ROBOT, *FAST, "--out-dir", tmp_path / "out", "--scheduler",
+                    cluster.scheduler_address)
+    assert result.exit_code == 0, result.output
+
+    def robots():
+        from gaitfix.cli import shipping
+
+        return list(shipping._robots)
+
+    loaded = client.run(robots)
+    assert sorted(len(digests) for digests in loaded.values()) in ([0, 1], [1, 1]), loaded  # at most once each
