@@ -114,40 +114,55 @@ class DaskExecutor:
 
     def run(self, jobs: Sequence) -> Iterator[tuple[int, FileResult]]:
         """``(index, record)`` of every job as it ends; its outputs are written before it is yielded."""
-        from distributed import as_completed
+        import dask
 
-        from gaitfix.cli.shipping import robot_files, run_shipped, ship
+        from gaitfix.cli.shipping import MAX_SHIPPED_BYTES, robot_files
 
-        token = uuid.uuid4().hex[:8]
         robot = None if self.shared_fs else self.client.scatter(robot_files(self.robot_path), broadcast=True,
                                                                 hash=False)
         window = WINDOW * max(1, sum(self.client.nthreads().values()))  # no call into the client's loop after:
-        queue, running = deque(range(len(jobs))), {}  # a signal there would leave it inconsistent
+        #  a signal there would leave it inconsistent. The inputs travel in the tasks (sent again if a worker dies).
+        with dask.config.set({"distributed.admin.large-graph-warning-threshold": f"{2 * MAX_SHIPPED_BYTES}B"}):
+            yield from self._window(jobs, robot, window)
+
+    def _window(self, jobs: Sequence, robot, window: int) -> Iterator[tuple[int, FileResult]]:
+        """:meth:`run` with ``window`` tasks at a time; the ones not ended are cancelled when it is closed."""
+        from distributed import as_completed
+
+        token = uuid.uuid4().hex[:8]
+        queue, running = deque(range(len(jobs))), {}
         ended = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)  # results fetched by it
         try:
             while queue or running:
                 while queue and len(running) < window:
                     index = queue.popleft()
-                    key = f"gaitfix-{token}-{index}-{Path(jobs[index].source).name}"
-                    if self.shared_fs:
-                        future = self.client.submit(run_on_worker, jobs[index], key=key, pure=False)
-                    else:
-                        try:
-                            shipped = ship(jobs[index])
-                        except InputError as error:
-                            yield index, _failed(jobs[index], error.exit_code, str(error))
-                            continue
-                        future = self.client.submit(run_shipped, shipped, robot, key=key, pure=False)
+                    try:
+                        future = self._submit(jobs[index], f"gaitfix-{token}-{index}-{Path(jobs[index].source).name}",
+                                              robot)
+                    except InputError as error:  # its input cannot be sent
+                        yield index, _failed(jobs[index], error.exit_code, str(error))
+                        continue
                     running[future] = index
                     ended.add(future)
-                if not running:
-                    continue
-                future, outcome = next(ended)
-                index = running.pop(future)
-                yield index, _record(jobs[index], future.status, outcome)
+                if running:
+                    future, outcome = next(ended)
+                    index = running.pop(future)
+                    yield index, _record(jobs[index], future.status, outcome)
         finally:
             if running:
                 self.client.cancel(list(running), force=True)
+
+    def _submit(self, job, key: str, robot):
+        """The task of one job: its paths (``shared_fs``), or it with its input's bytes and the robot's future.
+
+        Raises:
+            InputError: The input cannot be read or is too large to send (:func:`gaitfix.cli.shipping.ship`).
+        """
+        from gaitfix.cli.shipping import run_shipped, ship
+
+        if self.shared_fs:
+            return self.client.submit(run_on_worker, job, key=key, pure=False)
+        return self.client.submit(run_shipped, ship(job), robot, key=key, pure=False)
 
 
 def _record(job, status: str, outcome) -> FileResult:

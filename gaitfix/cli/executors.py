@@ -30,37 +30,37 @@ from gaitfix.cli.batch import FileResult, lost_result, run_job
 from gaitfix.errors import InputError
 
 
-class InProcess:
-    """The jobs one after the other in this process (the robot loaded once, or given)."""
+class _ThisMachine:
+    """An executor with nothing to open or close (its processes live as long as its ``run``)."""
 
-    def __init__(self, robot=None):
-        self.robot = robot
-
-    def __enter__(self) -> InProcess:
+    def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
         pass
 
+
+class InProcess(_ThisMachine):
+    """The jobs one after the other in this process (the robot loaded once, or given)."""
+
+    def __init__(self, robot=None):
+        self.robot = robot
+
     def run(self, jobs: Sequence) -> Iterator[tuple[int, FileResult]]:
+        """``(index, record)`` of each job, in order."""
         for index, job in enumerate(jobs):
             yield index, run_job(job, self.robot)
 
 
-class Processes:
+class Processes(_ThisMachine):
     """The jobs in at most ``workers`` spawned processes of this machine (:func:`gaitfix.cli.pool.imap_in_processes`,
     each process loading the robot once); a job whose worker died on both attempts gets :func:`lost_result`."""
 
     def __init__(self, workers: int):
         self.workers = workers
 
-    def __enter__(self) -> Processes:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        pass
-
     def run(self, jobs: Sequence) -> Iterator[tuple[int, FileResult]]:
+        """``(index, record)`` of each job as it ends; closed early, every worker is stopped."""
         from gaitfix.allocator import reuse_freed_arrays
         from gaitfix.cli.pool import WorkerLost, imap_in_processes
 
