@@ -67,9 +67,10 @@ def compensate(inputs, robot_path, output, out_dir, workers, scheduler, cluster,
     before/after table. Exit 3 when a compensation model diverges (no pattern
     is written; --report, --plots and --html still are, up to that time).
 
-    With --out-dir, every INPUT (--jobs N at a time) goes to DIR under its
-    file name with its report beside it (NAME.report.json); a failing file
-    does not stop the others. Prints one summary table; the exit code is the
+    With --out-dir, every INPUT (--jobs N at a time, or on a Dask cluster:
+    --scheduler ADDR, --cluster local:N) goes to DIR under its file name
+    with its report beside it (NAME.report.json, or in --report-dir); a
+    failing file does not stop the others. Prints one summary table; the exit code is the
     worst failure's. INPUTs giving the CoM (com_x, com_y, com_z) instead of
     the root position are converted with the robot's rest offset.
     """
