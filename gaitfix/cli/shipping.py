@@ -31,8 +31,8 @@ from pathlib import Path
 from gaitfix.errors import InputError
 
 MAX_SHIPPED_BYTES = 256 * 2**20
-"""[bytes] The largest input file sent over the network (256 MiB: a CSV pattern of ~1.5 million samples,
-two hours at 200 Hz; its outputs come back at about twice that); bigger ones need ``--shared-fs``."""
+"""[bytes] The largest input file sent over the network (256 MiB: a CSV pattern of ~1.2 million samples,
+1.7 hours at 200 Hz; its compensated CSV comes back at about 2.3 times that); bigger ones need ``--shared-fs``."""
 
 
 @dataclass(frozen=True)
