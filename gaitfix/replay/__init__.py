@@ -4,7 +4,7 @@ The robot's URDF becomes a MuJoCo scene (:mod:`~gaitfix.replay.scene`: free
 root, one box per sole, ground plane, position servos on every joint), the
 pattern's joint trajectory drives the servos open loop
 (:mod:`~gaitfix.replay.simulate`, with the detailed model's torques fed
-forward, :mod:`~gaitfix.replay.feedforward`; optionally a stabilizer,
+forward, :mod:`~gaitfix.dynamics.joint_torques`; optionally a stabilizer,
 :mod:`~gaitfix.replay.stabilizer`; optionally filmed, :mod:`~gaitfix.replay.video`),
 and the centre of pressure measured from
 the contact forces (:mod:`~gaitfix.replay.contact`), slip, body height and

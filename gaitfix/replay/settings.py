@@ -61,7 +61,7 @@ MIN_FORCE_FRACTION = 0.1
 TOUCHDOWN_WINDOW_S = 0.03
 """[s] Samples this long after a touchdown (a contact flag going 0 → 1) are reported apart."""
 TORQUE_FEEDFORWARD = True
-"""Add the detailed model's joint torques (:mod:`gaitfix.replay.feedforward`) to the servos: still open loop
+"""Add the detailed model's joint torques (:mod:`gaitfix.dynamics.joint_torques`) to the servos: still open loop
 (computed from the pattern alone); without them the servos accelerate the robot only through tracking errors,
 which lag."""
 STABILIZER_DAMPING = 1000.0

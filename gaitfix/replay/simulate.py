@@ -6,7 +6,7 @@ the same leg IK as the detailed-model evaluation), linearly interpolated
 between samples, with the interpolation's velocity fed forward: the servo
 torque is ``kp (q* − q) + kv (q̇* − q̇) + τ*`` (``ctrl = q* + kv/kp · q̇* +
 τ*/kp``), ``τ*`` the detailed model's joint torques
-(:mod:`~gaitfix.replay.feedforward`) when ``settings.torque_feedforward``
+(:mod:`~gaitfix.dynamics.joint_torques`) when ``settings.torque_feedforward``
 (the default). ``settings.stabilizer`` closes the loop on the legs
 (:mod:`~gaitfix.replay.stabilizer`).
 
@@ -36,11 +36,11 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.dynamics.joint_torques import contact_flags, joint_torques
 from gaitfix.errors import GaitfixError
 from gaitfix.kinematics.trajectory import joint_trajectory
 from gaitfix.model.config import SIDES
 from gaitfix.replay.contact import ContactLog
-from gaitfix.replay.feedforward import feedforward_torques
 from gaitfix.replay.scene import Scene, build_scene
 from gaitfix.replay.settings import ReplaySettings, replay_settings
 from gaitfix.replay.stabilizer import FootDamping
@@ -130,7 +130,7 @@ def _servo_inputs(robot, pattern, scene: Scene, settings: ReplaySettings, q: np.
     torques = None
     if settings.torque_feedforward:
 
-        tau = feedforward_torques(robot, pattern, q)
+        tau = joint_torques(robot, q, contact_flags(pattern), pattern.dt)
         joints = [robot.model.idx_vs[robot.model.getJointId(name)] for name in scene.joint_names]
         torques = in_actuator_order(scene, tau[:, joints])
     hold = targets[0] if torques is None else targets[0] + torques[0] / settings.kp

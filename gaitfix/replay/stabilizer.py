@@ -3,7 +3,7 @@
 Desired moments: the ground reaction through the desired ZMP ``p`` with the
 measured total vertical force ``F_z``, shared by the feet in contact (by the
 flags) as the torque feedforward shares it
-(:func:`~gaitfix.replay.feedforward.split_wrench`), gives each foot a desired
+(:func:`~gaitfix.dynamics.joint_torques.split_wrench`), gives each foot a desired
 moment ``m_k`` about its pattern sole frame ``s_k``. For each foot whose
 measured vertical force exceeds ``MIN_FOOT_FORCE``, the moment error
 
@@ -40,8 +40,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from gaitfix.dynamics.joint_torques import split_wrench
 from gaitfix.model.config import SIDES
-from gaitfix.replay.feedforward import split_wrench
 
 MIN_FOOT_FORCE = 20.0
 """[N] A foot takes part when its measured vertical force exceeds this."""

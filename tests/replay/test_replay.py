@@ -14,6 +14,7 @@ from robots import BIPED130, WALK_4KMH, standing_pattern_of
 
 from gaitfix.cli import cli
 from gaitfix.dynamics.centroidal import GRAVITY
+from gaitfix.dynamics.joint_torques import contact_flags, joint_torques
 from gaitfix.errors import InputError
 from gaitfix.io import write_pattern
 from gaitfix.io.schema import validate
@@ -22,7 +23,6 @@ from gaitfix.kinematics.trajectory import joint_trajectory
 from gaitfix.replay import replay, replay_settings
 from gaitfix.replay.checks import Check, failures, parse_checks
 from gaitfix.replay.contact import ContactLog, contact_forces_reference
-from gaitfix.replay.feedforward import feedforward_torques, split_wrench
 from gaitfix.replay.scene import build_scene, mj_to_pin_quaternion, pin_to_mj_quaternion
 from gaitfix.replay.simulate import _place_on_ground, actuator_targets, in_actuator_order
 
@@ -188,7 +188,7 @@ def test_slow_sway_measures_the_detailed_model_zmp(biped130):
 def test_feedforward_torques_are_the_servo_torques_of_standing(biped130, scene, standing_pattern):
     """Symmetric standing: the detailed model's joint torques = what the servos settle to in MuJoCo."""
     q = joint_trajectory(biped130, standing_pattern)
-    tau = feedforward_torques(biped130, standing_pattern, q)
+    tau = joint_torques(biped130, q, contact_flags(standing_pattern), standing_pattern.dt)
     np.testing.assert_allclose(tau[:, :6], 0.0)
     joints = [biped130.model.idx_vs[biped130.model.getJointId(name)] for name in scene.joint_names]
     expected = in_actuator_order(scene, tau[:, joints])[0]
@@ -200,21 +200,6 @@ def test_feedforward_torques_are_the_servo_torques_of_standing(biped130, scene, 
         mujoco.mj_step(model, data)
     assert np.max(np.abs(expected)) > 30  # the knees carry the robot
     np.testing.assert_allclose(data.actuator_force, expected, atol=0.1)
-
-
-def test_split_wrench_adds_up_and_keeps_each_centre_of_pressure_under_its_sole():
-    soles = [np.array([0.0, 0.08, 0.0]), np.array([0.0, -0.08, 0.0])]
-    force = np.array([10.0, -5.0, 500.0])
-    for zmp_y in (0.0, 0.05):
-        moment = np.cross([0.0, zmp_y, 0.0], force)  # ground reaction through the ZMP
-        parts = split_wrench(force, moment, soles)
-        np.testing.assert_allclose(sum(p[:3] for p in parts), force)
-        np.testing.assert_allclose(sum(p[3:] + np.cross(s, p[:3]) for p, s in zip(parts, soles)), moment, atol=1e-9)
-        for part in parts:
-            assert abs(part[3] / part[2]) < 0.01  # roll moment / f_z: CoP within 1 cm of the sole frame
-    assert parts[0][2] > 0.75 * force[2]  # the ZMP near the left foot loads it
-    single = split_wrench(force, np.cross([0.01, 0.08, 0.0], force), soles[:1])[0]
-    np.testing.assert_allclose(single[3:], np.cross([0.01, 0.0, 0.0], force), atol=1e-9)
 
 
 def test_standing_stays_calibrated_with_feedforward_and_stabilizer(biped130):
