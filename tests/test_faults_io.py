@@ -135,8 +135,8 @@ def test_report_without_a_fault_writes_all(tmp_path, walk):
     old_outputs(tmp_path, "out/r.json")
     result = gaitfix(tmp_path, "report", walk, *ROBOT, "--json", "out/r.json", "--plots", "new/p", "--html", "bad/r.html")
     assert result.returncode == 0, result.stderr
-    assert sorted(files(tmp_path)) == ["bad/r.html", "new/p/moment_force.png", "new/p/zmp_error.png",
-                                       "new/p/zmp_top.png", "out/r.json"]
+    assert sorted(files(tmp_path)) == ["bad/r.html", "new/p/joint_effort.png", "new/p/moment_force.png",
+                                       "new/p/zmp_error.png", "new/p/zmp_top.png", "out/r.json"]
     assert files(tmp_path)["out/r.json"].startswith(b"{")
 
 

@@ -26,13 +26,19 @@ from gaitfix.errors import CheckFailed
               help="Write PNG plots here: ZMP error over time, moment and force against friction, ZMP from above.")
 @click.option("--html", "html_path", type=click.Path(dir_okay=False),
               help="Write one self-contained HTML report here (table, plots, input hashes, options).")
-def report(pattern_path, robot_path, json_path, fail_above, min_force, plots_dir, html_path):
+@click.option("--fail-on", "fail_on", type=click.Choice(["effort"]), multiple=True,
+              help="Exit 1 when a joint torque exceeds its URDF effort limit (effort); repeatable.")
+def report(pattern_path, robot_path, json_path, fail_above, min_force, plots_dir, html_path, fail_on):
     """Measure how well the robot's URDF model follows PATTERN.
 
     Prints the equivalent ZMP error (max, RMS), friction use, support
     polygon margins, ZMP shift, flight consistency and joint-limit
-    violations; --json writes them per schemas/report.schema.json.
-    --plots writes zmp_error.png, moment_force.png and zmp_top.png;
+    violations (positions, velocities, and the joint torques of the
+    detailed model's inverse dynamics against the URDF efforts); --json
+    writes them per schemas/report.schema.json; --fail-on effort exits 1
+    when a torque exceeds its effort limit.
+    --plots writes zmp_error.png, moment_force.png, zmp_top.png and
+    joint_effort.png;
     --html one page with the same table and plots embedded, the input's
     and the robot files' SHA-256, the gaitfix version and these options,
     that opens offline (no scripts, no external references).
@@ -75,3 +81,8 @@ def report(pattern_path, robot_path, json_path, fail_above, min_force, plots_dir
     click.echo(format_report(result.summary))
     if fail_above is not None and result.max_error_mm > fail_above:
         raise CheckFailed(f"max ZMP error {result.max_error_mm:.2f} mm exceeds --fail-above {fail_above:g} mm")
+    limits = result.summary["joint_limits"]
+    if "effort" in fail_on and limits["effort_violations"]:
+        raise CheckFailed(f"--fail-on effort: {limits['effort_violations']} samples × joints above their URDF effort; "
+                          f"worst {limits['worst_effort_joint']} at t={limits['t_worst_effort_s']:.3f} s, "
+                          f"|τ| {limits['worst_effort_ratio']:.3f} × its effort")

@@ -16,6 +16,7 @@ import numpy as np
 
 from gaitfix.compensation.apply import Modification
 from gaitfix.dynamics.centroidal import Dynamics
+from gaitfix.dynamics.joint_torques import contact_flags, stretch_torques
 from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.metrics import Report, ReportAccumulator, report
 from gaitfix.reporting.sections import mm
@@ -149,7 +150,9 @@ class StageReports:
         for name, stage in stages.items():
             support = None if stage.support is None else stage.support[start:stop]
             accumulator = self.accumulators.setdefault(name, ReportAccumulator(self.robot, source=self.source))
-            accumulator.add(stage.pattern.rows(start, stop), stage.dynamics.rows(start, stop), support)
+            rows = stage.pattern.rows(start, stop)
+            torques = stretch_torques(self.robot, stage.dynamics.q, contact_flags(rows), stage.pattern.dt, start, stop)
+            accumulator.add(rows, stage.dynamics.rows(start, stop), support, torques)
             motion = stage.modification
             reach = np.array([np.max(np.abs(motion.pendulum[start:stop])), np.max(np.abs(motion.flywheel[start:stop]))])
             self.excursions[name] = np.maximum(self.excursions.get(name, reach), reach)

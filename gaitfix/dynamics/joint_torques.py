@@ -37,11 +37,13 @@ other joints 1-DoF revolute; other models are computed by Pinocchio sample by sa
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import pinocchio as pin
 
-from gaitfix.dynamics.centroidal import pad_at_rest
-from gaitfix.geometry.lie import free_flyer_steps_columns, quaternion_matrix_columns, skew
+from gaitfix.geometry.columns import cross_columns, dot, right_times, rotated, times_columns, transposed_times
+from gaitfix.geometry.lie import free_flyer_steps_columns, quaternion_matrix_columns, sin_cos, skew
 from gaitfix.model.config import SIDES
 from gaitfix.model.robot import joint_motions
 
@@ -57,20 +59,21 @@ def contact_flags(pattern) -> np.ndarray:
 def joint_torques(robot, q: np.ndarray, contact: np.ndarray, dt: float) -> np.ndarray:
     """The generalised forces minus the ground reaction (module docstring) of the trajectory ``q`` (N, nq),
     padded at rest at both ends, with contact flags ``contact`` (N, 2) and sample period ``dt`` [s]:
-    shape (N, nv), free-flyer rows 0, then the joint torques [N·m] (forces [N] of prismatic joints)."""
-    return stretch_torques(robot, pad_at_rest(q, 1), contact, dt, 1, len(q) + 1)
+    shape (N, nv), free-flyer rows 0, then the joint torques [N·m]."""
+    return stretch_torques(robot, q, contact, dt, 0, len(q))
 
 
 def stretch_torques(robot, q: np.ndarray, contact: np.ndarray, dt: float, start: int, stop: int) -> np.ndarray:
-    """:func:`joint_torques` of rows ``start`` … ``stop − 1`` of ``q`` (M, nq), whose rows around them are
-    their neighbours (at least one each side: pad the trajectory's ends at rest); ``contact`` (stop − start, 2)."""
-    if start < 1 or stop > len(q) - 1:
-        raise ValueError(f"rows {start} … {stop - 1} of {len(q)} need a neighbour each side")
-    model = robot.model
-    rows = q[start - 1:stop + 1]
-    steps = _differences(model, rows)
-    v = (steps[:-1] + steps[1:]) / (2.0 * dt)
-    a = (steps[1:] - steps[:-1]) / dt**2
+    """Rows ``start`` … ``stop − 1`` of :func:`joint_torques` of a longer trajectory, whose rows around them
+    in ``q`` (M, nq) are their neighbours (one each side is needed; where ``q`` ends, the trajectory is
+    padded at rest as :func:`joint_torques` pads it); ``contact`` (stop − start, 2) their flags."""
+    before, after = int(start == 0), int(stop == len(q))
+    rows = q[start - 1 + before:stop + 1 - after]
+    rows = np.concatenate([rows[:1]] * before + [rows] + [rows[-1:]] * after)
+    steps = _differences(robot.model, rows)
+    step = dt if dt > 0 else 1.0  # one sample (dt 0) is at rest: its differences are 0
+    v = (steps[:-1] + steps[1:]) / (2.0 * step)
+    a = (steps[1:] - steps[:-1]) / step**2
     return inverse_dynamics(robot, rows[1:-1], v, a, contact)
 
 
@@ -82,6 +85,12 @@ def _differences(model: pin.Model, q: np.ndarray) -> np.ndarray:
         np.subtract(q[1:, 7:], q[:-1, 7:], out=out[:, 6:])
         return out
     return np.array([pin.difference(model, q[k], q[k + 1]) for k in range(len(q) - 1)])
+
+
+@lru_cache(maxsize=16)
+def _tree_of(robot) -> "_Tree | None":
+    """The (cached) :class:`_Tree` of a robot's model, or None when :func:`_batched` says no."""
+    return _Tree(robot.model) if _batched(robot.model) else None
 
 
 def _batched(model: pin.Model) -> bool:
@@ -99,23 +108,23 @@ def inverse_dynamics(robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, contact
     model = robot.model
     if len(q) == 0:
         return np.zeros((0, model.nv))
-    if not _batched(model):
+    tree = _tree_of(robot)
+    if tree is None:
         return _per_sample(robot, q, v, a, contact)
-    tree = _Tree(model)
-    poses = tree.poses(q)
-    forces, moments = tree.body_wrenches(poses, v, a)  # (J, N, 3) each, about the world origin
+    poses = tree.poses(q.T)
+    forces, moments = tree.body_wrenches(poses, v.T, a.T)  # (J, 3, N) each, about the world origin
     total_force, total_moment = forces[1:].sum(axis=0), moments[1:].sum(axis=0)
     soles = {}
     for side in SIDES:
         frame = model.frames[robot.legs[side].sole_frame]
         rotation, origin = poses[0][frame.parentJoint], poses[1][frame.parentJoint]
-        soles[side] = (frame.parentJoint, origin + rotation @ frame.placement.translation)
-    feet = split_wrenches(total_force, total_moment, [soles[side][1] for side in SIDES], contact)
+        soles[side] = (frame.parentJoint, origin + rotated(rotation, frame.placement.translation))
+    feet = split_wrenches(total_force.T, total_moment.T, [soles[side][1].T for side in SIDES], contact)
     for side, (f, m) in zip(SIDES, feet):
         joint, sole = soles[side]
-        forces[joint] -= f
-        moments[joint] -= m + np.cross(sole, f)
-    return tree.torques(poses, forces, moments)
+        forces[joint] -= f.T
+        moments[joint] -= m.T + cross_columns(sole, f.T)
+    return tree.torques(poses, forces, moments).T
 
 
 def split_wrenches(force: np.ndarray, moment: np.ndarray, soles: list[np.ndarray],
@@ -186,72 +195,83 @@ def _per_sample(robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, contact: np.
 
 
 class _Tree:
-    """The model's joints as the batched recursion of the module docstring needs them."""
+    """The model's joints as the batched recursion of the module docstring needs them; arrays samples last
+    (vectors (3, N), rotations (3, 3, N): :mod:`gaitfix.geometry.columns`, term by term, so that a sample's
+    result does not depend on the others in the batch)."""
 
     def __init__(self, model: pin.Model):
         self.model = model
         motions = joint_motions(model, range(2, model.njoints))
         self.axes = {j: motions[j][0] for j in motions}
-        self.gravity = -np.asarray(model.gravity.linear)
+        self.turns = {j: (skew(axis), skew(axis) @ skew(axis)) for j, axis in self.axes.items()}  # [a]ₓ, [a]ₓ²
+        self.gravity = -np.asarray(model.gravity.linear)[:, None]
 
     def poses(self, q: np.ndarray) -> tuple[list, list]:
-        """World rotations (N, 3, 3) and origins (N, 3) per joint (index 0 unused)."""
+        """World rotations (3, 3, N), origins (3, N) and joint axes (3, N) per joint (index 0 unused; the root
+        has no axis) of configurations (nq, N)."""
         model = self.model
-        rotations, origins = [None] * model.njoints, [None] * model.njoints
-        rotations[1] = np.moveaxis(quaternion_matrix_columns(np.ascontiguousarray(q[:, 3:7].T)), -1, 0)
-        origins[1] = q[:, :3]
+        rotations, origins, axes = [None] * model.njoints, [None] * model.njoints, [None] * model.njoints
+        rotations[1] = quaternion_matrix_columns(np.ascontiguousarray(q[3:7]))
+        origins[1] = q[:3]
         for j in range(2, model.njoints):
             parent, placement = model.parents[j], model.jointPlacements[j]
-            axis = self.axes[j]
-            sin, cos = np.sin(q[:, model.idx_qs[j]]), np.cos(q[:, model.idx_qs[j]])
-            cross = skew(axis)
-            turn = np.eye(3) + sin[:, None, None] * cross + (1.0 - cos)[:, None, None] * (cross @ cross)
-            rotations[j] = rotations[parent] @ placement.rotation @ turn
-            origins[j] = origins[parent] + rotations[parent] @ placement.translation
-        return rotations, origins
+            cross, square = self.turns[j]
+            fixed = right_times(rotations[parent], placement.rotation)  # R_λ X_j
+            sin, cos = sin_cos(q[model.idx_qs[j]])
+            rotations[j] = fixed + sin * right_times(fixed, cross) + (1.0 - cos) * right_times(fixed, square)
+            origins[j] = origins[parent] + rotated(rotations[parent], placement.translation)
+            axes[j] = rotated(fixed, self.axes[j])  # R_λ X_j exp(θ[a]ₓ) a = R_λ X_j a
+        return rotations, origins, axes
 
-    def body_wrenches(self, poses: tuple[list, list], v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Each body's ``(f_j, N_j)`` about the world origin (J, N, 3) each (index 0 zero)."""
-        model, (rotations, origins) = self.model, poses
-        n = len(v)
-        forces, moments = np.zeros((model.njoints, n, 3)), np.zeros((model.njoints, n, 3))
+    def body_wrenches(self, poses: tuple[list, list, list], v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each body's ``(f_j, N_j)`` about the world origin (J, 3, N) each (index 0 zero), of velocities and
+        accelerations (nv, N)."""
+        model, (rotations, origins, axes) = self.model, poses
+        n = v.shape[1]
+        forces, moments = np.zeros((model.njoints, 3, n)), np.zeros((model.njoints, 3, n))
         omega, alpha, accel = [None] * model.njoints, [None] * model.njoints, [None] * model.njoints
         root = rotations[1]
-        omega[1] = _apply(root, v[:, 3:6])
-        alpha[1] = _apply(root, a[:, 3:6])
-        accel[1] = _apply(root, a[:, :3] + np.cross(v[:, 3:6], v[:, :3])) + self.gravity
+        omega[1] = times_columns(root, v[3:6])
+        alpha[1] = times_columns(root, a[3:6])
+        accel[1] = times_columns(root, a[:3] + cross_columns(v[3:6], v[:3])) + self.gravity
         for j in range(1, model.njoints):
             if j > 1:
                 parent, iv = model.parents[j], model.idx_vs[j]
-                axis = _apply(rotations[j], np.broadcast_to(self.axes[j], (n, 3)))
+                axis = axes[j]
                 lever = origins[j] - origins[parent]
-                omega[j] = omega[parent] + axis * v[:, iv:iv + 1]
-                alpha[j] = alpha[parent] + np.cross(omega[parent], axis) * v[:, iv:iv + 1] + axis * a[:, iv:iv + 1]
-                accel[j] = (accel[parent] + np.cross(alpha[parent], lever)
-                            + np.cross(omega[parent], np.cross(omega[parent], lever)))
+                omega[j] = omega[parent] + axis * v[iv]
+                alpha[j] = alpha[parent] + cross_columns(omega[parent], axis) * v[iv] + axis * a[iv]
+                accel[j] = (accel[parent] + cross_columns(alpha[parent], lever)
+                            + cross_columns(omega[parent], cross_columns(omega[parent], lever)))
             inertia = model.inertias[j]
-            offset = _apply(rotations[j], np.broadcast_to(inertia.lever, (n, 3)))
-            centre_accel = accel[j] + np.cross(alpha[j], offset) + np.cross(omega[j], np.cross(omega[j], offset))
-            world_inertia = rotations[j] @ inertia.inertia @ np.swapaxes(rotations[j], 1, 2)
-            spin = _apply(world_inertia, omega[j])
+            if inertia.mass == 0.0:
+                continue
+            offset = rotated(rotations[j], inertia.lever)
+            centre_accel = (accel[j] + cross_columns(alpha[j], offset)
+                            + cross_columns(omega[j], cross_columns(omega[j], offset)))
+            omega_body = transposed_times(rotations[j], omega[j])  # body axes: I_j constant there
+            spin = _constant_times(inertia.inertia, omega_body)
+            moment_body = _constant_times(inertia.inertia, transposed_times(rotations[j], alpha[j]))
+            moment_body += cross_columns(omega_body, spin)
             forces[j] = inertia.mass * centre_accel
-            moments[j] = _apply(world_inertia, alpha[j]) + np.cross(omega[j], spin) + np.cross(
-                origins[j] + offset, forces[j])
+            moments[j] = times_columns(rotations[j], moment_body) + cross_columns(origins[j] + offset, forces[j])
         return forces, moments
 
-    def torques(self, poses: tuple[list, list], forces: np.ndarray, moments: np.ndarray) -> np.ndarray:
-        """The joint torques (N, nv), free-flyer rows 0, of the body wrenches summed from the leaves (in place)."""
-        model, (rotations, origins) = self.model, poses
-        tau = np.zeros((forces.shape[1], model.nv))
+    def torques(self, poses: tuple[list, list, list], forces: np.ndarray, moments: np.ndarray) -> np.ndarray:
+        """The joint torques (nv, N), free-flyer rows 0, of the body wrenches summed from the leaves (in place)."""
+        model, origins, axes = self.model, poses[1], poses[2]
+        tau = np.zeros((model.nv, forces.shape[2]))
         for j in range(model.njoints - 1, 1, -1):
             parent = model.parents[j]
-            axis = _apply(rotations[j], np.broadcast_to(self.axes[j], (len(tau), 3)))
-            tau[:, model.idx_vs[j]] = np.einsum("ni,ni->n", axis, moments[j] - np.cross(origins[j], forces[j]))
+            tau[model.idx_vs[j]] = dot(axes[j], moments[j] - cross_columns(origins[j], forces[j]))
             forces[parent] += forces[j]
             moments[parent] += moments[j]
         return tau
 
 
-def _apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """``R_k x_k`` per sample: rotations (N, 3, 3), vectors (N, 3)."""
-    return np.einsum("nij,nj->ni", rotation, vector)
+def _constant_times(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``X v`` of one matrix (3, 3) and vectors (3, N), term by term."""
+    out = matrix[:, :1] * vector[0]
+    for k in (1, 2):
+        out += matrix[:, k:k + 1] * vector[k]
+    return out

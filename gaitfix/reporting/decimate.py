@@ -27,7 +27,8 @@ PLOT_BUCKETS = 4000
 def plotted_series(rows: GaitPattern, dynamics: Dynamics, samples: BlockSamples, mu: float) -> np.ndarray:
     """The series the report's plots draw (:mod:`gaitfix.reporting.plots`), shape (K, S), NaN where not drawn:
     ZMP error x, y [m] (considered samples), |M_xy| [N·m] (in contact), |F_xy| and ``μ F_z`` [N], desired
-    ZMP x, y (and the input's, ``zmp0_*``) and detailed-model ZMP x, y [m] (considered samples)."""
+    ZMP x, y and detailed-model ZMP x, y [m] (considered samples), each joint's ``|τ| / effort``
+    (:class:`~gaitfix.reporting.metrics.BlockSamples`), and the input's ZMP x, y (``zmp0_*``)."""
     considered, flight = samples.considered[:, None], rows.in_flight
     series = [
         np.where(considered, dynamics.zmp_error, np.nan),
@@ -36,6 +37,7 @@ def plotted_series(rows: GaitPattern, dynamics: Dynamics, samples: BlockSamples,
         (mu * np.where(flight, 0.0, np.maximum(dynamics.force[:, 2], 0.0)))[:, None],
         rows.zmp[:, :2],
         np.where(considered, samples.real_zmp, np.nan),
+        samples.effort_ratio,
     ]
     if "zmp0_x" in rows.columns:
         series.append(rows.stack("zmp0_x", "zmp0_y"))
@@ -79,7 +81,7 @@ class PlotSamples:
         self._index.append(start + picked)
         self._dynamics.append(replace(dynamics, **{name: getattr(dynamics, name)[picked] for name in PER_SAMPLE}))
         self._samples.append(BlockSamples(*(getattr(samples, name)[picked] for name in
-                                            ("considered", "real_zmp", "desired_margin", "real_margin"))))
+                                            ("considered", "real_zmp", "desired_margin", "real_margin", "effort_ratio"))))
 
     def _picked(self, start: int, rows: GaitPattern, dynamics: Dynamics, samples: BlockSamples) -> np.ndarray:
         """Indices in the block of the samples kept: all, or each bucket's :func:`extremes`."""
@@ -99,5 +101,5 @@ class PlotSamples:
         dynamics = replace(first, **{name: np.concatenate([getattr(d, name) for d in self._dynamics])
                                      for name in PER_SAMPLE})
         joined = {name: np.concatenate([getattr(s, name) for s in self._samples])
-                  for name in ("considered", "real_zmp", "desired_margin", "real_margin")}
+                  for name in ("considered", "real_zmp", "desired_margin", "real_margin", "effort_ratio")}
         return self.pattern.take(index), Report(summary, dynamics, **joined)

@@ -23,14 +23,15 @@ import numpy as np
 
 from gaitfix import __version__
 from gaitfix.dynamics.centroidal import Dynamics, evaluate
+from gaitfix.dynamics.joint_torques import contact_flags, joint_torques
 from gaitfix.dynamics.support import check_soles_on_ground, support_polygons
 from gaitfix.errors import InputError
 from gaitfix.geometry.polygons import margins
 from gaitfix.pattern.gait_pattern import GaitPattern
+from gaitfix.reporting.joint_limits import JointLimits
 from gaitfix.reporting.sections import (
     Flight,
     Friction,
-    JointLimits,
     Support,
     Transitions,
     ZmpError,
@@ -53,6 +54,8 @@ class Report:
         real_zmp: Detailed-model ZMP [m], shape (N, 2).
         desired_margin: Signed distance of the desired ZMP to the support polygon [m], shape (N,).
         real_margin: The same for the detailed-model ZMP [m], shape (N,).
+        effort_ratio: ``|τ_j| / effort_j`` of the joints with an effort limit, shape (N, J)
+            (:meth:`~gaitfix.reporting.joint_limits.JointLimits.effort_ratios`).
     """
 
     summary: dict
@@ -61,6 +64,7 @@ class Report:
     real_zmp: np.ndarray
     desired_margin: np.ndarray
     real_margin: np.ndarray
+    effort_ratio: np.ndarray
 
     @property
     def max_error_mm(self) -> float:
@@ -78,12 +82,14 @@ class BlockSamples:
         real_zmp: Detailed-model ZMP ``p + (Δx, Δy)`` [m] (``Δ`` = 0 where ``F_z ≤ 0``), shape (K, 2).
         desired_margin: Signed distance of the desired ZMP to the support polygon [m], shape (K,); NaN in flight.
         real_margin: The same for the detailed-model ZMP [m], shape (K,).
+        effort_ratio: ``|τ_j| / effort_j`` of the joints with an effort limit, shape (K, J).
     """
 
     considered: np.ndarray
     real_zmp: np.ndarray
     desired_margin: np.ndarray
     real_margin: np.ndarray
+    effort_ratio: np.ndarray
 
 
 def _pattern_name(source: str) -> str:
@@ -144,10 +150,13 @@ class ReportAccumulator:
             raise ValueError(f"a block's dynamics of mass {dynamics.mass!r} kg continue dynamics of {self._mass!r} kg")
 
     @timed("report")
-    def add(self, pattern_rows: GaitPattern, dynamics_rows: Dynamics, polygons: list | None = None) -> BlockSamples:
+    def add(self, pattern_rows: GaitPattern, dynamics_rows: Dynamics, polygons: list | None = None,
+            torques: np.ndarray | None = None) -> BlockSamples:
         """Add the next block of rows: ``pattern_rows`` and their detailed-model ``dynamics_rows``
         (and their :func:`~gaitfix.dynamics.support.support_polygons`, if known: the stages of a
-        compensation share their feet).
+        compensation share their feet), and their joint torques ``torques`` (K, nv) [N·m]
+        (:mod:`~gaitfix.dynamics.joint_torques`; None: those of ``dynamics_rows.q`` as a whole trajectory,
+        padded at rest, right for a block that is the whole pattern).
 
         The pattern is not checked against the robot here (its soles on the ground: the caller's
         :func:`~gaitfix.dynamics.support.check_soles_on_ground` of the whole pattern, as :func:`report` does).
@@ -162,7 +171,10 @@ class ReportAccumulator:
         self._check_block(pattern_rows, dynamics_rows)
         pattern, dynamics, n = pattern_rows, dynamics_rows, len(pattern_rows)
         if n == 0:
-            return BlockSamples(np.zeros(0, bool), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+            return BlockSamples(np.zeros(0, bool), np.zeros((0, 2)), np.zeros(0), np.zeros(0),
+                                np.zeros((0, len(self._joint_limits.effort_joints()))))
+        if torques is None:
+            torques = joint_torques(self.robot, dynamics.q, contact_flags(pattern), pattern.dt)
         t, zmp, in_flight = pattern.t, pattern.zmp[:, :2], pattern.in_flight
         considered = ~in_flight & (dynamics.force[:, 2] > self.min_force * dynamics.weight)
         real_zmp = zmp + np.nan_to_num(dynamics.zmp_error)
@@ -176,7 +188,7 @@ class ReportAccumulator:
         self._support.add(tc, desired_margin[considered], real_margin[considered])
         self._zmp_shift.add(pattern)
         self._flight.add(dynamics.force[in_flight])
-        self._joint_limits.add(t, dynamics)
+        self._joint_limits.add(t, dynamics.q, dynamics.v, torques)
         if self._columns is None:
             self._columns, self._t_first = tuple(pattern.columns), float(t[0])
             self._mass, self._weight = dynamics.mass, dynamics.weight
@@ -184,7 +196,7 @@ class ReportAccumulator:
         self._t_last = float(t[-1])
         self.samples += n
         self.considered_samples += int(np.count_nonzero(considered))
-        return BlockSamples(considered, real_zmp, desired_margin, real_margin)
+        return BlockSamples(considered, real_zmp, desired_margin, real_margin, self._joint_limits.effort_ratios(torques))
 
     def summary(self) -> dict:
         """The JSON object of docs/gait-pattern.md, "Report JSON", of all the rows added (rounded here, once).
@@ -235,4 +247,4 @@ def report(
     dynamics = evaluate(robot, pattern) if dynamics is None else dynamics
     samples = accumulator.add(pattern, dynamics, polygons)
     return Report(accumulator.summary(), dynamics, samples.considered, samples.real_zmp, samples.desired_margin,
-                  samples.real_margin)
+                  samples.real_margin, samples.effort_ratio)

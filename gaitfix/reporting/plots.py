@@ -5,6 +5,7 @@
 - ``moment_force``: moment error about the desired ZMP, and the detailed model's horizontal force
   against the friction bound ``μ F_z`` (Fig. 16).
 - ``zmp_top``: desired and detailed-model ZMP over the soles in contact, from above.
+- ``joint_effort``: each joint's ``|τ| / effort`` over time (report only; :func:`joint_effort_plot`).
 
 Double support (grey) and flight (blue) are shaded on the time axes. Errors, moments and the
 detailed-model ZMP are drawn where the report considers them (a foot in contact, ``F_z`` above
@@ -25,10 +26,11 @@ import numpy as np
 
 from gaitfix.dynamics.support import sole_corners_world
 from gaitfix.io.atomic import atomic_write
+from gaitfix.reporting.joint_limits import JointLimits
 
 DPI = 110
 
-REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top")
+REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top", "joint_effort")
 """The names of :func:`report_plots`, in order (``--plots`` of ``gaitfix report`` writes NAME.png each)."""
 COMPENSATION_PLOTS = ("zmp_error", "models", "moment_force", "zmp_top")
 """The names of :func:`compensation_plots`, in order."""
@@ -180,6 +182,7 @@ def report_plots(pattern, report, robot) -> list[Plot]:
         zmp_error_plot(series, pattern, f"Equivalent ZMP error of the detailed model ({label})"),
         moment_force_plot(series, pattern, robot.config.friction),
         zmp_top_plot(robot, pattern, report),
+        joint_effort_plot(pattern, report, robot),
     ]
 
 
@@ -210,3 +213,25 @@ def write_plots(plots: list[Plot], folder) -> list[Path]:
 def plot_compensation(result, robot, folder) -> list[Path]:
     """Write the :func:`compensation_plots` PNGs into ``folder``."""
     return write_plots(compensation_plots(result, robot), folder)
+
+
+EFFORT_LABELLED = 8
+"""At most this many joints (the highest peaks) are named in the legend of :func:`joint_effort_plot`."""
+
+
+def joint_effort_plot(pattern, report, robot) -> Plot:
+    """Each joint's ``|τ| / effort`` over time (the report's ``effort_ratio``), the limit 1 dashed; the
+    :data:`EFFORT_LABELLED` joints of the highest peaks named, the others thin and grey."""
+    plt = pyplot()
+    fig, ax = plt.subplots(1, 1, figsize=(10, 5))
+    names, ratio = JointLimits(robot).effort_joints(), report.effort_ratio
+    peaks = np.max(ratio, axis=0, initial=0.0) if len(ratio) else np.zeros(len(names))
+    named = set(np.argsort(-peaks, kind="stable")[:EFFORT_LABELLED].tolist())
+    for j, name in enumerate(names):
+        if j in named:
+            ax.plot(pattern.t, ratio[:, j], lw=1, label=f"{name} (peak {peaks[j]:.2f})")
+        else:
+            ax.plot(pattern.t, ratio[:, j], lw=0.5, color="0.6")
+    ax.axhline(1.0, color="k", ls="--", lw=1, label="URDF effort")
+    title = "Joint torques of the detailed model against the URDF effort limits"
+    return _time_plot(plt, fig, [ax], pattern, ("|τ| / effort",), "joint_effort", title)

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 
-from gaitfix.dynamics.centroidal import Dynamics
 from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.exact_sum import ExactSum
 
@@ -241,61 +240,4 @@ class Flight:
             "samples": self.samples,
             "max_force_n": round(largest, 4),
             "max_force_fraction": round(largest / weight, 6),
-        }
-
-
-class Limit:
-    """One joint's position (``q``) or velocity (``v``) column against its limits ``[lower, upper]``."""
-
-    __slots__ = ("index", "joint", "kind", "lower", "upper", "value", "violations", "worst")
-
-    def __init__(self, joint: str, kind: str, index: int, lower: float, upper: float):
-        self.joint, self.kind, self.index, self.lower, self.upper = joint, kind, index, lower, upper
-        self.violations = 0
-        self.worst = Largest()  # of the excess max(lower − x, x − upper)
-        self.value = 0.0  # x where the excess is worst
-
-    def add(self, t: np.ndarray, dynamics: Dynamics) -> None:
-        values = (dynamics.q if self.kind == "position" else dynamics.v)[:, self.index]
-        over = np.maximum(self.lower - values, values - self.upper)
-        count = int(np.count_nonzero(over > 0))
-        if count:
-            self.violations += count
-            k = self.worst.offer(over, t)
-            if k is not None:
-                self.value = float(values[k])
-
-    def summary(self) -> dict:
-        limit = self.lower if self.value < self.lower else self.upper
-        return {"joint": self.joint, "kind": self.kind, "value": self.value, "limit": float(limit),
-                "t_s": self.worst.t}
-
-
-class JointLimits:
-    """``joint_limits``: joint positions against the URDF's position limits, rates against its velocity limits.
-
-    ``worst`` lists the joints and kinds with violations in the order of ``robot.actuated_joints``,
-    position before velocity.
-    """
-
-    def __init__(self, robot):
-        model = robot.model
-        self.limits: list[Limit] = []
-        for name in robot.actuated_joints:
-            joint = model.getJointId(name)
-            iq, iv = model.idx_qs[joint], model.idx_vs[joint]
-            self.limits.append(Limit(name, "position", iq, model.lowerPositionLimit[iq], model.upperPositionLimit[iq]))
-            vlimit = model.velocityLimit[iv]
-            if np.isfinite(vlimit) and vlimit > 0:
-                self.limits.append(Limit(name, "velocity", iv, -vlimit, vlimit))
-
-    def add(self, t: np.ndarray, dynamics: Dynamics) -> None:
-        for limit in self.limits:
-            limit.add(t, dynamics)
-
-    def summary(self) -> dict:
-        return {
-            "position_violations": sum(x.violations for x in self.limits if x.kind == "position"),
-            "velocity_violations": sum(x.violations for x in self.limits if x.kind == "velocity"),
-            "worst": [x.summary() for x in self.limits if x.violations],
         }

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitfix.dynamics.centroidal import PAD, evaluate_stretch
+from gaitfix.dynamics.joint_torques import contact_flags, stretch_torques
 from gaitfix.dynamics.support import check_soles_on_ground
 from gaitfix.kinematics.trajectory import joint_trajectory, still_entries
 from gaitfix.numerics.chunks import chunk_bounds
@@ -120,7 +121,8 @@ def _windows(pattern: GaitPattern, robot, min_force: float, window: int, plots: 
         still = own_still if still is None else still & own_still
         dynamics = evaluate_stretch(robot, q, rows.zmp, dt, a - low, b - low, lockable)
         own = pattern.rows(a, b)
-        samples = accumulator.add(own, dynamics)
+        torques = stretch_torques(robot, q, contact_flags(own), dt, a - low, b - low)
+        samples = accumulator.add(own, dynamics, torques=torques)
         if kept is not None:
             kept.add(a, own, dynamics, samples)
     summary = accumulator.summary()

@@ -25,8 +25,15 @@ def report_rows(summary: dict) -> list[tuple[str, str]]:
         ("ZMP shift", f"max {shift['max_mm']:.2f} mm, RMS {shift['rms_mm']:.2f} mm"),
         ("flight", f"{fl['samples']} samples, max |F| {fl['max_force_n']:.2f} N "
                    f"({100 * fl['max_force_fraction']:.2f}% of the weight)"),
-        ("joint limits", f"{jl['position_violations']} position, {jl['velocity_violations']} velocity violations"),
+        ("joint limits", f"{jl['position_violations']} position, {jl['velocity_violations']} velocity, "
+                         f"{jl.get('effort_violations', 0)} effort violations"),
     ]
+    if jl.get("worst_effort_joint") is not None:
+        rows.append(("", f"worst |τ|/effort {jl['worst_effort_ratio']:.3f} ({jl['worst_effort_joint']} at "
+                         f"t={jl['t_worst_effort_s']:.3f} s); worst |q̇|/velocity {jl['worst_velocity_ratio']:.3f}"
+                         + (f" ({jl['worst_velocity_joint']})" if jl.get("worst_velocity_joint") else "")))
+    if jl.get("no_effort_limit"):
+        rows.append(("", f"no effort limit in the URDF (not counted): {', '.join(jl['no_effort_limit'])}"))
     for worst in jl["worst"]:
         rows.append(("", f"{worst['joint']} {worst['kind']} {worst['value']:.3f} beyond {worst['limit']:.3f} "
                          f"at t={worst['t_s']:.3f} s"))

@@ -79,8 +79,8 @@ def test_a_stretch_is_the_whole_trajectorys_rows(biped130, walk_pattern):
     contact = contact_flags(pattern)
     whole = joint_torques(biped130, q, contact, pattern.dt)
     np.testing.assert_array_equal(stretch_torques(biped130, q, contact[100:200], pattern.dt, 100, 200), whole[100:200])
-    with pytest.raises(ValueError, match="neighbour"):
-        stretch_torques(biped130, q, contact[:10], pattern.dt, 0, 10)
+    np.testing.assert_array_equal(stretch_torques(biped130, q[:11], contact[:10], pattern.dt, 0, 10), whole[:10])
+    np.testing.assert_array_equal(stretch_torques(biped130, q[289:], contact[290:], pattern.dt, 1, 11), whole[290:])
 
 
 @pytest.mark.slow

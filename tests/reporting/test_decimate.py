@@ -14,7 +14,7 @@ from gaitfix.reporting.plots import report_plots
 from gaitfix.reporting.stream import stream_report
 from tests.reporting.test_stream import there_and_back
 
-FIELDS = ("considered", "real_zmp", "desired_margin", "real_margin")
+FIELDS = ("considered", "real_zmp", "desired_margin", "real_margin", "effort_ratio")
 
 
 @pytest.mark.slow
@@ -84,8 +84,8 @@ def test_report_plots_and_html_of_a_long_pattern(long_case, tmp_path):
                                       str(tmp_path / "plots"), "--html", str(tmp_path / "r.html"),
                                       "--json", str(tmp_path / "r.json")], catch_exceptions=False)
     assert result.exit_code == 0, result.output
-    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["moment_force.png", "zmp_error.png",
-                                                                       "zmp_top.png"]
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["joint_effort.png", "moment_force.png",
+                                                                       "zmp_error.png", "zmp_top.png"]
     assert (tmp_path / "r.html").stat().st_size > 50_000
     import json
 

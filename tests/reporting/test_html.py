@@ -112,7 +112,7 @@ def test_report_page_holds_the_table_every_plot_and_the_hashes(pages):
     assert page.table_with(("section", "value")) == report_rows(summary)
     pngs = page.pngs()
     written = sorted((folder / "report_plots").iterdir())
-    assert len(pngs) == len(written) == 3
+    assert len(pngs) == len(written) == 4  # zmp_error, moment_force, zmp_top, joint_effort
     assert sorted(pngs) == sorted(p.read_bytes() for p in written)  # the very images --plots writes
     files = page.table_with(("file", "name", "SHA-256"))
     assert files == [("input", walk.name, sha256(walk)), ("config", BIPED130.name, sha256(BIPED130)),

@@ -12,6 +12,7 @@ from robots import PATTERNS, copy_biped130, standing_pattern_of
 from tolerances import assert_summaries_close
 
 from gaitfix.compensation.pipeline import compensate
+from gaitfix.dynamics.joint_torques import contact_flags, joint_torques
 from gaitfix.errors import InputError, PatternError
 from gaitfix.io import read_pattern
 from gaitfix.model import load_robot
@@ -26,7 +27,7 @@ def accumulated(case, cuts) -> ReportAccumulator:
     bounds = [0, *sorted(set(cuts) - {0, len(case.pattern)}), len(case.pattern)]
     accumulator = ReportAccumulator(case.robot, case.min_force)
     for a, b in itertools.pairwise(bounds):
-        accumulator.add(case.pattern.rows(a, b), case.dynamics.rows(a, b))
+        accumulator.add(case.pattern.rows(a, b), case.dynamics.rows(a, b), torques=case.torques[a:b])
     return accumulator
 
 
@@ -36,6 +37,7 @@ class Case:
         self.robot, self.pattern, self.min_force = robot, pattern, min_force
         self.whole = report(pattern, robot, min_force, dynamics)
         self.dynamics = self.whole.dynamics
+        self.torques = joint_torques(robot, self.dynamics.q, contact_flags(pattern), pattern.dt)
 
 
 def arm_violations(robot) -> GaitPattern:
@@ -164,21 +166,45 @@ def reference_summary(case) -> dict:
     return out
 
 
-def reference_joint_limits(robot, t, dyn) -> dict:
-    model, out = robot.model, {"position_violations": 0, "velocity_violations": 0, "worst": []}
+def reference_joint_limits(robot, t, dyn, torques) -> dict:
+    """numpy's ``joint_limits`` of the whole arrays: positions, velocities ``dyn.v`` and ``torques`` (N, nv)."""
+    model = robot.model
+    out = {"position_violations": 0, "velocity_violations": 0, "effort_violations": 0, "worst": []}
+    worst, joints, ratios = {"velocity": [], "effort": []}, [], {}
+    no_limit = {"velocity": [], "effort": []}
     for name in robot.actuated_joints:
-        j = model.getJointId(name)
-        iq, iv = model.idx_qs[j], model.idx_vs[j]
-        vmax = model.velocityLimit[iv]
-        checks = [("position", dyn.q[:, iq], model.lowerPositionLimit[iq], model.upperPositionLimit[iq])]
-        checks += [("velocity", dyn.v[:, iv], -vmax, vmax)] if np.isfinite(vmax) and vmax > 0 else []
-        for kind, x, lower, upper in checks:
+        for kind in ("position", "velocity", "effort"):
+            j = model.getJointId(name)
+            iq, iv = model.idx_qs[j], model.idx_vs[j]
+            if kind == "position":
+                x, lower, upper = dyn.q[:, iq], model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+            else:
+                x, bound = (dyn.v[:, iv], model.velocityLimit[iv]) if kind == "velocity" else (torques[:, iv], model.effortLimit[iv])
+                if not (np.isfinite(bound) and 0 < bound < 1e30):
+                    no_limit[kind].append(name)
+                    ratios.setdefault(name, {})[kind] = (float(np.abs(x).max()), None, None, float(t[np.argmax(np.abs(x))]))
+                    continue
+                lower, upper = -bound, bound
+                peak = float(np.abs(x).max())
+                ratios.setdefault(name, {})[kind] = (peak, float(bound), peak / bound, float(t[np.argmax(np.abs(x))]))
+                worst[kind].append((peak / bound, name, float(t[np.argmax(np.abs(x))])))
             over = np.maximum(lower - x, x - upper)
             if (over > 0).any():
                 k = int(np.argmax(over))
                 out[f"{kind}_violations"] += int(np.sum(over > 0))
                 out["worst"].append({"joint": name, "kind": kind, "value": float(x[k]),
                                      "limit": float(lower if x[k] < lower else upper), "t_s": float(t[k])})
+    for kind in ("effort", "velocity"):
+        best = max(worst[kind], key=lambda w: w[0], default=(0.0, None, None))
+        out[f"worst_{kind}_ratio"], out[f"worst_{kind}_joint"], out[f"t_worst_{kind}_s"] = round(best[0], 6), *best[1:]
+        out[f"no_{kind}_limit"] = no_limit[kind]
+    for name in robot.actuated_joints:
+        (tau, effort, effort_ratio, t_tau), (vel, vlimit, vratio, t_vel) = ratios[name]["effort"], ratios[name]["velocity"]
+        joints.append({"joint": name, "max_torque_nm": round(tau, 4), "effort_nm": effort,
+                       "effort_ratio": None if effort_ratio is None else round(effort_ratio, 6), "t_max_torque_s": t_tau,
+                       "max_velocity": round(vel, 6), "velocity_limit": vlimit,
+                       "velocity_ratio": None if vratio is None else round(vratio, 6), "t_max_velocity_s": t_vel})
+    out["joints"] = joints
     return out
 
 
@@ -194,7 +220,7 @@ def test_summary_is_numpys_on_the_whole_arrays(cases, name):
     summary = accumulated(case, fixed_splits(len(case.pattern))["random 20"]).summary()
     reference = reference_summary(case)
     assert_summaries_close(_subset(summary, reference), reference)  # np.mean's sums round otherwise than exact sums
-    assert summary["joint_limits"] == reference_joint_limits(case.robot, case.pattern.t, case.dynamics)
+    assert summary["joint_limits"] == reference_joint_limits(case.robot, case.pattern.t, case.dynamics, case.torques)
     assert summary["samples"] == len(case.pattern)
     assert summary["duration_s"] == round(float(case.pattern.t[-1] - case.pattern.t[0]), 9)
 

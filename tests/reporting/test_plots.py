@@ -11,7 +11,7 @@ from gaitfix.reporting import report
 from gaitfix.reporting.plots import DPI, compensation_plots, considered_error, report_plots, write_plots
 
 RUN_6KMH = PATTERNS / "biped130_run_6kmh.csv"
-REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top")
+REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top", "joint_effort")
 FLIGHT_RGB = np.array([0xCF, 0xE3, 0xFF]) / 255.0  # the flight shading
 DOUBLE_SUPPORT_RGB = np.full(3, 0.85)  # the double-support shading
 
