@@ -88,11 +88,14 @@ def compensate(inputs, robot_path, output, out_dir, workers, quiet, report_path,
     if output is None:
         _batch(jobs, workers, robot, quiet)
         return
+    from gaitfix.compensation.actuator_bound import check_actuators
     from gaitfix.reporting.table import format_stages
 
     result = compensate_file(jobs[0], robot)
     click.echo(f"{inputs[0]} -> {output}")
-    click.echo(format_stages(result.summary()))
+    summary = result.summary()
+    click.echo(format_stages(summary))
+    check_actuators(summary)
 
 
 def _outputs(job, target_option: str, report_option: str) -> list:

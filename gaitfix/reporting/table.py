@@ -48,7 +48,7 @@ def format_report(summary: dict) -> str:
 
 
 STAGE_HEADER = ("stage", "max [mm]", "RMS [mm]", "friction viol.", "ZMP outside (des/real)", "shift max/RMS [mm]",
-                "|pend| max [mm]", "|wheel| max [mrad]")
+                "|pend| max [mm]", "|wheel| max [mrad]", "worst |τ|/effort", "effort/vel. viol.")
 """The columns of :func:`stage_rows`."""
 
 
@@ -69,8 +69,16 @@ def stage_rows(summary: dict) -> list[tuple[str, ...]]:
             f"{shift['max_mm']:.2f} / {shift['rms_mm']:.2f}",
             f"{stage.get('pendulum_max_mm', 0.0):.2f}",
             f"{stage.get('flywheel_max_mrad', 0.0):.2f}",
+            *effort_cells(stage["joint_limits"]),
         ))
     return rows
+
+
+def effort_cells(limits: dict) -> tuple[str, str]:
+    """A stage's effort columns: its worst ``|τ| / effort`` (and joint), and its effort / velocity violations."""
+    joint = limits.get("worst_effort_joint")
+    worst = "–" if joint is None else f"{limits['worst_effort_ratio']:.3f} {joint}"
+    return worst, f"{limits.get('effort_violations', 0)} / {limits['velocity_violations']}"
 
 
 def padding_note(summary: dict) -> str | None:

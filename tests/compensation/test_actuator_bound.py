@@ -1,0 +1,58 @@
+"""The compensation's bound on the actuators: no worse than max(1, the input's) effort ratio, no new velocity violations."""
+
+import pytest
+from click.testing import CliRunner
+from robots import WALK_4KMH, copy_biped130
+
+from gaitfix.cli import cli
+from gaitfix.compensation.actuator_bound import actuator_regressions, check_actuators
+from gaitfix.errors import CheckFailed
+
+
+def limits(ratio: float, joint: str = "l_knee", t: float = 1.0, velocity: int = 0, worst=()) -> dict:
+    return {"joint_limits": {"worst_effort_ratio": ratio, "worst_effort_joint": joint, "t_worst_effort_s": t,
+                             "velocity_violations": velocity, "worst": list(worst)}}
+
+
+def compensation(*stages: dict) -> dict:
+    named = dict(zip(("input", "knee", "ff", "fb"), stages))
+    return {"stages": named, "output": list(named.values())[-1]}
+
+
+def test_the_bound_is_the_larger_of_1_and_the_inputs_ratio():
+    assert actuator_regressions(compensation(limits(0.7), limits(0.8), limits(0.99))) == []
+    assert actuator_regressions(compensation(limits(1.3), limits(1.3), limits(1.29))) == []
+    [problem] = actuator_regressions(compensation(limits(0.7), limits(0.9), limits(1.2), limits(1.01, "r_hip", 2.5)))
+    assert problem.startswith("r_hip at t=2.500 s needs 1.010 × its URDF effort, above 1.000")
+    assert problem.endswith("first above it: stage ff")
+    [problem] = actuator_regressions(compensation(limits(1.3), limits(1.31)))
+    assert "above 1.300" in problem and "stage knee" in problem
+
+
+def test_no_velocity_violation_may_be_added():
+    fast = {"joint": "l_knee", "kind": "velocity", "value": -17.0, "limit": -16.0, "t_s": 3.0}
+    assert actuator_regressions(compensation(limits(0.5, velocity=4), limits(0.5, velocity=4))) == []
+    [problem] = actuator_regressions(compensation(limits(0.5, velocity=4), limits(0.5, velocity=5, worst=[fast])))
+    assert problem == ("5 velocity violations against the input's 4; worst l_knee at t=3.000 s, 17.000 rad/s "
+                       "against 16.000; first above: stage knee")
+    with pytest.raises(CheckFailed, match="more than its input"):
+        check_actuators(compensation(limits(0.5), limits(0.5, velocity=1)))
+
+
+def set_knee_effort(newton_metres: str):
+    def edit(tree) -> None:
+        for joint in tree.getroot().iter("joint"):
+            if joint.get("name") in ("l_knee", "r_knee"):
+                joint.find("limit").set("effort", newton_metres)
+    return edit
+
+
+@pytest.mark.slow
+def test_compensate_exits_1_where_the_knees_cannot_carry_the_compensated_walk(tmp_path):
+    """Knees of 110 N·m: the input walk needs 0.82 of them, the compensated one 1.16 (the body's motion that keeps
+    the ZMP in the polygon, from stage ff on): exit 1 naming the knee, the time and the ratio."""
+    config = copy_biped130(tmp_path, set_knee_effort("110"))
+    result = CliRunner().invoke(cli, ["compensate", str(WALK_4KMH), "--robot", str(config), "-o", str(tmp_path / "o.csv")])
+    assert result.exit_code == 1, result.output
+    assert "l_knee at t=2.530 s needs 1.155 × its URDF effort, above 1.000" in result.output
+    assert "first above it: stage ff" in result.output
