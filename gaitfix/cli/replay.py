@@ -25,7 +25,11 @@ from gaitfix.errors import CheckFailed
 @click.option("--torque-feedforward/--no-torque-feedforward", default=None,
               help="Add the detailed model's joint torques to the position servos (open loop either way); "
                    "default on, or the config's [replay] torque_feedforward.")
-def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, stabilizer, torque_feedforward):
+@click.option("--effort-limits/--no-effort-limits", default=None,
+              help="Clip each servo's torque at its URDF effort limit, as a real motor (default on, or the config's "
+                   "[replay] effort_limits); --no-effort-limits: ideal servos.")
+def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, stabilizer, torque_feedforward,
+           effort_limits):
     """Replay PATTERN in MuJoCo (open loop unless --stabilizer) and measure what the robot does.
 
     Builds the robot from its URDF (one box per sole, free root, position
@@ -64,6 +68,8 @@ def replay(pattern_path, robot_path, json_path, plots_dir, video_path, fail_on, 
     settings = replace(replay_settings(robot), stabilizer=stabilizer)
     if torque_feedforward is not None:
         settings = replace(settings, torque_feedforward=torque_feedforward)
+    if effort_limits is not None:
+        settings = replace(settings, effort_limits=effort_limits)
     with publication():  # the video, the JSON and the plots: all of them or none
         result = run_replay(pattern, robot, settings, video=video_path)
         if json_path:

@@ -106,5 +106,12 @@ def format_summary(summary: dict) -> str:
     if torque.get("over_limit"):
         rows.append(("torque", f"{len(torque['over_limit'])} joints peaked above their URDF effort limit "
                                f"(worst {torque['joint']}, {torque['max_ratio']:.2f}x; not enforced)"))
+    elif torque.get("joint") is not None:
+        enforced = "clipped at the URDF efforts" if summary["settings"].get("effort_limits") else "not enforced"
+        rows.append(("torque", f"worst servo |τ|/effort {torque['max_ratio']:.2f} ({torque['joint']} at "
+                               f"t={torque['t_max_s']:.3f} s; {enforced})"))
+    if torque.get("median_difference_joint") is not None:
+        rows.append(("", f"servo vs pattern torque: median |difference| at most {torque['median_difference_ratio']:.3f}"
+                         f" of the effort ({torque['median_difference_joint']})"))
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)

@@ -100,6 +100,31 @@ def placement_errors(replay, pattern) -> np.ndarray:
     return np.concatenate(out)
 
 
+def torque_agreement(replay) -> dict:
+    """Per joint with an effort limit, the servo torque against the pattern's (:mod:`~gaitfix.dynamics.joint_torques`):
+    each one's peak ``|τ| / effort`` and when, and the median over the simulated samples of
+    ``|τ_servo − τ_pattern| / effort``; the largest such median and its joint. Empty without the records."""
+    if replay.servo_torque is None or replay.pattern_torque is None:
+        return {}
+    simulated = np.all(np.isfinite(replay.servo_torque), axis=1)
+    joints, worst = [], (None, 0.0)
+    for a, (name, effort) in enumerate(replay.effort.items()):
+        if not np.isfinite(effort) or not simulated.any():
+            continue
+        servo, wanted = replay.servo_torque[simulated, a], replay.pattern_torque[simulated, a]
+        median = float(np.median(np.abs(servo - wanted))) / effort
+        k = int(np.argmax(np.abs(wanted)))
+        joints.append({"joint": name, "effort_nm": effort,
+                       "servo_peak_ratio": round(replay.peak_torque[name] / effort, 4),
+                       "t_servo_peak_s": round(replay.t_peak_torque[name], 6),
+                       "pattern_peak_ratio": round(float(abs(wanted[k])) / effort, 4),
+                       "t_pattern_peak_s": round(float(replay.t[simulated][k]), 6),
+                       "median_difference_ratio": round(median, 6)})
+        if worst[0] is None or median > worst[1]:
+            worst = (name, median)
+    return {"median_difference_ratio": round(worst[1], 6), "median_difference_joint": worst[0], "joints": joints}
+
+
 def summarize(replay, pattern, robot, model_zmp: np.ndarray | None = None) -> dict:
     """The replay's JSON object (see the module docstring; ``schemas/replay.schema.json``).
 
@@ -160,7 +185,9 @@ def summarize(replay, pattern, robot, model_zmp: np.ndarray | None = None) -> di
         "torque": {
             "joint": worst,
             "max_ratio": round(ratio[worst], 4) if worst else None,
+            "t_max_s": None if worst is None or replay.t_peak_torque is None else round(replay.t_peak_torque[worst], 6),
             "over_limit": sorted(j for j, r in ratio.items() if r > 1.0),
+            **torque_agreement(replay),
         },
         "settings": {k: (v if not isinstance(v, float) else round(v, 9)) for k, v in settings.as_dict().items()},
     }

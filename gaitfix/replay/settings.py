@@ -31,8 +31,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-KP_PER_KG = 2000.0
-"""[N·m/rad per kg] Servo stiffness per kilogram of robot mass: kp = KP_PER_KG · m."""
+KP_PER_KG = 1000.0
+"""[N·m/rad per kg] Servo stiffness per kilogram of robot mass: kp = KP_PER_KG · m (docs/performance.md,
+"Replay settings": stiffer servos fight the ground at touchdowns beyond the motors' efforts)."""
 KV_PER_SQRT_KP = 1.4
 """Servo damping kv = KV_PER_SQRT_KP · sqrt(kp) [N·m·s/rad]."""
 ARMATURE = 0.1
@@ -71,8 +72,9 @@ STABILIZER_RETURN_S = 0.2
 """[s] Foot damping control's return time constant T."""
 FORCE_DIFFERENCE_DAMPING = 3.0e4
 """[N·s/m] Foot force difference control's D_z (double support; :mod:`gaitfix.replay.stabilizer`)."""
-RESPECT_EFFORT_LIMITS = False
-"""Clip servo torques at the URDF ``effort`` limits (off: ideal servos; peaks are reported instead)."""
+RESPECT_EFFORT_LIMITS = True
+"""Clip servo torques at the URDF ``effort`` limits, as real motors do (off, ``--no-effort-limits``: ideal servos;
+peaks are reported either way)."""
 
 
 @dataclass(frozen=True)

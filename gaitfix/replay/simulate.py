@@ -63,12 +63,18 @@ class Replay:
         t_fall: Time of the fall [s], or None.
         simulated_s: Physics time simulated, settling included [s].
         wall_s: Wall-clock time of the physics loop [s].
-        peak_torque: Largest |servo torque| per joint over the replay [N·m], by joint name.
+        peak_torque: Largest |servo torque| per joint over the replay [N·m] (as applied: clipped at the
+            effort limit when ``settings.effort_limits``), by joint name.
         effort: URDF effort limit per joint [N·m], by joint name (inf when none).
         q: The pattern's configurations the servos followed, shape (N, nq).
         settings: The settings used.
         ankle_offsets: The stabilizer's ankle target offsets [rad], shape (N, 2 sides, 2 ankle joints),
             None in open loop.
+        servo_torque: Servo torque per joint [N·m], the mean over each sample's physics steps, shape (N, nu)
+            in the order of ``effort`` (NaN after a fall).
+        pattern_torque: The pattern's joint torques (:mod:`~gaitfix.dynamics.joint_torques`) in the same
+            order [N·m], shape (N, nu).
+        t_peak_torque: When each joint's |servo torque| peaked [s], by joint name.
     """
 
     t: np.ndarray
@@ -88,6 +94,9 @@ class Replay:
     q: np.ndarray
     settings: ReplaySettings
     ankle_offsets: np.ndarray | None = None
+    servo_torque: np.ndarray | None = None
+    pattern_torque: np.ndarray | None = None
+    t_peak_torque: dict[str, float] | None = None
 
     @property
     def realtime_factor(self) -> float:
@@ -123,16 +132,18 @@ def _controls(targets: np.ndarray, dt: float, settings: ReplaySettings, steps: i
     return ctrl
 
 
-def _servo_inputs(robot, pattern, scene: Scene, settings: ReplaySettings, q: np.ndarray,
-                  steps: int) -> tuple[np.ndarray, np.ndarray]:
+def pattern_torques(robot, pattern, scene: Scene, q: np.ndarray) -> np.ndarray:
+    """The pattern's joint torques (:func:`~gaitfix.dynamics.joint_torques.joint_torques`) in actuator order (N, nu)."""
+    tau = joint_torques(robot, q, contact_flags(pattern), pattern.dt)
+    joints = [robot.model.idx_vs[robot.model.getJointId(name)] for name in scene.joint_names]
+    return in_actuator_order(scene, tau[:, joints])
+
+
+def _servo_inputs(settings: ReplaySettings, pattern, scene: Scene, q: np.ndarray, steps: int,
+                  pattern_torque: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``ctrl`` holding the first sample (nu,), and per physics step (steps, nu), torque feedforward included."""
     targets = actuator_targets(scene, q)
-    torques = None
-    if settings.torque_feedforward:
-
-        tau = joint_torques(robot, q, contact_flags(pattern), pattern.dt)
-        joints = [robot.model.idx_vs[robot.model.getJointId(name)] for name in scene.joint_names]
-        torques = in_actuator_order(scene, tau[:, joints])
+    torques = pattern_torque if settings.torque_feedforward else None
     hold = targets[0] if torques is None else targets[0] + torques[0] / settings.kp
     dt = pattern.dt if len(pattern) > 1 else settings.timestep
     return hold, _controls(targets, dt, settings, steps, torques)
@@ -196,7 +207,8 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     model, h, n, dt = scene.model, settings.timestep, len(pattern), pattern.dt
     data = mujoco.MjData(model)
     steps = int(round(pattern.duration / h)) + 1  # records at t0, t0 + h, …, t_end
-    hold, ctrl = _servo_inputs(robot, pattern, scene, settings, q, steps)
+    expected = pattern_torques(robot, pattern, scene, q)
+    hold, ctrl = _servo_inputs(settings, pattern, scene, q, steps, expected)
     up = _up_axes(pattern)
 
     data.qpos[:] = scene.qpos(q[0])
@@ -218,7 +230,8 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     soles = np.zeros((steps, len(SIDES), 3))
     base = np.zeros((steps, 3))
     axis = np.zeros((steps, 3))
-    peak = np.zeros(model.nu)
+    applied = np.full((steps, model.nu), np.nan)
+    dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]  # each actuator's joint: its force there is clipped
     sites = [scene.sole_sites[s] for s in SIDES]
     root = scene.root_body
     stride = max(1, int(round(dt / h)))
@@ -235,7 +248,7 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
         soles[i] = data.site_xpos[sites]
         base[i] = data.xpos[root]
         axis[i] = data.xmat[root][2::3]
-        np.maximum(peak, np.abs(data.actuator_force), out=peak)
+        applied[i] = data.qfrc_actuator[dofs]  # the servo's torque as applied (clipped at the effort limit)
         if i % stride == 0:
             k = min(int(round(i * h / dt)), n - 1)
             tilt = np.arccos(np.clip(axis[i] @ up[k], -1.0, 1.0))
@@ -261,6 +274,9 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     mean_axis /= np.linalg.norm(mean_axis, axis=1, keepdims=True)
     sole_mean, fz_mean = per_sample(soles), per_sample(foot_fz)
     names = [model.joint(model.actuator_trnid[a, 0]).name for a in range(model.nu)]
+    magnitude = np.abs(applied[:done])
+    peak = magnitude.max(axis=0) if done else np.zeros(model.nu)
+    t_peak = pattern.t[0] + np.argmax(magnitude, axis=0) * h if done else np.full(model.nu, float(pattern.t[0]))
     return Replay(
         t=np.array(pattern.t),
         zmp=zmp,
@@ -279,4 +295,7 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
         q=q,
         settings=settings,
         ankle_offsets=None if stabilizer is None else per_sample(offsets),
+        servo_torque=per_sample(applied),
+        pattern_torque=expected,
+        t_peak_torque=dict(zip(names, t_peak.tolist())),
     )

@@ -253,6 +253,44 @@ def test_compensated_walk_is_replayed_to_its_end_and_the_raw_one_falls(walk_repl
     assert compensated["slip"]["max_mm"] < 5.0  # per contact phase (the real-time factor is printed, not asserted)
 
 
+def test_the_servos_apply_the_patterns_torques_within_their_efforts(walk_replays, biped130):
+    """Effort limits by default (MuJoCo clips each joint's actuator force at the URDF effort): the compensated
+    walk's servo torques never pass them, and their median distance to the pattern's torques
+    (:mod:`gaitfix.dynamics.joint_torques`) is within 5 % of each joint's effort."""
+    pattern, result = walk_replays["compensated"]
+    assert result.replay.settings.effort_limits
+    torque = result.summary["torque"]
+    assert torque["over_limit"] == [] and torque["max_ratio"] <= 1.0 + 1e-9
+    joints = {entry["joint"]: entry for entry in torque["joints"]}
+    assert set(joints) == {name for name, effort in result.replay.effort.items() if np.isfinite(effort)}
+    for name, entry in joints.items():
+        assert entry["median_difference_ratio"] < 0.05, name
+    assert torque["median_difference_ratio"] == max(entry["median_difference_ratio"] for entry in joints.values())
+    simulated = np.all(np.isfinite(result.replay.servo_torque), axis=1)
+    a = list(result.replay.effort).index(torque["median_difference_joint"])
+    effort = result.replay.effort[torque["median_difference_joint"]]
+    difference = np.abs(result.replay.servo_torque[simulated, a] - result.replay.pattern_torque[simulated, a])
+    assert torque["median_difference_ratio"] == pytest.approx(np.median(difference) / effort, abs=1e-6)
+
+
+def test_no_effort_limits_lets_the_touchdowns_pass_them(biped130, tmp_path):
+    """``--no-effort-limits``: ideal servos; the compensated walk's touchdowns then ask more than the efforts."""
+    from dataclasses import replace
+
+    from gaitfix.io import read_pattern
+
+    pattern = read_pattern(COMPENSATED_4KMH).rows(0, 700)
+    result = replay(pattern, biped130, replace(replay_settings(biped130), effort_limits=False))
+    assert not result.replay.settings.effort_limits and result.summary["torque"]["max_ratio"] > 1.0
+    out = tmp_path / "r.json"
+    source = tmp_path / "p.csv"
+    write_pattern(pattern, source)
+    cli_result = CliRunner().invoke(cli, ["replay", str(source), "--robot", str(BIPED130), "--json", str(out),
+                                          "--no-effort-limits"])
+    assert cli_result.exit_code == 0, cli_result.output
+    assert json.loads(out.read_text())["settings"]["effort_limits"] is False
+
+
 def test_compensated_walk_tracks_the_desired_zmp_better(walk_replays):
     """Measured CoP vs each pattern's desired ZMP, over the samples both replays measured (raw: until it fell)."""
     errors = {name: np.linalg.norm(result.replay.zmp - pattern.zmp[:, :2], axis=1)
