@@ -70,7 +70,8 @@ LINKS = {
 # effort [N m].  axis None = fixed joint.  Written for the left side; for the
 # right side y is mirrored and the limits of roll/yaw joints are mirrored.
 # --------------------------------------------------------------------------
-VELOCITY = 20.0  # rad/s, all revolute joints (the 4 km/h walk and 6 km/h run, compensated, swing hip, knee and ankle pitch at up to ~16.5 rad/s)
+VELOCITY = 20.0  # rad/s, all revolute joints: the velocity limit of the actuator class the efforts stand for
+# (README, "Actuators": Unitree G1's high-torque leg motor, 139 N·m at 20 rad/s), not fitted to any pattern
 JOINTS = [
     ("torso_fixed",     "pelvis", "torso", (0.0, 0.0, 0.06), None, None, None),
     ("head_yaw",        "torso", "head", NECK, "z", (-1.2, 1.2), 10.0),
