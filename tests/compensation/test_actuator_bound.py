@@ -56,3 +56,27 @@ def test_compensate_exits_1_where_the_knees_cannot_carry_the_compensated_walk(tm
     assert result.exit_code == 1, result.output
     assert "l_knee at t=2.530 s needs 1.155 × its URDF effort, above 1.000" in result.output
     assert "first above it: stage ff" in result.output
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["talos walk", "g1 walk", "placo talos_straight_com", "placo g1_turning_com"])
+def test_talos_and_g1_walks_keep_the_bound(tmp_path_factory, name):
+    """Issue 18's numbers: on Talos and G1 (gaitfix's 1.5 km/h walks, PlaCo's) the compensated output's worst
+    |τ|/effort is at most max(1, the input's) and it adds no velocity violation (compensate exits 0)."""
+    from robots import knee_inputs
+    from test_other_robots import example_robot_data_dir
+
+    robots_dir = example_robot_data_dir()
+    if robots_dir is None:
+        pytest.skip("example-robot-data is not installed: no Talos/G1 URDFs")
+    pattern, config = knee_inputs(tmp_path_factory.mktemp("inputs"), robots_dir)[name]
+    out = tmp_path_factory.mktemp("out")
+    result = CliRunner().invoke(cli, ["compensate", str(pattern), "--robot", str(config), "-o", str(out / "o.csv"),
+                                      "--report", str(out / "r.json")])
+    assert result.exit_code == 0, result.output
+    import json
+
+    summary = json.loads((out / "r.json").read_text())
+    given, output = summary["stages"]["input"]["joint_limits"], summary["output"]["joint_limits"]
+    assert output["worst_effort_ratio"] <= max(1.0, given["worst_effort_ratio"])
+    assert output["velocity_violations"] <= given["velocity_violations"]
