@@ -199,8 +199,12 @@ def test_icub_unedited_walks_and_compensates(published, tmp_path):
     assert 10.0 < before["zmp_error"]["max_mm"] < 100.0  # a real dynamics error to compensate
     result = runner.invoke(cli, ["compensate", str(walk), "--robot", str(config), "-o", str(output),
                                  "--report", str(tmp_path / "fixed.json")])
-    assert result.exit_code == 0, result.output
+    # issue 18: the compensated walk asks iCub's right knee for 1.26 × its URDF effort (the input 0.94 ×),
+    # which the pipeline does not yet bound: the output and its report are written, and the command says so
+    assert result.exit_code == 1, result.output
+    assert "asks the actuators for more than its input: r_knee at t=" in result.output
     after = json.loads((tmp_path / "fixed.json").read_text())["output"]
+    assert after["joint_limits"]["worst_effort_joint"] == "r_knee" and after["joint_limits"]["worst_effort_ratio"] > 1.0
     assert after["zmp_error"]["max_mm"] <= 1.0
     assert after["friction"]["violations"] == 0 and after["support"]["desired_outside"] == 0
     from gaitfix.replay.scene import build_scene  # MuJoCo takes its point masses (bounded inertia)
