@@ -18,8 +18,12 @@
 - ``contact``: peak vertical force relative to m g, and the mean over the
   simulated samples (1 for anything that ends where it started).
 - ``body``: initial and lowest root height [m], largest tilt [rad].
-- ``torque``: the joint whose peak servo torque is largest relative to its
-  URDF effort limit.
+- ``torque``: the joint whose peak servo torque (as applied: clipped at the URDF
+  effort when ``settings.effort_limits``) is largest relative to its effort, and
+  when; per joint with an effort, the servo's and the pattern's peak (the
+  detailed model's torques, :mod:`~gaitfix.dynamics.joint_torques`) and when,
+  and the median over the simulated samples of ``|τ_servo − τ_pattern| / effort``
+  (:func:`torque_agreement`).
 - ``stabilizer`` (only with it on): how far it moved the ankles from the
   pattern [mrad], largest and RMS over the ankle joints and samples: the
   correction the pattern needed.
