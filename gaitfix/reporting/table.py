@@ -25,8 +25,15 @@ def report_rows(summary: dict) -> list[tuple[str, str]]:
         ("ZMP shift", f"max {shift['max_mm']:.2f} mm, RMS {shift['rms_mm']:.2f} mm"),
         ("flight", f"{fl['samples']} samples, max |F| {fl['max_force_n']:.2f} N "
                    f"({100 * fl['max_force_fraction']:.2f}% of the weight)"),
-        ("joint limits", f"{jl['position_violations']} position, {jl['velocity_violations']} velocity violations"),
+        ("joint limits", f"{jl['position_violations']} position, {jl['velocity_violations']} velocity, "
+                         f"{jl.get('effort_violations', 0)} effort violations"),
     ]
+    if jl.get("worst_effort_joint") is not None:
+        rows.append(("", f"worst |τ|/effort {jl['worst_effort_ratio']:.3f} ({jl['worst_effort_joint']} at "
+                         f"t={jl['t_worst_effort_s']:.3f} s); worst |q̇|/velocity {jl['worst_velocity_ratio']:.3f}"
+                         + (f" ({jl['worst_velocity_joint']})" if jl.get("worst_velocity_joint") else "")))
+    if jl.get("no_effort_limit"):
+        rows.append(("", f"no effort limit in the URDF (not counted): {', '.join(jl['no_effort_limit'])}"))
     for worst in jl["worst"]:
         rows.append(("", f"{worst['joint']} {worst['kind']} {worst['value']:.3f} beyond {worst['limit']:.3f} "
                          f"at t={worst['t_s']:.3f} s"))
@@ -41,7 +48,7 @@ def format_report(summary: dict) -> str:
 
 
 STAGE_HEADER = ("stage", "max [mm]", "RMS [mm]", "friction viol.", "ZMP outside (des/real)", "shift max/RMS [mm]",
-                "|pend| max [mm]", "|wheel| max [mrad]")
+                "|pend| max [mm]", "|wheel| max [mrad]", "worst |τ|/effort", "effort/vel. viol.")
 """The columns of :func:`stage_rows`."""
 
 
@@ -62,8 +69,16 @@ def stage_rows(summary: dict) -> list[tuple[str, ...]]:
             f"{shift['max_mm']:.2f} / {shift['rms_mm']:.2f}",
             f"{stage.get('pendulum_max_mm', 0.0):.2f}",
             f"{stage.get('flywheel_max_mrad', 0.0):.2f}",
+            *effort_cells(stage["joint_limits"]),
         ))
     return rows
+
+
+def effort_cells(limits: dict) -> tuple[str, str]:
+    """A stage's effort columns: its worst ``|τ| / effort`` (and joint), and its effort / velocity violations."""
+    joint = limits.get("worst_effort_joint")
+    worst = "–" if joint is None else f"{limits['worst_effort_ratio']:.3f} {joint}"
+    return worst, f"{limits.get('effort_violations', 0)} / {limits['velocity_violations']}"
 
 
 def padding_note(summary: dict) -> str | None:

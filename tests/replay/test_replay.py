@@ -14,6 +14,7 @@ from robots import BIPED130, WALK_4KMH, standing_pattern_of
 
 from gaitfix.cli import cli
 from gaitfix.dynamics.centroidal import GRAVITY
+from gaitfix.dynamics.joint_torques import contact_flags, joint_torques
 from gaitfix.errors import InputError
 from gaitfix.io import write_pattern
 from gaitfix.io.schema import validate
@@ -22,7 +23,6 @@ from gaitfix.kinematics.trajectory import joint_trajectory
 from gaitfix.replay import replay, replay_settings
 from gaitfix.replay.checks import Check, failures, parse_checks
 from gaitfix.replay.contact import ContactLog, contact_forces_reference
-from gaitfix.replay.feedforward import feedforward_torques, split_wrench
 from gaitfix.replay.scene import build_scene, mj_to_pin_quaternion, pin_to_mj_quaternion
 from gaitfix.replay.simulate import _place_on_ground, actuator_targets, in_actuator_order
 
@@ -188,7 +188,7 @@ def test_slow_sway_measures_the_detailed_model_zmp(biped130):
 def test_feedforward_torques_are_the_servo_torques_of_standing(biped130, scene, standing_pattern):
     """Symmetric standing: the detailed model's joint torques = what the servos settle to in MuJoCo."""
     q = joint_trajectory(biped130, standing_pattern)
-    tau = feedforward_torques(biped130, standing_pattern, q)
+    tau = joint_torques(biped130, q, contact_flags(standing_pattern), standing_pattern.dt)
     np.testing.assert_allclose(tau[:, :6], 0.0)
     joints = [biped130.model.idx_vs[biped130.model.getJointId(name)] for name in scene.joint_names]
     expected = in_actuator_order(scene, tau[:, joints])[0]
@@ -200,21 +200,6 @@ def test_feedforward_torques_are_the_servo_torques_of_standing(biped130, scene, 
         mujoco.mj_step(model, data)
     assert np.max(np.abs(expected)) > 30  # the knees carry the robot
     np.testing.assert_allclose(data.actuator_force, expected, atol=0.1)
-
-
-def test_split_wrench_adds_up_and_keeps_each_centre_of_pressure_under_its_sole():
-    soles = [np.array([0.0, 0.08, 0.0]), np.array([0.0, -0.08, 0.0])]
-    force = np.array([10.0, -5.0, 500.0])
-    for zmp_y in (0.0, 0.05):
-        moment = np.cross([0.0, zmp_y, 0.0], force)  # ground reaction through the ZMP
-        parts = split_wrench(force, moment, soles)
-        np.testing.assert_allclose(sum(p[:3] for p in parts), force)
-        np.testing.assert_allclose(sum(p[3:] + np.cross(s, p[:3]) for p, s in zip(parts, soles)), moment, atol=1e-9)
-        for part in parts:
-            assert abs(part[3] / part[2]) < 0.01  # roll moment / f_z: CoP within 1 cm of the sole frame
-    assert parts[0][2] > 0.75 * force[2]  # the ZMP near the left foot loads it
-    single = split_wrench(force, np.cross([0.01, 0.08, 0.0], force), soles[:1])[0]
-    np.testing.assert_allclose(single[3:], np.cross([0.01, 0.0, 0.0], force), atol=1e-9)
 
 
 def test_standing_stays_calibrated_with_feedforward_and_stabilizer(biped130):
@@ -266,6 +251,44 @@ def test_compensated_walk_is_replayed_to_its_end_and_the_raw_one_falls(walk_repl
     assert raw["fell"]
     assert not compensated["fell"]
     assert compensated["slip"]["max_mm"] < 5.0  # per contact phase (the real-time factor is printed, not asserted)
+
+
+def test_the_servos_apply_the_patterns_torques_within_their_efforts(walk_replays, biped130):
+    """Effort limits by default (MuJoCo clips each joint's actuator force at the URDF effort): the compensated
+    walk's servo torques never pass them, and their median distance to the pattern's torques
+    (:mod:`gaitfix.dynamics.joint_torques`) is within 5 % of each joint's effort."""
+    pattern, result = walk_replays["compensated"]
+    assert result.replay.settings.effort_limits
+    torque = result.summary["torque"]
+    assert torque["over_limit"] == [] and torque["max_ratio"] <= 1.0 + 1e-9
+    joints = {entry["joint"]: entry for entry in torque["joints"]}
+    assert set(joints) == {name for name, effort in result.replay.effort.items() if np.isfinite(effort)}
+    for name, entry in joints.items():
+        assert entry["median_difference_ratio"] < 0.05, name
+    assert torque["median_difference_ratio"] == max(entry["median_difference_ratio"] for entry in joints.values())
+    simulated = np.all(np.isfinite(result.replay.servo_torque), axis=1)
+    a = list(result.replay.effort).index(torque["median_difference_joint"])
+    effort = result.replay.effort[torque["median_difference_joint"]]
+    difference = np.abs(result.replay.servo_torque[simulated, a] - result.replay.pattern_torque[simulated, a])
+    assert torque["median_difference_ratio"] == pytest.approx(np.median(difference) / effort, abs=1e-6)
+
+
+def test_no_effort_limits_lets_the_touchdowns_pass_them(biped130, tmp_path):
+    """``--no-effort-limits``: ideal servos; the compensated walk's touchdowns then ask more than the efforts."""
+    from dataclasses import replace
+
+    from gaitfix.io import read_pattern
+
+    pattern = read_pattern(COMPENSATED_4KMH).rows(0, 700)
+    result = replay(pattern, biped130, replace(replay_settings(biped130), effort_limits=False))
+    assert not result.replay.settings.effort_limits and result.summary["torque"]["max_ratio"] > 1.0
+    out = tmp_path / "r.json"
+    source = tmp_path / "p.csv"
+    write_pattern(pattern, source)
+    cli_result = CliRunner().invoke(cli, ["replay", str(source), "--robot", str(BIPED130), "--json", str(out),
+                                          "--no-effort-limits"])
+    assert cli_result.exit_code == 0, cli_result.output
+    assert json.loads(out.read_text())["settings"]["effort_limits"] is False
 
 
 def test_compensated_walk_tracks_the_desired_zmp_better(walk_replays):
