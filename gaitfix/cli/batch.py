@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+from gaitfix.compensation.actuator_bound import check_actuators
 from gaitfix.compensation.options import Options
 from gaitfix.errors import DivergenceError, GaitfixError, InputError
 
@@ -240,6 +241,7 @@ def run_job(job: Job, robot=None) -> FileResult:
         summary = compensate_file(job, robot or _robot(job.robot)).summary()
         before, after = _errors(summary, "input"), _errors(summary, "output")
         samples = summary["stages"]["input"]["samples"]
+        check_actuators(summary)  # exit 1 as a single file's run: the output asks the motors for more
     except GaitfixError as error:
         code, message = error.exit_code, str(error)
         summary = getattr(error, "summary", None)

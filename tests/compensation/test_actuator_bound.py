@@ -80,3 +80,16 @@ def test_talos_and_g1_walks_keep_the_bound(tmp_path_factory, name):
     given, output = summary["stages"]["input"]["joint_limits"], summary["output"]["joint_limits"]
     assert output["worst_effort_ratio"] <= max(1.0, given["worst_effort_ratio"])
     assert output["velocity_violations"] <= given["velocity_violations"]
+
+
+@pytest.mark.slow
+def test_a_batch_file_breaking_the_bound_is_check_failed(tmp_path):
+    """In an ``--out-dir`` batch the same bound makes the file's record exit 1, "check failed", with its message."""
+    from gaitfix.cli.batch import Job, run_job
+    from gaitfix.compensation.options import Options
+
+    config = copy_biped130(tmp_path, set_knee_effort("110"))
+    result = run_job(Job(str(WALK_4KMH), str(tmp_path / "o.csv"), str(config), Options()))
+    assert (result.exit_code, result.status) == (1, "check failed")
+    assert "l_knee at t=2.530 s needs 1.155 × its URDF effort" in result.message
+    assert result.before is not None and result.after is not None
