@@ -58,10 +58,11 @@ golden: $(STAMP)
 	$(BIN)/gaitfix compensate samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml -o tests/golden/biped130_walk_4kmh_default/expected.csv
 
 # The README's figures: pendulum and flywheel states of the 6 km/h run with and without the knee
-# stage (without it the models run away: exit 3, plots up to that time), the 4 km/h walk, and its
+# stage (without it the models run away: exit 3, plots up to that time; with it the run asks the knees
+# 1.41 x their effort: exit 1 after the output and plots are written), the 4 km/h walk, and its
 # MuJoCo replays, raw and compensated.
 figures: $(STAMP)
-	$(BIN)/gaitfix compensate samples/patterns/biped130_run_6kmh.csv --robot samples/robots/biped130/biped130.toml -o out/run_knee.csv --plots docs/figures/run_knee
+	-$(BIN)/gaitfix compensate samples/patterns/biped130_run_6kmh.csv --robot samples/robots/biped130/biped130.toml -o out/run_knee.csv --plots docs/figures/run_knee
 	-$(BIN)/gaitfix compensate samples/patterns/biped130_run_6kmh.csv --robot samples/robots/biped130/biped130.toml -o out/run_noknee.csv --knee off --plots docs/figures/run_noknee
 	$(BIN)/gaitfix compensate samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml -o out/walk.csv --plots docs/figures/walk
 	$(BIN)/gaitfix replay samples/patterns/biped130_walk_4kmh.csv --robot samples/robots/biped130/biped130.toml --plots docs/figures/replay_raw
