@@ -52,15 +52,19 @@ def heading_change(i: int, steps: int, turn: float) -> float:
 
 
 def plan_steps(feet: dict, length: float, step_time: float, steps: int, ratio: float, first_swing: str,
-               t0: float, turn: float = 0.0) -> list[Step]:
-    """The swings of the walk from sole positions ``feet`` [m] (3,) per side (yaw 0), first step at ``t0`` [s]."""
+               t0: float, turn: float = 0.0, advances: list[float] | None = None, height=None) -> list[Step]:
+    """The swings of the walk from sole positions ``feet`` [m] (3,) per side (yaw 0), first step at ``t0`` [s].
+
+    ``advances``: the footprints' advances [L], one per step (default :func:`advance_fraction`'s);
+    ``height``: the ground height [m] at a footprint's x [m] (default: the footprint keeps its z).
+    """
     current = {side: np.append(np.asarray(p, dtype=np.float64), 0.0) for side, p in feet.items()}
     other = {"left": "right", "right": "left"}
     spacing = {side: float(feet[side][1] - feet[other[side]][1]) for side in feet}
     plan, swing = [], first_swing
     for i in range(steps):
         stance, end = current[other[swing]], current[swing].copy()
-        forward = length * advance_fraction(i, steps)
+        forward = length * (advance_fraction(i, steps) if advances is None else advances[i])
         if turn == 0.0:
             end[0] = stance[0] + forward  # a straight walk's steps straight along x, without the heading's rounding
         else:
@@ -69,6 +73,8 @@ def plan_steps(feet: dict, length: float, step_time: float, steps: int, ratio: f
             cos, sin = np.cos(heading), np.sin(heading)
             end[0] = stance[0] + cos * forward - sin * spacing[swing]
             end[1] = stance[1] + sin * forward + cos * spacing[swing]
+        if height is not None:
+            end[2] = float(height(end[0]))
         begin = t0 + i * step_time
         plan.append(Step(swing, begin + ratio * step_time, begin + step_time, current[swing], end))
         current[swing], swing = end, other[swing]
@@ -91,23 +97,37 @@ def move(t: np.ndarray, values: np.ndarray, t0: float, t1: float, a, b) -> None:
 
 
 def zmp_reference(t: np.ndarray, feet: dict, plan: list[Step], step_time: float) -> np.ndarray:
-    """Reference ZMP [m], shape (N, 2), at times ``t`` [s]: over each double support to the stance sole's origin."""
-    soles = {side: np.asarray(p[:2], dtype=np.float64) for side, p in feet.items()}
+    """Reference ZMP [m], shape (N, 3), at times ``t`` [s]: over each double support to the stance sole's origin
+    (a straight line in space: its height goes from one sole's to the other's)."""
+    soles = {side: np.asarray(p[:3], dtype=np.float64) for side, p in feet.items()}
     point = 0.5 * (soles["left"] + soles["right"])
     ref = np.tile(point, (len(t), 1))
     for step in plan:
         stance = soles["left" if step.side == "right" else "right"]
         move(t, ref, step.touchdown - step_time, step.liftoff, point, stance)
-        point, soles[step.side] = stance, step.end[:2]
+        point, soles[step.side] = stance, step.end[:3]
     end = plan[-1].touchdown
     move(t, ref, end, end + step_time, point, 0.5 * (soles["left"] + soles["right"]))
     return ref
 
 
-def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: str, swing_height: float):
+def climb_fraction(s: np.ndarray, rise: float, lead: float) -> np.ndarray:
+    """How much of a swing's height change ``rise`` [m] is done at ``s`` ∈ [0, 1]: up (``rise > 0``),
+    ``μ(s / lead)`` (over the first ``lead`` of the swing, the foot above the higher tread early); down,
+    ``μ((s − 1 + lead) / lead)`` (over the last ``lead``, the foot past the edge first); :func:`smooth_step`
+    clipped to [0, 1], so zero velocity, acceleration and jerk at both ends."""
+    u = s / lead if rise > 0 else (s - 1.0 + lead) / lead
+    return smooth_step(np.clip(u, 0.0, 1.0))
+
+
+def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: str, swing_height: float,
+                    lead: float | None = None):
     """Sole pose ``(x, y, z, yaw)`` (N, 4) and contact flag (N,) of foot ``side`` at times ``t`` [s].
 
-    ``start`` is its pose (4,) before the first step. In contact the pose holds with z = 0.
+    ``start`` is its pose (4,) before the first step. In contact the pose holds with z = 0; with ``lead``
+    (a walk on stairs or a slope) it holds its footprint's z, and a swing from ``z_0`` to ``z_1`` [m] is
+
+        z = z_0 + (z_1 − z_0) ν(s) + h_swing 256 s⁴ (1 − s)⁴,   ν = :func:`climb_fraction` (``lead``).
     """
     pose = np.tile(np.asarray(start, dtype=np.float64), (len(t), 1))
     contact = np.ones(len(t))
@@ -115,9 +135,15 @@ def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: st
         move(t, pose, step.liftoff, step.touchdown, step.start, step.end)
         airborne = (t > step.liftoff) & (t < step.touchdown)
         s = (t[airborne] - step.liftoff) / (step.touchdown - step.liftoff)
-        pose[airborne, 2] = step.start[2] + swing_height * 256.0 * (s * (1.0 - s)) ** 4
+        bump = swing_height * 256.0 * (s * (1.0 - s)) ** 4
+        if lead is None:
+            pose[airborne, 2] = step.start[2] + bump
+        else:
+            rise = float(step.end[2] - step.start[2])
+            pose[airborne, 2] = step.start[2] + rise * climb_fraction(s, rise, lead) + bump
         contact[airborne] = 0.0
-    pose[contact == 1.0, 2] = 0.0
+    if lead is None:
+        pose[contact == 1.0, 2] = 0.0
     return pose, contact
 
 

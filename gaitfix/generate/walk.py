@@ -53,8 +53,10 @@ import math
 import numpy as np
 
 from gaitfix.errors import InputError
+from gaitfix.generate.climb import climb_preview, com_height_path, point_mass_zmp, second_difference, zmp_lever
 from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, zmp_reference
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
+from gaitfix.generate.terrain import Slope, Stairs, check_ground, nose_clearance, stairs_for
 from gaitfix.geometry.lie import rpy_matrix
 from gaitfix.kinematics.com_input import body_to_com_at_rest
 from gaitfix.kinematics.standard_posture import standard_posture
@@ -73,6 +75,7 @@ STEP_TIME_PER_SECOND = 100  # the step time is a whole number of 10 ms
 MIN_STEP_TIME = 0.15  # [s] shortest step time: given, or the reach limit shortening the cadence rule's
 REACH_LIMIT = 0.99  # largest hip-pitch-to-ankle distance over the leg's thigh + shin
 MAX_TURN = math.pi / 4  # [rad] largest heading change per step (the soles' clearance limits it first)
+CLIMB_LEAD = 0.3  # share of a swing over which a foot on stairs climbs (first part) or descends (last part)
 
 
 def cadence_step_time(speed: float, com_height: float, g: float = GRAVITY) -> float:
@@ -123,39 +126,78 @@ def sampled_cart_zmp(x: np.ndarray, dt: float, com_height: float, g: float = GRA
     return x - (com_height / g) * ((padded[2:] - 2.0 * x + padded[:-2]) / dt**2)
 
 
+def ground_for(robot, stairs: tuple | None, slope: float, steps: int, length: float):
+    """The :mod:`~gaitfix.generate.terrain` ground of a walk: ``stairs`` ``(rise, tread or None)`` [m] (tread
+    None: the step length ``length`` [m]), else a ``slope`` [rad], else None (level ground at z = 0)."""
+    if stairs is not None:
+        rise, tread = stairs
+        sole_rect = robot.legs[next(iter(FOOT_PREFIX))].sole_rect
+        return stairs_for(rise, length if tread is None else tread, steps, 0.0, sole_rect)
+    return Slope(angle=slope, origin=0.0) if slope else None
+
+
 def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, ratio: float,
-                 swing_height: float, first_swing: str, horizon: float, turn: float = 0.0) -> dict:
-    """The pattern's columns for speed [m/s] and step time T [s] (module docstring)."""
+                 swing_height: float, first_swing: str, horizon: float, turn: float = 0.0,
+                 stairs: tuple | None = None, slope: float = 0.0) -> dict:
+    """The pattern's columns for speed [m/s] and step time T [s] (module docstring); on stairs or a slope
+    (:func:`ground_for`) the footprints, swings and CoM height follow the ground (:mod:`gaitfix.generate.climb`)."""
     standard = standard_posture(robot)
     offset = body_to_com_at_rest(robot)
     com_height = float(standard.body_position[2] - offset[2])
     feet = {side: np.asarray(standard.feet[side], dtype=np.float64) for side in FOOT_PREFIX}
     t0 = max(STAND_BEFORE, horizon)
-    plan = plan_steps(feet, speed * step_time, step_time, steps, ratio, first_swing, t0, turn)
+    ground = ground_for(robot, stairs, slope, steps, speed * step_time)
+    if ground is None:
+        plan = plan_steps(feet, speed * step_time, step_time, steps, ratio, first_swing, t0, turn)
+    elif isinstance(ground, Stairs):
+        feet = {side: np.array([p[0], p[1], 0.0]) for side, p in feet.items()}
+        plan = plan_steps(feet, ground.tread, step_time, steps, ratio, first_swing, t0,
+                          advances=[1.0] * (steps - 1) + [0.0], height=ground.height)
+    else:
+        feet = {side: np.array([p[0], p[1], 0.0]) for side, p in feet.items()}
+        plan = plan_steps(feet, speed * step_time, step_time, steps, ratio, first_swing, t0, height=ground.height)
     settled = plan[-1].touchdown + step_time  # the ZMP reference is constant from here on
     t = np.arange(int(round((settled + MAX_STAND_AFTER) / dt)) + 1) * dt
     ref = zmp_reference(t, feet, plan, step_time)
-    cart_x, speed_x, acc_x, _ = preview_control(ref[:, 0], dt, com_height, GRAVITY, horizon)
-    cart_y, speed_y, acc_y, _ = preview_control(ref[:, 1], dt, com_height, GRAVITY, horizon)
+    if ground is None:
+        cart_x, speed_x, acc_x, _ = preview_control(ref[:, 0], dt, com_height, GRAVITY, horizon)
+        cart_y, speed_y, acc_y, _ = preview_control(ref[:, 1], dt, com_height, GRAVITY, horizon)
+    else:
+        com_z = com_height_path(t, feet, plan, step_time, com_height)
+        lever = zmp_lever(com_z, ref[:, 2], dt)
+        cart_x, speed_x, acc_x = climb_preview(ref[:, 0], lever, dt, com_height, horizon)
+        cart_y, speed_y, acc_y = climb_preview(ref[:, 1], lever, dt, com_height, horizon)
     still = (np.maximum(abs(speed_x), abs(speed_y)) <= REST_SPEED) & (t >= settled + STAND_AFTER - 1e-9)
     still &= np.maximum(abs(acc_x), abs(acc_y)) <= REST_ACCELERATION
     n = int(np.argmax(still)) + 1 if still.any() else len(t)
     t, cart_x, cart_y = t[:n], cart_x[:n], cart_y[:n]
     zeros = np.zeros(len(t))
-    columns = {"t": t, **{f"zmp_{a}": sampled_cart_zmp(c, dt, com_height) for a, c in (("x", cart_x), ("y", cart_y))}}
+    if ground is None:
+        columns = {"t": t, **{f"zmp_{a}": sampled_cart_zmp(c, dt, com_height) for a, c in (("x", cart_x), ("y", cart_y))}}
+        body_z = np.full(len(t), standard.body_position[2])
+    else:
+        lever, com_z = zmp_lever(com_z[:n], ref[:n, 2], dt), com_z[:n]
+        columns = {"t": t, "zmp_x": point_mass_zmp(cart_x, lever, dt), "zmp_y": point_mass_zmp(cart_y, lever, dt),
+                   "zmp_z": ref[:n, 2].copy()}
+        body_z = standard.body_position[2] + (com_z - com_height)
     yaw = body_heading(t, plan, step_time)
     cos, sin = np.cos(yaw), np.sin(yaw)
     body_x, body_y = cart_x + (cos * offset[0] - sin * offset[1]), cart_y + (sin * offset[0] + cos * offset[1])
-    poses = {"body": (body_x, body_y, np.full(len(t), standard.body_position[2]), yaw)}
+    poses = {"body": (body_x, body_y, body_z, yaw, zeros)}
     contacts = {}
+    lead = None if ground is None else (1.0 if isinstance(ground, Slope) else CLIMB_LEAD)
+    pitch = zeros if ground is None else np.full(len(t), ground.pitch)
     for side, prefix in FOOT_PREFIX.items():
         start = np.append(feet[side], 0.0)
-        pose, contacts[f"{prefix}_contact"] = foot_trajectory(t, start, plan, side, swing_height)
-        poses[prefix] = tuple(pose.T)
-    for prefix, (x, y, z, psi) in poses.items():
-        columns.update({f"{prefix}_{s}": v for s, v in zip(POSE_SUFFIXES, (x, y, z, zeros, zeros, psi))})
+        pose, contacts[f"{prefix}_contact"] = foot_trajectory(t, start, plan, side, swing_height, lead)
+        poses[prefix] = (*pose.T, pitch)
+    for prefix, (x, y, z, psi, theta) in poses.items():
+        columns.update({f"{prefix}_{s}": v for s, v in zip(POSE_SUFFIXES, (x, y, z, zeros, theta, psi))})
     columns.update(contacts)
-    columns["fz"] = np.full(len(t), robot.mass * GRAVITY)
+    if ground is None:
+        columns["fz"] = np.full(len(t), robot.mass * GRAVITY)
+    else:
+        columns["fz"] = robot.mass * (GRAVITY + second_difference(com_z, dt))
     return columns
 
 
@@ -193,7 +235,7 @@ def check_sample_count(command: str, seconds: float, dt: float) -> None:
 
 
 def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_swing, horizon,
-            turn) -> tuple[float, dict]:
+            turn, stairs=None, slope=0.0) -> tuple[float, dict]:
     """Step time [s] and columns: ``step_time`` if given, else the cadence rule shortened to reach."""
     check_generator_numbers("generate walk", speed_kmh=speed_kmh, dt=dt, step_time=step_time,
                             double_support_ratio=ratio, swing_height=swing_height, horizon=horizon, turn=turn)
@@ -209,7 +251,8 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
     if not (math.isfinite(turn) and abs(turn) <= MAX_TURN):
         limit = f"{MAX_TURN:.3g} rad ({math.degrees(MAX_TURN):.0f}°)"
         raise InputError(f"turn must be a number of at most {limit} per step, got {turn!r}")
-    options, speed = (ratio, swing_height, first_swing, horizon, turn), speed_kmh / 3.6
+    check_ground(robot, stairs, slope, turn, min(standard_posture(robot).leg_length.values()))
+    options, speed = (ratio, swing_height, first_swing, horizon, turn, stairs, slope), speed_kmh / 3.6
     period = step_time or cadence_step_time(speed, float(standard_posture(robot).com[2]))
     check_sample_count("generate walk", steps * period, dt)
     while True:
@@ -218,6 +261,9 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
         if extension <= REACH_LIMIT:
             break
         shorter = (round(period * STEP_TIME_PER_SECOND) - 1) / STEP_TIME_PER_SECOND
+        fixed = step_time is not None or (stairs is not None and stairs[1] is not None)
+        if (fixed or shorter < MIN_STEP_TIME - 1e-9) and (stairs is not None or slope):
+            raise InputError(ground_reach_message(robot, stairs, slope, speed * period, extension))
         if step_time is not None or shorter < MIN_STEP_TIME - 1e-9:
             raise InputError(
                 f"{speed_kmh:g} km/h with {period:.3g} s steps ({speed * period:.3f} m) stretches {robot.name}'s "
@@ -231,7 +277,31 @@ def _search(robot, speed_kmh, steps, dt, step_time, ratio, swing_height, first_s
             f"turning {turn:g} rad per step, {robot.name}'s soles overlap in the ground plane at t = "
             f"{columns['t'][k]:.3f} s; turn less"
         )
+    if stairs is not None:
+        check_nose_clearance(robot, columns, ground_for(robot, stairs, slope, steps, speed * period))
     return period, columns
+
+
+def ground_reach_message(robot, stairs, slope, length: float, extension: float) -> str:
+    """The one line of a stair or slope walk whose legs do not reach (``length``: the step length [m])."""
+    stretch = f"stretch {robot.name}'s legs to {extension:.3f} of their length (at most {REACH_LIMIT})"
+    if stairs is not None:
+        tread = length if stairs[1] is None else stairs[1]
+        return (f"generate walk: stairs of {stairs[0]:g} m rise and {tread:.3g} m tread {stretch}: the rise is beyond "
+                "what the legs reach; lower the rise or shorten the tread")
+    return (f"generate walk: a {math.degrees(slope):g}° slope with {length:.3g} m steps {stretch}; "
+            "walk slower or on a gentler slope")
+
+
+def check_nose_clearance(robot, columns: dict, stairs: Stairs) -> None:
+    """Raise InputError if a swinging sole cuts a stair (:func:`~gaitfix.generate.terrain.nose_clearance`)."""
+    for side, prefix in FOOT_PREFIX.items():
+        rect = robot.legs[side].sole_rect
+        airborne = columns[f"{prefix}_contact"] == 0.0
+        gap, k = nose_clearance(stairs, columns[f"{prefix}_x"], columns[f"{prefix}_z"], rect, airborne)
+        if gap < 0.0:
+            raise InputError(f"generate walk: the {side} swing foot cuts a stair {-gap * 1e3:.1f} mm deep at "
+                             f"t = {columns['t'][k]:.3f} s; raise the swing height or lower the rise")
 
 
 def generate_walk(
@@ -245,6 +315,8 @@ def generate_walk(
     first_swing: str = "right",
     horizon: float = HORIZON,
     turn: float = 0.0,
+    stairs: tuple[float, float | None] | None = None,
+    slope: float = 0.0,
 ) -> GaitPattern:
     """A walk, straight along +x or turning, on the cart-table model, by preview control (module docstring).
 
@@ -260,6 +332,9 @@ def generate_walk(
         horizon: Preview horizon [s].
         turn: Heading change per step [rad] (positive: to the left), none on the first and last
             steps; at most π/4, and the soles must stay apart. 0 walks straight along +x.
+        stairs: ``(rise, tread)`` [m]: a flight of ``steps − 1`` stairs, one footprint on each
+            (:mod:`gaitfix.generate.terrain`); rise > 0 up, < 0 down; tread None: the step length.
+        slope: Slope angle [rad] of the ground along +x (> 0 up), at most 20°; 0: level.
 
     Returns:
         The pattern (contract columns plus ``fz`` = m g [N]), source ``"generate walk <v> km/h"``
@@ -268,15 +343,17 @@ def generate_walk(
     Raises:
         InputError: bad arguments, or the legs cannot reach (with ``step_time``, or any T ≥ 0.15 s).
     """
-    options = (double_support_ratio, swing_height, first_swing, horizon, turn)
-    _, columns = _search(robot, speed_kmh, steps, dt, step_time, *options)
+    options = (double_support_ratio, swing_height, first_swing, horizon, turn, stairs, slope)
+    period, columns = _search(robot, speed_kmh, steps, dt, step_time, *options)
     turning = f", turning {float(turn)!r} rad/step" if turn else ""
-    return GaitPattern.from_columns(columns, f"generate walk {float(speed_kmh)!r} km/h{turning}")
+    ground = ground_for(robot, stairs, slope, steps, speed_kmh / 3.6 * period)
+    on = f", {ground.describe()}" if ground is not None else ""
+    return GaitPattern.from_columns(columns, f"generate walk {float(speed_kmh)!r} km/h{turning}{on}")
 
 
 def choose_step_time(robot, speed_kmh: float, steps: int, dt: float = 0.005, double_support_ratio: float = 0.2,
                      swing_height: float = 0.04, first_swing: str = "right", horizon: float = HORIZON,
-                     turn: float = 0.0) -> float:
+                     turn: float = 0.0, stairs: tuple | None = None, slope: float = 0.0) -> float:
     """The step time T [s] :func:`generate_walk` picks when not given one (same arguments)."""
-    options = (double_support_ratio, swing_height, first_swing, horizon, turn)
+    options = (double_support_ratio, swing_height, first_swing, horizon, turn, stairs, slope)
     return _search(robot, speed_kmh, steps, dt, None, *options)[0]
