@@ -66,7 +66,7 @@ def replay(pattern, robot, settings: ReplaySettings | None = None, video=None) -
         from gaitfix.replay.video import VideoRecorder
 
         settings = settings or replay_settings(robot)
-        scene = build_scene(robot, settings, visuals=True)
+        scene = build_scene(robot, settings, visuals=True, pattern=pattern)
         recorder = VideoRecorder(scene.model, video, scene.root_body)
     result = simulate(robot, pattern, settings, q=q, scene=scene, recorder=recorder)
     if recorder is not None:

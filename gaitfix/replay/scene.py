@@ -14,9 +14,9 @@ not matter), then
   sole frame;
 - bounds the principal inertias by :data:`MIN_INERTIA` when a link with
   mass has a degenerate full inertia matrix (MuJoCo rejects it);
-- adds a ground plane at z = 0; soles collide with the ground only (not with
-  each other), with friction ``settings.friction`` and solref
-  ``(contact_timeconst, contact_dampratio)``;
+- adds a ground plane at z = 0, or, given the pattern, the floor plane and
+  boxes of its contact surfaces (:func:`gaitfix.replay.terrain.terrain_of`); soles collide with the ground only (not with each other), with friction
+  ``settings.friction`` and solref ``(contact_timeconst, contact_dampratio)``;
 - adds a position servo on every hinge and slide joint (``kp``, ``kv``);
 - sets the step, ``implicitfast`` (so kv is integrated implicitly), elliptic
   friction cones and gravity 9.81 m/s².
@@ -43,6 +43,7 @@ from gaitfix.model.body_frame import add_body_frame, is_identity, parse_urdf
 from gaitfix.model.urdf_check import check_urdf
 from gaitfix.native_stderr import quiet_native
 from gaitfix.replay.settings import ReplaySettings
+from gaitfix.replay.terrain import Terrain, add_terrain, terrain_of
 
 GROUND = "gaitfix_ground"
 """Name of the ground plane geom."""
@@ -102,6 +103,7 @@ class Scene:
         sole_geoms: MuJoCo geom id per side of the sole box.
         ground: Geom id of the ground plane.
         effort: URDF effort limit per actuator [N·m or N] (inf when none), shape (nu,).
+        terrain: The :class:`~gaitfix.replay.terrain.Terrain` built, or None (the flat floor).
     """
 
     model: mujoco.MjModel
@@ -115,6 +117,7 @@ class Scene:
     sole_geoms: dict[str, int]
     ground: int
     effort: np.ndarray
+    terrain: Terrain | None = None
 
     def qpos(self, q: np.ndarray) -> np.ndarray:
         """MuJoCo ``qpos`` (nq_mj,) of a Pinocchio configuration ``q`` (nq,)."""
@@ -133,9 +136,10 @@ class Scene:
         return values
 
 
-def build_scene(robot, settings: ReplaySettings, visuals: bool = False) -> Scene:
+def build_scene(robot, settings: ReplaySettings, visuals: bool = False, pattern=None) -> Scene:
     """Compile the MuJoCo scene of ``robot`` (see the module docstring); ``visuals`` adds a stick figure
-    for videos (:func:`gaitfix.replay.video.add_stick_figure`: massless, colliding with nothing).
+    for videos (:func:`gaitfix.replay.video.add_stick_figure`: massless, colliding with nothing); the ground
+    is ``pattern``'s contact surfaces (:func:`gaitfix.replay.terrain.terrain_of`), None: the plane z = 0.
 
     Raises:
         ConfigError: The URDF fails :func:`gaitfix.model.urdf_check.check_urdf`, MuJoCo cannot read or compile
@@ -159,10 +163,12 @@ def build_scene(robot, settings: ReplaySettings, visuals: bool = False) -> Scene
     solref = [settings.contact_timeconst, settings.contact_dampratio]
     friction = [settings.friction, 0.005, 0.0001]
     solimp = list(settings.contact_solimp)
-    spec.worldbody.add_geom(
-        name=GROUND, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0],
-        contype=2, conaffinity=1, friction=friction, solref=solref, solimp=solimp,
-    )
+    ground = dict(contype=2, conaffinity=1, friction=friction, solref=solref, solimp=solimp)
+    terrain = None if pattern is None else terrain_of(pattern, robot)
+    if terrain is None or terrain.flat:
+        spec.worldbody.add_geom(name=GROUND, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0], **ground)
+    else:
+        add_terrain(spec, terrain, GROUND, ground)
     half = settings.sole_thickness / 2.0
     for side, leg in robot.legs.items():
         conf = robot.config.legs[side]
@@ -197,10 +203,11 @@ def build_scene(robot, settings: ReplaySettings, visuals: bool = False) -> Scene
                                      trntype=mujoco.mjtTrn.mjTRN_JOINT)
         actuator.set_to_position(kp=settings.kp, kv=settings.kv)
     model = quiet_native(spec.compile, "MuJoCo cannot compile the URDF", urdf)
-    return _map(robot, model, root.name, np.array(effort), source)
+    return _map(robot, model, root.name, np.array(effort), source, terrain)
 
 
-def _map(robot, model: mujoco.MjModel, root_name: str, effort: np.ndarray, source: str) -> Scene:
+def _map(robot, model: mujoco.MjModel, root_name: str, effort: np.ndarray, source: str,
+         terrain: Terrain | None = None) -> Scene:
     """Match Pinocchio's joints to the compiled MuJoCo model by name."""
     pmodel = robot.model
     qpos_index, pin_index, pin_nq = [], [], []
@@ -231,4 +238,5 @@ def _map(robot, model: mujoco.MjModel, root_name: str, effort: np.ndarray, sourc
         sole_geoms=geom,
         ground=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, GROUND),
         effort=effort,
+        terrain=terrain,
     )

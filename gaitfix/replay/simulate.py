@@ -13,7 +13,8 @@ torque is ``kp (q* − q) + kv (q̇* − q̇) + τ*`` (``ctrl = q* + kv/kp · q�
 Initial state: the first sample's configuration (root pose from the
 pattern's body, Pinocchio's ``(x, y, z, w)`` quaternion reordered for
 MuJoCo), at rest, shifted vertically so that the lowest sole corner of the
-feet in contact touches the ground; then ``settings.settle_s`` of holding
+feet in contact touches the ground (on a pattern's terrain, :mod:`~gaitfix.replay.terrain`, the
+lowest corner of those soles in the first sample); then ``settings.settle_s`` of holding
 it (not reported) so the contacts settle.
 
 Every physics step records the ground reaction from the sole contacts
@@ -23,7 +24,8 @@ period of ``t_k``: mean force, the centre of pressure of their summed
 forces, mean positions. The replay stops at a fall: the body's up axis more
 than ``settings.fall_tilt`` away from the pattern's body up axis (for an
 upright pattern, the tilt from vertical), or the body height below
-``settings.fall_height_fraction`` of its initial height. (No other geom than
+``settings.fall_height_fraction`` of its initial height (on terrain both over the ground: the start's
+plus the pattern's body climb since). (No other geom than
 the soles exists, so "a non-sole part touches the ground" cannot happen.)
 """
 
@@ -58,7 +60,7 @@ class Replay:
         sole_position: Sole frame origin per side [m], shape (N, 3) each.
         base_position: Root link origin [m], shape (N, 3).
         tilt: Angle between the body's up axis and the pattern's [rad], shape (N,).
-        initial_height: Root height after settling [m].
+        initial_height: Root height after settling [m], over the ground under the start soles.
         fell: Whether the robot fell.
         t_fall: Time of the fall [s], or None.
         simulated_s: Physics time simulated, settling included [s].
@@ -159,8 +161,8 @@ def _up_axes(pattern) -> np.ndarray:
     return np.array([pin.rpy.rpyToMatrix(r)[:, 2] for r in pattern.body_rpy])
 
 
-def _place_on_ground(scene: Scene, data: mujoco.MjData, sides: tuple[str, ...]) -> None:
-    """Shift the root vertically so the lowest sole corner of ``sides`` is at z = 0."""
+def _place_on_ground(scene: Scene, data: mujoco.MjData, sides: tuple[str, ...], height: float = 0.0) -> None:
+    """Shift the root vertically so the lowest sole corner of ``sides`` is at z = ``height`` [m]."""
     model = scene.model
     mujoco.mj_kinematics(model, data)
     lowest = np.inf
@@ -169,7 +171,7 @@ def _place_on_ground(scene: Scene, data: mujoco.MjData, sides: tuple[str, ...]) 
         corners = np.array([[sx, sy, -1.0] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)]) * model.geom_size[g]
         z = data.geom_xpos[g][2] + corners @ data.geom_xmat[g].reshape(3, 3)[2]
         lowest = min(lowest, float(z.min()))
-    data.qpos[2] -= lowest
+    data.qpos[2] -= lowest - height
 
 
 def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarray | None = None,
@@ -191,7 +193,7 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     """
 
     settings = settings or replay_settings(robot)
-    scene = scene or build_scene(robot, settings)
+    scene = scene or build_scene(robot, settings, pattern=pattern)
     q = joint_trajectory(robot, pattern) if q is None else np.asarray(q)
     model, h, n, dt = scene.model, settings.timestep, len(pattern), pattern.dt
     data = mujoco.MjData(model)
@@ -201,7 +203,9 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
 
     data.qpos[:] = scene.qpos(q[0])
     contact0 = tuple(s for s in SIDES if pattern.foot(s).contact[0]) or SIDES
-    _place_on_ground(scene, data, contact0)
+    flat = scene.terrain is None or scene.terrain.flat
+    ground0 = 0.0 if flat else scene.terrain.height_at_start(pattern, robot, contact0)
+    _place_on_ground(scene, data, contact0, ground0)
     log = ContactLog(scene, steps)
     stabilizer = None
     if settings.stabilizer:
@@ -213,7 +217,9 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     data.ctrl[:] = hold
     for _ in range(int(round(settings.settle_s / h))):
         mujoco.mj_step(model, data)
-    initial_height = float(data.xpos[scene.root_body][2])
+    initial_height = float(data.xpos[scene.root_body][2]) - ground0
+    # the ground under the body: on terrain, the start's plus the pattern's body climb since
+    under = np.zeros(n) if flat else ground0 + pattern.body_position[:, 2] - pattern.body_position[0, 2]
 
     soles = np.zeros((steps, len(SIDES), 3))
     base = np.zeros((steps, 3))
@@ -240,7 +246,7 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
             k = min(int(round(i * h / dt)), n - 1)
             tilt = np.arccos(np.clip(axis[i] @ up[k], -1.0, 1.0))
             if not np.all(np.isfinite(base[i])) or tilt > settings.fall_tilt \
-                    or base[i][2] < settings.fall_height_fraction * initial_height:
+                    or base[i][2] - under[k] < settings.fall_height_fraction * initial_height:
                 fell, t_fall, done = True, float(pattern.t[0] + i * h), i + 1
                 break
     wall = time.perf_counter() - started
@@ -253,7 +259,9 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
         )
 
     per_sample = _sample_means(done, fell, h, dt, n)
-    force, moment, foot_fz = log.evaluate(done)  # moment: Σ f_z,i (x_i, y_i)
+    step_rows = np.minimum(np.rint(np.arange(done) * h / dt).astype(int), n - 1)
+    zmp_height = None if flat else pattern.zmp[step_rows, 2]
+    force, moment, foot_fz = log.evaluate(done, zmp_height)  # moment: Σ f_z,i (x_i, y_i) (on terrain: about z_p)
     mean_force, mean_moment = per_sample(force), per_sample(moment)
     with np.errstate(invalid="ignore", divide="ignore"):
         zmp = np.where(mean_force[:, 2:] > 1e-6, mean_moment / mean_force[:, 2:], np.nan)
