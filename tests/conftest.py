@@ -153,8 +153,8 @@ def patterns():
     contract (points within 5 m of each other about a random horizontal origin
     up to 10 000 km away, rolls and pitches within 90°, headings turning
     within contract.MAX_YAW_RATE give or take whole turns, feet in contact within
-    2 mm of the ground), random q_ (within 4π) and x_ columns, time uniform from a
-    random start.
+    1 mm of a ground height of their own and tilted within 0.35 rad (on a slope within contract.MAX_SLOPE)),
+    random q_ (within 4π) and x_ columns, time uniform from a random start.
     """
     return random_patterns
 
@@ -180,7 +180,8 @@ def _headings(draw, n: int, dt: float) -> dict[str, np.ndarray]:
         wraps = draw(st.lists(st.integers(-1, 1), min_size=n - 1, max_size=n - 1))
         columns[name] = heading + draw(st.floats(-0.7, 0.7)) + 2 * np.pi * np.concatenate([[0], np.cumsum(wraps)])
     return columns
-_SOLE = st.floats(-0.002, 0.002, allow_nan=False)
+_SOLE = st.floats(-0.001, 0.001, allow_nan=False)  # a sole in contact: at most 2 mm from where it touched down
+_SOLE_TILT = st.floats(-0.35, 0.35)  # on a slope within contract.MAX_SLOPE
 _EXTRA = st.lists(
     st.tuples(st.sampled_from(["q_", "x_"]),
               st.text(st.characters(blacklist_categories=("Cs", "Zs", "Cc")) | st.sampled_from(",\"' "),
@@ -208,8 +209,12 @@ def random_patterns(draw, min_t: float = -100.0) -> GaitPattern:
         else:
             cols[name] = np.array(draw(st.lists(_ANY, min_size=n, max_size=n)))
     for foot in ("lfoot", "rfoot"):
-        soles = np.array(draw(st.lists(_SOLE, min_size=n, max_size=n)))
-        cols[f"{foot}_z"] = np.where(cols[f"{foot}_contact"] == 1.0, soles, cols[f"{foot}_z"])
+        soles = draw(_POSITION) + np.array(draw(st.lists(_SOLE, min_size=n, max_size=n)))
+        contact = cols[f"{foot}_contact"] == 1.0
+        cols[f"{foot}_z"] = np.where(contact, soles, cols[f"{foot}_z"])
+        for angle in ("roll", "pitch"):
+            tilts = np.array(draw(st.lists(_SOLE_TILT, min_size=n, max_size=n)))
+            cols[f"{foot}_{angle}"] = np.where(contact, tilts, cols[f"{foot}_{angle}"])
     if draw(st.booleans()):
         cols["fz"] = np.array(draw(st.lists(_ANY, min_size=n, max_size=n)))
     for prefix, rest in draw(_EXTRA):

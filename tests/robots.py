@@ -251,3 +251,42 @@ def long_walk(biped130, tmp_path_factory):
     path = tmp_path_factory.mktemp("long") / "long.csv"
     write_pattern(generate_walk(biped130, speed_kmh=3.0, steps=200), path)
     return path
+
+
+def stair_climb(pattern, rise: float):
+    """``pattern`` (a flat walk) made into a stair climb: each footstep after the first stance one stair of
+    ``rise`` [m] above the one before it (in time order, either foot), the swinging foot rising from its stair to
+    the one it lands on with a smoothstep over its swing, the body with it from the swinging foot's stair to the
+    stance foot's (no jump, no kink); no ``zmp_z`` (the surface under the ZMP,
+    :func:`gaitfix.pattern.surfaces.zmp_height`). The pattern's cart-table planner knew nothing of the climb:
+    the hard case of issue 17."""
+    from gaitfix.pattern.contract import contact_phase_starts
+
+    t, n = pattern.t, len(pattern)
+    prefixes = ("lfoot", "rfoot")
+    touchdowns = sorted((int(k), prefix) for prefix in prefixes
+                        for k in np.unique(contact_phase_starts(pattern.columns[f"{prefix}_contact"])) if k > 0)
+    level = {prefix: np.zeros(n) for prefix in prefixes}  # the stair each foot last stood on or lands on next
+    for stair, (k, prefix) in enumerate(touchdowns, start=1):
+        level[prefix][k:] = stair * rise
+    offset = {prefix: level[prefix].copy() for prefix in prefixes}
+    body = np.zeros(n)
+    swings = []
+    for prefix in prefixes:
+        contact = pattern.columns[f"{prefix}_contact"] > 0.5
+        lift = np.flatnonzero(~contact & np.concatenate([[False], contact[:-1]]))
+        for k in lift.tolist():
+            stop = k + int(np.argmax(contact[k:])) if contact[k:].any() else n
+            swings.append((k, stop, prefix))
+    body_level = 0.0
+    for k, stop, prefix in sorted(swings):
+        other = prefixes[1 - prefixes.index(prefix)]
+        before, after, stance = level[prefix][k - 1], level[prefix][min(stop, n - 1)], level[other][k]
+        s = (t[k:stop] - t[k - 1]) / (t[min(stop, n - 1)] - t[k - 1])
+        smooth = s * s * (3 - 2 * s)
+        offset[prefix][k:stop] = before + (after - before) * smooth
+        body[k:stop] = body_level + (stance - body_level) * smooth
+        body[stop:] = body_level = stance
+    return pattern.with_columns(lfoot_z=pattern.columns["lfoot_z"] + offset["lfoot"],
+                                rfoot_z=pattern.columns["rfoot_z"] + offset["rfoot"],
+                                body_z=pattern.columns["body_z"] + body)

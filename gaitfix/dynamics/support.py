@@ -2,7 +2,7 @@
 
 Each sole is the rectangle ``sole_rect`` of its leg in the sole frame; its
 corners are placed in the world by the pattern's foot pose and projected on
-the ground (z dropped). The support polygon of a sample is the convex hull
+the horizontal plane (z dropped). The support polygon of a sample is the convex hull
 of the corners of the feet whose contact flag is 1 (none in flight).
 """
 
@@ -15,7 +15,7 @@ from gaitfix.geometry.lie import rpy_matrix
 from gaitfix.geometry.polygons import convex_hull
 from gaitfix.numerics.chunks import chunks
 from gaitfix.pattern.columns import FOOT_PREFIX
-from gaitfix.pattern.contract import MAX_SOLE_HEIGHT_IN_CONTACT
+from gaitfix.pattern.contract import MAX_SOLE_MOTION_IN_CONTACT, contact_phase_starts
 
 
 def sole_corners_world(robot, pattern, side: str) -> np.ndarray:
@@ -25,22 +25,32 @@ def sole_corners_world(robot, pattern, side: str) -> np.ndarray:
     return foot.position[:, None, :] + np.einsum("nij,cj->nci", rotation, robot.legs[side].sole_corners)
 
 
-def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_HEIGHT_IN_CONTACT) -> None:
-    """Raise PatternError when a sole corner of a foot in contact is off the ground by more than ``tolerance`` [m].
+def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_MOTION_IN_CONTACT) -> None:
+    """Raise PatternError when a sole corner of a foot in contact moves vertically by more than ``tolerance`` [m]
+    from where it was at touchdown (the first sample of its contact phase).
 
-    The pattern itself checks the sole frame origin; this checks the whole
-    rectangle, which catches a foot tilted while it supports.
+    The pattern itself checks the sole frame origin; this checks the whole rectangle, which catches
+    a foot tilting while it supports (a sole in contact rests on its surface, at any height and slope).
     """
-    for block in chunks(len(pattern), CHECK_ROWS):
-        rows = pattern.rows(block.start, block.stop)
-        for side, prefix in FOOT_PREFIX.items():
-            height = np.max(np.abs(sole_corners_world(robot, rows, side)[:, :, 2]), axis=1)
-            bad = np.flatnonzero(rows.foot(side).contact & (height > tolerance))
+    for side, prefix in FOOT_PREFIX.items():
+        starts = contact_phase_starts(pattern.columns[f"{prefix}_contact"])
+        for block in chunks(len(pattern), CHECK_ROWS):
+            rows = pattern.rows(block.start, block.stop)
+            start = starts[block.start:block.stop]
+            on = start >= 0
+            if not on.any():
+                continue
+            height = np.zeros(len(rows))
+            corners = sole_corners_world(robot, rows.take(on), side)[:, :, 2]
+            touchdown = sole_corners_world(robot, pattern.take(start[on]), side)[:, :, 2]
+            height[on] = np.max(np.abs(corners - touchdown), axis=1)
+            bad = np.flatnonzero(height > tolerance)
             if bad.size:
                 k = int(bad[0])
                 raise PatternError(
                     f"foot in contact but a corner of its sole is {height[k] * 1e3:.1f} mm off the ground "
-                    f"(at most {tolerance * 1e3:g} mm; is the foot tilted?)",
+                    f"(from where it touched down at row {pattern.row(int(start[k]))}; at most "
+                    f"{tolerance * 1e3:g} mm; is the foot tilted?)",
                     pattern.source,
                     rows.row(k),
                     f"{prefix}_pitch",

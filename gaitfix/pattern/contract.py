@@ -3,7 +3,8 @@
 :func:`validate` checks, in order: CoM columns, unknown and missing columns, equal lengths, NaN and
 infinity, time strictly increasing with a uniform step in [:data:`MIN_TIME_STEP`,
 :data:`MAX_TIME_STEP`], contact flags 0 or 1, values that look like millimetres or degrees
-(:data:`MAX_SPAN`, :data:`MAX_TILT`, :data:`MAX_YAW_RATE`, …), feet in contact off the ground. The
+(:data:`MAX_SPAN`, :data:`MAX_TILT`, :data:`MAX_YAW_RATE`, …), soles in contact not at rest on their
+surface (:func:`_check_contacts`: no vertical motion over a contact phase, slope within :data:`MAX_SLOPE`). The
 first problem is a :class:`~gaitfix.errors.PatternError` naming the row, the column and the time.
 """
 
@@ -26,6 +27,7 @@ from gaitfix.pattern.columns import (
     gives_com,
     is_known_column,
 )
+from gaitfix.pattern.surfaces import sole_slope
 
 if TYPE_CHECKING:
     from gaitfix.pattern.gait_pattern import GaitPattern
@@ -54,8 +56,12 @@ MIN_TIME_STEP = 1e-4
 """[s] The shortest sample period gaitfix takes (10 kHz): a shorter one is another unit than seconds."""
 MAX_TIME_STEP = 0.1
 """[s] The longest sample period gaitfix takes (10 Hz): no gait's dynamics are sampled by fewer."""
-MAX_SOLE_HEIGHT_IN_CONTACT = 0.002
-"""[m] A foot in contact must have its sole frame within this of the ground."""
+MAX_SOLE_MOTION_IN_CONTACT = 0.002
+"""[m] A sole in contact stays within this of where it touched down, vertically (its frame origin here; every
+corner of its rectangle in :func:`~gaitfix.dynamics.support.check_soles_on_ground`): it rests on its surface."""
+MAX_SLOPE = np.radians(30.0)
+"""[rad] The steepest surface a sole in contact may lie on (its z axis at most this from the vertical): 30°, the
+steepest ramp or stair flight a humanoid's pattern is planned for; a steeper "slope" is a foot tilted in error."""
 MAX_TIME_JITTER = 1e-6
 """Relative deviation of a time step from the mean step that is still uniform."""
 
@@ -79,7 +85,8 @@ def validate(pattern: GaitPattern) -> None:
     Checks, in order: CoM columns (:func:`gives_com`), unknown and missing columns, equal lengths, NaN/Inf,
     time strictly increasing, its step within [:data:`MIN_TIME_STEP`, :data:`MAX_TIME_STEP`] and uniform,
     contact flags 0/1, positions and angles that
-    look like millimetres and degrees (:func:`_check_units`), feet in contact off the ground.
+    look like millimetres and degrees (:func:`_check_units`), soles in contact not at rest on their surface
+    (:func:`_check_contacts`).
     """
     cols = pattern.columns
     if gives_com(cols, pattern.source):
@@ -127,17 +134,45 @@ def validate(pattern: GaitPattern) -> None:
         if bad.size:
             _fail(pattern, f"contact flag {float(values[bad[0]])!r} must be 0 or 1", int(bad[0]), name)
     _check_units(pattern)
+    _check_contacts(pattern)
+
+
+def contact_phase_starts(contact: np.ndarray) -> np.ndarray:
+    """Per sample the index of the first sample of its contact phase (the run of 1s it is in), −1 where
+    ``contact`` (N,) is 0; shape (N,) int64."""
+    on = contact > 0.5
+    index = np.arange(len(on))
+    touchdown = on & ~np.concatenate([[False], on[:-1]])
+    return np.where(on, np.maximum.accumulate(np.where(touchdown, index, -1)), -1)
+
+
+def _check_contacts(pattern: GaitPattern) -> None:
+    """Fail on the first sole in contact not at rest on its surface: its frame origin more than
+    :data:`MAX_SOLE_MOTION_IN_CONTACT` above or below where it touched down (the first sample of its contact
+    phase), or its slope ``acos(cos θ cos φ)`` beyond :data:`MAX_SLOPE`."""
+    cols = pattern.columns
     for prefix in FOOT_PREFIX.values():
         z, contact = cols[f"{prefix}_z"], cols[f"{prefix}_contact"]
-        bad = np.flatnonzero((contact == 1.0) & (np.abs(z) > MAX_SOLE_HEIGHT_IN_CONTACT))
+        start = contact_phase_starts(contact)
+        on = start >= 0
+        moved = np.zeros(len(z))
+        moved[on] = z[on] - z[start[on]]
+        bad = np.flatnonzero(np.abs(moved) > MAX_SOLE_MOTION_IN_CONTACT)
         if bad.size:
-            _fail(
-                pattern,
-                f"foot in contact but its sole is {z[bad[0]] * 1e3:.1f} mm off the ground "
-                f"(at most {MAX_SOLE_HEIGHT_IN_CONTACT * 1e3:g} mm)",
-                int(bad[0]),
-                f"{prefix}_z",
-            )
+            k = int(bad[0])
+            _fail(pattern, f"foot in contact but its sole is {abs(moved[k]) * 1e3:.1f} mm off the ground "
+                  f"({'above' if moved[k] > 0 else 'below'} where it touched down at row {pattern.row(int(start[k]))}; "
+                  f"at most {MAX_SOLE_MOTION_IN_CONTACT * 1e3:g} mm: a sole in contact rests on its surface)",
+                  k, f"{prefix}_z")
+        slope = np.where(on, sole_slope(cols, prefix), 0.0)
+        bad = np.flatnonzero(slope > MAX_SLOPE)
+        if bad.size:
+            k = int(bad[0])
+            column = f"{prefix}_pitch" if abs(cols[f"{prefix}_pitch"][k]) >= abs(cols[f"{prefix}_roll"][k]) \
+                else f"{prefix}_roll"
+            _fail(pattern, f"foot in contact on a surface sloping {np.degrees(slope[k]):.1f} degrees (roll "
+                  f"{cols[f'{prefix}_roll'][k]!r}, pitch {cols[f'{prefix}_pitch'][k]!r} rad); at most "
+                  f"{np.degrees(MAX_SLOPE):g} degrees", k, column)
 
 
 def _check_units(pattern: GaitPattern) -> None:

@@ -7,7 +7,7 @@ foot's pose, …) are derived from the columns on demand, so reading a file
 and writing it back never loses or reorders anything.
 
 All quantities are SI (s, m, rad, N) in the world frame: x forward, y left,
-z up, ground at z = 0; orientations are roll, pitch, yaw with
+z up; the ground is where the soles in contact are (:mod:`gaitfix.pattern.surfaces`); orientations are roll, pitch, yaw with
 ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
 """
 
@@ -21,6 +21,7 @@ import numpy as np
 
 from gaitfix.pattern.columns import FOOT_PREFIX
 from gaitfix.pattern.contract import validate
+from gaitfix.pattern.surfaces import zmp_height
 
 
 @dataclass(frozen=True)
@@ -112,8 +113,12 @@ class GaitPattern:
 
     @property
     def zmp(self) -> np.ndarray:
-        """Desired ZMP [m], shape (N, 3); ``zmp_z`` defaults to 0."""
-        return self.stack("zmp_x", "zmp_y", "zmp_z", default=0.0)
+        """Desired ZMP [m], shape (N, 3); without ``zmp_z``, its height is that of the surface under it
+        (:func:`~gaitfix.pattern.surfaces.zmp_height`: 0 on a level floor at z = 0)."""
+        if "zmp_z" in self.columns:
+            return self.stack("zmp_x", "zmp_y", "zmp_z")
+        out = self.stack("zmp_x", "zmp_y", default=0.0)
+        return np.concatenate([out, zmp_height(self.columns)[:, None]], axis=1)
 
     @property
     def body_position(self) -> np.ndarray:

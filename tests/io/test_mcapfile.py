@@ -43,8 +43,9 @@ def moving(columns) -> GaitPattern:
     # one heading from anywhere, turning within contract.MAX_YAW_RATE; each frame's within 0.7 rad of it
     heading = rng.uniform(-np.pi, np.pi) + np.cumsum(rng.uniform(-0.9, 0.9, N_SAMPLES) * MAX_YAW_RATE / RATE_HZ)
     for frame in ("body", "lfoot", "rfoot"):
-        for angle in ("roll", "pitch"):  # tilts within 90°
-            columns[f"{frame}_{angle}"] = rng.uniform(-0.5 * np.pi, 0.5 * np.pi, N_SAMPLES)
+        for angle in ("roll", "pitch"):  # tilts within 90°, a sole's within 0.35 rad (sloping at most contract.MAX_SLOPE)
+            most = 0.5 * np.pi if frame == "body" else 0.35
+            columns[f"{frame}_{angle}"] = rng.uniform(-most, most, N_SAMPLES)
         yaw = heading + rng.uniform(-0.7, 0.7)
         columns[f"{frame}_yaw"] = np.remainder(yaw + np.pi, 2 * np.pi) - np.pi  # wrapped into [-π, π)
     columns["t"] = columns["t"] + 3.25

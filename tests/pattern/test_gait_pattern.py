@@ -68,9 +68,12 @@ def test_a_body_800_millimetres_above_the_soles_is_rejected():
 
 @pytest.mark.parametrize("name", TILT_COLUMNS)
 def test_tilts_in_degrees_are_rejected(name):
-    """A roll or pitch of 2 degrees written as 2.0 reads 115 degrees; 90 degrees itself is valid."""
+    """A roll or pitch of 2 degrees written as 2.0 reads 115 degrees; 90 degrees itself is valid (for a sole:
+    out of contact, a sole in contact lies on a slope of at most contract.MAX_SLOPE)."""
     cols = standing_columns()
     cols[name][:] = 0.5 * np.pi
+    if not name.startswith("body"):
+        cols[name[:5] + "_contact"][:] = 0.0
     GaitPattern.from_columns(cols)
     cols[name][3:] = 2.0
     with pytest.raises(PatternError) as info:
@@ -134,7 +137,7 @@ def test_with_columns_validates(pattern):
     updated = pattern.with_columns(zmp_z=np.zeros(N_SAMPLES), x_note=np.ones(N_SAMPLES))
     assert list(updated.columns)[-2:] == ["zmp_z", "x_note"]
     with pytest.raises(PatternError, match="lfoot_z"):
-        pattern.with_columns(lfoot_z=np.full(N_SAMPLES, 0.01))
+        pattern.with_columns(lfoot_z=np.linspace(0.0, 0.01, N_SAMPLES))  # rising while in contact
 
 
 def test_schema_lists_the_contract_columns():

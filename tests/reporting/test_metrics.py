@@ -289,3 +289,33 @@ def test_add_and_report_are_timed_as_report(cases):
         report(case.pattern, case.robot, dynamics=case.dynamics)
     assert timer.calls["report"] == 2  # report and its one add
     assert timer.exclusive["report"] <= timer.total
+
+
+# -- ground at any height (issue 17) -------------------------------------------------
+def lifted(pattern: GaitPattern, height: float) -> GaitPattern:
+    """``pattern`` with everything ``height`` [m] higher (no ``zmp_z``: the ZMP follows the soles)."""
+    return pattern.with_columns(**{c: pattern.columns[c] + height for c in ("body_z", "lfoot_z", "rfoot_z")})
+
+
+@pytest.mark.slow
+def test_a_walk_lifted_by_a_metre_reports_as_the_flat_one(biped130, walk_pattern):
+    """The ground is where the soles are: the report JSON of the 4 km/h walk on a floor at z = 1 m is the flat
+    walk's, max and RMS ZMP error within 0.01 mm (they come out equal to the report's 0.1 µm rounding)."""
+    flat = report(walk_pattern, biped130).summary
+    high = report(lifted(walk_pattern, 1.0), biped130).summary
+    for key in ("max_mm", "rms_mm"):
+        assert abs(high["zmp_error"][key] - flat["zmp_error"][key]) <= 0.01
+    assert_summaries_close(high, flat)
+
+
+@pytest.mark.slow
+def test_a_stair_climb_made_from_the_flat_walk_is_accepted(biped130, walk_pattern):
+    """Each footstep 8 cm above the one before, the body rising with the feet: a pattern gaitfix refused at its
+    first raised step ("foot in contact but its sole is 80.0 mm off the ground") is reported."""
+    from robots import stair_climb
+
+    climb = stair_climb(walk_pattern, 0.08)
+    assert climb.columns["lfoot_z"][-1] == pytest.approx(0.08 * 12)
+    summary = report(climb, biped130).summary
+    assert summary["considered_samples"] == len(climb)
+    assert summary["zmp_error"]["max_mm"] > 0
