@@ -40,7 +40,8 @@ portability:
 bench: $(STAMP)
 	$(BIN)/python tests/bench/bench.py $(BENCH_ARGS)
 
-# Regenerate the shipped sample patterns (deterministic). The 4 km/h walk takes 0.34 s steps, the longest
+# Regenerate the shipped sample patterns (deterministic). The stairs: 5 stairs of 80 mm rise, 250 mm tread
+# (the step length, 1.5 km/h with 0.6 s steps), up and down. The 4 km/h walk takes 0.34 s steps, the longest
 # biped130's legs reach at that speed: the cadence rule's 0.30 s swings the foot at up to 9 g and needs
 # friction 0.72 > mu 0.7, which no replay of it survives, compensated or not (README, replay).
 samples: $(STAMP)
@@ -49,6 +50,8 @@ samples: $(STAMP)
 	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 2 --steps 10 -o samples/patterns/biped130_walk_2kmh.csv
 	$(BIN)/gaitfix generate run --robot samples/robots/biped130/biped130.toml --speed 6 --steps 10 -o samples/patterns/biped130_run_6kmh.csv
 	$(BIN)/gaitfix generate run --robot samples/robots/biped130/biped130.toml --speed 6 --steps 10 -o samples/patterns/biped130_run_6kmh.mcap
+	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 1.5 --steps 6 --step-time 0.6 --stairs 0.08 -o samples/patterns/biped130_stairs_up.csv
+	$(BIN)/gaitfix generate walk --robot samples/robots/biped130/biped130.toml --speed 1.5 --steps 6 --step-time 0.6 --stairs -0.08 -o samples/patterns/biped130_stairs_down.csv
 
 clean:
 	rm -rf $(VENV) build *.egg-info
