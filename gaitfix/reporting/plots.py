@@ -5,6 +5,9 @@
 - ``moment_force``: moment error about the desired ZMP, and the detailed model's horizontal force
   against the friction bound ``μ F_z`` (Fig. 16).
 - ``zmp_top``: desired and detailed-model ZMP over the soles in contact, from above.
+- ``stair_profile``: the ground profile, only when a sole in contact is off z = 0 (stairs, slopes, a
+  raised floor): each contact phase's sole from the side (height against x, as it touches down) with the
+  swing soles' paths and the desired ZMP's height, and the soles' heights over time.
 
 Double support (grey) and flight (blue) are shaded on the time axes. Errors, moments and the
 detailed-model ZMP are drawn where the report considers them (a foot in contact, ``F_z`` above
@@ -28,10 +31,13 @@ from gaitfix.io.atomic import atomic_write
 
 DPI = 110
 
-REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top")
-"""The names of :func:`report_plots`, in order (``--plots`` of ``gaitfix report`` writes NAME.png each)."""
-COMPENSATION_PLOTS = ("zmp_error", "models", "moment_force", "zmp_top")
-"""The names of :func:`compensation_plots`, in order."""
+REPORT_PLOTS = ("zmp_error", "moment_force", "zmp_top", "stair_profile")
+"""The names of :func:`report_plots`, in order (``--plots`` of ``gaitfix report`` writes NAME.png each; the last
+only off level ground at z = 0, :func:`off_the_floor`)."""
+COMPENSATION_PLOTS = ("zmp_error", "models", "moment_force", "zmp_top", "stair_profile")
+"""The names of :func:`compensation_plots`, in order (the last only off level ground at z = 0)."""
+FLOOR_TOLERANCE = 0.002
+"""[m] Soles in contact whose corners are all this close to z = 0 stand on the flat floor (no stair profile)."""
 
 
 def plot_path(folder, name: str) -> Path:
@@ -172,6 +178,47 @@ def zmp_top_plot(robot, pattern, report) -> Plot:
     return render(plt, fig, "zmp_top", title, tight=True)
 
 
+def _contact_soles(robot, pattern) -> list[tuple[str, np.ndarray]]:
+    """Each contact phase's sole corners [m] (4, 3) at its touchdown, with its side."""
+    soles = []
+    for side in ("left", "right"):
+        corners = sole_corners_world(robot, pattern, side)
+        touchdowns = np.flatnonzero(np.diff(np.concatenate([[0], pattern.foot(side).contact.astype(int)])) == 1)
+        soles += [(side, corners[k]) for k in touchdowns]
+    return soles
+
+
+def off_the_floor(robot, pattern) -> bool:
+    """Whether a sole corner in contact is more than :data:`FLOOR_TOLERANCE` off z = 0."""
+    return any(np.max(np.abs(c[:, 2])) > FLOOR_TOLERANCE for _, c in _contact_soles(robot, pattern))
+
+
+def stair_profile_plot(robot, pattern) -> Plot:
+    """Sole heights [m] in contact against x [m] (each phase's sole from the side, swing paths, the desired ZMP's
+    height), and each sole frame's height [m] over time."""
+    plt = pyplot()
+    fig, ax = plt.subplots(2, 1, figsize=(10, 7))
+    colors = {"left": "tab:blue", "right": "tab:orange"}
+    labelled = set()
+    for side, corners in _contact_soles(robot, pattern):
+        order = np.argsort(corners[:, 0])
+        label = None if side in labelled else f"{side} sole in contact"
+        labelled.add(side)
+        ax[0].plot(corners[order, 0], corners[order, 2], color=colors[side], lw=3, solid_capstyle="butt", label=label)
+    for side in ("left", "right"):
+        foot = pattern.foot(side)
+        swing = np.where(foot.contact, np.nan, foot.position[:, 2])
+        ax[0].plot(foot.position[:, 0], swing, color=colors[side], lw=0.6, ls=":", label=f"{side} sole frame, swing")
+        ax[1].plot(pattern.t, foot.position[:, 2], color=colors[side], lw=1, label=f"{side} sole frame")
+    ax[0].plot(pattern.zmp[:, 0], pattern.zmp[:, 2], "k", lw=0.8, label="desired ZMP height")
+    ax[0].set_xlabel("x [m]")
+    ax[0].set_ylabel("z [m]")
+    ax[0].grid(alpha=0.3)
+    ax[0].legend(loc="upper left", fontsize=8)
+    title = "Stair profile: soles in contact from the side, and their heights over time"
+    return _time_plot(plt, fig, ax[1:], pattern, ("sole height z [m]",), "stair_profile", title)
+
+
 def report_plots(pattern, report, robot) -> list[Plot]:
     """The plots of one pattern's :class:`~gaitfix.reporting.metrics.Report`: error, moment and force, ZMP."""
     label = Path(pattern.source).name
@@ -180,11 +227,12 @@ def report_plots(pattern, report, robot) -> list[Plot]:
         zmp_error_plot(series, pattern, f"Equivalent ZMP error of the detailed model ({label})"),
         moment_force_plot(series, pattern, robot.config.friction),
         zmp_top_plot(robot, pattern, report),
+        *([stair_profile_plot(robot, pattern)] if off_the_floor(robot, pattern) else []),
     ]
 
 
 def compensation_plots(result, robot) -> list[Plot]:
-    """The four plots of a :class:`~gaitfix.compensation.stages.Compensation`."""
+    """The four plots of a :class:`~gaitfix.compensation.stages.Compensation` (five off the floor)."""
     final = result.final
     stages = {name: (stage.pattern, stage.report) for name, stage in result.stages.items()}
     return [
@@ -192,6 +240,7 @@ def compensation_plots(result, robot) -> list[Plot]:
         models_plot(final.pattern, final.modification),
         moment_force_plot(stages, final.pattern, robot.config.friction),
         zmp_top_plot(robot, final.pattern, final.report),
+        *([stair_profile_plot(robot, final.pattern)] if off_the_floor(robot, final.pattern) else []),
     ]
 
 
