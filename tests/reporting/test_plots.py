@@ -95,3 +95,21 @@ def test_report_plots_take_the_pattern_name_and_leave_out_the_model_states(biped
     plots = report_plots(walk_pattern, report(walk_pattern, biped130), biped130)
     assert [p.name for p in plots] == list(REPORT_PLOTS)
     assert WALK_4KMH.name in plots[0].title
+
+
+@pytest.mark.slow
+def test_stairs_get_their_profile_plot(tmp_path, biped130):
+    """Off the floor, `report --plots` adds stair_profile.png (soles in contact from the side, their heights
+    over time) with the other three; the flat walk has none (above)."""
+    from gaitfix.io import read_pattern
+    from gaitfix.reporting.plots import off_the_floor
+
+    stairs = PATTERNS / "biped130_stairs_up.csv"
+    assert off_the_floor(biped130, read_pattern(stairs)) and not off_the_floor(biped130, read_pattern(WALK_4KMH))
+    result = CliRunner().invoke(cli, ["report", str(stairs), "--robot", str(BIPED130), "--plots", str(tmp_path)],
+                                catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"{n}.png" for n in (*REPORT_PLOTS, "stair_profile"))
+    image = imread(tmp_path / "stair_profile.png")
+    assert image.shape[:2] == (7 * DPI, 10 * DPI)
+    assert pixels_of(image, DOUBLE_SUPPORT_RGB) > 1000  # the time axis is shaded
