@@ -7,7 +7,10 @@ With centre of mass ``c``, total mass ``m``, centroidal angular momentum
     M_p = L̇_c + (c − p) × F                  ground reaction moment about p [N·m]
     Δx  = −M_p,y / F_z,   Δy = M_p,x / F_z     equivalent ZMP error [m]
 
-(the detailed model's ZMP minus ``p``). Derivatives exactly as docs/method.md,
+(the detailed model's ZMP minus ``p``). ``p`` is the 3-D desired ZMP (``zmp_z``, or the surface under
+it, :func:`~gaitfix.pattern.surfaces.zmp_height`): on stairs and slopes, soles not coplanar, ``(Δx, Δy)``
+is the point of the horizontal plane through ``p`` about which the horizontal moment vanishes, minus ``p``
+(docs/method.md, "Ground that is not one plane"; its limits: :mod:`gaitfix.dynamics.contact_wrench`). Derivatives exactly as docs/method.md,
 "Derivatives": the pattern is padded at both ends with copies of its first
 and last sample (at rest), joint velocities are central differences of ``q``
 with ``pin.difference``, ``c`` and ``L_c`` come from

@@ -16,8 +16,10 @@ wrenches the soles in contact exert, each moved to ``p``:
 
     F = Σ_i R_i f_i,   M_p = Σ_i (R_i τ_i + (o_i − p) × R_i f_i),   A_i (f_i, τ_i) ≤ 0,
 
-a linear feasibility problem (:func:`wrench_outside`). With friction unbounded (``μ → ∞`` in
-:data:`UNBOUNDED_FRICTION`) it is the moment limit alone, the ZMP's support region; with ``μ`` both.
+a linear feasibility problem (:func:`wrench_feasible`). :func:`wrench_limits` tells the two ways out of it
+apart: the force beyond the sum of the soles' circular friction cones ``|f − (f·n_i) n_i| ≤ μ f·n_i`` (a
+friction violation), or the force within them but the wrench beyond the cone (the moments no sole
+distribution exerts: outside the support region, the ZMP's limit).
 On soles that are coplanar and level (:func:`level_coplanar`) these limits are the support polygon's
 and the friction disc's of :mod:`gaitfix.dynamics.support` and :class:`gaitfix.reporting.sections.Friction`
 — the moment part is exactly "the ZMP in the convex hull of the rectangles" there — so those samples keep
@@ -34,7 +36,7 @@ from gaitfix.pattern.columns import FOOT_PREFIX
 from gaitfix.pattern.surfaces import sole_normals
 
 UNBOUNDED_FRICTION = 1e3
-"""The friction coefficient standing for "unbounded" when only the moment limit is asked."""
+"""A friction coefficient standing for "unbounded": :func:`wrench_feasible` then asks the moment limit alone."""
 LEVEL_HEIGHT = 1e-3
 """[m] Soles in contact whose frame heights differ by at most this are coplanar (when level)."""
 LEVEL_NORMAL = 1e-9
@@ -69,7 +71,7 @@ def level_coplanar(pattern) -> np.ndarray:
     return level
 
 
-def _soles(robot, pattern, k: int) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
+def soles_in_contact(robot, pattern, k: int) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
     """The soles in contact at sample ``k``: (rotation (3, 3), rectangle centre in the world (3,), X, Y)."""
     out = []
     for side, prefix in FOOT_PREFIX.items():
@@ -85,7 +87,7 @@ def _soles(robot, pattern, k: int) -> list[tuple[np.ndarray, np.ndarray, float, 
 
 def wrench_feasible(soles, point: np.ndarray, force: np.ndarray, moment: np.ndarray, mu: float) -> bool:
     """Whether ``(force, moment)`` [N, N·m] about ``point`` (3,) [m] is a sum of wrenches the ``soles``
-    (:func:`_soles`) exert with friction ``mu``: the linear feasibility problem of the module docstring."""
+    (:func:`soles_in_contact`) exert with friction ``mu``: the linear feasibility problem of the module docstring."""
     if not soles:
         return False
     count = len(soles)
@@ -104,17 +106,53 @@ def wrench_feasible(soles, point: np.ndarray, force: np.ndarray, moment: np.ndar
     return result.status == 0
 
 
-def wrench_outside(robot, pattern, force: np.ndarray, moment: np.ndarray, mu: float,
-                   rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For the samples ``rows`` (K,) of ``pattern``: whether the wrench ``force`` (N, 3) [N], ``moment``
-    (N, 3) [N·m] about the desired ZMP is beyond the moment limit (outside the support region, even with
-    unbounded friction) and whether it is within it but beyond friction ``mu``; two (K,) bool arrays."""
+def friction_feasible(normals: list[np.ndarray], force: np.ndarray, mu: float) -> bool:
+    """Whether ``force`` (3,) [N] is a sum of forces in the friction cones ``|f − (f·n) n| ≤ μ f·n`` about the
+    ``normals`` (unit (3,) each): each cone by the :data:`CONE_SIDES`-sided pyramid inscribed in it."""
+    angles = 2 * np.pi * (np.arange(CONE_SIDES) + 0.5) / CONE_SIDES
+    inequality, columns = [], []
+    for i, normal in enumerate(normals):
+        tangent = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+        tangent /= np.linalg.norm(tangent)
+        basis = np.stack([tangent, np.cross(normal, tangent), normal], axis=1)  # sole-normal axes in the world
+        columns.append(basis)
+        for angle in angles:  # (cos a, sin a) · f_t ≤ μ cos(π/S) f_n
+            row = np.zeros(3 * len(normals))
+            row[3 * i:3 * i + 3] = [np.cos(angle), np.sin(angle), -mu * np.cos(np.pi / CONE_SIDES)]
+            inequality.append(row)
+    scale = max(float(np.abs(force).max()), 1e-9)
+    result = linprog(np.zeros(3 * len(normals)), A_ub=np.array(inequality), b_ub=np.zeros(len(inequality)),
+                     A_eq=np.concatenate(columns, axis=1), b_eq=force / scale, bounds=(None, None), method="highs")
+    return result.status == 0
+
+
+CONE_SIDES = 32
+"""Sides of the pyramid inscribed in a circular friction cone (its μ is ``cos(π/32) = 0.995`` of the cone's)."""
+
+
+def wrench_limits(robot, pattern, force: np.ndarray, moment: np.ndarray, mu: float,
+                  rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The limits of the soles in contact at the samples ``rows`` (K,) of ``pattern`` on the wrench ``force``
+    (N, 3) [N], ``moment`` (N, 3) [N·m] about the desired ZMP, with friction ``mu``.
+
+    Returns ``(slipping, outside, ratio)``, each (K,): the force beyond the sum of the soles' friction cones
+    about their normals (:func:`friction_feasible`; exact, no linear program, when the soles' normals are
+    equal); the force within them but the wrench beyond the contact wrench cone (:func:`wrench_feasible`:
+    the moments are what the soles cannot exert); and the friction ratio ``|F − (F·n) n| / F·n`` when the
+    soles in contact share their normal ``n``, NaN otherwise.
+    """
     zmp = pattern.zmp
-    outside, slipping = np.zeros(len(rows), dtype=bool), np.zeros(len(rows), dtype=bool)
+    slipping, outside = np.zeros(len(rows), dtype=bool), np.zeros(len(rows), dtype=bool)
+    ratio = np.full(len(rows), np.nan)
     for j, k in enumerate(rows.tolist()):
-        soles = _soles(robot, pattern, k)
-        if not wrench_feasible(soles, zmp[k], force[k], moment[k], UNBOUNDED_FRICTION):
-            outside[j] = True
-        elif not wrench_feasible(soles, zmp[k], force[k], moment[k], mu):
-            slipping[j] = True
-    return outside, slipping
+        soles = soles_in_contact(robot, pattern, k)
+        normals = [rotation[:, 2] for rotation, *_ in soles]
+        if all(np.array_equal(normals[0], n) for n in normals[1:]):
+            along = float(force[k] @ normals[0])
+            ratio[j] = np.linalg.norm(force[k] - along * normals[0]) / along if along > 0 else np.inf
+            slipping[j] = not ratio[j] <= mu
+        else:
+            slipping[j] = not friction_feasible(normals, force[k], mu)
+        if not slipping[j]:
+            outside[j] = not wrench_feasible(soles, zmp[k], force[k], moment[k], mu)
+    return slipping, outside, ratio

@@ -31,31 +31,37 @@ def check_soles_on_ground(robot, pattern, tolerance: float = MAX_SOLE_MOTION_IN_
 
     The pattern itself checks the sole frame origin; this checks the whole rectangle, which catches
     a foot tilting while it supports (a sole in contact rests on its surface, at any height and slope).
+    A corner ``c`` of the sole frame is at height ``z + (R c)_z = z − sθ c_x + cθ sφ c_y + cθ cφ c_z``.
     """
+    cols = pattern.columns
     for side, prefix in FOOT_PREFIX.items():
-        starts = contact_phase_starts(pattern.columns[f"{prefix}_contact"])
+        corners = robot.legs[side].sole_corners  # (4, 3) in the sole frame
+        starts = contact_phase_starts(cols[f"{prefix}_contact"])
         for block in chunks(len(pattern), CHECK_ROWS):
-            rows = pattern.rows(block.start, block.stop)
-            start = starts[block.start:block.stop]
-            on = start >= 0
-            if not on.any():
+            index = np.arange(block.start, block.stop)[starts[block.start:block.stop] >= 0]
+            if not index.size:
                 continue
-            height = np.zeros(len(rows))
-            corners = sole_corners_world(robot, rows.take(on), side)[:, :, 2]
-            touchdown = sole_corners_world(robot, pattern.take(start[on]), side)[:, :, 2]
-            height[on] = np.max(np.abs(corners - touchdown), axis=1)
-            bad = np.flatnonzero(height > tolerance)
+            moved = np.max(np.abs(_corner_heights(cols, prefix, index, corners)
+                                  - _corner_heights(cols, prefix, starts[index], corners)), axis=1)
+            bad = np.flatnonzero(moved > tolerance)
             if bad.size:
-                k = int(bad[0])
+                k = int(index[bad[0]])
                 raise PatternError(
-                    f"foot in contact but a corner of its sole is {height[k] * 1e3:.1f} mm off the ground "
-                    f"(from where it touched down at row {pattern.row(int(start[k]))}; at most "
+                    f"foot in contact but a corner of its sole is {moved[bad[0]] * 1e3:.1f} mm off the ground "
+                    f"(from where it touched down at row {pattern.row(int(starts[k]))}; at most "
                     f"{tolerance * 1e3:g} mm; is the foot tilted?)",
                     pattern.source,
-                    rows.row(k),
+                    pattern.row(k),
                     f"{prefix}_pitch",
-                    float(rows.t[k]),
+                    float(pattern.t[k]),
                 )
+
+
+def _corner_heights(columns, prefix: str, index: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """The heights [m] of the sole ``corners`` (4, 3) of foot ``prefix`` at the samples ``index`` (K,), (K, 4)."""
+    roll, pitch = columns[f"{prefix}_roll"][index], columns[f"{prefix}_pitch"][index]
+    row = np.stack([-np.sin(pitch), np.cos(pitch) * np.sin(roll), np.cos(pitch) * np.cos(roll)], axis=1)
+    return columns[f"{prefix}_z"][index][:, None] + row @ corners.T
 
 
 CHECK_ROWS = 65536

@@ -23,6 +23,7 @@ import numpy as np
 
 from gaitfix import __version__
 from gaitfix.dynamics.centroidal import Dynamics, evaluate
+from gaitfix.dynamics.contact_wrench import level_coplanar, wrench_limits
 from gaitfix.dynamics.support import check_soles_on_ground, support_polygons
 from gaitfix.errors import InputError
 from gaitfix.geometry.polygons import margins
@@ -172,8 +173,16 @@ class ReportAccumulator:
         self._zmp_error.add(tc, dynamics.zmp_error[considered])
         transition = ~in_flight & ~considered
         self._transitions.add(t[transition], dynamics.moment[transition], dynamics.zmp_error[transition])
-        self._friction.add(tc, dynamics.force[considered])
-        self._support.add(tc, desired_margin[considered], real_margin[considered])
+        level = level_coplanar(pattern)
+        flat, cone = considered & level, considered & ~level
+        if cone.any():  # on soles not level and coplanar: the contact wrench cone
+            slipping, outside, ratio = wrench_limits(self.robot, pattern, dynamics.force, dynamics.moment,
+                                                     self._friction.mu, np.flatnonzero(cone))
+        self._friction.add(t[flat], dynamics.force[flat])
+        self._support.add(t[flat], desired_margin[flat], real_margin[flat])
+        if cone.any():
+            self._friction.add_ratios(t[cone], ratio, slipping)
+            self._support.add_cone(t[cone], desired_margin[cone], outside)
         self._zmp_shift.add(pattern)
         self._flight.add(dynamics.force[in_flight])
         self._joint_limits.add(t, dynamics)

@@ -161,9 +161,13 @@ class Friction:
     def add(self, t: np.ndarray, force: np.ndarray) -> None:
         """Forces (K, 3) [N] with F_z > 0 at times (K,) [s]."""
         ratio = np.linalg.norm(force[:, :2], axis=1) / force[:, 2]
-        bad = ratio > self.mu
+        self.add_ratios(t, ratio, ratio > self.mu)
+
+    def add_ratios(self, t: np.ndarray, ratio: np.ndarray, bad: np.ndarray) -> None:
+        """Friction ratios (K,) (NaN: none defined) and violations (K,) bool at times (K,) [s]: soles not
+        level and coplanar (:func:`~gaitfix.dynamics.contact_wrench.wrench_limits`)."""
         self.violations += int(np.count_nonzero(bad))
-        self.worst.offer(ratio, t)
+        self.worst.offer(np.where(np.isnan(ratio), -np.inf, ratio), t)
         self.times.add(t[bad])
 
     def summary(self) -> dict:
@@ -191,6 +195,15 @@ class Support:
         self.real_outside += int(np.count_nonzero(real < 0))
         self.desired_lowest.offer(-desired, t)
         self.real_lowest.offer(-real)
+
+    def add_cone(self, t: np.ndarray, desired: np.ndarray, outside: np.ndarray) -> None:
+        """Samples at times (K,) [s] on soles not level and coplanar: the desired ZMP's margins (K,) [m] in
+        the projected polygon, and whether the detailed model's wrench is outside the contact wrench cone
+        (K,) bool (:func:`~gaitfix.dynamics.contact_wrench.wrench_limits`; no margin of it)."""
+        self.samples += len(t)
+        self.desired_outside += int(np.count_nonzero(desired < 0))
+        self.real_outside += int(np.count_nonzero(outside))
+        self.desired_lowest.offer(-desired, t)
 
     def summary(self) -> dict:
         if self.samples == 0:
