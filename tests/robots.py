@@ -290,3 +290,15 @@ def stair_climb(pattern, rise: float):
     return pattern.with_columns(lfoot_z=pattern.columns["lfoot_z"] + offset["lfoot"],
                                 rfoot_z=pattern.columns["rfoot_z"] + offset["rfoot"],
                                 body_z=pattern.columns["body_z"] + body)
+
+
+def slope_climb(pattern, degrees: float):
+    """``pattern`` (a straight flat walk along x) made into a walk up a slope of ``degrees`` rising along x: every
+    height (soles, body) plus ``x tan α``, the soles pitched by −α (toes up) in contact and in the air, the body
+    upright; no ``zmp_z`` (the surface under the ZMP)."""
+    rise = np.tan(np.radians(degrees))
+    updates = {f"{prefix}_z": pattern.columns[f"{prefix}_z"] + rise * pattern.columns[f"{prefix}_x"]
+               for prefix in ("body", "lfoot", "rfoot")}
+    updates.update({f"{prefix}_pitch": pattern.columns[f"{prefix}_pitch"] - np.radians(degrees)
+                    for prefix in ("lfoot", "rfoot")})
+    return pattern.with_columns(**updates)

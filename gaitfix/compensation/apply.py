@@ -9,7 +9,9 @@ The inclination is about the heading frame's axes:
 ``R_body' = Rz(ψ) Ry(θ_s) Rx(−θ_l) Rz(−ψ) R_body``. The desired ZMP becomes
 the modified one, ``p' = p − M_mdfd / F_z`` per plane, with ``F_z`` the
 modified pattern's own detailed-model vertical force; the input's is kept in
-``zmp0_x, zmp0_y``. The body height is moved so that the detailed model's CoM height stays the
+``zmp0_x, zmp0_y``. ``p'`` lies on the horizontal plane through ``p``: its height is the input's
+``p_z``, written as ``zmp_z`` when the input has none and is not on a floor at z = 0 (stairs,
+slopes: the surface under ``p'`` is not always at ``p_z``; :func:`~gaitfix.pattern.surfaces.zmp_height`). The body height is moved so that the detailed model's CoM height stays the
 one asked for (:func:`hold_com_height`).
 """
 
@@ -247,6 +249,9 @@ def apply_modification(robot, pattern: GaitPattern, modification: Modification, 
         "wheel_pitch": modification.flywheel[:, 0],
         "wheel_roll": -modification.flywheel[:, 1],
     }
+    height = pattern.zmp[:, 2]
+    if "zmp_z" not in pattern.columns and np.any(height != 0.0):  # p' on the horizontal plane through p
+        columns["zmp_z"] = height
     declared = body.replaced(**columns)
     modified = declared.replaced(**declared_zmp(declared, dynamics.force[:, 2]))
     return modified, dynamics.about(modified.zmp), hold if com_height is not None else None
