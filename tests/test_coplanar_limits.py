@@ -15,7 +15,7 @@ import pytest
 from robots import BIPED130, PATTERNS, ROOT
 
 import gaitfix
-from gaitfix.dynamics.contact_wrench import UNBOUNDED_FRICTION, soles_in_contact, level_coplanar, wrench_feasible
+from gaitfix.dynamics.contact_wrench import UNBOUNDED_FRICTION, level_coplanar, soles_in_contact, wrench_feasible
 from gaitfix.reporting.sections import Friction, Support
 
 pytestmark = pytest.mark.slow  # 15 patterns reported

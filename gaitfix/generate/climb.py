@@ -4,8 +4,10 @@ the climb, and the preview control in the horizontal plane knows it.
 CoM height (:func:`com_height_path`): ``z(t) = z_c + H(t)``, ``z_c`` the standard posture's CoM height
 over its soles, ``H`` the mean height of the two footprints: over each step (from its double support's
 start to its touchdown) a smooth step (:func:`~gaitfix.generate.footsteps.smooth_step`) from the mean
-before it to the mean after it. On stairs each step moves it by one rise, so at touchdown both legs reach
-half a rise up and down; on a slope by ``L tan θ``.
+before it to the mean after it; a step down lags :data:`DESCENT_LAG` of a step behind (the body lowers
+as the front leg reaches down, and the rear leg, still on the higher tread, is not folded before it
+lifts off). On stairs each step moves it by one rise, so at touchdown both legs reach about half a rise
+up and down; on a slope by ``L tan θ``.
 
 The point mass at ``(x, y, z)`` has its ZMP on the horizontal plane through the reference ZMP's height
 ``z_p`` [m] (:func:`~gaitfix.generate.footsteps.zmp_reference`, third column) at
@@ -32,6 +34,8 @@ from gaitfix.errors import InputError
 from gaitfix.generate.footsteps import Step, move
 from gaitfix.generate.preview import GRAVITY, preview_control
 
+DESCENT_LAG = 0.2
+"""Share of the step time by which the CoM height's smooth step of a step down comes after the step's."""
 CONVERGED = 1e-9
 """[m] Largest change of the cart's path between two preview rounds at which :func:`climb_preview` stops."""
 MAX_ROUNDS = 30
@@ -45,7 +49,8 @@ def com_height_path(t: np.ndarray, feet: dict, plan: list[Step], step_time: floa
     for step in plan:
         before = com_height + 0.5 * (heights["left"] + heights["right"])
         heights[step.side] = float(step.end[2])
-        move(t, path, step.touchdown - step_time, step.touchdown, before,
+        lag = DESCENT_LAG * step_time if step.end[2] < step.start[2] else 0.0
+        move(t, path, step.touchdown - step_time + lag, step.touchdown + lag, before,
              com_height + 0.5 * (heights["left"] + heights["right"]))
     return path[:, 0]
 

@@ -111,23 +111,16 @@ def zmp_reference(t: np.ndarray, feet: dict, plan: list[Step], step_time: float)
     return ref
 
 
-def climb_fraction(s: np.ndarray, rise: float, lead: float) -> np.ndarray:
-    """How much of a swing's height change ``rise`` [m] is done at ``s`` ∈ [0, 1]: up (``rise > 0``),
-    ``μ(s / lead)`` (over the first ``lead`` of the swing, the foot above the higher tread early); down,
-    ``μ((s − 1 + lead) / lead)`` (over the last ``lead``, the foot past the edge first); :func:`smooth_step`
-    clipped to [0, 1], so zero velocity, acceleration and jerk at both ends."""
-    u = s / lead if rise > 0 else (s - 1.0 + lead) / lead
-    return smooth_step(np.clip(u, 0.0, 1.0))
-
-
 def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: str, swing_height: float,
-                    lead: float | None = None):
+                    climb=None):
     """Sole pose ``(x, y, z, yaw)`` (N, 4) and contact flag (N,) of foot ``side`` at times ``t`` [s].
 
-    ``start`` is its pose (4,) before the first step. In contact the pose holds with z = 0; with ``lead``
-    (a walk on stairs or a slope) it holds its footprint's z, and a swing from ``z_0`` to ``z_1`` [m] is
+    ``start`` is its pose (4,) before the first step. In contact the pose holds with z = 0; with ``climb``
+    (a walk on stairs or a slope) it holds its footprint's z, and a swing from ``z_0`` is
 
-        z = z_0 + (z_1 − z_0) ν(s) + h_swing 256 s⁴ (1 − s)⁴,   ν = :func:`climb_fraction` (``lead``).
+        z = z_0 + climb(step, s) + h_swing 256 s⁴ (1 − s)⁴,
+
+    ``climb(step, s)`` [m] the height it has gained at ``s`` (0 at s = 0, ``z_1 − z_0`` at s = 1).
     """
     pose = np.tile(np.asarray(start, dtype=np.float64), (len(t), 1))
     contact = np.ones(len(t))
@@ -136,13 +129,9 @@ def foot_trajectory(t: np.ndarray, start: np.ndarray, plan: list[Step], side: st
         airborne = (t > step.liftoff) & (t < step.touchdown)
         s = (t[airborne] - step.liftoff) / (step.touchdown - step.liftoff)
         bump = swing_height * 256.0 * (s * (1.0 - s)) ** 4
-        if lead is None:
-            pose[airborne, 2] = step.start[2] + bump
-        else:
-            rise = float(step.end[2] - step.start[2])
-            pose[airborne, 2] = step.start[2] + rise * climb_fraction(s, rise, lead) + bump
+        pose[airborne, 2] = step.start[2] + bump if climb is None else step.start[2] + climb(step, s) + bump
         contact[airborne] = 0.0
-    if lead is None:
+    if climb is None:
         pose[contact == 1.0, 2] = 0.0
     return pose, contact
 

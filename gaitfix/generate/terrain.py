@@ -31,7 +31,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitfix.errors import InputError
+from gaitfix.generate.footsteps import smooth_step
 
+NOSE_LEAD = 0.005
+"""[m] A swinging sole is over the next tread's height this far before its toe reaches the nose (going up), and
+leaves a tread's height this far after its heel passed the edge (going down)."""
+INVERSE_SAMPLES = 20001
+"""Samples of μ on [0, 1] through which :meth:`Stairs.swing_rise` inverts it (to 5e-5 in s)."""
 TREAD_MARGIN = 0.02
 """[m] A tread is at least the foot's length plus this: 10 mm before the toe and behind the heel."""
 MAX_SLOPE = math.radians(20.0)
@@ -73,6 +79,32 @@ class Stairs:
     def edges(self) -> np.ndarray:
         """x [m] of the stairs' edges, shape (count,)."""
         return self.first_edge + self.tread * np.arange(self.count)
+
+    def swing_rise(self, x_from: float, x_to: float, sole_rect, s: np.ndarray) -> np.ndarray:
+        """Height [m] a level sole swinging from ``x_from`` to ``x_to`` [m] has gained at ``s`` ∈ [0, 1] (N,),
+        its x following ``x_from + (x_to − x_from) μ(s)`` (:func:`~gaitfix.generate.footsteps.smooth_step`).
+
+        One smooth step of ``rise`` per stair edge the sole crosses. Up, the toe (``x + x_max``) crosses
+        them: step ``j`` ends as the toe comes :data:`NOSE_LEAD` short of edge ``j`` and starts where step
+        ``j − 1`` ended (the first at lift-off), so the sole is over each tread before it reaches its nose and
+        no higher before it must be. Down, mirrored: the heel (``x + x_min``) crosses them, step ``j`` starts
+        as the heel is :data:`NOSE_LEAD` past edge ``j`` and ends where step ``j + 1`` starts (the last at
+        touchdown). Each step has zero velocity, acceleration and jerk at its ends. The steps add up to the
+        swing's height change when it goes from tread centre to tread centre (the walk's footprints).
+        """
+        travel = x_to - x_from
+        edge = x_from + (sole_rect[1] if self.rise > 0 else sole_rect[0])
+        edges = self.edges()
+        crossed = edges[(edges > edge) & (edges <= edge + travel)]
+        grid = np.linspace(0.0, 1.0, INVERSE_SAMPLES)
+        lead = -NOSE_LEAD if self.rise > 0 else NOSE_LEAD
+        times = np.interp(np.clip((crossed - edge + lead) / travel, 0.0, 1.0), smooth_step(grid), grid)
+        starts, ends = ((np.concatenate([[0.0], times[:-1]]), times) if self.rise > 0
+                        else (times, np.concatenate([times[1:], [1.0]])))
+        height = np.zeros(len(s))
+        for begin, end in zip(starts, ends):
+            height += self.rise * smooth_step(np.clip((s - begin) / max(end - begin, 1e-12), 0.0, 1.0))
+        return height
 
     def describe(self) -> str:
         """``"stairs up 0.08 m x 0.25 m (4)"``: direction, rise, tread and count, for a pattern's source."""

@@ -54,7 +54,7 @@ import numpy as np
 
 from gaitfix.errors import InputError
 from gaitfix.generate.climb import climb_preview, com_height_path, point_mass_zmp, second_difference, zmp_lever
-from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, zmp_reference
+from gaitfix.generate.footsteps import body_heading, foot_trajectory, plan_steps, smooth_step, zmp_reference
 from gaitfix.generate.preview import GRAVITY, HORIZON, preview_control
 from gaitfix.generate.terrain import Slope, Stairs, check_ground, nose_clearance, stairs_for
 from gaitfix.geometry.lie import rpy_matrix
@@ -75,7 +75,6 @@ STEP_TIME_PER_SECOND = 100  # the step time is a whole number of 10 ms
 MIN_STEP_TIME = 0.15  # [s] shortest step time: given, or the reach limit shortening the cadence rule's
 REACH_LIMIT = 0.99  # largest hip-pitch-to-ankle distance over the leg's thigh + shin
 MAX_TURN = math.pi / 4  # [rad] largest heading change per step (the soles' clearance limits it first)
-CLIMB_LEAD = 0.3  # share of a swing over which a foot on stairs climbs (first part) or descends (last part)
 
 
 def cadence_step_time(speed: float, com_height: float, g: float = GRAVITY) -> float:
@@ -136,6 +135,16 @@ def ground_for(robot, stairs: tuple | None, slope: float, steps: int, length: fl
     return Slope(angle=slope, origin=0.0) if slope else None
 
 
+def swing_climb(robot, ground):
+    """The height a swing gains, ``climb(step, s)`` [m] (:func:`~gaitfix.generate.footsteps.foot_trajectory`):
+    on a slope ``(z_1 − z_0) μ(s)``, the sole's path parallel to it; on stairs a smooth step per stair it crosses
+    (:meth:`~gaitfix.generate.terrain.Stairs.swing_rise`)."""
+    if isinstance(ground, Slope):
+        return lambda step, s: (step.end[2] - step.start[2]) * smooth_step(s)
+    rect = robot.legs[next(iter(FOOT_PREFIX))].sole_rect
+    return lambda step, s: ground.swing_rise(float(step.start[0]), float(step.end[0]), rect, s)
+
+
 def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, ratio: float,
                  swing_height: float, first_swing: str, horizon: float, turn: float = 0.0,
                  stairs: tuple | None = None, slope: float = 0.0) -> dict:
@@ -185,11 +194,11 @@ def walk_columns(robot, speed: float, steps: int, dt: float, step_time: float, r
     body_x, body_y = cart_x + (cos * offset[0] - sin * offset[1]), cart_y + (sin * offset[0] + cos * offset[1])
     poses = {"body": (body_x, body_y, body_z, yaw, zeros)}
     contacts = {}
-    lead = None if ground is None else (1.0 if isinstance(ground, Slope) else CLIMB_LEAD)
+    climb = None if ground is None else swing_climb(robot, ground)
     pitch = zeros if ground is None else np.full(len(t), ground.pitch)
     for side, prefix in FOOT_PREFIX.items():
         start = np.append(feet[side], 0.0)
-        pose, contacts[f"{prefix}_contact"] = foot_trajectory(t, start, plan, side, swing_height, lead)
+        pose, contacts[f"{prefix}_contact"] = foot_trajectory(t, start, plan, side, swing_height, climb)
         poses[prefix] = (*pose.T, pitch)
     for prefix, (x, y, z, psi, theta) in poses.items():
         columns.update({f"{prefix}_{s}": v for s, v in zip(POSE_SUFFIXES, (x, y, z, zeros, theta, psi))})
