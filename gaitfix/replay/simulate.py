@@ -60,7 +60,7 @@ class Replay:
         sole_position: Sole frame origin per side [m], shape (N, 3) each.
         base_position: Root link origin [m], shape (N, 3).
         tilt: Angle between the body's up axis and the pattern's [rad], shape (N,).
-        initial_height: Root height after settling [m], over the ground under the start soles.
+        initial_height: Root height after settling [m].
         fell: Whether the robot fell.
         t_fall: Time of the fall [s], or None.
         simulated_s: Physics time simulated, settling included [s].
@@ -217,9 +217,10 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
     data.ctrl[:] = hold
     for _ in range(int(round(settings.settle_s / h))):
         mujoco.mj_step(model, data)
-    initial_height = float(data.xpos[scene.root_body][2]) - ground0
+    initial_height = float(data.xpos[scene.root_body][2])
     # the ground under the body: on terrain, the start's plus the pattern's body climb since
     under = np.zeros(n) if flat else ground0 + pattern.body_position[:, 2] - pattern.body_position[0, 2]
+    standing = initial_height - ground0  # the body's height over it
 
     soles = np.zeros((steps, len(SIDES), 3))
     base = np.zeros((steps, 3))
@@ -246,7 +247,7 @@ def simulate(robot, pattern, settings: ReplaySettings | None = None, q: np.ndarr
             k = min(int(round(i * h / dt)), n - 1)
             tilt = np.arccos(np.clip(axis[i] @ up[k], -1.0, 1.0))
             if not np.all(np.isfinite(base[i])) or tilt > settings.fall_tilt \
-                    or base[i][2] - under[k] < settings.fall_height_fraction * initial_height:
+                    or base[i][2] - under[k] < settings.fall_height_fraction * standing:
                 fell, t_fall, done = True, float(pattern.t[0] + i * h), i + 1
                 break
     wall = time.perf_counter() - started

@@ -98,7 +98,7 @@ def test_standing_on_a_raised_floor_measures_as_on_the_floor(biped130):
     low, high = replay(standing, biped130).replay, replay(lifted(standing, 1.0), biped130).replay
     assert not low.fell and not high.fell
     assert np.nanmax(np.abs(low.zmp - high.zmp)) < 1e-5
-    assert high.initial_height == pytest.approx(low.initial_height, abs=1e-5)
+    assert high.initial_height == pytest.approx(low.initial_height + 1.0, abs=1e-5)
 
 
 @pytest.mark.slow
