@@ -16,7 +16,9 @@ wrenches the soles in contact exert, each moved to ``p``:
 
     F = Σ_i R_i f_i,   M_p = Σ_i (R_i τ_i + (o_i − p) × R_i f_i),   A_i (f_i, τ_i) ≤ 0,
 
-a linear feasibility problem (:func:`wrench_feasible`). :func:`wrench_limits` tells the two ways out of it
+a linear feasibility problem (:func:`wrench_feasible`). The report leaves out the yaw rows
+``τ_min ≤ τ_z ≤ τ_max``: the flat-ground checks (the polygon, the friction disc) bound no yaw moment,
+and soles a millimetre off level and coplanar must not meet a limit those a micrometre off do not. :func:`wrench_limits` tells the two ways out of it
 apart: the force beyond the sum of the soles' circular friction cones ``|f − (f·n_i) n_i| ≤ μ f·n_i`` (a
 friction violation), or the force within them but the wrench beyond the cone (the moments no sole
 distribution exerts: outside the support region, the ZMP's limit).
@@ -37,6 +39,10 @@ from gaitfix.pattern.surfaces import sole_normals
 
 UNBOUNDED_FRICTION = 1e3
 """A friction coefficient standing for "unbounded": :func:`wrench_feasible` then asks the moment limit alone."""
+YAW_ROWS = slice(8, 16)
+"""The rows of :func:`sole_cone` bounding the yaw moment ``τ_z`` (yaw friction)."""
+YAW_KEPT = np.repeat([1.0, 0.0], 8)[:, None]
+"""Multiplies :func:`sole_cone`'s rows: 0 on :data:`YAW_ROWS`, which then bound nothing (``0 ≤ 0``)."""
 LEVEL_HEIGHT = 1e-3
 """[m] Soles in contact whose frame heights differ by at most this are coplanar (when level)."""
 LEVEL_NORMAL = 1e-9
@@ -85,9 +91,11 @@ def soles_in_contact(robot, pattern, k: int) -> list[tuple[np.ndarray, np.ndarra
     return out
 
 
-def wrench_feasible(soles, point: np.ndarray, force: np.ndarray, moment: np.ndarray, mu: float) -> bool:
+def wrench_feasible(soles, point: np.ndarray, force: np.ndarray, moment: np.ndarray, mu: float,
+                    yaw: bool = False) -> bool:
     """Whether ``(force, moment)`` [N, N·m] about ``point`` (3,) [m] is a sum of wrenches the ``soles``
-    (:func:`soles_in_contact`) exert with friction ``mu``: the linear feasibility problem of the module docstring."""
+    (:func:`soles_in_contact`) exert with friction ``mu``: the linear feasibility problem of the module docstring;
+    with ``yaw`` False (the report's) without the rows ``τ_min ≤ τ_z ≤ τ_max`` (:data:`YAW_ROWS`)."""
     if not soles:
         return False
     count = len(soles)
@@ -99,7 +107,8 @@ def wrench_feasible(soles, point: np.ndarray, force: np.ndarray, moment: np.ndar
         equality[:3, 6 * i:6 * i + 3] = rotation
         equality[3:, 6 * i:6 * i + 3] = cross @ rotation
         equality[3:, 6 * i + 3:6 * i + 6] = rotation
-        inequality[16 * i:16 * i + 16, 6 * i:6 * i + 6] = sole_cone(half_x, half_y, mu)
+        cone = sole_cone(half_x, half_y, mu)
+        inequality[16 * i:16 * i + 16, 6 * i:6 * i + 6] = cone if yaw else cone * YAW_KEPT
     scale = max(float(np.abs(force).max()), 1e-9)  # in units of the force: the tolerances are relative
     result = linprog(np.zeros(6 * count), A_ub=inequality, b_ub=np.zeros(16 * count), A_eq=equality,
                      b_eq=np.concatenate([force, moment]) / scale, bounds=(None, None), method="highs")

@@ -182,7 +182,7 @@ class ReportAccumulator:
         self._support.add(t[flat], desired_margin[flat], real_margin[flat])
         if cone.any():
             self._friction.add_ratios(t[cone], ratio, slipping)
-            self._support.add_cone(t[cone], desired_margin[cone], outside)
+            self._support.add_cone(t[cone], desired_margin[cone], real_margin[cone], outside)
         self._zmp_shift.add(pattern)
         self._flight.add(dynamics.force[in_flight])
         self._joint_limits.add(t, dynamics)

@@ -196,14 +196,15 @@ class Support:
         self.desired_lowest.offer(-desired, t)
         self.real_lowest.offer(-real)
 
-    def add_cone(self, t: np.ndarray, desired: np.ndarray, outside: np.ndarray) -> None:
-        """Samples at times (K,) [s] on soles not level and coplanar: the desired ZMP's margins (K,) [m] in
-        the projected polygon, and whether the detailed model's wrench is outside the contact wrench cone
-        (K,) bool (:func:`~gaitfix.dynamics.contact_wrench.wrench_limits`; no margin of it)."""
+    def add_cone(self, t: np.ndarray, desired: np.ndarray, real: np.ndarray, outside: np.ndarray) -> None:
+        """Samples at times (K,) [s] on soles not level and coplanar: the desired and the real ZMP's margins
+        (K,) [m] in the projected polygon, and whether the detailed model's wrench is outside the contact
+        wrench cone (K,) bool (:func:`~gaitfix.dynamics.contact_wrench.wrench_limits`), which counts."""
         self.samples += len(t)
         self.desired_outside += int(np.count_nonzero(desired < 0))
         self.real_outside += int(np.count_nonzero(outside))
         self.desired_lowest.offer(-desired, t)
+        self.real_lowest.offer(-real)
 
     def summary(self) -> dict:
         if self.samples == 0:

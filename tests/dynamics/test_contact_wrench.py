@@ -109,3 +109,14 @@ def test_friction_is_about_each_soles_normal():
     force, moment = np.array([0.0, 0.0, 500.0]), np.zeros(3)
     assert wrench_feasible(soles, np.zeros(3), force, moment, 0.37)
     assert not wrench_feasible(soles, np.zeros(3), force, moment, 0.36)
+
+
+def test_the_yaw_rows_bound_the_yaw_moment_only_when_asked():
+    """A pure yaw moment beyond μ (X + Y) f_z is refused by the whole cone; the report's cone leaves yaw free
+    (the flat-ground checks it reduces to bound none)."""
+    soles = [(np.eye(3), np.zeros(3), 0.1, 0.05)]
+    force = np.array([0.0, 0.0, 100.0])
+    within, beyond = np.array([0.0, 0.0, 0.99 * 0.7 * 0.15 * 100]), np.array([0.0, 0.0, 1.01 * 0.7 * 0.15 * 100])
+    assert wrench_feasible(soles, np.zeros(3), force, within, 0.7, yaw=True)
+    assert not wrench_feasible(soles, np.zeros(3), force, beyond, 0.7, yaw=True)
+    assert wrench_feasible(soles, np.zeros(3), force, beyond, 0.7)
