@@ -20,8 +20,9 @@ from gaitfix.reporting.sections import Friction, Support
 
 pytestmark = pytest.mark.slow  # 15 patterns reported
 
-FILES = sorted(PATTERNS.glob("*.csv")) + [ROOT / "tests/golden/biped130_walk_4kmh_default/expected.csv"] \
-    + acceptance.pattern_files()
+FILES = sorted(p for p in PATTERNS.glob("*.csv") if "_stairs_" not in p.stem) \
+    + [ROOT / "tests/golden/biped130_walk_4kmh_default/expected.csv"] + acceptance.pattern_files()
+"""The samples on level ground (the stair samples' soles are not coplanar), the golden case, PlaCo's walks."""
 
 
 @pytest.fixture(scope="module")
