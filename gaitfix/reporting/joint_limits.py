@@ -21,6 +21,10 @@ from gaitfix.reporting.sections import Largest
 
 KINDS = ("position", "velocity", "effort")
 """What a :class:`Limit` bounds: the configuration, the velocity or the torque column of a joint."""
+VELOCITY_DIGITS = 6
+"""Decimals of a joint's peak |q̇| [rad/s] in the report."""
+TORQUE_DIGITS = 4
+"""Decimals of a joint's peak |τ| [N·m] in the report."""
 
 
 def finite_limit(value: float) -> float | None:
@@ -57,15 +61,20 @@ class Limit:
 
 
 class Peak:
-    """One joint's largest |x| [rad/s or N·m] and when, against its limit (None: the URDF gives none)."""
+    """One joint's largest |x| [rad/s or N·m] and when, against its limit (None: the URDF gives none).
 
-    __slots__ = ("index", "largest", "limit")
+    |x| is taken at the report's resolution (``digits`` decimals, as :func:`_joint_summary` prints it)
+    before the largest is chosen, so that differences below it (rounding: a joint at rest has |q̇| of
+    1e-16, moved by a change of frame) do not choose the time; ties keep the earliest sample (:class:`Largest`).
+    """
 
-    def __init__(self, index: int, limit: float | None):
-        self.index, self.limit, self.largest = index, limit, Largest()
+    __slots__ = ("digits", "index", "largest", "limit")
+
+    def __init__(self, index: int, limit: float | None, digits: int):
+        self.index, self.limit, self.digits, self.largest = index, limit, digits, Largest()
 
     def add(self, t: np.ndarray, values: np.ndarray) -> None:
-        self.largest.offer(np.abs(values), t)
+        self.largest.offer(np.round(np.abs(values), self.digits), t)
 
     @property
     def ratio(self) -> float | None:
@@ -96,8 +105,8 @@ class JointLimits:
                 self.limits["velocity"].append(Limit(name, "velocity", iv, -velocity, velocity))
             if effort is not None:
                 self.limits["effort"].append(Limit(name, "effort", iv, -effort, effort))
-            self.velocities.append(Peak(iv, velocity))
-            self.efforts.append(Peak(iv, effort))
+            self.velocities.append(Peak(iv, velocity, VELOCITY_DIGITS))
+            self.efforts.append(Peak(iv, effort, TORQUE_DIGITS))
 
     def add(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, torques: np.ndarray) -> None:
         """Configurations ``q`` (K, nq), velocities ``v`` and joint torques ``torques`` (K, nv) at times ``t`` (K,) [s]."""
@@ -160,11 +169,11 @@ def _joint_summary(name: str, velocity: Peak, effort: Peak) -> dict:
 
     return {
         "joint": name,
-        "max_torque_nm": rounded(effort.largest.value, 4),
+        "max_torque_nm": rounded(effort.largest.value, TORQUE_DIGITS),
         "effort_nm": effort.limit,
         "effort_ratio": rounded(effort.ratio, 6),
         "t_max_torque_s": effort.largest.t,
-        "max_velocity": rounded(velocity.largest.value, 6),
+        "max_velocity": rounded(velocity.largest.value, VELOCITY_DIGITS),
         "velocity_limit": velocity.limit,
         "velocity_ratio": rounded(velocity.ratio, 6),
         "t_max_velocity_s": velocity.largest.t,

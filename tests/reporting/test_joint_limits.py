@@ -67,3 +67,18 @@ def test_fail_on_effort_exits_1_naming_the_joint_time_and_ratio(tmp_path):
     assert f"{limits['worst_effort_ratio']:.3f} × its effort" in failed.output
     sample = runner.invoke(cli, ["report", str(WALK_4KMH), "--robot", str(BIPED130), "--fail-on", "effort"])
     assert sample.exit_code == 0, sample.output  # the sample walk is within biped130's efforts
+
+
+def test_a_peak_below_the_reports_resolution_keeps_the_earliest_time():
+    """Rounding noise (a joint at rest: |q̇| ~ 1e-16) does not choose the peak's time; a real peak does, and ties
+    at the printed resolution keep the earliest sample, whichever block they come in."""
+    from gaitfix.reporting.joint_limits import VELOCITY_DIGITS, Peak
+
+    t = np.arange(6) * 0.005
+    noise = np.array([1e-17, -3e-16, 2e-16, 0.0, -1e-15, 4e-17])
+    peak = Peak(0, 20.0, VELOCITY_DIGITS)
+    peak.add(t[:3], noise[:3])
+    peak.add(t[3:], noise[3:])
+    assert (peak.largest.value, peak.largest.t, peak.ratio) == (0.0, 0.0, 0.0)
+    peak.add(t + 1.0, np.array([0.0, 2.0, -2.0000000001, 1.0, 0.0, 0.0]))
+    assert (peak.largest.value, peak.largest.t) == (2.0, 1.005)
