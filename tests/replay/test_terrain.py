@@ -101,13 +101,40 @@ def test_standing_on_a_raised_floor_measures_as_on_the_floor(biped130):
     assert high.initial_height == pytest.approx(low.initial_height + 1.0, abs=1e-5)
 
 
-@pytest.mark.slow
-def test_stairs_replay_raw_and_compensated_without_falling(stairs, biped130):
+DOWN_WITH_MOTORS = pytest.mark.xfail(strict=True, reason=(
+    "issue 17 open: with the URDF's effort limits (the replay's default since issue 18) the stairs-down sample falls "
+    "open loop, raw at 5.78 s and compensated at 5.17 s: each touchdown on the lower tread (contact force up to "
+    "6.6 x the weight) saturates the leg motors; with --stabilizer or --no-effort-limits the compensated one stands"))
+
+
+@pytest.fixture(scope="module")
+def compensated_stairs(biped130):
     from gaitfix.compensation.pipeline import compensate, output_pattern
 
-    compensated = output_pattern(compensate(stairs, biped130), biped130)
-    for pattern in (stairs, compensated):
-        result = replay(pattern, biped130)
-        assert not result.replay.fell, pattern.source
-        assert result.summary["slip"]["max_mm"] < 5.0
-        assert result.summary["placement"]["max_mm"] < 5.0
+    return {name: output_pattern(compensate(read_pattern(PATTERNS / f"{name}.csv"), biped130), biped130)
+            for name in STAIRS}
+
+
+def judge(result) -> None:
+    assert not result.replay.fell, result.replay
+    assert result.summary["slip"]["max_mm"] < 5.0
+    assert result.summary["placement"]["max_mm"] < 5.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [STAIRS[0], pytest.param(STAIRS[1], marks=DOWN_WITH_MOTORS)])
+@pytest.mark.parametrize("which", ["raw", "compensated"])
+def test_stairs_replay_without_falling_on_the_urdf_motors(biped130, compensated_stairs, name, which):
+    """The stair samples replayed open loop with the default settings (effort limits on)."""
+    pattern = read_pattern(PATTERNS / f"{name}.csv") if which == "raw" else compensated_stairs[name]
+    judge(replay(pattern, biped130))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("settings", ["stabilizer", "ideal motors"])
+def test_compensated_stairs_down_stands_with_the_stabilizer_or_ideal_motors(biped130, compensated_stairs, settings):
+    from dataclasses import replace as replaced
+
+    change = {"stabilizer": {"stabilizer": True}, "ideal motors": {"effort_limits": False}}[settings]
+    result = replay(compensated_stairs[STAIRS[1]], biped130, replaced(replay_settings(biped130), **change))
+    assert not result.replay.fell
