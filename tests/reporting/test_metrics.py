@@ -180,14 +180,16 @@ def reference_joint_limits(robot, t, dyn, torques) -> dict:
                 x, lower, upper = dyn.q[:, iq], model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
             else:
                 x, bound = (dyn.v[:, iv], model.velocityLimit[iv]) if kind == "velocity" else (torques[:, iv], model.effortLimit[iv])
+                shown = np.round(np.abs(x), 6 if kind == "velocity" else 4)  # the peak at the report's resolution
                 if not (np.isfinite(bound) and 0 < bound < 1e30):
                     no_limit[kind].append(name)
-                    ratios.setdefault(name, {})[kind] = (float(np.abs(x).max()), None, None, float(t[np.argmax(np.abs(x))]))
+                    ratios.setdefault(name, {})[kind] = (float(shown.max()), None, None, float(t[np.argmax(shown)]))
                     continue
+                bound = float(bound)  # a Python float: round() of an np.float64 rounds otherwise at a tie
                 lower, upper = -bound, bound
-                peak = float(np.abs(x).max())
-                ratios.setdefault(name, {})[kind] = (peak, float(bound), peak / bound, float(t[np.argmax(np.abs(x))]))
-                worst[kind].append((peak / bound, name, float(t[np.argmax(np.abs(x))])))
+                peak = float(shown.max())
+                ratios.setdefault(name, {})[kind] = (peak, float(bound), peak / bound, float(t[np.argmax(shown)]))
+                worst[kind].append((peak / bound, name, float(t[np.argmax(shown)])))
             over = np.maximum(lower - x, x - upper)
             if (over > 0).any():
                 k = int(np.argmax(over))
