@@ -19,12 +19,9 @@ carries (log time = publish time = the sample's ``round(t · 1e9)`` ns, REP-103 
   error [mm], the friction ratio ``|F_xy| / F_z`` and use (over μ), and the pattern's
   pendulum and flywheel states when it has them (``pend_*`` [m], ``wheel_*`` [rad]); null where
   ``F_z ≤ 0``;
-- ``/robot/joint_effort`` (``gaitfix.JointEffort``, JSON, :func:`effort_schema`; when the URDF gives an effort
-  limit to any actuated joint): per sample each such joint's ``|τ_j| / effort_j`` under the joint's name and
-  their largest, ``max_ratio``, to 12 significant digits; ``τ`` the joint torques ``gaitfix report`` bounds
-  (:func:`~gaitfix.dynamics.joint_torques.stretch_torques`, central differences across the blocks: each
-  block's last row is written with the next block, or at the end padded at rest as the report pads the
-  pattern's end; :meth:`~gaitfix.reporting.joint_limits.JointLimits.effort_ratios`);
+- ``/robot/joint_effort`` (``gaitfix.JointEffort``, JSON; when the URDF gives an actuated joint an effort
+  limit): per sample ``|τ_j| / effort_j`` of each such joint and their largest, the torques the report
+  bounds, across block boundaries too (:mod:`gaitfix.visuals.joint_effort`);
 - ``/robot_description`` (``std_msgs/String``-shaped JSON, once at the first sample) and an
   attachment: the robot's URDF text, its mesh visuals as boxes (:mod:`gaitfix.visuals.urdf_primitives`), for
   Foxglove's URDF layer;
@@ -47,14 +44,13 @@ from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf.descriptor_pb2 import FileDescriptorSet
 
 from gaitfix.dynamics.centroidal import Dynamics, evaluate
-from gaitfix.dynamics.joint_torques import contact_flags, stretch_torques
 from gaitfix.dynamics.support import support_polygons
 from gaitfix.io import open_pattern_writer
 from gaitfix.io.mcapfile import TF_FRAMES, TF_TOPIC, McapWriter, open_mcap_writer, rpy_to_quaternion
-from gaitfix.errors import ConfigError
 from gaitfix.pattern.gait_pattern import GaitPattern
 from gaitfix.reporting.joint_limits import JointLimits
 from gaitfix.reporting.table import STAGE_HEADER, knee_summary_note, padding_note, stage_rows
+from gaitfix.visuals.joint_effort import EffortChannel
 from gaitfix.visuals.links import WORLD, link_transforms, link_tree
 from gaitfix.visuals.scene import FRICTION, FRICTION_RADIUS, POINTS, SceneChanges, point_entities
 from gaitfix.visuals.urdf_primitives import primitive_urdf
@@ -65,9 +61,6 @@ SCENE_TOPIC = "/gait/scene"
 METRICS_TOPIC = "/gait/metrics"
 DESCRIPTION_TOPIC = "/robot_description"
 STAGES_TOPIC = "/gait/stages"
-EFFORT_TOPIC = "/robot/joint_effort"
-MAX_RATIO = "max_ratio"
-"""The ``/robot/joint_effort`` field of the largest ratio over the joints."""
 STATE_COLUMNS = ("pend_x", "pend_y", "wheel_pitch", "wheel_roll")
 """The compensation models' states copied to ``/gait/metrics`` when the pattern has them."""
 METRIC_FIELDS = ("zmp_error_x_mm", "zmp_error_y_mm", "zmp_error_mm", "friction_ratio", "friction_use")
@@ -90,23 +83,6 @@ STAGES_SCHEMA = {
 }
 DESCRIPTION_SCHEMA = {"title": "std_msgs/String", "type": "object", "properties": {"data": {"type": "string"}},
                       "required": ["data"]}
-
-
-def effort_schema(joints: list[str]) -> dict:
-    """The JSON Schema of ``/robot/joint_effort`` for the effort-limited ``joints`` (:data:`MAX_RATIO` and one
-    property per joint, each ``|τ| / effort`` ≥ 0).
-
-    Raises:
-        ConfigError: A joint named :data:`MAX_RATIO`.
-    """
-    if MAX_RATIO in joints:
-        raise ConfigError(f"joint {MAX_RATIO!r}: its name is the /robot/joint_effort field of the largest ratio; "
-                          "rename the joint in the URDF")
-    ratio = {"type": "number", "minimum": 0}
-    return {"title": "gaitfix.JointEffort",
-            "description": "Per-sample |joint torque| / URDF effort limit of each effort-limited joint, and their largest",
-            "type": "object", "properties": {MAX_RATIO: ratio, **{name: ratio for name in joints}},
-            "required": [MAX_RATIO, *joints], "additionalProperties": False}
 
 
 def descriptor_set(message_class) -> bytes:
@@ -171,14 +147,7 @@ class VisualWriter:
         self._scene_count = 0
         self._template = ""
         self._first_ns = 0
-        self._limits = JointLimits(robot)
-        joints = self._limits.effort_joints()
-        self._effort = None if not joints else writer.add_channel(
-            EFFORT_TOPIC, "gaitfix.JointEffort", "jsonschema", json.dumps(effort_schema(joints)).encode(), "json")
-        self._effort_template = "{" + ",".join(json.dumps(name) + ":%.12g" for name in [MAX_RATIO, *joints]) + "}"
-        self._efforts = 0  # messages written
-        self._held: tuple[np.ndarray, np.ndarray, int] | None = None  # last ≤ 2 configurations, last row's flags, ns
-        self._t_first = self._t_last = 0.0
+        self._effort = EffortChannel(writer, robot) if JointLimits(robot).effort_joints() else None
 
     @property
     def metadata(self) -> dict:
@@ -237,48 +206,13 @@ class VisualWriter:
         template = self._template
         self.writer.add_messages(self._metrics, times, [(template % row).encode() for row in zip(*fields)], first)
         if self._effort is not None:
-            self._add_efforts(block, dynamics.q, times)
+            self._effort.add(block, dynamics.q, times)
 
     def close(self) -> None:
-        """Write what is held back: the last row's ``/robot/joint_effort``, the trajectory padded at rest after it."""
-        if self._held is not None:
-            q, contact, ns = self._held
-            self._held = None
-            self._write_efforts(stretch_torques(self.robot, q, contact[None], self._dt(), len(q) - 1, len(q)), [ns])
-
-    def _add_efforts(self, block: GaitPattern, q: np.ndarray, times: list[int]) -> None:
-        """``/robot/joint_effort`` of the row held back and of the block's rows but its last, which is held back
-        (its torques need the next row's configuration)."""
-        if not len(block):
-            return
-        if self._held is None:
-            self._t_first = float(block.t[0])
-            held_q, held_contact, held_times = q[:0], np.zeros((0, 2), bool), []
-        else:
-            held_q, contact, ns = self._held
-            held_contact, held_times = contact[None], [ns]
-        self._t_last = float(block.t[-1])
-        rows = np.concatenate([held_q, q])
-        contact = np.concatenate([held_contact, contact_flags(block)])
-        start = len(held_q) - len(held_times)  # the held row's index in rows, or 0
-        if len(contact) > 1:
-            self._write_efforts(stretch_torques(self.robot, rows, contact[:-1], self._dt(), start, len(rows) - 1),
-                                held_times + times[:-1])
-        self._held = (rows[-2:].copy(), contact[-1].copy(), times[-1])
-
-    def _dt(self) -> float:
-        """The sample period [s] of the rows so far, as :attr:`~gaitfix.pattern.gait_pattern.GaitPattern.dt` of them."""
-        rows = self.writer.rows
-        return (self._t_last - self._t_first) / (rows - 1) if rows > 1 else 0.0
-
-    def _write_efforts(self, torques: np.ndarray, times: list[int]) -> None:
-        """The ``/robot/joint_effort`` messages of joint torques (K, nv) at ``times`` (K) [ns]."""
-        ratios = self._limits.effort_ratios(torques)
-        values = np.column_stack([ratios.max(axis=1), ratios]).tolist()
-        template = self._effort_template
-        self.writer.add_messages(self._effort, times, [(template % tuple(row)).encode() for row in values],
-                                 self._efforts)
-        self._efforts += len(times)
+        """Write what is held back: the last row's ``/robot/joint_effort``
+        (:meth:`~gaitfix.visuals.joint_effort.EffortChannel.close`)."""
+        if self._effort is not None:
+            self._effort.close()
 
     def add_stages(self, summary: dict) -> None:
         """The ``/gait/stages`` message of a compensation's summary

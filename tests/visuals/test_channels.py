@@ -21,6 +21,7 @@ from gaitfix.visuals.channels import (
     STATE_COLUMNS,
     write_visual_pattern,
 )
+from gaitfix.visuals.joint_effort import EFFORT_TOPIC
 from gaitfix.visuals.links import link_tree
 from gaitfix.visuals.scene import FRICTION_RADIUS, POINTS, POLYGON
 
@@ -51,11 +52,12 @@ def messages(files):
 def test_every_channel_is_there_and_valid(messages, compensated):
     n = len(compensated.pattern)
     assert {topic: len(m) for topic, m in messages.items() if topic != SCENE_TOPIC} == {
-        "/gait/pattern": n, ROBOT_TF_TOPIC: n, METRICS_TOPIC: n, DESCRIPTION_TOPIC: 1}
+        "/gait/pattern": n, ROBOT_TF_TOPIC: n, METRICS_TOPIC: n, EFFORT_TOPIC: n, DESCRIPTION_TOPIC: 1}
     assert 0 < len(messages[SCENE_TOPIC]) < n
     times = [ns for ns, _ in messages[ROBOT_TF_TOPIC]]
     assert times == [round(t * 1e9) for t in compensated.pattern.t.tolist()]
     assert [ns for ns, _ in messages[METRICS_TOPIC]] == times
+    assert [ns for ns, _ in messages[EFFORT_TOPIC]] == times
 
 
 def test_urdf_travels_with_the_file(files, biped130, messages):
