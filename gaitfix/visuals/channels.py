@@ -256,9 +256,6 @@ class PlainWriter:
     def add_stages(self, summary: dict) -> None:
         """Nothing: no visual channels."""
 
-    def close(self) -> None:
-        """Nothing: nothing held back."""
-
 
 @contextlib.contextmanager
 def open_visual_writer(path: str | os.PathLike, robot=None, metadata: dict | None = None,
