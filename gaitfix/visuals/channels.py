@@ -19,6 +19,9 @@ carries (log time = publish time = the sample's ``round(t · 1e9)`` ns, REP-103 
   error [mm], the friction ratio ``|F_xy| / F_z`` and use (over μ), and the pattern's
   pendulum and flywheel states when it has them (``pend_*`` [m], ``wheel_*`` [rad]); null where
   ``F_z ≤ 0``;
+- ``/robot/joint_effort`` (``gaitfix.JointEffort``, JSON; when the URDF gives an actuated joint an effort
+  limit): per sample ``|τ_j| / effort_j`` of each such joint and their largest, the torques the report
+  bounds, across block boundaries too (:mod:`gaitfix.visuals.joint_effort`);
 - ``/robot_description`` (``std_msgs/String``-shaped JSON, once at the first sample) and an
   attachment: the robot's URDF text, its mesh visuals as boxes (:mod:`gaitfix.visuals.urdf_primitives`), for
   Foxglove's URDF layer;
@@ -45,7 +48,9 @@ from gaitfix.dynamics.support import support_polygons
 from gaitfix.io import open_pattern_writer
 from gaitfix.io.mcapfile import TF_FRAMES, TF_TOPIC, McapWriter, open_mcap_writer, rpy_to_quaternion
 from gaitfix.pattern.gait_pattern import GaitPattern
+from gaitfix.reporting.joint_limits import JointLimits
 from gaitfix.reporting.table import STAGE_HEADER, knee_summary_note, padding_note, stage_rows
+from gaitfix.visuals.joint_effort import EffortChannel
 from gaitfix.visuals.links import WORLD, link_transforms, link_tree
 from gaitfix.visuals.scene import FRICTION, FRICTION_RADIUS, POINTS, SceneChanges, point_entities
 from gaitfix.visuals.urdf_primitives import primitive_urdf
@@ -142,6 +147,7 @@ class VisualWriter:
         self._scene_count = 0
         self._template = ""
         self._first_ns = 0
+        self._effort = EffortChannel(writer, robot) if JointLimits(robot).effort_joints() else None
 
     @property
     def metadata(self) -> dict:
@@ -199,6 +205,14 @@ class VisualWriter:
         fields += [list(map(repr, block.columns[name].tolist())) for name in STATE_COLUMNS if name in block.columns]
         template = self._template
         self.writer.add_messages(self._metrics, times, [(template % row).encode() for row in zip(*fields)], first)
+        if self._effort is not None:
+            self._effort.add(block, dynamics.q, times)
+
+    def close(self) -> None:
+        """Write what is held back: the last row's ``/robot/joint_effort``
+        (:meth:`~gaitfix.visuals.joint_effort.EffortChannel.close`)."""
+        if self._effort is not None:
+            self._effort.close()
 
     def add_stages(self, summary: dict) -> None:
         """The ``/gait/stages`` message of a compensation's summary
@@ -248,10 +262,13 @@ def open_visual_writer(path: str | os.PathLike, robot=None, metadata: dict | Non
                        visuals: bool = True, measured: bool = False) -> Iterator[VisualWriter | PlainWriter]:
     """:func:`~gaitfix.io.open_pattern_writer` of ``path``, with the visual channels when it is an MCAP file,
     ``robot`` is given and ``visuals``; its ``write(block, dynamics)`` takes each block's dynamics (ignored
-    without visual channels); ``measured``: as :class:`VisualWriter`'s."""
+    without visual channels), the last row's ``/robot/joint_effort`` written on leaving the context
+    (:meth:`VisualWriter.close`); ``measured``: as :class:`VisualWriter`'s."""
     if wants_dynamics(path, robot, visuals):
         with open_mcap_writer(path, metadata, frames=False) as writer:
-            yield VisualWriter(writer, robot, measured)
+            visual = VisualWriter(writer, robot, measured)
+            yield visual
+            visual.close()
     else:
         with open_pattern_writer(path, metadata) as writer:
             yield PlainWriter(writer)
