@@ -38,7 +38,7 @@ DESCENT_LAG = 0.2
 """Share of the step time by which the CoM height's smooth step of a step down comes after the step's."""
 CONVERGED = 1e-9
 """[m] Largest change of the cart's path between two preview rounds at which :func:`climb_preview` stops."""
-MAX_ROUNDS = 30
+MAX_ROUNDS = 100
 """Preview rounds :func:`climb_preview` takes at most."""
 
 
