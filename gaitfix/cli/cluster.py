@@ -41,6 +41,17 @@ WINDOW = 2
 CONNECT_TIMEOUT = "10s"
 """How long the client tries to reach a scheduler."""
 INSTALL = "pip install 'gaitfix[cluster]'"
+QUIET_LOCAL_CLUSTER = {
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.worker.profile.enabled": False,
+}
+"""Dask settings of the cluster ``--cluster local:N`` starts: its event loops' ticks, the workers' memory
+monitor and system monitor less often, no statistical profiler and GIL monitor. Its workers share this
+machine's cores with each other and with the client, and these wake-ups took CPU from the compensations
+(docs/performance.md, "Dask"). A remote cluster keeps its own settings."""
 
 
 def require_distributed(option: str) -> None:
@@ -66,9 +77,12 @@ def connect(scheduler: str | None, local_workers: int | None):
 
     logging.getLogger("distributed").setLevel(logging.ERROR)  # a worker's death is a record, not log lines
     if scheduler is None:
-        cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR,
-                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})  # its HTTP server: any port
+        import dask
+
+        with dask.config.set(QUIET_LOCAL_CLUSTER):  # the workers take the config when spawned
+            cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=logging.ERROR,
+                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})  # its HTTP server: any port
         try:
             return Client(cluster, set_as_default=False), cluster
         except BaseException:
