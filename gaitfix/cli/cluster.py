@@ -76,6 +76,9 @@ def connect(scheduler: str | None, local_workers: int | None):
     from distributed import Client, LocalCluster
 
     logging.getLogger("distributed").setLevel(logging.ERROR)  # a worker's death is a record, not log lines
+    # Dask's comms closed under a pending gather (Ctrl-C, a lost scheduler) log through tornado's callback logger
+    # with a traceback; the batch reports those as its records and exit code, in one line.
+    logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
     if scheduler is None:
         import dask
 
